@@ -1,0 +1,31 @@
+# Every library comes from Debian 12 packages (scripts/install-deps.sh).
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(glm REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(glfw3 REQUIRED)
+find_package(OpenGL REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(SQLite3 REQUIRED)
+pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+
+# FLANN's C++ API is header-only apart from LZ4 (used by its serialisation);
+# its pkg-config file drags in HDF5 and MPI, which we do not use.
+find_path(FLANN_INCLUDE_DIR flann/flann.hpp REQUIRED)
+add_library(posewatch_flann INTERFACE)
+target_include_directories(posewatch_flann SYSTEM INTERFACE ${FLANN_INCLUDE_DIR})
+target_link_libraries(posewatch_flann INTERFACE PkgConfig::LZ4)
+
+if(POSEWATCH_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(POSEWATCH_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

@@ -1,0 +1,17 @@
+add_library(posewatch_common
+  bvh/bvh_reader.cc
+  bvh/bvh_writer.cc
+  math/rotation.cc
+  motion/body_kinematics.cc
+  motion/pose_track.cc
+  sensors/orientation_filter.cc
+  sensors/sensor_sites.cc
+  sensors/virtual_sensors.cc
+  skeleton/forward_kinematics.cc
+  skeleton/skeleton.cc
+  skeleton/skeleton_mapping.cc
+  util/file_io.cc
+)
+target_include_directories(posewatch_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posewatch_common PUBLIC glm::glm PRIVATE tomlplusplus::tomlplusplus)
+target_compile_definitions(posewatch_common PUBLIC GLM_FORCE_CXX17 GLM_FORCE_SILENT_WARNINGS)

@@ -1,0 +1,56 @@
+#pragma once
+// Virtual inertial sensors from a take: what a remote at each sensor site
+// would measure. Accelerometer: specific force a - g in the sensor frame
+// (m/s^2, gravity included); gyroscope: angular velocity in the sensor frame
+// (rad/s); orientation: the site's global rotation.
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+
+#include "common/sensors/sensor_sites.h"
+#include "common/skeleton/forward_kinematics.h"
+#include "common/skeleton/skeleton_mapping.h"
+#include "common/util/result.h"
+
+namespace posewatch {
+
+struct SensorReading {
+  glm::dvec3 accel{0.0};
+  glm::dvec3 gyro{0.0};
+  glm::dquat orientation{1, 0, 0, 0};
+};
+
+// Readings of every site, frame-major: [frame * kSensorSiteCount + site].
+struct SensorTrack {
+  double rate = 0.0;
+  int frame_count = 0;
+  std::vector<SensorReading> readings;
+
+  const SensorReading& At(int f, SensorSite s) const {
+    return readings[static_cast<size_t>(f) * kSensorSiteCount + static_cast<int>(s)];
+  }
+  SensorReading& At(int f, SensorSite s) {
+    return readings[static_cast<size_t>(f) * kSensorSiteCount + static_cast<int>(s)];
+  }
+};
+
+// GLOBAL must already be at the wanted rate (see Resample). Positions are
+// converted to metres with the mapping's unit.
+SensorTrack ComputeVirtualSensors(const GlobalTrack& global, double rate, const JointMap& joints,
+                                  const SkeletonMapping& mapping);
+
+enum class NoiseModel { kNone, kThesis, kWiimote };
+Result<NoiseModel> ParseNoiseModel(std::string_view name);
+std::string_view NoiseModelName(NoiseModel model);
+// The constants of a model, as the reports print them.
+std::string DescribeNoiseModel(NoiseModel model);
+
+// Adds the model's noise to TRACK in place. Deterministic for a given SEED.
+void ApplyNoise(NoiseModel model, uint64_t seed, const glm::dvec3& up, SensorTrack* track);
+
+}  // namespace posewatch

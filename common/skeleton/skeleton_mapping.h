@@ -1,0 +1,63 @@
+#pragma once
+// Which joints of a skeleton carry the sensors, count in the evaluation, give
+// the heading and touch the ground, and in what unit and up axis the skeleton
+// is. One TOML file per skeleton (skeletons/*.toml); code names no joints.
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "common/sensors/sensor_sites.h"
+#include "common/skeleton/skeleton.h"
+#include "common/util/result.h"
+
+namespace posewatch {
+
+struct SkeletonMapping {
+  std::string name;
+  std::filesystem::path file;
+  double metres_per_unit = 0.01;
+  glm::dvec3 up{0, 1, 0};
+  std::string root;
+  std::array<std::string, kSensorSiteCount> sites;
+  std::string left_hip, right_hip;  // heading
+  std::string left_foot, left_toe, right_foot, right_toe;
+  std::vector<std::string> evaluation_joints;
+  std::vector<std::string> angle_joints;
+
+  // Every joint the mapping names, for matching it to a skeleton.
+  std::vector<std::string> NamedJoints() const;
+};
+
+// The mapping's joints as indices into one skeleton.
+struct JointMap {
+  int root = -1;
+  std::array<int, kSensorSiteCount> sites{};
+  int left_hip = -1, right_hip = -1;
+  int left_foot = -1, left_toe = -1, right_foot = -1, right_toe = -1;
+  std::vector<int> evaluation_joints;
+  std::vector<int> angle_joints;
+};
+
+Result<SkeletonMapping> ParseMapping(std::string_view toml_text, const std::filesystem::path& file);
+Result<SkeletonMapping> LoadMapping(const std::filesystem::path& file);
+// Every *.toml in DIR, sorted by file name.
+Result<std::vector<SkeletonMapping>> LoadMappings(const std::filesystem::path& dir);
+
+// The first mapping whose joints all exist in SKELETON, matched with the root
+// joint possibly below the file's root (see Reroot). An error lists the
+// skeleton's joints so that a user can write a mapping for it.
+Result<const SkeletonMapping*> FindMapping(const std::vector<SkeletonMapping>& mappings,
+                                           const Skeleton& skeleton, std::string_view source);
+
+Result<JointMap> ResolveMapping(const SkeletonMapping& mapping, const Skeleton& skeleton);
+
+// Takes whose root sits above the body's root joint (an extra scene root such
+// as RL_BoneRoot) get the subtree below ROOT, with the root's global position
+// and rotation baked into its channels, so all takes share one hierarchy.
+Result<Take> Reroot(const Take& take, std::string_view root);
+
+}  // namespace posewatch

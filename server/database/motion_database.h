@@ -1,0 +1,84 @@
+#pragma once
+// The preprocessed motion-capture database (thesis chapter 3): every take
+// resampled to one rate, redundant frames dropped, cut into clips, with what
+// the reconstruction needs per frame and the search features of one sensor
+// set and feature set, indexed by a kd-tree.
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "common/skeleton/skeleton.h"
+#include "common/skeleton/skeleton_mapping.h"
+#include "server/features/features.h"
+#include "server/search/feature_index.h"
+
+namespace posewatch {
+
+struct DatabaseParams {
+  double rate = 30.0;                   // database frames per second
+  double redundant_threshold_cm = 0.3;  // thesis 3.1
+  int clip_length = 12;                 // frames per clip (thesis: 10-15)
+  std::string sensors = "5";
+  FeatureSet features = FeatureSet::kAcc;
+  int feature_window = 4;  // M
+  IndexParams index;
+
+  // Everything that changes the built database, for cache validation
+  // (index.checks is a search setting and may change freely).
+  std::string Key() const;
+};
+
+struct DatabaseTake {
+  std::string file;         // as found under the database folders
+  std::string description;  // where the label came from
+  std::string label;
+  int first_frame = 0;  // into the database's frame arrays
+  int frame_count = 0;  // kept frames
+  int source_frames = 0;
+  double source_rate = 0.0;
+  double ground_height = 0.0;  // metres along up, estimated from the feet
+};
+
+// Per-frame arrays are frame-major; sizes are given by the *_per_frame counts.
+struct MotionDatabase {
+  Skeleton skeleton;  // the hierarchy every take shares (offsets of the first take)
+  SkeletonMapping mapping;
+  JointMap joints;
+  DatabaseParams params;
+  std::vector<DatabaseTake> takes;
+
+  int frame_count = 0;
+  std::vector<int32_t> frame_take;     // which take
+  std::vector<float> frame_time;       // seconds since the take's start
+  std::vector<float> root_position;    // 3: world, metres
+  std::vector<float> root_rotation;    // 4 (w, x, y, z): global
+  std::vector<float> root_velocity;    // 3: heading frame, m/s
+  std::vector<float> root_height;      // 1: above the take's ground, metres
+  std::vector<float> local_rotations;  // 4 per joint (w, x, y, z)
+  // Evaluation joints in the root's heading frame (origin at the root,
+  // rotated so the person faces +forward), metres, and their derivatives.
+  std::vector<float> joint_positions;      // 3 per evaluation joint
+  std::vector<float> joint_velocities;     // 3 per evaluation joint, m/s
+  std::vector<float> joint_accelerations;  // 3 per evaluation joint, m/s^2
+  std::vector<float> sensors;              // 10 per site: accel 3, gyro 3, orientation 4
+
+  // Clips of params.clip_length consecutive kept frames of one take.
+  std::vector<int32_t> clip_start;  // first frame of each clip
+
+  // Search: one feature row per indexed frame.
+  FeatureLayout layout;
+  std::vector<int32_t> indexed_frames;  // row -> frame
+  std::vector<float> features;          // rows x layout.Dimension()
+  FeatureIndex index;
+
+  int joint_count() const { return static_cast<int>(skeleton.joints.size()); }
+  int evaluation_joint_count() const { return static_cast<int>(joints.evaluation_joints.size()); }
+  size_t MemoryBytes() const;
+};
+
+inline constexpr int kSensorFloats = 10;
+
+}  // namespace posewatch

@@ -1,0 +1,110 @@
+#include "server/search/feature_index.h"
+
+#include <cstdio>
+#include <cstdlib>
+
+#include <flann/flann.hpp>
+
+namespace posewatch {
+
+struct FeatureIndex::Impl {
+  using Distance = flann::L2<float>;
+  Impl(const float* data, size_t rows, size_t dim, const IndexParams& p)
+      : matrix(const_cast<float*>(data), rows, dim),
+        search(p.exact ? flann::FLANN_CHECKS_UNLIMITED : p.checks) {
+    if (p.exact) {
+      index = std::make_unique<flann::KDTreeSingleIndex<Distance>>(
+          matrix, flann::KDTreeSingleIndexParams(10));
+    } else {
+      index =
+          std::make_unique<flann::KDTreeIndex<Distance>>(matrix, flann::KDTreeIndexParams(p.trees));
+    }
+    search.cores = 1;  // one query per call; the server runs sessions in parallel
+  }
+  flann::Matrix<float> matrix;
+  std::unique_ptr<flann::NNIndex<Distance>> index;
+  flann::SearchParams search;
+};
+
+FeatureIndex::FeatureIndex() = default;
+FeatureIndex::~FeatureIndex() = default;
+FeatureIndex::FeatureIndex(FeatureIndex&&) noexcept = default;
+FeatureIndex& FeatureIndex::operator=(FeatureIndex&&) noexcept = default;
+
+std::string IndexParams::Describe() const {
+  if (exact) return "FLANN single kd-tree, exact search";
+  return "FLANN randomised kd-tree forest, " + std::to_string(trees) + " trees, " +
+         std::to_string(checks) + " checks";
+}
+
+Status FeatureIndex::Build(const float* data, size_t rows, size_t dim, const IndexParams& params) {
+  if (rows == 0 || dim == 0) return Error{"cannot index an empty feature matrix"};
+  try {
+    auto impl = std::make_unique<Impl>(data, rows, dim, params);
+    impl->index->buildIndex();
+    impl_ = std::move(impl);
+  } catch (const std::exception& e) {
+    return Error{std::string("FLANN index build failed: ") + e.what()};
+  }
+  rows_ = rows;
+  dim_ = dim;
+  params_ = params;
+  return Status::Ok();
+}
+
+Result<std::string> FeatureIndex::Serialize() const {
+  if (!impl_) return Error{"index not built"};
+  char* buffer = nullptr;
+  size_t size = 0;
+  FILE* f = open_memstream(&buffer, &size);
+  if (f == nullptr) return Error{"open_memstream failed"};
+  try {
+    impl_->index->saveIndex(f);
+  } catch (const std::exception& e) {
+    std::fclose(f);
+    std::free(buffer);
+    return Error{std::string("FLANN index save failed: ") + e.what()};
+  }
+  std::fclose(f);
+  std::string out(buffer, size);
+  std::free(buffer);
+  return out;
+}
+
+Status FeatureIndex::Deserialize(std::string_view bytes, const float* data, size_t rows, size_t dim,
+                                 const IndexParams& params) {
+  if (bytes.empty()) return Error{"empty index"};
+  FILE* f = fmemopen(const_cast<char*>(bytes.data()), bytes.size(), "rb");
+  if (f == nullptr) return Error{"fmemopen failed"};
+  try {
+    auto impl = std::make_unique<Impl>(data, rows, dim, params);
+    impl->index->loadIndex(f);
+    std::fclose(f);
+    if (impl->index->size() != rows || impl->index->veclen() != dim) {
+      return Error{"saved index is for " + std::to_string(impl->index->size()) + "x" +
+                   std::to_string(impl->index->veclen()) + " features, not " +
+                   std::to_string(rows) + "x" + std::to_string(dim)};
+    }
+    impl_ = std::move(impl);
+  } catch (const std::exception& e) {
+    std::fclose(f);
+    return Error{std::string("saved index is unreadable: ") + e.what()};
+  }
+  rows_ = rows;
+  dim_ = dim;
+  params_ = params;
+  return Status::Ok();
+}
+
+int FeatureIndex::Search(std::span<const float> query, std::span<int> indices,
+                         std::span<float> squared_distances) const {
+  const size_t k = std::min(indices.size(), rows_);
+  if (!impl_ || k == 0 || query.size() != dim_) return 0;
+  flann::Matrix<float> q(const_cast<float*>(query.data()), 1, dim_);
+  flann::Matrix<int> idx(indices.data(), 1, k);
+  flann::Matrix<float> dist(squared_distances.data(), 1, k);
+  impl_->index->knnSearch(q, idx, dist, k, impl_->search);
+  return static_cast<int>(k);
+}
+
+}  // namespace posewatch

@@ -1,0 +1,57 @@
+#pragma once
+// k-nearest-neighbour search over feature vectors with FLANN: a forest of
+// randomised kd-trees (approximate, fast) or a single kd-tree searched
+// exactly. The index refers to the caller's feature matrix; it must outlive
+// the index.
+
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "common/util/result.h"
+
+namespace posewatch {
+
+struct IndexParams {
+  bool exact = false;  // single kd-tree, exact search
+  int trees = 4;       // randomised kd-trees in the forest
+  int checks = 128;    // leaves visited per query (accuracy / speed)
+
+  std::string Describe() const;
+};
+
+class FeatureIndex {
+ public:
+  FeatureIndex();
+  ~FeatureIndex();
+  FeatureIndex(FeatureIndex&&) noexcept;
+  FeatureIndex& operator=(FeatureIndex&&) noexcept;
+
+  // DATA: ROWS x DIM floats, row-major, kept alive by the caller.
+  Status Build(const float* data, size_t rows, size_t dim, const IndexParams& params);
+
+  // FLANN's own serialisation of the trees (without the data).
+  Result<std::string> Serialize() const;
+  Status Deserialize(std::string_view bytes, const float* data, size_t rows, size_t dim,
+                     const IndexParams& params);
+
+  // Fills INDICES and SQUARED_DISTANCES (same length K) nearest first;
+  // returns how many were found (< K only when the index has fewer rows).
+  int Search(std::span<const float> query, std::span<int> indices,
+             std::span<float> squared_distances) const;
+
+  size_t rows() const { return rows_; }
+  size_t dim() const { return dim_; }
+  bool built() const { return impl_ != nullptr; }
+  const IndexParams& params() const { return params_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  size_t rows_ = 0;
+  size_t dim_ = 0;
+  IndexParams params_;
+};
+
+}  // namespace posewatch
