@@ -4,6 +4,7 @@ add_library(posewatch_common
   math/rotation.cc
   motion/body_kinematics.cc
   motion/pose_track.cc
+  motion/prepared_take.cc
   sensors/orientation_filter.cc
   sensors/sensor_sites.cc
   sensors/virtual_sensors.cc

@@ -1,1 +1,40 @@
+include(GoogleTest)
 
+add_library(posewatch_test_support STATIC support/test_paths.cc)
+target_link_libraries(posewatch_test_support PUBLIC posewatch_common GTest::gtest)
+target_compile_definitions(posewatch_test_support PUBLIC
+  POSEWATCH_MOCAP_DIR="${POSEWATCH_MOCAP_DIR}"
+  POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
+
+function(posewatch_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE posewatch_test_support GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+posewatch_test(common_tests
+  common/bvh_reader_test.cc
+  common/bvh_writer_test.cc
+  common/forward_kinematics_test.cc
+  common/rotation_test.cc
+  common/skeleton_mapping_test.cc
+  common/virtual_sensors_test.cc
+)
+
+posewatch_test(database_tests
+  server/action_labels_test.cc
+  server/database_cache_test.cc
+  server/feature_index_test.cc
+  server/motion_database_test.cc
+)
+target_link_libraries(database_tests PRIVATE posewatch_database)
+
+# The command-line tools, run as a user runs them.
+add_test(NAME posewatch_db_inspect_positions
+  COMMAND sh -c "$<TARGET_FILE:posewatch-db> inspect ${POSEWATCH_MOCAP_DIR}/xia/old_13_000.bvh --frame 0 --positions | grep -q '\"LeftHand\":\\['")
+add_test(NAME posewatch_db_bad_file
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "CMakeLists.txt:1: expected HIERARCHY"
+          $<TARGET_FILE:posewatch-db> inspect ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt)
+add_test(NAME posewatch_db_unknown_sensor_set
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "unknown sensor set '7'"
+          $<TARGET_FILE:posewatch-db> info ${POSEWATCH_MOCAP_DIR}/xia --sensors 7 --cache -)

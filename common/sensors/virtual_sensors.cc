@@ -16,7 +16,7 @@ SensorTrack ComputeVirtualSensors(const GlobalTrack& global, double rate, const 
   SensorTrack out;
   out.rate = rate;
   out.frame_count = global.frame_count;
-  out.readings.resize(static_cast<size_t>(out.frame_count) * kSensorSiteCount);
+  out.frames.resize(out.frame_count);
   const int n = global.frame_count;
   const double dt = 1.0 / rate;
   const glm::dvec3 gravity = -wiimote::kStandardGravity * mapping.up;

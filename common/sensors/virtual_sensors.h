@@ -25,18 +25,16 @@ struct SensorReading {
   glm::dquat orientation{1, 0, 0, 0};
 };
 
-// Readings of every site, frame-major: [frame * kSensorSiteCount + site].
+// One frame of readings of every site.
+using SensorFrame = std::array<SensorReading, kSensorSiteCount>;
+
 struct SensorTrack {
   double rate = 0.0;
   int frame_count = 0;
-  std::vector<SensorReading> readings;
+  std::vector<SensorFrame> frames;
 
-  const SensorReading& At(int f, SensorSite s) const {
-    return readings[static_cast<size_t>(f) * kSensorSiteCount + static_cast<int>(s)];
-  }
-  SensorReading& At(int f, SensorSite s) {
-    return readings[static_cast<size_t>(f) * kSensorSiteCount + static_cast<int>(s)];
-  }
+  const SensorReading& At(int f, SensorSite s) const { return frames[f][static_cast<int>(s)]; }
+  SensorReading& At(int f, SensorSite s) { return frames[f][static_cast<int>(s)]; }
 };
 
 // GLOBAL must already be at the wanted rate (see Resample). Positions are

@@ -10,7 +10,7 @@
 #include "common/bvh/bvh_reader.h"
 #include "common/math/rotation.h"
 #include "common/motion/body_kinematics.h"
-#include "common/motion/pose_track.h"
+#include "common/motion/prepared_take.h"
 #include "common/sensors/virtual_sensors.h"
 #include "server/database/action_labels.h"
 
@@ -52,25 +52,21 @@ Result<ProcessedTake> ProcessTake(const std::filesystem::path& file,
   out.load_s = Seconds(t0);
   const auto t1 = Clock::now();
 
-  Result<const SkeletonMapping*> mapping = FindMapping(mappings, parsed->skeleton, file.string());
-  if (!mapping) return mapping.error();
-  const SkeletonMapping& m = **mapping;
-  Result<Take> take = Reroot(*parsed, m.root);
-  if (!take) return WithContext(file.string(), take.error());
-  Result<JointMap> joints = ResolveMapping(m, take->skeleton);
-  if (!joints) return WithContext(file.string(), joints.error());
-  if (take->frame_count < 2)
-    return Error{file.string() + ": a database take needs 2 frames or more"};
+  Result<PreparedTake> prepared = PrepareTake(*parsed, file.string(), mappings, params.rate);
+  if (!prepared) return prepared.error();
+  const SkeletonMapping& m = *prepared->mapping;
+  const JointMap* joints = &prepared->joints;
+  const PoseTrack& track = prepared->track;
+  const GlobalTrack& global = prepared->global;
 
-  out.skeleton = take->skeleton;
+  out.skeleton = prepared->take.skeleton;
   out.info.file = file.string();
   out.info.description = descriptions.Describe(file);
   out.info.label = LabelFromDescription(out.info.description);
-  out.info.source_frames = take->frame_count;
-  out.info.source_rate = 1.0 / take->frame_time;
+  out.info.source_frames = parsed->frame_count;
+  out.info.dropped_frames = prepared->dropped_frames;
+  out.info.source_rate = 1.0 / parsed->frame_time;
 
-  const PoseTrack track = Resample(ToPoseTrack(*take), params.rate);
-  const GlobalTrack global = ComputeGlobalTrack(take->skeleton, track);
   const SensorTrack sensors = ComputeVirtualSensors(global, params.rate, *joints, m);
   const BodyKinematics kin = ComputeBodyKinematics(global, params.rate, *joints, m);
   out.info.ground_height = kin.ground_height;
@@ -81,12 +77,7 @@ Result<ProcessedTake> ProcessTake(const std::filesystem::path& file,
   int last = -1;
   const int n = track.frame_count;
   const int J = track.joint_count;
-  std::vector<const SensorFrame*> window(layout.window);
   std::vector<float> feature(layout.Dimension());
-  const auto sensor_frame = [&](int f) {
-    return reinterpret_cast<const SensorFrame*>(
-        &sensors.readings[static_cast<size_t>(f) * kSensorSiteCount]);
-  };
   for (int f = 0; f < n; ++f) {
     if (last >= 0) {
       double moved = 0;
@@ -109,7 +100,7 @@ Result<ProcessedTake> ProcessTake(const std::filesystem::path& file,
       Push(&out.joint_velocities, kin.velocities[f * E + e]);
       Push(&out.joint_accelerations, kin.accelerations[f * E + e]);
     }
-    for (const SensorReading& r : *sensor_frame(f)) {
+    for (const SensorReading& r : sensors.frames[f]) {
       Push(&out.sensors, r.accel);
       Push(&out.sensors, r.gyro);
       Push(&out.sensors, r.orientation);
@@ -117,8 +108,7 @@ Result<ProcessedTake> ProcessTake(const std::filesystem::path& file,
     const bool indexable = f >= layout.window - 1;
     out.indexable.push_back(indexable);
     if (indexable) {
-      for (int w = 0; w < layout.window; ++w) window[w] = sensor_frame(f - layout.window + 1 + w);
-      ComputeFeature(layout, window, feature);
+      ComputeTrackFeature(layout, sensors, f, feature);
       out.features.insert(out.features.end(), feature.begin(), feature.end());
     }
   }
@@ -246,6 +236,19 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
     p = ProcessedTake{};  // release the take's memory as we go
   }
   const auto t_index = Clock::now();
+  const size_t rows = db.indexed_frames.size();
+  if (rows == 0) return Error{"the database takes are too short to give any feature window"};
+  db.projection =
+      PcaProjection::Fit(db.features.data(), rows, db.layout.Dimension(), params.search_dims);
+  if (!db.projection.identity()) {
+    std::vector<float> projected(rows * db.search_dim());
+    const size_t in = db.layout.Dimension(), out = db.search_dim();
+    for (size_t r = 0; r < rows; ++r) {
+      db.projection.Apply(std::span(db.features.data() + r * in, in),
+                          std::span(projected.data() + r * out, out));
+    }
+    db.features = std::move(projected);
+  }
   if (Status s = BuildIndex(&db); !s) return s.error();
   local.index_s = Seconds(t_index);
   if (timings != nullptr) *timings = local;
@@ -254,7 +257,7 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
 
 Status BuildIndex(MotionDatabase* db) {
   return db->index.Build(db->features.data(), db->indexed_frames.size(),
-                         static_cast<size_t>(db->layout.Dimension()), db->params.index);
+                         static_cast<size_t>(db->search_dim()), db->params.index);
 }
 
 }  // namespace posewatch

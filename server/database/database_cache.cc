@@ -60,8 +60,8 @@ bool Fields(Io& io, Db& db) {
   }
   for (auto& t : db.takes) {
     if (!io(t.file) || !io(t.description) || !io(t.label) || !i32(t.first_frame) ||
-        !i32(t.frame_count) || !i32(t.source_frames) || !io(t.source_rate) ||
-        !io(t.ground_height)) {
+        !i32(t.frame_count) || !i32(t.source_frames) || !i32(t.dropped_frames) ||
+        !io(t.source_rate) || !io(t.ground_height)) {
       return false;
     }
   }
@@ -69,7 +69,9 @@ bool Fields(Io& io, Db& db) {
          io(db.root_rotation) && io(db.root_velocity) && io(db.root_height) &&
          io(db.local_rotations) && io(db.joint_positions) && io(db.joint_velocities) &&
          io(db.joint_accelerations) && io(db.sensors) && io(db.clip_start) &&
-         io(db.indexed_frames) && io(db.features);
+         io(db.indexed_frames) && io(db.features) && i32(db.projection.input_dim) &&
+         i32(db.projection.output_dim) && io(db.projection.kept_variance) &&
+         io(db.projection.mean) && io(db.projection.basis);
 }
 
 struct Writer {
@@ -115,8 +117,13 @@ bool Consistent(const MotionDatabase& db) {
   const size_t J = db.skeleton.joints.size();
   const size_t E = db.joints.evaluation_joints.size();
   const size_t rows = db.indexed_frames.size();
-  const size_t dim = static_cast<size_t>(db.layout.Dimension());
-  bool ok = db.frame_take.size() == f && db.frame_time.size() == f &&
+  const size_t dim = static_cast<size_t>(db.search_dim());
+  const PcaProjection& p = db.projection;
+  const size_t in = static_cast<size_t>(db.layout.Dimension());
+  bool ok = p.input_dim == db.layout.Dimension() && p.output_dim > 0 &&
+            (p.basis.empty() ? p.output_dim == p.input_dim
+                             : p.mean.size() == in && p.basis.size() == in * p.output_dim) &&
+            db.frame_take.size() == f && db.frame_time.size() == f &&
             db.root_position.size() == 3 * f && db.root_rotation.size() == 4 * f &&
             db.root_velocity.size() == 3 * f && db.root_height.size() == f &&
             db.local_rotations.size() == 4 * J * f && db.joint_positions.size() == 3 * E * f &&
@@ -250,7 +257,7 @@ Result<MotionDatabase> LoadDatabaseCache(const std::filesystem::path& path,
   db.layout.window = params.feature_window;
   if (!Consistent(db)) return Error{where + "corrupt: array sizes disagree"};
   if (Status s = db.index.Deserialize(index_bytes, db.features.data(), db.indexed_frames.size(),
-                                      static_cast<size_t>(db.layout.Dimension()), params.index);
+                                      static_cast<size_t>(db.search_dim()), params.index);
       !s) {
     return Error{where + s.error().message};
   }

@@ -8,10 +8,10 @@ std::string DatabaseParams::Key() const {
   char buf[256];
   std::snprintf(buf, sizeof(buf),
                 "rate=%.6g redundant_cm=%.6g clip=%d sensors=%s features=%s window=%d "
-                "exact=%d trees=%d",
+                "search_dims=%d exact=%d trees=%d",
                 rate, redundant_threshold_cm, clip_length, sensors.c_str(),
-                std::string(FeatureSetName(features)).c_str(), feature_window, index.exact,
-                index.trees);
+                std::string(FeatureSetName(features)).c_str(), feature_window, search_dims,
+                index.exact, index.trees);
   return buf;
 }
 

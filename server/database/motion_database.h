@@ -14,6 +14,7 @@
 #include "common/skeleton/skeleton_mapping.h"
 #include "server/features/features.h"
 #include "server/search/feature_index.h"
+#include "server/search/pca_projection.h"
 
 namespace posewatch {
 
@@ -24,6 +25,7 @@ struct DatabaseParams {
   std::string sensors = "5";
   FeatureSet features = FeatureSet::kAcc;
   int feature_window = 4;  // M
+  int search_dims = 24;    // principal components searched (0: the raw features)
   IndexParams index;
 
   // Everything that changes the built database, for cache validation
@@ -38,6 +40,7 @@ struct DatabaseTake {
   int first_frame = 0;  // into the database's frame arrays
   int frame_count = 0;  // kept frames
   int source_frames = 0;
+  int dropped_frames = 0;  // glitched frames cut off (see PrepareTake)
   double source_rate = 0.0;
   double ground_height = 0.0;  // metres along up, estimated from the feet
 };
@@ -68,13 +71,16 @@ struct MotionDatabase {
   // Clips of params.clip_length consecutive kept frames of one take.
   std::vector<int32_t> clip_start;  // first frame of each clip
 
-  // Search: one feature row per indexed frame.
+  // Search: features (layout) projected on their principal components
+  // (projection), one row per indexed frame.
   FeatureLayout layout;
+  PcaProjection projection;
   std::vector<int32_t> indexed_frames;  // row -> frame
-  std::vector<float> features;          // rows x layout.Dimension()
+  std::vector<float> features;          // rows x search_dim()
   FeatureIndex index;
 
   int joint_count() const { return static_cast<int>(skeleton.joints.size()); }
+  int search_dim() const { return projection.output_dim; }
   int evaluation_joint_count() const { return static_cast<int>(joints.evaluation_joints.size()); }
   size_t MemoryBytes() const;
 };

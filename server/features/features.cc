@@ -70,4 +70,13 @@ void ComputeFeature(const FeatureLayout& layout, std::span<const SensorFrame* co
   }
 }
 
+void ComputeTrackFeature(const FeatureLayout& layout, const SensorTrack& track, int frame,
+                         std::span<float> out) {
+  constexpr int kMaxWindow = 64;
+  const SensorFrame* window[kMaxWindow];
+  const int n = std::min(layout.window, kMaxWindow);
+  for (int w = 0; w < n; ++w) window[w] = &track.frames[frame - n + 1 + w];
+  ComputeFeature(layout, std::span(window, n), out);
+}
+
 }  // namespace posewatch

@@ -26,9 +26,6 @@ enum class FeatureSet { kAcc, kAccGyro, kAccOri };
 Result<FeatureSet> ParseFeatureSet(std::string_view name);
 std::string_view FeatureSetName(FeatureSet set);
 
-// One frame of readings of every site.
-using SensorFrame = std::array<SensorReading, kSensorSiteCount>;
-
 struct FeatureLayout {
   SensorSet sensors;
   FeatureSet set = FeatureSet::kAcc;
@@ -45,5 +42,9 @@ struct FeatureLayout {
 // layout.Dimension() values to OUT. Allocates nothing.
 void ComputeFeature(const FeatureLayout& layout, std::span<const SensorFrame* const> window,
                     std::span<float> out);
+
+// The feature of FRAME of a recorded track (FRAME >= layout.window - 1).
+void ComputeTrackFeature(const FeatureLayout& layout, const SensorTrack& track, int frame,
+                         std::span<float> out);
 
 }  // namespace posewatch

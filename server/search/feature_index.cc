@@ -54,6 +54,7 @@ Status FeatureIndex::Build(const float* data, size_t rows, size_t dim, const Ind
 
 Result<std::string> FeatureIndex::Serialize() const {
   if (!impl_) return Error{"index not built"};
+
   char* buffer = nullptr;
   size_t size = 0;
   FILE* f = open_memstream(&buffer, &size);
@@ -77,14 +78,21 @@ Status FeatureIndex::Deserialize(std::string_view bytes, const float* data, size
   FILE* f = fmemopen(const_cast<char*>(bytes.data()), bytes.size(), "rb");
   if (f == nullptr) return Error{"fmemopen failed"};
   try {
+    // FLANN terminates the process (a throw from a destructor) when it loads
+    // an index for other data, so its header is checked first.
+    const flann::IndexHeader header = flann::load_header(f);
+    const bool exact = header.h.index_type == flann::FLANN_INDEX_KDTREE_SINGLE;
+    if (header.h.rows != rows || header.h.cols != dim || exact != params.exact ||
+        header.h.data_type != flann::FLANN_FLOAT32) {
+      std::fclose(f);
+      return Error{"saved index is for " + std::to_string(header.h.rows) + "x" +
+                   std::to_string(header.h.cols) + " features, not " + std::to_string(rows) + "x" +
+                   std::to_string(dim)};
+    }
+    std::rewind(f);
     auto impl = std::make_unique<Impl>(data, rows, dim, params);
     impl->index->loadIndex(f);
     std::fclose(f);
-    if (impl->index->size() != rows || impl->index->veclen() != dim) {
-      return Error{"saved index is for " + std::to_string(impl->index->size()) + "x" +
-                   std::to_string(impl->index->veclen()) + " features, not " +
-                   std::to_string(rows) + "x" + std::to_string(dim)};
-    }
     impl_ = std::move(impl);
   } catch (const std::exception& e) {
     std::fclose(f);
@@ -94,6 +102,10 @@ Status FeatureIndex::Deserialize(std::string_view bytes, const float* data, size
   dim_ = dim;
   params_ = params;
   return Status::Ok();
+}
+
+size_t FeatureIndex::MemoryBytes() const {
+  return impl_ ? impl_->index->usedMemory() : 0;
 }
 
 int FeatureIndex::Search(std::span<const float> query, std::span<int> indices,

@@ -15,8 +15,8 @@ namespace posewatch {
 
 struct IndexParams {
   bool exact = false;  // single kd-tree, exact search
-  int trees = 4;       // randomised kd-trees in the forest
-  int checks = 128;    // leaves visited per query (accuracy / speed)
+  int trees = 1;       // randomised kd-trees (one with more checks measures best)
+  int checks = 256;    // leaves visited per query (accuracy / speed)
 
   std::string Describe() const;
 };
@@ -31,7 +31,10 @@ class FeatureIndex {
   // DATA: ROWS x DIM floats, row-major, kept alive by the caller.
   Status Build(const float* data, size_t rows, size_t dim, const IndexParams& params);
 
-  // FLANN's own serialisation of the trees (without the data).
+  // FLANN's own serialisation of the trees (without the data). Deserialize
+  // checks the header's sizes, but BYTES must be otherwise intact (the
+  // database cache checks its checksum first): FLANN's loader aborts the
+  // process on malformed input.
   Result<std::string> Serialize() const;
   Status Deserialize(std::string_view bytes, const float* data, size_t rows, size_t dim,
                      const IndexParams& params);
@@ -41,6 +44,7 @@ class FeatureIndex {
   int Search(std::span<const float> query, std::span<int> indices,
              std::span<float> squared_distances) const;
 
+  size_t MemoryBytes() const;  // the trees, not the feature matrix
   size_t rows() const { return rows_; }
   size_t dim() const { return dim_; }
   bool built() const { return impl_ != nullptr; }

@@ -49,6 +49,9 @@ void AddDbOptions(CLI::App* cmd, DbOptions* o) {
       ->capture_default_str();
   cmd->add_option("--window", o->params.feature_window, "Frames per feature (M)")
       ->capture_default_str();
+  cmd->add_option("--search-dims", o->params.search_dims,
+                  "Principal components searched (0: the raw features)")
+      ->capture_default_str();
   cmd->add_option("--trees", o->params.index.trees, "kd-trees in the forest")
       ->capture_default_str();
   cmd->add_option("--checks", o->params.index.checks, "Leaves visited per query")
@@ -106,6 +109,8 @@ int RunDb(const DbOptions& o, bool print_info) {
   j["sensors"] = db.params.sensors;
   j["features"] = pw::FeatureSetName(db.params.features);
   j["feature_dim"] = db.layout.Dimension();
+  j["search_dim"] = db.search_dim();
+  j["search_variance_kept"] = db.projection.kept_variance;
   j["index"] = db.index.params().Describe();
   j["labels"] = label_frames;
   if (opened->from_cache) {
@@ -135,9 +140,12 @@ int RunDb(const DbOptions& o, bool print_info) {
   std::printf("frames         %d at %.0f Hz (from %d source frames; %zu indexed)\n", db.frame_count,
               db.params.rate, source_frames, db.indexed_frames.size());
   std::printf("clips          %zu of %d frames\n", db.clip_start.size(), db.params.clip_length);
-  std::printf("features       set %s, %s, window %d, %d dims\n", db.params.sensors.c_str(),
-              std::string(pw::FeatureSetName(db.params.features)).c_str(), db.layout.window,
-              db.layout.Dimension());
+  std::printf(
+      "features       set %s, %s, window %d, %d dims, searched as %d components (%.2f%% of "
+      "variance)\n",
+      db.params.sensors.c_str(), std::string(pw::FeatureSetName(db.params.features)).c_str(),
+      db.layout.window, db.layout.Dimension(), db.search_dim(),
+      100.0 * db.projection.kept_variance);
   std::printf("index          %s\n", db.index.params().Describe().c_str());
   std::printf("labels        ");
   for (const auto& [label, frames] : label_frames) std::printf(" %s=%d", label.c_str(), frames);

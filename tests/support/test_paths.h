@@ -1,0 +1,23 @@
+#pragma once
+// Where tests find the shared motion capture and the shipped mappings, and a
+// scratch folder per test.
+
+#include <filesystem>
+#include <string>
+
+namespace posewatch::testing {
+
+std::filesystem::path MocapDir();     // ../shared/mocap; fails the test when absent
+std::filesystem::path SkeletonDir();  // skeletons/ of this repository
+// A fresh empty folder, removed when the object goes.
+class ScratchDir {
+ public:
+  ScratchDir();
+  ~ScratchDir();
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+}  // namespace posewatch::testing
