@@ -32,7 +32,7 @@ class BinaryWriter {
   requires std::is_trivially_copyable_v<T>
   void PutVector(const std::vector<T>& v) {
     Put<uint64_t>(v.size());
-    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    if (!v.empty()) out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   void PutBytes(std::string_view bytes) { out_.append(bytes); }
 
@@ -70,7 +70,7 @@ class BinaryReader {
     if (!Get(&n)) return false;
     if (n > remaining() / sizeof(T)) return Fail(n * sizeof(T));
     v->resize(n);
-    std::memcpy(v->data(), data_.data() + pos_, n * sizeof(T));
+    if (n > 0) std::memcpy(v->data(), data_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
     return true;
   }
