@@ -81,7 +81,7 @@ int RunDb(const DbOptions& o, bool print_info) {
   if (!opened) return Fail(opened.error().message);
   const pw::MotionDatabase& db = opened->db;
   if (!opened->rebuild_reason.empty() && !o.json) {
-    std::cerr << "posewatch-db: rebuilding: " << opened->rebuild_reason << "\n";
+    std::cerr << "posewatch-db: building the database: " << opened->rebuild_reason << "\n";
   }
   if (!opened->save_error.empty()) {
     std::cerr << "posewatch-db: warning: cache not written: " << opened->save_error << "\n";
