@@ -27,7 +27,7 @@ struct ProcessedTake {
   DatabaseTake info;
   Skeleton skeleton;
   std::vector<int32_t> kept;  // source frame (at the database rate) of each kept frame
-  std::vector<float> frame_time, root_position, root_rotation, root_velocity, root_height,
+  std::vector<float> frame_time, root_position, root_rotation, root_heading, root_velocity, root_height,
       local_rotations, joint_positions, joint_velocities, joint_accelerations, sensors, features;
   std::vector<uint8_t> indexable;  // per kept frame: has a full feature window
   double load_s = 0, preprocess_s = 0;
@@ -91,6 +91,7 @@ Result<ProcessedTake> ProcessTake(const std::filesystem::path& file,
     out.frame_time.push_back(static_cast<float>(f / params.rate));
     Push(&out.root_position, global.Position(f, 0) * m.metres_per_unit);
     Push(&out.root_rotation, global.Rotation(f, 0));
+    Push(&out.root_heading, kin.heading[f]);
     Push(&out.root_velocity, kin.root_velocity[f]);
     out.root_height.push_back(static_cast<float>(kin.root_height[f]));
     for (const glm::dquat& q : track.Rotations(f)) Push(&out.local_rotations, q);
@@ -224,6 +225,7 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
     Append(&db.frame_time, p.frame_time);
     Append(&db.root_position, p.root_position);
     Append(&db.root_rotation, p.root_rotation);
+    Append(&db.root_heading, p.root_heading);
     Append(&db.root_velocity, p.root_velocity);
     Append(&db.root_height, p.root_height);
     Append(&db.local_rotations, p.local_rotations);

@@ -66,7 +66,7 @@ bool Fields(Io& io, Db& db) {
     }
   }
   return i32(db.frame_count) && io(db.frame_take) && io(db.frame_time) && io(db.root_position) &&
-         io(db.root_rotation) && io(db.root_velocity) && io(db.root_height) &&
+         io(db.root_rotation) && io(db.root_heading) && io(db.root_velocity) && io(db.root_height) &&
          io(db.local_rotations) && io(db.joint_positions) && io(db.joint_velocities) &&
          io(db.joint_accelerations) && io(db.sensors) && io(db.clip_start) &&
          io(db.indexed_frames) && io(db.features) && i32(db.projection.input_dim) &&
@@ -125,6 +125,7 @@ bool Consistent(const MotionDatabase& db) {
                              : p.mean.size() == in && p.basis.size() == in * p.output_dim) &&
             db.frame_take.size() == f && db.frame_time.size() == f &&
             db.root_position.size() == 3 * f && db.root_rotation.size() == 4 * f &&
+            db.root_heading.size() == 4 * f &&
             db.root_velocity.size() == 3 * f && db.root_height.size() == f &&
             db.local_rotations.size() == 4 * J * f && db.joint_positions.size() == 3 * E * f &&
             db.joint_velocities.size() == 3 * E * f && db.joint_accelerations.size() == 3 * E * f &&

@@ -58,6 +58,7 @@ struct MotionDatabase {
   std::vector<float> frame_time;       // seconds since the take's start
   std::vector<float> root_position;    // 3: world, metres
   std::vector<float> root_rotation;    // 4 (w, x, y, z): global
+  std::vector<float> root_heading;     // 4: the rotation about up that the body faces by
   std::vector<float> root_velocity;    // 3: heading frame, m/s
   std::vector<float> root_height;      // 1: above the take's ground, metres
   std::vector<float> local_rotations;  // 4 per joint (w, x, y, z)
