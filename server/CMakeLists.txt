@@ -11,6 +11,24 @@ target_link_libraries(posewatch_database
   PUBLIC posewatch_common
   PRIVATE posewatch_flann PkgConfig::XXHASH Threads::Threads Eigen3::Eigen)
 
+add_library(posewatch_reconstruction
+  reconstruction/action_labeler.cc
+  reconstruction/lazy_neighborhood_graph.cc
+  reconstruction/pose_blend.cc
+  reconstruction/reconstructor.cc
+  reconstruction/sensor_aligner.cc
+  reconstruction/temporal_filter.cc
+)
+target_link_libraries(posewatch_reconstruction PUBLIC posewatch_database)
+
+add_library(posewatch_eval_lib eval/evaluation.cc)
+target_link_libraries(posewatch_eval_lib PUBLIC posewatch_reconstruction)
+
+add_executable(posewatch-eval tools/posewatch_eval.cc)
+target_link_libraries(posewatch-eval PRIVATE posewatch_eval_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(posewatch-eval PRIVATE
+  POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
+
 add_executable(posewatch-db tools/posewatch_db.cc)
 target_link_libraries(posewatch-db PRIVATE posewatch_database CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(posewatch-db PRIVATE

@@ -29,6 +29,12 @@ posewatch_test(database_tests
 )
 target_link_libraries(database_tests PRIVATE posewatch_database)
 
+posewatch_test(reconstruction_tests
+  server/reconstruction_parts_test.cc
+  server/reconstructor_test.cc
+)
+target_link_libraries(reconstruction_tests PRIVATE posewatch_eval_lib)
+
 # The command-line tools, run as a user runs them.
 add_test(NAME posewatch_db_inspect_positions
   COMMAND sh -c "$<TARGET_FILE:posewatch-db> inspect ${POSEWATCH_MOCAP_DIR}/xia/old_13_000.bvh --frame 0 --positions | grep -q '\"LeftHand\":\\['")
@@ -38,3 +44,12 @@ add_test(NAME posewatch_db_bad_file
 add_test(NAME posewatch_db_unknown_sensor_set
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "unknown sensor set '7'"
           $<TARGET_FILE:posewatch-db> info ${POSEWATCH_MOCAP_DIR}/xia --sensors 7 --cache -)
+add_test(NAME posewatch_eval_json
+  COMMAND sh -c "$<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test ${POSEWATCH_MOCAP_DIR}/xia/old_13_000.bvh --cache - --json out.json && grep -q '\"mean_joint_error_cm\"' out.json && grep -q '\"takes\"' out.json"
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+add_test(NAME posewatch_eval_missing_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "nothere.bvh: no such file or folder"
+          $<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test nothere.bvh)
+add_test(NAME posewatch_eval_unknown_sensor_set
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "unknown sensor set '3'"
+          $<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test ${POSEWATCH_MOCAP_DIR}/xia --sensors 3)

@@ -27,8 +27,9 @@ struct ProcessedTake {
   DatabaseTake info;
   Skeleton skeleton;
   std::vector<int32_t> kept;  // source frame (at the database rate) of each kept frame
-  std::vector<float> frame_time, root_position, root_rotation, root_heading, root_velocity, root_height,
-      local_rotations, joint_positions, joint_velocities, joint_accelerations, sensors, features;
+  std::vector<float> frame_time, root_position, root_rotation, root_heading, root_velocity,
+      root_height, local_rotations, joint_positions, joint_velocities, joint_accelerations, sensors,
+      features;
   std::vector<uint8_t> indexable;  // per kept frame: has a full feature window
   double load_s = 0, preprocess_s = 0;
 };
@@ -258,8 +259,30 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
 }
 
 Status BuildIndex(MotionDatabase* db) {
-  return db->index.Build(db->features.data(), db->indexed_frames.size(),
-                         static_cast<size_t>(db->search_dim()), db->params.index);
+  if (Status s = db->index.Build(db->features.data(), db->indexed_frames.size(),
+                                 static_cast<size_t>(db->search_dim()), db->params.index);
+      !s) {
+    return s;
+  }
+  return BuildClipIndex(db);
+}
+
+Status BuildClipIndex(MotionDatabase* db) {
+  const size_t dim = static_cast<size_t>(db->search_dim());
+  db->row_of_frame.assign(db->frame_count, -1);
+  for (size_t r = 0; r < db->indexed_frames.size(); ++r) {
+    db->row_of_frame[db->indexed_frames[r]] = static_cast<int32_t>(r);
+  }
+  db->clip_features.clear();
+  for (int32_t start : db->clip_start) {
+    const float* row = db->FeatureRow(start);
+    db->clip_features.insert(db->clip_features.end(), row, row + dim);
+  }
+  if (db->clip_start.empty()) return Error{"the database has no clip (takes shorter than a clip)"};
+  // Few rows: search them exactly.
+  IndexParams exact;
+  exact.exact = true;
+  return db->clip_index.Build(db->clip_features.data(), db->clip_start.size(), dim, exact);
 }
 
 }  // namespace posewatch

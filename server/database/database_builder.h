@@ -26,7 +26,9 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
                                      const std::vector<SkeletonMapping>& mappings,
                                      BuildTimings* timings = nullptr);
 
-// Builds the search index of an already preprocessed database.
+// Builds the search index of an already preprocessed database, and the clip index.
 Status BuildIndex(MotionDatabase* db);
+// The clip index alone (a few milliseconds: rebuilt rather than cached).
+Status BuildClipIndex(MotionDatabase* db);
 
 }  // namespace posewatch

@@ -66,12 +66,12 @@ bool Fields(Io& io, Db& db) {
     }
   }
   return i32(db.frame_count) && io(db.frame_take) && io(db.frame_time) && io(db.root_position) &&
-         io(db.root_rotation) && io(db.root_heading) && io(db.root_velocity) && io(db.root_height) &&
-         io(db.local_rotations) && io(db.joint_positions) && io(db.joint_velocities) &&
-         io(db.joint_accelerations) && io(db.sensors) && io(db.clip_start) &&
-         io(db.indexed_frames) && io(db.features) && i32(db.projection.input_dim) &&
-         i32(db.projection.output_dim) && io(db.projection.kept_variance) &&
-         io(db.projection.mean) && io(db.projection.basis);
+         io(db.root_rotation) && io(db.root_heading) && io(db.root_velocity) &&
+         io(db.root_height) && io(db.local_rotations) && io(db.joint_positions) &&
+         io(db.joint_velocities) && io(db.joint_accelerations) && io(db.sensors) &&
+         io(db.clip_start) && io(db.indexed_frames) && io(db.features) &&
+         i32(db.projection.input_dim) && i32(db.projection.output_dim) &&
+         io(db.projection.kept_variance) && io(db.projection.mean) && io(db.projection.basis);
 }
 
 struct Writer {
@@ -120,17 +120,16 @@ bool Consistent(const MotionDatabase& db) {
   const size_t dim = static_cast<size_t>(db.search_dim());
   const PcaProjection& p = db.projection;
   const size_t in = static_cast<size_t>(db.layout.Dimension());
-  bool ok = p.input_dim == db.layout.Dimension() && p.output_dim > 0 &&
-            (p.basis.empty() ? p.output_dim == p.input_dim
-                             : p.mean.size() == in && p.basis.size() == in * p.output_dim) &&
-            db.frame_take.size() == f && db.frame_time.size() == f &&
-            db.root_position.size() == 3 * f && db.root_rotation.size() == 4 * f &&
-            db.root_heading.size() == 4 * f &&
-            db.root_velocity.size() == 3 * f && db.root_height.size() == f &&
-            db.local_rotations.size() == 4 * J * f && db.joint_positions.size() == 3 * E * f &&
-            db.joint_velocities.size() == 3 * E * f && db.joint_accelerations.size() == 3 * E * f &&
-            db.sensors.size() == kSensorFloats * kSensorSiteCount * f &&
-            db.features.size() == rows * dim;
+  bool ok =
+      p.input_dim == db.layout.Dimension() && p.output_dim > 0 &&
+      (p.basis.empty() ? p.output_dim == p.input_dim
+                       : p.mean.size() == in && p.basis.size() == in * p.output_dim) &&
+      db.frame_take.size() == f && db.frame_time.size() == f && db.root_position.size() == 3 * f &&
+      db.root_rotation.size() == 4 * f && db.root_heading.size() == 4 * f &&
+      db.root_velocity.size() == 3 * f && db.root_height.size() == f &&
+      db.local_rotations.size() == 4 * J * f && db.joint_positions.size() == 3 * E * f &&
+      db.joint_velocities.size() == 3 * E * f && db.joint_accelerations.size() == 3 * E * f &&
+      db.sensors.size() == kSensorFloats * kSensorSiteCount * f && db.features.size() == rows * dim;
   for (int32_t x : db.frame_take) ok = ok && x >= 0 && static_cast<size_t>(x) < db.takes.size();
   for (int32_t x : db.indexed_frames) ok = ok && x >= 0 && static_cast<size_t>(x) < f;
   for (int32_t x : db.clip_start) ok = ok && x >= 0 && static_cast<size_t>(x) < f;
@@ -262,6 +261,7 @@ Result<MotionDatabase> LoadDatabaseCache(const std::filesystem::path& path,
       !s) {
     return Error{where + s.error().message};
   }
+  if (Status s = BuildClipIndex(&db); !s) return Error{where + s.error().message};
   return db;
 }
 

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <glm/gtc/quaternion.hpp>
+
 #include "common/skeleton/skeleton.h"
 #include "common/skeleton/skeleton_mapping.h"
 #include "server/features/features.h"
@@ -79,11 +81,36 @@ struct MotionDatabase {
   std::vector<int32_t> indexed_frames;  // row -> frame
   std::vector<float> features;          // rows x search_dim()
   FeatureIndex index;
+  // The thesis' clip search: the same features of the clips' first frames.
+  std::vector<float> clip_features;  // clips x search_dim()
+  FeatureIndex clip_index;
+  std::vector<int32_t> row_of_frame;  // frame -> feature row, -1 when not indexed
 
   int joint_count() const { return static_cast<int>(skeleton.joints.size()); }
   int search_dim() const { return projection.output_dim; }
   int evaluation_joint_count() const { return static_cast<int>(joints.evaluation_joints.size()); }
   size_t MemoryBytes() const;
+
+  // Per-frame values as GLM types.
+  glm::dquat Quat(const std::vector<float>& v, size_t i) const {
+    return glm::dquat(v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]);
+  }
+  glm::dvec3 Vec(const std::vector<float>& v, size_t i) const {
+    return glm::dvec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  }
+  glm::dquat LocalRotation(int frame, int joint) const {
+    return Quat(local_rotations, static_cast<size_t>(frame) * joint_count() + joint);
+  }
+  glm::dvec3 JointPosition(int frame, int e) const {
+    return Vec(joint_positions, static_cast<size_t>(frame) * evaluation_joint_count() + e);
+  }
+  const float* FeatureRow(int frame) const {
+    const int32_t row = row_of_frame[frame];
+    return row < 0 ? nullptr : features.data() + static_cast<size_t>(row) * search_dim();
+  }
+  const float* Sensor(int frame, SensorSite site) const {
+    return &sensors[(static_cast<size_t>(frame) * kSensorSiteCount + static_cast<int>(site)) * 10];
+  }
 };
 
 inline constexpr int kSensorFloats = 10;

@@ -31,9 +31,9 @@ struct FeatureLayout {
   FeatureSet set = FeatureSet::kAcc;
   int window = 4;  // M: frames of accelerations (and gyros) per feature
   // Scales that make the parts comparable in one Euclidean distance.
-  float accel_scale = 1.0f;   // per m/s^2
-  float gyro_scale = 1.0f;    // per rad/s
-  float orient_scale = 5.0f;  // per unit of rotation-matrix column
+  float accel_scale = 1.0f;    // per m/s^2
+  float gyro_scale = 1.0f;     // per rad/s
+  float orient_scale = 20.0f;  // per unit of rotation-matrix column
 
   int Dimension() const;
 };

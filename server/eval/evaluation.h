@@ -1,0 +1,68 @@
+#pragma once
+// Offline evaluation of the streaming reconstruction against ground-truth
+// takes, exactly as shared/docs/evaluation-protocol.md defines it: virtual
+// sensors of each test take at the sensor rate through a noise model, fed to
+// the same Reconstructor the server runs, scored root- and heading-aligned.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "common/motion/prepared_take.h"
+#include "common/sensors/virtual_sensors.h"
+#include "server/database/motion_database.h"
+#include "server/reconstruction/reconstructor.h"
+
+namespace posewatch {
+
+struct EvalOptions {
+  std::vector<std::filesystem::path> db_folders;
+  std::vector<std::filesystem::path> tests;  // files or folders
+  ReconstructorOptions reconstructor;
+  NoiseModel noise = NoiseModel::kWiimote;
+  double rate = 100;  // sensor rate
+  uint64_t seed = 1;
+  std::filesystem::path out_dir;  // optional: reconstructed BVH per take
+  // A test take that is also a database take is searched without its own
+  // frames (the protocol's leave-one-out); off only to check that a take can
+  // find itself.
+  bool leave_one_out = true;
+};
+
+struct Metrics {
+  int frames = 0;  // scored frames (after the warm-up second)
+  double mean_joint_error_cm = 0;
+  double p90_joint_error_cm = 0;
+  double mean_angle_error_deg = 0;
+  double root_height_error_cm = 0;
+  double jitter = 0;
+  double jitter_gt = 0;
+  double action_accuracy = 0;
+};
+
+struct TakeResult {
+  std::string file;
+  int frames = 0;  // reconstructed frames
+  std::string label;
+  bool left_out = false;  // its own take was excluded from the database
+  Metrics metrics;
+  std::vector<double> frame_errors_cm;  // per scored frame, for totals
+};
+
+struct EvalResult {
+  std::vector<TakeResult> takes;
+  Metrics total;
+  double frames_per_second = 0;
+  double p50_frame_ms = 0, p99_frame_ms = 0;
+  int test_frames = 0;
+};
+
+// Scores one reconstructed take against its ground truth (both at the
+// database rate), the warm-up second left out. TRUTH is the prepared test take.
+Metrics ScoreTake(const MotionDatabase& db, const PreparedTake& truth,
+                  const std::vector<PoseFrame>& poses, const std::string& label,
+                  const std::vector<std::string>& labels, std::vector<double>* frame_errors);
+
+Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options);
+
+}  // namespace posewatch

@@ -1,0 +1,25 @@
+#pragma once
+// Motion-field blending of candidate poses (thesis 5.2).
+
+#include <span>
+#include <vector>
+
+#include <glm/gtc/quaternion.hpp>
+
+namespace posewatch {
+
+// Eq. (13): the best candidate (index BEST) weighs BEST_WEIGHT (0.75); the
+// others share the rest in proportion to 1 / (4 d^2), d their eq. (12)
+// distance to the best. WEIGHTS gets one value per distance; they sum to 1.
+void SimilarityWeights(std::span<const double> distances, int best, double best_weight,
+                       std::span<double> weights);
+
+// Eq. (14) with rotations blended as rotations: the normalised weighted sum
+// of the quaternions, each first put in the same hemisphere as the first.
+// OUT[j] blends POSES[i][j] over the candidates i.
+void BlendRotations(std::span<const std::span<const glm::dquat>> poses,
+                    std::span<const double> weights, std::span<glm::dquat> out);
+
+glm::dquat BlendRotation(std::span<const glm::dquat> rotations, std::span<const double> weights);
+
+}  // namespace posewatch

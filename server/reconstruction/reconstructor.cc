@@ -1,0 +1,340 @@
+#include "server/reconstruction/reconstructor.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/math/rotation.h"
+#include "common/skeleton/forward_kinematics.h"
+#include "server/database/action_labels.h"
+#include "server/reconstruction/pose_blend.h"
+
+namespace posewatch {
+namespace {
+
+// The rotation about UP closest to Q (the twist of a swing-twist split).
+glm::dquat Twist(const glm::dquat& q, const glm::dvec3& up) {
+  const glm::dvec3 v(q.x, q.y, q.z);
+  const glm::dvec3 p = glm::dot(v, up) * up;
+  const glm::dquat t(q.w, p.x, p.y, p.z);
+  const double len = glm::length(t);
+  return len > 1e-9 ? t / len : glm::dquat(1, 0, 0, 0);
+}
+
+glm::dquat Orientation(const float* sensor) {
+  return glm::dquat(sensor[6], sensor[7], sensor[8], sensor[9]);
+}
+
+}  // namespace
+
+Result<Method> ParseMethod(std::string_view name) {
+  if (name == "mean-pose") return Method::kMeanPose;
+  if (name == "knn") return Method::kKnn;
+  if (name == "olng") return Method::kOlng;
+  if (name == "ciolng") return Method::kCiolng;
+  return Error{"unknown method '" + std::string(name) + "' (known: mean-pose, knn, olng, ciolng)"};
+}
+
+std::string_view MethodName(Method m) {
+  switch (m) {
+    case Method::kMeanPose:
+      return "mean-pose";
+    case Method::kKnn:
+      return "knn";
+    case Method::kOlng:
+      return "olng";
+    case Method::kCiolng:
+      return "ciolng";
+  }
+  return "?";
+}
+
+Result<std::unique_ptr<Reconstructor>> Reconstructor::Create(const MotionDatabase& db,
+                                                             const ReconstructorOptions& o) {
+  if (o.k < 1 || o.window < 1 || o.candidates < 1 || o.candidates > o.k) {
+    return Error{"need k >= 1, window >= 1 and 1 <= candidates <= k"};
+  }
+  if (!(o.best_weight > 0 && o.best_weight <= 1)) return Error{"best weight must be in (0, 1]"};
+  if (db.frame_count == 0 || !db.index.built() || !db.clip_index.built()) {
+    return Error{"the database has no search index"};
+  }
+  return std::unique_ptr<Reconstructor>(new Reconstructor(db, o));
+}
+
+Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOptions& o)
+    : db_(db),
+      options_(o),
+      labels_(ActionLabels()),
+      chest_root_(db.layout.sensors.chest_orientation),
+      history_(db.layout.window),
+      window_(db.layout.window),
+      raw_feature_(db.layout.Dimension()),
+      feature_(db.search_dim()),
+      hits_(o.k),
+      hit_takes_(o.k),
+      hit_dist_(o.k),
+      // Excluding a take costs more neighbours: its own frames come first.
+      search_rows_(o.exclude_take >= 0 ? 8 * o.k : o.k),
+      search_dist_(search_rows_.size()),
+      graph_(o.window, o.k, o.max_step),
+      cand_frame_(o.k),
+      cand_cost_(o.k),
+      path_weight_(o.k),
+      cand_dist_(o.k),
+      cand_weight_(o.k),
+      cand_label_(o.k),
+      cand_pose_(o.k),
+      cand_rot_(static_cast<size_t>(o.k) * db.joint_count()),
+      scratch_q_(o.k),
+      order_(o.k),
+      labeler_(static_cast<int>(labels_.size()), o.label_time_constant),
+      filter_(db.joint_count(), o.temporal_filter && o.method == Method::kCiolng),
+      fk_pos_(db.joint_count()),
+      fk_rot_(db.joint_count()),
+      translations_(db.joint_count()) {
+  for (const DatabaseTake& t : db.takes) {
+    const auto it = std::find(labels_.begin(), labels_.end(), t.label);
+    take_label_.push_back(static_cast<int>(it - labels_.begin()));
+  }
+  pose_ = MakePose();
+  for (int j = 0; j < db.joint_count(); ++j) translations_[j] = db.skeleton.joints[j].offset;
+  // The mean pose: every joint's rotations averaged over the database.
+  const int J = db.joint_count();
+  mean_pose_.assign(J, glm::dquat(0, 0, 0, 0));
+  for (int f = 0; f < db.frame_count; ++f) {
+    for (int j = 0; j < J; ++j) {
+      glm::dquat q = db.LocalRotation(f, j);
+      if (j == 0) q = glm::inverse(db.Quat(db.root_heading, f)) * q;
+      if (glm::dot(q, mean_pose_[j]) < 0) q = -q;
+      mean_pose_[j] += q;
+    }
+    mean_height_ += db.root_height[f];
+  }
+  for (glm::dquat& q : mean_pose_) q = glm::normalize(q);
+  mean_height_ /= db.frame_count;
+}
+
+PoseFrame Reconstructor::MakePose() const {
+  PoseFrame p;
+  p.rotations.assign(db_.joint_count(), glm::dquat(1, 0, 0, 0));
+  return p;
+}
+
+int Reconstructor::NextFrame(int frame) const {
+  const int take = db_.frame_take[frame];
+  const DatabaseTake& t = db_.takes[take];
+  return std::min(frame + 1, t.first_frame + t.frame_count - 1);
+}
+
+void Reconstructor::Search(const AlignedFrame& frame) {
+  // Shift the feature window; before it is full the first frame stands in.
+  std::rotate(history_.begin(), history_.begin() + 1, history_.end());
+  history_.back() = frame.readings;
+  // Sites that went quiet take the readings the current reconstruction implies.
+  pose_.missing_sites = 0;
+  for (SensorSite s : db_.layout.sensors.sites) {
+    const int i = static_cast<int>(s);
+    if (frame.present[i]) continue;
+    pose_.missing_sites |= 1u << i;
+    if (best_frame_ < 0) continue;
+    const float* db_site = db_.Sensor(best_frame_, s);
+    SensorReading& r = history_.back()[i];
+    r.accel = glm::dvec3(db_site[0], db_site[1], db_site[2]);
+    r.gyro = glm::dvec3(db_site[3], db_site[4], db_site[5]);
+    const glm::dquat db_chest = Orientation(db_.Sensor(best_frame_, SensorSite::kChest));
+    r.orientation = frame.readings[static_cast<int>(SensorSite::kChest)].orientation *
+                    glm::inverse(db_chest) * Orientation(db_site);
+  }
+  ++frames_seen_;
+  const int n = static_cast<int>(history_.size());
+  for (int w = 0; w < n; ++w) window_[w] = &history_[std::max(w, n - frames_seen_)];
+  ComputeFeature(db_.layout, window_, raw_feature_);
+  db_.projection.Apply(raw_feature_, feature_);
+
+  const bool clips = options_.method == Method::kCiolng;
+  const FeatureIndex& index = clips ? db_.clip_index : db_.index;
+  const int returned = index.Search(feature_, search_rows_, search_dist_);
+  int found = 0;
+  for (int i = 0; i < returned && found < options_.k; ++i) {
+    int f = clips ? db_.clip_start[search_rows_[i]] : db_.indexed_frames[search_rows_[i]];
+    if (db_.frame_take[f] == options_.exclude_take) continue;
+    float d2 = search_dist_[i];
+    if (clips) RefineInClip(&f, &d2);
+    hits_[found] = f;
+    hit_takes_[found] = db_.frame_take[f];
+    hit_dist_[found] = std::sqrt(d2);
+    ++found;
+  }
+  if (found == 0) {  // everything near was the excluded take: keep the last choice
+    hits_[0] = best_frame_ >= 0                                     ? best_frame_
+               : options_.exclude_take == 0 && db_.takes.size() > 1 ? db_.takes[1].first_frame
+                                                                    : 0;
+    hit_takes_[0] = db_.frame_take[hits_[0]];
+    hit_dist_[0] = search_dist_[0];
+    found = 1;
+  }
+  if (options_.method == Method::kOlng || clips) {
+    graph_.Update(std::span<const int>(hits_.data(), found),
+                  std::span<const int>(hit_takes_.data(), found),
+                  std::span<const float>(hit_dist_.data(), found));
+  }
+}
+
+// The clip found by its first frame is searched through for the frame that
+// matches best: the clip tree is n times smaller, the state still frame-exact.
+void Reconstructor::RefineInClip(int* frame, float* squared_distance) const {
+  const int start = *frame;
+  const int end = std::min(start + db_.params.clip_length, static_cast<int>(db_.frame_count));
+  const int dim = db_.search_dim();
+  for (int f = start + 1; f < end && db_.frame_take[f] == db_.frame_take[start]; ++f) {
+    const float* row = db_.FeatureRow(f);
+    if (row == nullptr) continue;
+    float d2 = 0;
+    for (int c = 0; c < dim; ++c) d2 += (row[c] - feature_[c]) * (row[c] - feature_[c]);
+    if (d2 < *squared_distance) {
+      *squared_distance = d2;
+      *frame = f;
+    }
+  }
+}
+
+void Reconstructor::Choose() {
+  int n = 0;
+  if (options_.method == Method::kKnn) {
+    cand_frame_[0] = hits_[0];
+    cand_weight_[0] = 1.0;
+    n = 1;
+  } else {
+    const std::span<const GraphNode> nodes = graph_.Newest();
+    for (size_t i = 0; i < nodes.size(); ++i) order_[i] = {nodes[i].path_cost, static_cast<int>(i)};
+    std::sort(order_.begin(), order_.begin() + nodes.size());
+    n = std::min<int>(options_.candidates, static_cast<int>(nodes.size()));
+    for (int c = 0; c < n; ++c) {
+      const GraphNode& node = nodes[order_[c].second];
+      const DatabaseTake& t = db_.takes[node.take];
+      cand_frame_[c] = std::min(node.frame, t.first_frame + t.frame_count - 1);
+      cand_cost_[c] = node.path_cost;
+    }
+    if (options_.method == Method::kOlng) {
+      PathWeights(std::span<const float>(cand_cost_.data(), n),
+                  std::span<float>(path_weight_.data(), n));
+      for (int c = 0; c < n; ++c) cand_weight_[c] = path_weight_[c];
+    } else {
+      // Eq. (12): distance of each candidate's state to the best one's.
+      const int E = db_.evaluation_joint_count();
+      const int b = cand_frame_[0];
+      for (int c = 0; c < n; ++c) {
+        const int f = cand_frame_[c];
+        const glm::dvec3 dv = db_.Vec(db_.root_velocity, f) - db_.Vec(db_.root_velocity, b);
+        double d2 = options_.beta_root * glm::dot(dv, dv);
+        for (int e = 0; e < E; ++e) {
+          const glm::dvec3 dx = db_.JointPosition(f, e) - db_.JointPosition(b, e);
+          d2 += glm::dot(dx, dx);
+        }
+        cand_dist_[c] = std::sqrt(d2);
+      }
+      SimilarityWeights(std::span<const double>(cand_dist_.data(), n), 0, options_.best_weight,
+                        std::span<double>(cand_weight_.data(), n));
+    }
+  }
+  candidate_count_ = n;
+  best_frame_ = cand_frame_[0];
+}
+
+void Reconstructor::Compose(const AlignedFrame& frame) {
+  const int J = db_.joint_count();
+  const int n = candidate_count_;
+  const glm::dvec3& up = db_.mapping.up;
+  const double dt = 1.0 / db_.params.rate;
+  const std::span<const double> weights(cand_weight_.data(), n);
+
+  if (options_.method == Method::kMeanPose) {
+    std::copy(mean_pose_.begin(), mean_pose_.end(), pose_.rotations.begin());
+  } else {
+    for (int c = 0; c < n; ++c) {
+      glm::dquat* rot = &cand_rot_[static_cast<size_t>(c) * J];
+      const int f = cand_frame_[c];
+      for (int j = 0; j < J; ++j) rot[j] = db_.LocalRotation(f, j);
+      // The root as seen from the body's own heading, so candidates facing
+      // other ways blend.
+      rot[0] = glm::inverse(db_.Quat(db_.root_heading, f)) * rot[0];
+      cand_pose_[c] = std::span<const glm::dquat>(rot, J);
+      cand_label_[c] = take_label_[db_.frame_take[f]];
+    }
+    BlendRotations(std::span(cand_pose_.data(), n), weights, pose_.rotations);
+    labeler_.Vote(std::span<const int>(cand_label_.data(), n), weights);
+  }
+
+  // Heading: from the chest remote when it gives the root (set 5), else
+  // carried on by the best candidate's own turning.
+  const int best = best_frame_;
+  if (chest_root_ && best >= 0) {
+    const glm::dquat live = frame.readings[static_cast<int>(SensorSite::kChest)].orientation;
+    const glm::dquat db_chest = Orientation(db_.Sensor(best, SensorSite::kChest));
+    heading_ = glm::normalize(Twist(live, up) * glm::inverse(Twist(db_chest, up)) *
+                              db_.Quat(db_.root_heading, best));
+  } else if (best > 0 && db_.frame_take[best - 1] == db_.frame_take[best]) {
+    heading_ = glm::normalize(
+        Twist(db_.Quat(db_.root_heading, best) * glm::inverse(db_.Quat(db_.root_heading, best - 1)),
+              up) *
+        heading_);
+  }
+  pose_.rotations[0] = glm::normalize(heading_ * pose_.rotations[0]);
+
+  // Root: horizontal motion integrated from the candidates' velocities,
+  // height above the ground blended.
+  double height = mean_height_;
+  glm::dvec3 velocity(0.0);
+  if (options_.method != Method::kMeanPose) {
+    height = 0;
+    for (int c = 0; c < n; ++c) {
+      height += weights[c] * db_.root_height[cand_frame_[c]];
+      velocity += weights[c] * db_.Vec(db_.root_velocity, cand_frame_[c]);
+    }
+  }
+  glm::dvec3 horizontal = heading_ * velocity * dt;
+  horizontal -= glm::dot(horizontal, up) * up;
+  root_ += horizontal;
+  root_ = root_ - glm::dot(root_, up) * up + height * up;
+  pose_.root_position = root_;
+  pose_.label = labeler_.label();
+  pose_.confidence = labeler_.confidence();
+  pose_.time = frame.time;
+}
+
+void Reconstructor::KeepFeetOnGround() {
+  const glm::dvec3& up = db_.mapping.up;
+  const double unit = db_.mapping.metres_per_unit;
+  translations_[0] = pose_.root_position / unit;
+  ForwardKinematicsJob job{&db_.skeleton, pose_.rotations, translations_, fk_pos_, fk_rot_};
+  job.Run();
+  double lowest = INFINITY;
+  for (int j :
+       {db_.joints.left_foot, db_.joints.left_toe, db_.joints.right_foot, db_.joints.right_toe}) {
+    lowest = std::min(lowest, glm::dot(fk_pos_[j], up) * unit);
+  }
+  // Below the ground, or just above it while standing: the lower foot goes
+  // onto the ground. Clearly above it (a jump) stays in the air.
+  if (lowest < options_.contact_height) {
+    pose_.root_position -= lowest * up;
+    root_ = pose_.root_position;
+  }
+}
+
+bool Reconstructor::Push(const AlignedFrame& frame, PoseFrame* out) {
+  if (options_.method != Method::kMeanPose) {
+    Search(frame);
+    Choose();
+  } else {
+    candidate_count_ = 0;
+    pose_.missing_sites = 0;
+  }
+  Compose(frame);
+  if (options_.method == Method::kCiolng && options_.foot_contact) KeepFeetOnGround();
+  return filter_.Push(pose_, out);
+}
+
+bool Reconstructor::Flush(PoseFrame* out) {
+  return filter_.Flush(out);
+}
+
+}  // namespace posewatch

@@ -1,0 +1,125 @@
+#pragma once
+// One person's streaming reconstruction: database-rate sensor frames in,
+// poses out. Deterministic, and after construction it allocates nothing per
+// frame. The server runs it live; posewatch-eval drives it offline.
+//
+// Methods (thesis chapters 4-5):
+//   mean-pose  the database's mean pose (a reference)
+//   knn        the nearest database frame of the current feature window (a reference)
+//   olng       Online Lazy Neighborhood Graph over frames, candidates blended
+//              with the path weights of eq. (1)
+//   ciolng     the thesis' method: clips found by their first frames (a kd-tree
+//              n times smaller), each searched through for its best frame,
+//              OLNG over those, candidates blended with the similarity weights
+//              of eqs. (12)-(14), the lower foot kept on the ground and the
+//              7-tap filter of eq. (15)
+
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "server/database/motion_database.h"
+#include "server/reconstruction/action_labeler.h"
+#include "server/reconstruction/lazy_neighborhood_graph.h"
+#include "server/reconstruction/sensor_aligner.h"
+#include "server/reconstruction/temporal_filter.h"
+
+namespace posewatch {
+
+enum class Method { kMeanPose, kKnn, kOlng, kCiolng };
+Result<Method> ParseMethod(std::string_view name);
+std::string_view MethodName(Method m);
+
+struct ReconstructorOptions {
+  Method method = Method::kCiolng;
+  int k = 16;                       // nearest neighbours per frame
+  int window = 4;                   // M: OLNG columns
+  int candidates = 8;               // I: candidates blended (thesis K = 8 states)
+  double best_weight = 0.75;        // eq. (13)
+  double beta_root = 1000;          // eq. (12)
+  int max_step = 3;                 // frames between joined frame nodes
+  bool foot_contact = true;         // thesis 5.3 (ciolng)
+  bool temporal_filter = true;      // eq. (15) (ciolng)
+  double contact_height = 0.05;     // m: a lower foot below this is standing
+  double label_time_constant = 10;  // frames
+  // Leave-one-out evaluation: never return frames of this database take.
+  int exclude_take = -1;
+};
+
+// One output pose: local joint rotations of the database skeleton (the
+// root's is its global rotation), the root in metres with the ground at 0.
+using PoseFrame = FilteredPose;
+
+class Reconstructor {
+ public:
+  // DB must outlive the reconstructor.
+  static Result<std::unique_ptr<Reconstructor>> Create(const MotionDatabase& db,
+                                                       const ReconstructorOptions& options);
+
+  // One database-rate frame in. Returns true and fills OUT (sized by
+  // MakePose) when a pose is ready; poses come LatencyFrames() behind.
+  bool Push(const AlignedFrame& frame, PoseFrame* out);
+  // After the last frame: the delayed poses, one per call, until false.
+  bool Flush(PoseFrame* out);
+
+  PoseFrame MakePose() const;
+  int LatencyFrames() const { return filter_.latency(); }
+  const MotionDatabase& database() const { return db_; }
+  const std::vector<std::string>& labels() const { return labels_; }
+
+ private:
+  Reconstructor(const MotionDatabase& db, const ReconstructorOptions& options);
+
+  void Search(const AlignedFrame& frame);
+  void RefineInClip(int* frame, float* squared_distance) const;
+  void Choose();
+  void Compose(const AlignedFrame& frame);
+  void KeepFeetOnGround();
+  int NextFrame(int frame) const;
+
+  const MotionDatabase& db_;
+  ReconstructorOptions options_;
+  std::vector<std::string> labels_;
+  std::vector<int> take_label_;
+  bool chest_root_;
+
+  // Feature window: the last layout.window frames, oldest first.
+  std::vector<SensorFrame> history_;
+  std::vector<const SensorFrame*> window_;
+  int frames_seen_ = 0;
+  std::vector<float> raw_feature_, feature_;
+  std::vector<int> hits_, hit_takes_;
+  std::vector<float> hit_dist_;
+  std::vector<int> search_rows_;  // what the index returns, before exclusion
+  std::vector<float> search_dist_;
+  LazyNeighborhoodGraph graph_;
+
+  // Candidates of the current frame, best first.
+  std::vector<int> cand_frame_;
+  std::vector<float> cand_cost_, path_weight_;
+  int candidate_count_ = 0;
+  std::vector<double> cand_dist_, cand_weight_;
+  std::vector<int> cand_label_;
+  std::vector<std::span<const glm::dquat>> cand_pose_;
+  std::vector<glm::dquat> cand_rot_;  // candidates x joints
+  std::vector<glm::dquat> scratch_q_;
+  std::vector<std::pair<float, int>> order_;
+
+  // Output state.
+  int best_frame_ = -1;
+  glm::dvec3 root_{0.0};
+  glm::dquat heading_{1, 0, 0, 0};
+  bool placed_ = false;
+  PoseFrame pose_;
+  ActionLabeler labeler_;
+  TemporalFilter filter_;
+  std::vector<glm::dvec3> fk_pos_;
+  std::vector<glm::dquat> fk_rot_;
+  std::vector<glm::dvec3> translations_;
+  std::vector<glm::dquat> mean_pose_;
+  double mean_height_ = 0;
+};
+
+}  // namespace posewatch

@@ -1,0 +1,67 @@
+#pragma once
+// Sensor frames at any rate in, frames at the database rate out: each output
+// frame averages the accelerations and angular velocities that arrived since
+// the previous one (a box filter, so a 100 Hz stream is not aliased down to
+// 30 Hz) and takes the latest orientation. A site that sent nothing in an
+// interval keeps its last reading and is reported missing.
+
+#include <bitset>
+
+#include "common/sensors/virtual_sensors.h"
+
+namespace posewatch {
+
+using SiteMask = std::bitset<kSensorSiteCount>;
+
+struct SensorInput {
+  double time = 0;  // seconds
+  SensorFrame readings;
+  SiteMask present;  // sites that sent this sample
+};
+
+struct AlignedFrame {
+  double time = 0;
+  SensorFrame readings;
+  SiteMask present;  // sites heard from during the interval
+};
+
+class SensorAligner {
+ public:
+  explicit SensorAligner(double rate) : period_(1.0 / rate) {}
+
+  // Calls EMIT(const AlignedFrame&) for every database-rate tick that INPUT completes.
+  template <class Emit>
+  void Push(const SensorInput& input, Emit&& emit) {
+    if (!started_) {
+      started_ = true;
+      start_ = next_tick_ = input.time;
+      last_ = input.readings;
+    }
+    while (input.time > next_tick_ + 1e-9) {
+      emit(Tick());
+      Advance();
+    }
+    Accumulate(input);
+    if (input.time >= next_tick_ - 1e-9) {
+      emit(Tick());
+      Advance();
+    }
+  }
+
+ private:
+  // Tick times are computed, not summed, so hours of stream do not drift.
+  void Advance() { next_tick_ = start_ + static_cast<double>(++ticks_) * period_; }
+  void Accumulate(const SensorInput& input);
+  const AlignedFrame& Tick();
+
+  double period_;
+  bool started_ = false;
+  double start_ = 0, next_tick_ = 0;
+  long long ticks_ = 0;
+  SensorFrame last_{};
+  std::array<glm::dvec3, kSensorSiteCount> accel_sum_{}, gyro_sum_{};
+  std::array<int, kSensorSiteCount> count_{};
+  AlignedFrame out_;
+};
+
+}  // namespace posewatch

@@ -1,0 +1,129 @@
+#include "server/reconstruction/reconstructor.h"
+
+#include <gtest/gtest.h>
+
+#include "server/database/database_cache.h"
+#include "server/eval/evaluation.h"
+#include "tests/support/test_paths.h"
+
+namespace posewatch {
+namespace {
+
+const MotionDatabase& Cmu() {
+  static const MotionDatabase* db = [] {
+    Result<OpenedDatabase> o =
+        OpenDatabase({testing::MocapDir() / "cmu-cc"}, {}, testing::SkeletonDir(), "-");
+    EXPECT_TRUE(o) << o.error().message;
+    return new MotionDatabase(std::move(o->db));
+  }();
+  return *db;
+}
+
+EvalResult Reconstruct(Method method, NoiseModel noise, double rate,
+                       const char* take = "cmu-cc/007_02.bvh", bool leave_one_out = true) {
+  EvalOptions o;
+  o.leave_one_out = leave_one_out;
+  o.tests = {testing::MocapDir() / take};
+  o.reconstructor.method = method;
+  o.noise = noise;
+  o.rate = rate;
+  Result<EvalResult> r = Evaluate(Cmu(), o);
+  EXPECT_TRUE(r) << r.error().message;
+  return r ? *r : EvalResult{};
+}
+
+// A database take reconstructed from its own exact sensors, at the database
+// rate, finds itself: near-zero error.
+TEST(Reconstructor, OwnNoiselessSensorsReconstructTheTake) {
+  const double rate = Cmu().params.rate;
+  const EvalResult knn =
+      Reconstruct(Method::kKnn, NoiseModel::kNone, rate, "cmu-cc/007_02.bvh", false);
+  ASSERT_EQ(knn.takes.size(), 1u);
+  EXPECT_FALSE(knn.takes[0].left_out);
+  EXPECT_LT(knn.total.mean_joint_error_cm, 0.5);
+  const EvalResult ciolng =
+      Reconstruct(Method::kCiolng, NoiseModel::kNone, rate, "cmu-cc/007_02.bvh", false);
+  EXPECT_LT(ciolng.total.mean_joint_error_cm, 3.0);
+  EXPECT_GT(ciolng.total.action_accuracy, 0.9);  // 007_02 is a walk
+}
+
+TEST(Reconstructor, IsDeterministic) {
+  const EvalResult a = Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100);
+  const EvalResult b = Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100);
+  EXPECT_EQ(a.total.mean_joint_error_cm, b.total.mean_joint_error_cm);
+  EXPECT_EQ(a.total.jitter, b.total.jitter);
+}
+
+TEST(Reconstructor, LeaveOneOutExcludesTheTakeItself) {
+  EvalOptions o;
+  o.tests = {Cmu().takes[10].file};
+  o.noise = NoiseModel::kNone;
+  o.rate = Cmu().params.rate;
+  o.reconstructor.method = Method::kKnn;
+  Result<EvalResult> r = Evaluate(Cmu(), o);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(r->takes[0].left_out);
+  // Without its own frames the take is no longer found exactly.
+  EXPECT_GT(r->total.mean_joint_error_cm, 2.0);
+}
+
+// Methods compared in one run, same take, seed and noise: the references
+// are beaten.
+TEST(Reconstructor, MethodsBeatTheMeanPose) {
+  const double mean = Reconstruct(Method::kMeanPose, NoiseModel::kWiimote, 100, "cmu-cc/006_01.bvh")
+                          .total.mean_joint_error_cm;
+  for (Method m : {Method::kKnn, Method::kOlng, Method::kCiolng}) {
+    const EvalResult r = Reconstruct(m, NoiseModel::kWiimote, 100, "cmu-cc/006_01.bvh");
+    EXPECT_LT(r.total.mean_joint_error_cm, mean) << MethodName(m);
+  }
+  // The temporal filter and blending make ciolng far smoother than per-frame kNN.
+  EXPECT_LT(Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100).total.jitter,
+            0.5 * Reconstruct(Method::kKnn, NoiseModel::kWiimote, 100).total.jitter);
+}
+
+TEST(Reconstructor, DroppedSensorMidStreamIsReportedAndSurvived) {
+  Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(Cmu(), {});
+  ASSERT_TRUE(rec) << rec.error().message;
+  // Replay a database take's own sensors; the left wrist goes quiet halfway.
+  const DatabaseTake& take = Cmu().takes[5];
+  PoseFrame pose = (*rec)->MakePose();
+  int poses = 0, flagged = 0;
+  for (int i = 0; i < take.frame_count; ++i) {
+    const int f = take.first_frame + i;
+    AlignedFrame frame;
+    frame.time = i / Cmu().params.rate;
+    for (int s = 0; s < kSensorSiteCount; ++s) {
+      const float* x = Cmu().Sensor(f, static_cast<SensorSite>(s));
+      frame.readings[s].accel = glm::dvec3(x[0], x[1], x[2]);
+      frame.readings[s].gyro = glm::dvec3(x[3], x[4], x[5]);
+      frame.readings[s].orientation = glm::dquat(x[6], x[7], x[8], x[9]);
+    }
+    frame.present.set();
+    if (i > take.frame_count / 2) frame.present.reset(static_cast<int>(SensorSite::kLeftWrist));
+    if ((*rec)->Push(frame, &pose)) {
+      ++poses;
+      flagged += (pose.missing_sites >> static_cast<int>(SensorSite::kLeftWrist)) & 1;
+      for (const glm::dquat& q : pose.rotations) ASSERT_TRUE(std::isfinite(q.w));
+    }
+  }
+  while ((*rec)->Flush(&pose)) ++poses;
+  EXPECT_EQ(poses, take.frame_count);
+  EXPECT_GT(flagged, take.frame_count / 2 - 5);
+}
+
+TEST(Reconstructor, BadOptionsAndInputsAreErrors) {
+  ReconstructorOptions o;
+  o.candidates = 20;  // more than k
+  EXPECT_FALSE(Reconstructor::Create(Cmu(), o));
+  EXPECT_EQ(ParseMethod("magic").error().message,
+            "unknown method 'magic' (known: mean-pose, knn, olng, ciolng)");
+  EvalOptions e;
+  e.tests = {testing::MocapDir() / "xia/old_13_000.bvh"};
+  Result<EvalResult> r = Evaluate(Cmu(), e);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("differs from the database's (cc-base)"), std::string::npos)
+      << r.error().message;
+}
+
+}  // namespace
+}  // namespace posewatch
