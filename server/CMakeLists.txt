@@ -13,13 +13,15 @@ target_link_libraries(posewatch_database
 
 add_library(posewatch_reconstruction
   reconstruction/action_labeler.cc
+  reconstruction/energy/energy_terms.cc
+  reconstruction/energy/pose_optimizer.cc
   reconstruction/lazy_neighborhood_graph.cc
   reconstruction/pose_blend.cc
   reconstruction/reconstructor.cc
   reconstruction/sensor_aligner.cc
   reconstruction/temporal_filter.cc
 )
-target_link_libraries(posewatch_reconstruction PUBLIC posewatch_database)
+target_link_libraries(posewatch_reconstruction PUBLIC posewatch_database Ceres::ceres)
 
 add_library(posewatch_eval_lib eval/evaluation.cc)
 target_link_libraries(posewatch_eval_lib PUBLIC posewatch_reconstruction)

@@ -30,6 +30,7 @@ posewatch_test(database_tests
 target_link_libraries(database_tests PRIVATE posewatch_database)
 
 posewatch_test(reconstruction_tests
+  server/energy_terms_test.cc
   server/reconstruction_parts_test.cc
   server/reconstructor_test.cc
 )

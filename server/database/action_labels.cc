@@ -87,7 +87,15 @@ std::string LabelFromDescription(std::string_view description) {
 
 Result<TakeDescriptions> TakeDescriptions::Load(const std::vector<std::filesystem::path>& folders) {
   TakeDescriptions out;
-  for (const auto& folder : folders) {
+  // A take given as a file is described by the tables beside it.
+  std::vector<std::filesystem::path> unique;
+  for (const auto& given : folders) {
+    std::error_code ec;
+    const std::filesystem::path folder =
+        std::filesystem::is_regular_file(given, ec) ? given.parent_path() : given;
+    if (std::find(unique.begin(), unique.end(), folder) == unique.end()) unique.push_back(folder);
+  }
+  for (const auto& folder : unique) {
     std::error_code ec;
     for (auto it = std::filesystem::recursive_directory_iterator(folder, ec);
          !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {

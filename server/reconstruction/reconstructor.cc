@@ -96,6 +96,10 @@ Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOption
     take_label_.push_back(static_cast<int>(it - labels_.begin()));
   }
   pose_ = MakePose();
+  if (o.method == Method::kOlng || (o.method == Method::kCiolng && o.ciolng_energy)) {
+    optimizer_ = std::make_unique<PoseOptimizer>(
+        db, o.candidates, db.params.features == FeatureSet::kAccOri, o.energy, o.energy_iterations);
+  }
   for (int j = 0; j < db.joint_count(); ++j) translations_[j] = db.skeleton.joints[j].offset;
   // The mean pose: every joint's rotations averaged over the database.
   const int J = db.joint_count();
@@ -261,6 +265,10 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
       cand_label_[c] = take_label_[db_.frame_take[f]];
     }
     BlendRotations(std::span(cand_pose_.data(), n), weights, pose_.rotations);
+    if (optimizer_) {
+      optimizer_->Optimize(std::span<const int>(cand_frame_.data(), n), weights, history_.back(),
+                           pose_.rotations);
+    }
     labeler_.Vote(std::span<const int>(cand_label_.data(), n), weights);
   }
 

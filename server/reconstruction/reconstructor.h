@@ -7,12 +7,13 @@
 //   mean-pose  the database's mean pose (a reference)
 //   knn        the nearest database frame of the current feature window (a reference)
 //   olng       Online Lazy Neighborhood Graph over frames, candidates blended
-//              with the path weights of eq. (1)
+//              with the path weights of eq. (1), then the energy of eqs. (2)-(10)
+//              minimised with Ceres
 //   ciolng     the thesis' method: clips found by their first frames (a kd-tree
 //              n times smaller), each searched through for its best frame,
 //              OLNG over those, candidates blended with the similarity weights
-//              of eqs. (12)-(14), the lower foot kept on the ground and the
-//              7-tap filter of eq. (15)
+//              of eqs. (12)-(14), refined by the same energy, the lower foot
+//              kept on the ground and the 7-tap filter of eq. (15)
 
 #include <memory>
 #include <span>
@@ -22,6 +23,7 @@
 
 #include "server/database/motion_database.h"
 #include "server/reconstruction/action_labeler.h"
+#include "server/reconstruction/energy/pose_optimizer.h"
 #include "server/reconstruction/lazy_neighborhood_graph.h"
 #include "server/reconstruction/sensor_aligner.h"
 #include "server/reconstruction/temporal_filter.h"
@@ -44,6 +46,11 @@ struct ReconstructorOptions {
   bool temporal_filter = true;      // eq. (15) (ciolng)
   double contact_height = 0.05;     // m: a lower foot below this is standing
   double label_time_constant = 10;  // frames
+  // Energy minimisation (eqs. 2-10) of the blended candidates: olng always,
+  // ciolng when set; with acc+ori features it adds the orientation term.
+  bool ciolng_energy = true;
+  EnergyWeights energy;
+  int energy_iterations = 5;
   // Leave-one-out evaluation: never return frames of this database take.
   int exclude_take = -1;
 };
@@ -119,6 +126,7 @@ class Reconstructor {
   std::vector<glm::dquat> fk_rot_;
   std::vector<glm::dvec3> translations_;
   std::vector<glm::dquat> mean_pose_;
+  std::unique_ptr<PoseOptimizer> optimizer_;
   double mean_height_ = 0;
 };
 

@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
   double rate = 100;
   uint64_t seed = 1;
   pw::ReconstructorOptions ro;
-  bool no_filter = false, no_contact = false;
+  bool no_filter = false, no_contact = false, no_energy = false;
   app.add_option("--db", db_dirs, "Database takes (BVH files, recursively)")->required();
   app.add_option("--test", tests, "Ground-truth takes (files or folders)")->required();
   app.add_option("--method", method, "mean-pose, knn, olng or ciolng")->capture_default_str();
@@ -58,7 +58,20 @@ int main(int argc, char** argv) {
   app.add_option("--k", ro.k, "Nearest neighbours per frame")->capture_default_str();
   app.add_option("--candidates", ro.candidates, "Candidates blended")->capture_default_str();
   app.add_flag("--no-filter", no_filter, "Without the temporal filter");
+  app.add_option("--w-control", ro.energy.control, "Energy weight: control term")
+      ->capture_default_str();
+  app.add_option("--w-prior", ro.energy.prior, "Energy weight: prior terms")->capture_default_str();
+  app.add_option("--w-pose", ro.energy.pose, "Energy weight: pose prior")->capture_default_str();
+  app.add_option("--w-motion", ro.energy.motion, "Energy weight: motion prior")
+      ->capture_default_str();
+  app.add_option("--w-smooth", ro.energy.smooth, "Energy weight: smoothness prior")
+      ->capture_default_str();
+  app.add_option("--w-orientation", ro.energy.orientation, "Energy weight: orientation term")
+      ->capture_default_str();
+  app.add_option("--energy-iterations", ro.energy_iterations, "Solver iterations per frame")
+      ->capture_default_str();
   app.add_flag("--no-foot-contact", no_contact, "Without the foot-contact cleanup");
+  app.add_flag("--no-energy", no_energy, "ciolng without the energy minimisation (blending only)");
   CLI11_PARSE(app, argc, argv);
 
   pw::Result<pw::Method> m = pw::ParseMethod(method);
@@ -66,6 +79,7 @@ int main(int argc, char** argv) {
   ro.method = *m;
   ro.temporal_filter = !no_filter;
   ro.foot_contact = !no_contact;
+  ro.ciolng_energy = !no_energy;
   pw::Result<pw::FeatureSet> fs = pw::ParseFeatureSet(features);
   if (!fs) return Fail(fs.error().message);
   pw::Result<pw::NoiseModel> nm = pw::ParseNoiseModel(noise);

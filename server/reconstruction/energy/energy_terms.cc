@@ -1,0 +1,67 @@
+#include "server/reconstruction/energy/energy_terms.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace posewatch {
+
+Chain BindChain(const Chain& chain, const std::vector<double*>& joint_blocks,
+                std::vector<double*>* blocks) {
+  Chain out = chain;
+  for (ChainLink& link : out) {
+    double* block = joint_blocks[link.joint];
+    if (block == nullptr) {
+      link.param = -1;
+      continue;
+    }
+    auto it = std::find(blocks->begin(), blocks->end(), block);
+    if (it == blocks->end()) it = blocks->insert(blocks->end(), block);
+    link.param = static_cast<int>(it - blocks->begin());
+  }
+  return out;
+}
+
+double KernelWeight(double w, double length, double floor) {
+  const double x = std::max(length, floor);
+  return w / (4.0 * x * std::sqrt(x));
+}
+
+namespace {
+
+template <class Functor>
+ceres::CostFunction* Dynamic(Functor* f, size_t blocks, int residuals) {
+  auto* cost = new ceres::DynamicAutoDiffCostFunction<Functor, 4>(f);
+  for (size_t i = 0; i < blocks; ++i) cost->AddParameterBlock(3);
+  cost->SetNumResiduals(residuals);
+  return cost;
+}
+
+}  // namespace
+
+ceres::CostFunction* PoseTerm::Create(int candidates, const double* targets,
+                                      const double* weights) {
+  return Dynamic(new PoseTerm{candidates, targets, weights}, 1, 3 * candidates);
+}
+
+ceres::CostFunction* PositionTerm::Create(const Chain& chain, int candidates, const double* offset,
+                                          const double* targets, const double* weights,
+                                          const std::vector<double*>& joint_blocks,
+                                          std::vector<double*>* blocks) {
+  blocks->clear();
+  Chain bound = BindChain(chain, joint_blocks, blocks);
+  return Dynamic(new PositionTerm{std::move(bound), candidates, offset, targets, weights},
+                 blocks->size(), 3 * candidates);
+}
+
+ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain& site,
+                                             const double* measured, const double* weight,
+                                             const std::vector<double*>& joint_blocks,
+                                             std::vector<double*>* blocks) {
+  blocks->clear();
+  Chain ref = BindChain(reference, joint_blocks, blocks);
+  Chain s = BindChain(site, joint_blocks, blocks);
+  return Dynamic(new OrientationTerm{std::move(ref), std::move(s), measured, weight},
+                 blocks->size(), 3);
+}
+
+}  // namespace posewatch

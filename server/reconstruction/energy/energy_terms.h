@@ -1,0 +1,112 @@
+#pragma once
+// The energy of thesis eqs. (2)-(10), one Ceres cost functor per term, plus
+// a control term on the remotes' orientations (with acc+ori). A term covers
+// every candidate i at once (the kinematics of its chain is computed once):
+// residuals r_i = sqrt(u_i) d_i. The thesis' kernel w_i sqrt(|d_i|) is
+// concave, which Gauss-Newton steps cannot follow (every step is rejected),
+// so it is minimised by reweighting: u_i = w_i / (4 |d_i0|^(3/2)), d_i0 the
+// term at the starting pose, gives the kernel's value and gradient there
+// (see KernelWeight). Targets and weights live outside the functors and
+// change every frame; the problem is built once.
+
+#include <vector>
+
+#include <ceres/ceres.h>
+
+#include "server/reconstruction/energy/chain_kinematics.h"
+
+namespace posewatch {
+
+// The least-squares weight u that makes u |d|^2 match w sqrt(|d|) in
+// gradient at |d| = LENGTH (not below FLOOR, so exact matches do not weigh
+// without bound).
+double KernelWeight(double w, double length, double floor);
+
+template <typename T>
+void Weighted(const T* d, double weight, T* r) {
+  const T s(std::sqrt(weight));
+  for (int k = 0; k < 3; ++k) r[k] = s * d[k];
+}
+
+// Eq. (5): a joint's rotation against each candidate's, in the tangent space
+// of the pose being refined: d_i = delta - Log(rest^-1 q_i).
+struct PoseTerm {
+  int candidates;
+  const double* targets;  // 3 per candidate: Log(rest^-1 q_i)
+  const double* weights;  // 1 per candidate
+  template <typename T>
+  bool operator()(T const* const* params, T* r) const {
+    for (int i = 0; i < candidates; ++i) {
+      const T d[3] = {params[0][0] - T(targets[3 * i]), params[0][1] - T(targets[3 * i + 1]),
+                      params[0][2] - T(targets[3 * i + 2])};
+      Weighted(d, weights[i], r + 3 * i);
+    }
+    return true;
+  }
+  static ceres::CostFunction* Create(int candidates, const double* targets, const double* weights);
+};
+
+// Eqs. (7), (8) and (10): a joint's root-frame position x (metres), as
+// d_i = x + offset - target_i.
+//   motion prior (7):  offset 0, target x^t + v_i dt + a_i dt^2 / 2
+//   smoothness (8):    offset -2 x^t + x^(t-1), target a_i dt^2 (time in
+//                      frames, as OLNG counts it; in seconds the 1/dt^2 gain
+//                      turns the term into a feedback loop on the last two
+//                      poses that diverges with the thesis weights)
+//   control (10):      offset 0, target x^t + v_i dt + a_hat dt^2 / 2
+struct PositionTerm {
+  Chain chain;  // bound to the term's blocks
+  int candidates;
+  const double* offset;   // 3
+  const double* targets;  // 3 per candidate
+  const double* weights;  // 1 per candidate
+  template <typename T>
+  bool operator()(T const* const* params, T* r) const {
+    T rot[4], x[3];
+    ChainEnd(chain, params, rot, x);
+    for (int i = 0; i < candidates; ++i) {
+      T d[3];
+      for (int k = 0; k < 3; ++k) d[k] = x[k] + T(offset[k]) - T(targets[3 * i + k]);
+      Weighted(d, weights[i], r + 3 * i);
+    }
+    return true;
+  }
+  // JOINT_BLOCKS: the parameter block of each optimised joint, by joint
+  // index; BLOCKS gets the blocks the term depends on, for AddResidualBlock.
+  static ceres::CostFunction* Create(const Chain& chain, int candidates, const double* offset,
+                                     const double* targets, const double* weights,
+                                     const std::vector<double*>& joint_blocks,
+                                     std::vector<double*>* blocks);
+};
+
+// A remote's orientation relative to the reference remote (the chest) as
+// measured, against the pose's: d = Log(measured^-1 (R_ref^-1 R_site)).
+struct OrientationTerm {
+  Chain reference, site;   // bound to one list of blocks
+  const double* measured;  // 4 (w, x, y, z)
+  const double* weight;
+  template <typename T>
+  bool operator()(T const* const* params, T* r) const {
+    T rr[4], rs[4], pos[3];
+    ChainEnd(reference, params, rr, pos);
+    ChainEnd(site, params, rs, pos);
+    const T inv_ref[4] = {rr[0], -rr[1], -rr[2], -rr[3]};
+    T rel[4], err[4];
+    ceres::QuaternionProduct(inv_ref, rs, rel);
+    const T inv_meas[4] = {T(measured[0]), T(-measured[1]), T(-measured[2]), T(-measured[3])};
+    ceres::QuaternionProduct(inv_meas, rel, err);
+    if (err[0] < T(0)) {
+      for (T& x : err) x = -x;
+    }
+    T d[3];
+    ceres::QuaternionToAngleAxis(err, d);
+    Weighted(d, *weight, r);
+    return true;
+  }
+  static ceres::CostFunction* Create(const Chain& reference, const Chain& site,
+                                     const double* measured, const double* weight,
+                                     const std::vector<double*>& joint_blocks,
+                                     std::vector<double*>* blocks);
+};
+
+}  // namespace posewatch

@@ -1,0 +1,242 @@
+#include "server/reconstruction/energy/pose_optimizer.h"
+
+#include <algorithm>
+
+#include "common/math/rotation.h"
+#include "common/sensors/wiimote_constants.h"
+#include "common/skeleton/forward_kinematics.h"
+
+namespace posewatch {
+PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orientation,
+                             const EnergyWeights& weights, int iterations)
+    : db_(db), w_(weights), orientation_(orientation), candidates_(candidates) {
+  const Skeleton& s = db.skeleton;
+  const int J = db.joint_count();
+  const double unit = db.mapping.metres_per_unit;
+  const std::vector<SensorSite>& sites = db.layout.sensors.sites;
+
+  targets_ = db.joints.evaluation_joints;
+  target_eval_.resize(targets_.size());
+  for (size_t e = 0; e < targets_.size(); ++e) target_eval_[e] = static_cast<int>(e);
+  for (SensorSite site : sites) {
+    const int j = db.joints.sites[static_cast<int>(site)];
+    auto it = std::find(targets_.begin(), targets_.end(), j);
+    if (it == targets_.end()) {
+      targets_.push_back(j);
+      target_eval_.push_back(-1);
+      it = targets_.end() - 1;
+    }
+    site_target_.push_back(static_cast<int>(it - targets_.begin()));
+    if (site == SensorSite::kChest) reference_site_ = static_cast<int>(site_target_.size()) - 1;
+  }
+  if (reference_site_ < 0) reference_site_ = 0;
+
+  // Optimised: every joint above a target, and the remotes' own joints when
+  // their orientation counts.
+  std::vector<bool> active(J, false);
+  for (int t : targets_) {
+    for (int j = s.joints[t].parent; j >= 0; j = s.joints[j].parent) active[j] = true;
+  }
+  if (orientation_) {
+    for (SensorSite site : sites) active[db.joints.sites[static_cast<int>(site)]] = true;
+  }
+  for (int j = 0; j < J; ++j) {
+    if (active[j]) active_.push_back(j);
+  }
+  delta_.assign(3 * active_.size(), 0.0);
+  joint_blocks_.assign(J, nullptr);
+  for (size_t a = 0; a < active_.size(); ++a) joint_blocks_[active_[a]] = &delta_[3 * a];
+  rest_.assign(J, glm::dquat(1, 0, 0, 0));
+
+  const auto path_to = [&](int joint) {  // root first
+    std::vector<int> path;
+    for (int j = joint; j >= 0; j = s.joints[j].parent) path.push_back(j);
+    std::reverse(path.begin(), path.end());
+    return path;
+  };
+  for (int t : targets_) {
+    const std::vector<int> path = path_to(t);
+    Chain chain;
+    for (size_t k = 0; k + 1 < path.size(); ++k) {
+      chain.push_back({path[k], &rest_[path[k]], s.joints[path[k + 1]].offset * unit, -1});
+    }
+    chains_.push_back(chain);
+  }
+  for (SensorSite site : sites) {
+    const std::vector<int> path = path_to(db.joints.sites[static_cast<int>(site)]);
+    Chain chain;
+    for (size_t k = 0; k < path.size(); ++k) {
+      const glm::dvec3 next =
+          k + 1 < path.size() ? s.joints[path[k + 1]].offset * unit : glm::dvec3(0.0);
+      chain.push_back({path[k], &rest_[path[k]], next, -1});
+    }
+    site_chains_.push_back(chain);
+  }
+
+  const size_t A = active_.size(), E = db.joints.evaluation_joints.size(), S = sites.size();
+  const size_t I = static_cast<size_t>(candidates_);
+  pose_target_.assign(I * A * 3, 0.0);
+  pose_weight_.assign(I * A, 0.0);
+  motion_target_.assign(I * E * 3, 0.0);
+  motion_weight_.assign(I * E, 0.0);
+  smooth_target_.assign(I * E * 3, 0.0);
+  smooth_offset_.assign(E * 3, 0.0);
+  smooth_weight_.assign(I * E, 0.0);
+  control_target_.assign(I * S * 3, 0.0);
+  control_weight_.assign(I * S, 0.0);
+  orient_measured_.assign(S * 4, 0.0);
+  orient_weight_.assign(S, 0.0);
+  zero_.assign(3, 0.0);
+  x1_.assign(targets_.size(), glm::dvec3(0.0));
+  x2_ = x0_ = x1_;
+  site_rot_.assign(S, glm::dquat(1, 0, 0, 0));
+  site_rot0_ = site_rot_;
+  fk_pos_.resize(J);
+  fk_rot_.resize(J);
+  fk_trans_.resize(J);
+  for (int j = 0; j < J; ++j) fk_trans_[j] = s.joints[j].offset;
+  fk_trans_[0] = glm::dvec3(0.0);
+
+  problem_ = std::make_unique<ceres::Problem>();
+  for (size_t a = 0; a < A; ++a) problem_->AddParameterBlock(&delta_[3 * a], 3);
+  const int In = static_cast<int>(I);
+  std::vector<double*> blocks;
+  for (size_t a = 0; a < A; ++a) {
+    problem_->AddResidualBlock(PoseTerm::Create(In, &pose_target_[a * I * 3], &pose_weight_[a * I]),
+                               nullptr, &delta_[3 * a]);
+  }
+  for (size_t e = 0; e < E; ++e) {
+    if (chains_[e].empty()) continue;  // the root: always at the origin
+    problem_->AddResidualBlock(
+        PositionTerm::Create(chains_[e], In, zero_.data(), &motion_target_[e * I * 3],
+                             &motion_weight_[e * I], joint_blocks_, &blocks),
+        nullptr, blocks);
+    problem_->AddResidualBlock(
+        PositionTerm::Create(chains_[e], In, &smooth_offset_[e * 3], &smooth_target_[e * I * 3],
+                             &smooth_weight_[e * I], joint_blocks_, &blocks),
+        nullptr, blocks);
+  }
+  for (size_t k = 0; k < S; ++k) {
+    const int t = site_target_[k];
+    if (target_eval_[t] < 0 || chains_[t].empty()) continue;  // no database velocity
+    problem_->AddResidualBlock(
+        PositionTerm::Create(chains_[t], In, zero_.data(), &control_target_[k * I * 3],
+                             &control_weight_[k * I], joint_blocks_, &blocks),
+        nullptr, blocks);
+  }
+  if (orientation_) {
+    for (size_t k = 0; k < S; ++k) {
+      if (static_cast<int>(k) == reference_site_) continue;
+      problem_->AddResidualBlock(
+          OrientationTerm::Create(site_chains_[reference_site_], site_chains_[k],
+                                  &orient_measured_[k * 4], &orient_weight_[k], joint_blocks_,
+                                  &blocks),
+          nullptr, blocks);
+    }
+  }
+  options_.linear_solver_type = ceres::DENSE_QR;
+  options_.max_num_iterations = iterations;
+  options_.num_threads = 1;
+  options_.logging_type = ceres::SILENT;
+  options_.minimizer_progress_to_stdout = false;
+  options_.function_tolerance = 1e-5;
+}
+
+void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double> weights,
+                             const SensorFrame& sensors, std::span<glm::dquat> pose) {
+  // Below these a term counts as met (radians, metres, metres per frame^2).
+  constexpr double kAngleFloor = 0.02, kPositionFloor = 0.01, kAccelFloor = 0.002;
+  const size_t A = active_.size(), E = db_.joints.evaluation_joints.size();
+  const std::vector<SensorSite>& sites = db_.layout.sensors.sites;
+  const size_t S = sites.size();
+  const size_t I = static_cast<size_t>(candidates_);
+  const size_t n = std::min<size_t>(frames.size(), I);
+  const double dt = 1.0 / db_.params.rate;
+  const glm::dvec3 gravity = -wiimote::kStandardGravity * db_.mapping.up;
+  std::copy(pose.begin(), pose.end(), rest_.begin());
+  Kinematics(rest_, &x0_, &site_rot0_);
+
+  for (size_t e = 0; e < E; ++e) {
+    const glm::dvec3 o = -2.0 * x1_[e] + x2_[e];
+    for (int k = 0; k < 3; ++k) smooth_offset_[e * 3 + k] = o[k];
+  }
+  const auto put = [](std::vector<double>* v, size_t at, const glm::dvec3& x) {
+    for (int k = 0; k < 3; ++k) (*v)[at * 3 + k] = x[k];
+  };
+  for (size_t i = 0; i < I; ++i) {
+    const double w = i < n ? weights[i] : 0.0;
+    const int f = i < n ? frames[i] : frames[0];
+    for (size_t a = 0; a < A; ++a) {
+      const int j = active_[a];
+      glm::dquat q = db_.LocalRotation(f, j);
+      if (j == 0) q = glm::inverse(db_.Quat(db_.root_heading, f)) * q;
+      const glm::dvec3 d = LogMap(glm::inverse(rest_[j]) * q);
+      put(&pose_target_, a * I + i, d);
+      pose_weight_[a * I + i] = KernelWeight(w_.prior * w_.pose * w, glm::length(d), kAngleFloor);
+    }
+    for (size_t e = 0; e < E; ++e) {
+      const glm::dvec3 v = db_.Vec(db_.joint_velocities, f * E + e);
+      const glm::dvec3 acc = db_.Vec(db_.joint_accelerations, f * E + e);
+      const glm::dvec3 x = x1_[e] + v * dt + 0.5 * acc * dt * dt;  // eq. (6)
+      put(&motion_target_, e * I + i, x);
+      put(&smooth_target_, e * I + i, acc * dt * dt);
+      const double wm = history_ >= 1 ? w_.prior * w_.motion * w : 0.0;
+      const double ws = history_ >= 2 ? w_.prior * w_.smooth * w : 0.0;
+      const glm::dvec3 o(smooth_offset_[e * 3], smooth_offset_[e * 3 + 1],
+                         smooth_offset_[e * 3 + 2]);
+      motion_weight_[e * I + i] = KernelWeight(wm, glm::length(x0_[e] - x), kPositionFloor);
+      smooth_weight_[e * I + i] =
+          KernelWeight(ws, glm::length(x0_[e] + o - acc * dt * dt), kAccelFloor);
+    }
+    for (size_t s = 0; s < S; ++s) {
+      const int t = site_target_[s];
+      if (target_eval_[t] < 0) continue;
+      // Eq. (9): the measured acceleration in the root frame through the
+      // previous pose's sensor frame, gravity removed.
+      const glm::dvec3 a_hat = site_rot_[s] * sensors[static_cast<int>(sites[s])].accel + gravity;
+      const glm::dvec3 v = db_.Vec(db_.joint_velocities, f * E + target_eval_[t]);
+      const glm::dvec3 x = x1_[t] + v * dt + 0.5 * a_hat * dt * dt;
+      put(&control_target_, s * I + i, x);
+      const double wc = history_ >= 1 ? w_.control * w : 0.0;
+      control_weight_[s * I + i] = KernelWeight(wc, glm::length(x0_[t] - x), kPositionFloor);
+    }
+  }
+  if (orientation_) {
+    const glm::dquat inv_ref =
+        glm::inverse(sensors[static_cast<int>(sites[reference_site_])].orientation);
+    const glm::dquat inv_ref0 = glm::inverse(site_rot0_[reference_site_]);
+    for (size_t s = 0; s < S; ++s) {
+      const glm::dquat m = inv_ref * sensors[static_cast<int>(sites[s])].orientation;
+      orient_measured_[s * 4 + 0] = m.w;
+      orient_measured_[s * 4 + 1] = m.x;
+      orient_measured_[s * 4 + 2] = m.y;
+      orient_measured_[s * 4 + 3] = m.z;
+      const double angle = AngleBetween(m, inv_ref0 * site_rot0_[s]);
+      orient_weight_[s] = KernelWeight(w_.orientation, angle, kAngleFloor);
+    }
+  }
+  std::fill(delta_.begin(), delta_.end(), 0.0);
+  ceres::Solver::Summary summary;
+  ceres::Solve(options_, problem_.get(), &summary);
+  for (size_t a = 0; a < A; ++a) {
+    const int j = active_[a];
+    pose[j] = glm::normalize(
+        rest_[j] * ExpMap(glm::dvec3(delta_[3 * a], delta_[3 * a + 1], delta_[3 * a + 2])));
+  }
+  x2_ = x1_;
+  Kinematics(pose, &x1_, &site_rot_);
+  ++history_;
+}
+
+void PoseOptimizer::Kinematics(std::span<const glm::dquat> pose, std::vector<glm::dvec3>* x,
+                               std::vector<glm::dquat>* site_rot) {
+  ForwardKinematicsJob job{&db_.skeleton, pose, fk_trans_, fk_pos_, fk_rot_};
+  job.Run();
+  const double unit = db_.mapping.metres_per_unit;
+  for (size_t t = 0; t < targets_.size(); ++t) (*x)[t] = fk_pos_[targets_[t]] * unit;
+  const std::vector<SensorSite>& sites = db_.layout.sensors.sites;
+  for (size_t s = 0; s < sites.size(); ++s) {
+    (*site_rot)[s] = fk_rot_[db_.joints.sites[static_cast<int>(sites[s])]];
+  }
+}
+}  // namespace posewatch

@@ -1,0 +1,122 @@
+#include "server/reconstruction/energy/energy_terms.h"
+
+#include <cmath>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "common/math/rotation.h"
+
+namespace posewatch {
+namespace {
+
+// Autodiff Jacobians against central differences at the given point.
+void ExpectGradientsMatch(const ceres::CostFunction& cost, std::vector<double*> blocks) {
+  const int m = cost.num_residuals();
+  const std::vector<int32_t>& sizes = cost.parameter_block_sizes();
+  std::vector<std::vector<double>> jac(sizes.size());
+  std::vector<double*> jac_ptr;
+  for (size_t b = 0; b < sizes.size(); ++b) {
+    jac[b].resize(static_cast<size_t>(m) * sizes[b]);
+    jac_ptr.push_back(jac[b].data());
+  }
+  std::vector<double> r(m), rp(m), rm(m);
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac_ptr.data()));
+  constexpr double h = 1e-6;
+  for (size_t b = 0; b < sizes.size(); ++b) {
+    for (int p = 0; p < sizes[b]; ++p) {
+      const double keep = blocks[b][p];
+      blocks[b][p] = keep + h;
+      ASSERT_TRUE(cost.Evaluate(blocks.data(), rp.data(), nullptr));
+      blocks[b][p] = keep - h;
+      ASSERT_TRUE(cost.Evaluate(blocks.data(), rm.data(), nullptr));
+      blocks[b][p] = keep;
+      for (int i = 0; i < m; ++i) {
+        EXPECT_NEAR(jac[b][static_cast<size_t>(i) * sizes[b] + p], (rp[i] - rm[i]) / (2 * h), 1e-6)
+            << "block " << b << " parameter " << p << " residual " << i;
+      }
+    }
+  }
+}
+
+TEST(PoseTerm, ValueAndGradient) {
+  const double targets[6] = {0.1, -0.2, 0.3, 0.0, 0.5, 0.0};
+  const double weights[2] = {4.0, 1.0};
+  std::unique_ptr<ceres::CostFunction> cost(PoseTerm::Create(2, targets, weights));
+  double delta[3] = {0.2, 0.0, -0.1};
+  double* blocks[] = {delta};
+  double r[6];
+  ASSERT_TRUE(cost->Evaluate(blocks, r, nullptr));
+  // sqrt(u) (delta - target)
+  EXPECT_DOUBLE_EQ(r[0], 2.0 * (0.2 - 0.1));
+  EXPECT_DOUBLE_EQ(r[2], 2.0 * (-0.1 - 0.3));
+  EXPECT_DOUBLE_EQ(r[4], 1.0 * (0.0 - 0.5));
+  ExpectGradientsMatch(*cost, {delta});
+}
+
+// Root -> elbow -> hand: 0.3 m then 0.25 m along x.
+struct Arm {
+  glm::dquat rest[2] = {glm::angleAxis(0.3, glm::dvec3(0, 0, 1)),
+                        glm::angleAxis(-0.5, glm::dvec3(0, 1, 0))};
+  double root[3] = {0, 0, 0.1}, elbow[3] = {0.2, -0.1, 0};
+  std::vector<double*> joint_blocks = {root, elbow};
+  Chain chain = {{0, &rest[0], {0.3, 0, 0}, -1}, {1, &rest[1], {0.25, 0, 0}, -1}};
+
+  glm::dvec3 Hand() const {
+    const glm::dquat r0 = rest[0] * ExpMap({root[0], root[1], root[2]});
+    const glm::dquat r1 = r0 * rest[1] * ExpMap({elbow[0], elbow[1], elbow[2]});
+    return r0 * glm::dvec3(0.3, 0, 0) + r1 * glm::dvec3(0.25, 0, 0);
+  }
+};
+
+TEST(PositionTerm, ValueIsForwardKinematicsAndGradientMatches) {
+  Arm arm;
+  const double offset[3] = {0.01, 0.02, 0.03};
+  const double targets[3] = {0.4, 0.1, -0.2};
+  const double weight = 9.0;
+  std::vector<double*> blocks;
+  std::unique_ptr<ceres::CostFunction> cost(
+      PositionTerm::Create(arm.chain, 1, offset, targets, &weight, arm.joint_blocks, &blocks));
+  ASSERT_EQ(blocks.size(), 2u);
+  double r[3];
+  ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
+  const glm::dvec3 hand = arm.Hand();
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r[k], 3.0 * (hand[k] + offset[k] - targets[k]), 1e-12);
+  ExpectGradientsMatch(*cost, blocks);
+}
+
+TEST(OrientationTerm, ZeroWhenMeasuredMatchesAndGradientMatches) {
+  Arm arm;
+  // The reference is the root, the site the elbow joint's own frame.
+  const Chain reference = {{0, &arm.rest[0], {0, 0, 0}, -1}};
+  const Chain site = {{0, &arm.rest[0], {0.3, 0, 0}, -1}, {1, &arm.rest[1], {0, 0, 0}, -1}};
+  const glm::dquat relative = arm.rest[1] * ExpMap({arm.elbow[0], arm.elbow[1], arm.elbow[2]});
+  double measured[4] = {relative.w, relative.x, relative.y, relative.z};
+  const double weight = 1.0;
+  std::vector<double*> blocks;
+  std::unique_ptr<ceres::CostFunction> cost(
+      OrientationTerm::Create(reference, site, measured, &weight, arm.joint_blocks, &blocks));
+  double r[3];
+  ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
+  for (double x : r) EXPECT_NEAR(x, 0, 1e-9);
+  // Off by 0.2 rad about x: the residual is that rotation vector.
+  const glm::dquat off = relative * glm::angleAxis(0.2, glm::dvec3(1, 0, 0));
+  measured[0] = off.w, measured[1] = off.x, measured[2] = off.y, measured[3] = off.z;
+  ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
+  EXPECT_NEAR(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 0.2, 1e-9);
+  ExpectGradientsMatch(*cost, blocks);
+}
+
+TEST(KernelWeight, MatchesTheSquareRootKernelsGradient) {
+  // d/dx (w sqrt x) = d/dx (u x^2) at x0.
+  for (double x0 : {0.05, 0.3, 2.0}) {
+    const double w = 1.7;
+    const double u = KernelWeight(w, x0, 0.01);
+    EXPECT_NEAR(2 * u * x0, w / (2 * std::sqrt(x0)), 1e-12);
+  }
+  // Below the floor the weight stops growing.
+  EXPECT_DOUBLE_EQ(KernelWeight(1.0, 1e-9, 0.01), KernelWeight(1.0, 0.01, 0.01));
+}
+
+}  // namespace
+}  // namespace posewatch
