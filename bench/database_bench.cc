@@ -86,19 +86,6 @@ std::vector<float> Project(const pw::PcaProjection& p, const std::vector<float>&
   return out;
 }
 
-std::vector<int> Exact(const float* data, size_t rows, size_t dim, const float* q) {
-  std::vector<std::pair<float, int>> d(rows);
-  for (size_t r = 0; r < rows; ++r) {
-    float s = 0;
-    for (size_t c = 0; c < dim; ++c) s += (data[r * dim + c] - q[c]) * (data[r * dim + c] - q[c]);
-    d[r] = {s, static_cast<int>(r)};
-  }
-  std::partial_sort(d.begin(), d.begin() + kK, d.end());
-  std::vector<int> out(kK);
-  for (int i = 0; i < kK; ++i) out[i] = d[i].second;
-  return out;
-}
-
 // Times queries against INDEX and reports recall against brute force.
 void RunQueries(benchmark::State& state, const pw::FeatureIndex& index, const float* data,
                 size_t rows, size_t dim, const std::vector<float>& q, size_t recall_queries) {
@@ -114,7 +101,8 @@ void RunQueries(benchmark::State& state, const pw::FeatureIndex& index, const fl
   const size_t step = std::max<size_t>(1, nq / recall_queries);
   for (size_t k = 0; k < nq; k += step) {
     index.Search(std::span(q.data() + k * dim, dim), idx, dist);
-    const std::vector<int> exact = Exact(data, rows, dim, q.data() + k * dim);
+    const std::vector<int> exact =
+        pw::ExactNeighbours(data, rows, dim, std::span(q.data() + k * dim, dim), kK);
     for (int x : idx) found += std::find(exact.begin(), exact.end(), x) != exact.end();
     total += kK;
   }

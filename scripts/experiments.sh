@@ -20,14 +20,14 @@ add() { jobs+=("$*"); }  # NAME ARGS...
 experiment_noise() {
   for m in mean-pose knn olng ciolng; do
     for n in none thesis wiimote; do
-      add "noise-cmu-$m-$n --db $cmu --test $cmu --method $m --noise $n"
-      add "noise-bandai-$m-$n --db $mocap/bandai --test $bandai_tests --method $m --noise $n"
+      add "noise-cmu-$m-$n --db $cmu --test $cmu --method $m --noise $n --features acc+ori"
+      add "noise-bandai-$m-$n --db $mocap/bandai --test $bandai_tests --method $m --noise $n --features acc+ori"
     done
   done
 }
 experiment_sensors() {
   for s in 2 4 5 6u 6l 8 10; do
-    for m in knn ciolng; do add "sensors-cmu-$m-$s --db $cmu --test $cmu --method $m --sensors $s"; done
+    for m in knn ciolng; do add "sensors-cmu-$m-$s --db $cmu --test $cmu --method $m --sensors $s --features acc+ori"; done
   done
 }
 experiment_features() {
@@ -40,7 +40,7 @@ experiment_actor() {
   for subject in 002 005 006 007; do
     db=$(find "$cmu" -name '*.bvh' ! -name "${subject}_*" | sort | sed 's/^/--db /' | tr '\n' ' ')
     for m in knn ciolng; do
-      add "actor-cmu-$m-$subject $db --test $(find "$cmu" -name "${subject}_*.bvh" | sort | tr '\n' ' ') --method $m"
+      add "actor-cmu-$m-$subject $db --test $(find "$cmu" -name "${subject}_*.bvh" | sort | tr '\n' ' ') --method $m --features acc+ori"
     done
   done
 }

@@ -11,7 +11,6 @@
 #include "common/motion/prepared_take.h"
 #include "server/database/action_labels.h"
 #include "server/database/database_builder.h"
-#include "server/reconstruction/sensor_aligner.h"
 
 namespace posewatch {
 namespace {
@@ -164,24 +163,27 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
 
     std::vector<PoseFrame> poses;
     PoseFrame pose = (*rec)->MakePose();
-    SensorAligner aligner(db.params.rate);
+    const double compute_before = compute_s;
     SensorInput input;
     input.present.set();
     using Clock = std::chrono::steady_clock;
+    const auto keep = [&](const PoseFrame& p) { poses.push_back(p); };
     for (int f = 0; f < sensors.frame_count; ++f) {
       input.time = f / options.rate;
       input.readings = sensors.frames[f];
-      aligner.Push(input, [&](const AlignedFrame& frame) {
-        const auto t0 = Clock::now();
-        const bool ready = (*rec)->Push(frame, &pose);
-        const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-        compute_s += s;
-        frame_ms.push_back(1e3 * s);
-        if (ready) poses.push_back(pose);
-      });
+      // Timed per sample: a sample that completes a database frame costs
+      // that frame's reconstruction, the others almost nothing.
+      const size_t before = poses.size();
+      const auto t0 = Clock::now();
+      (*rec)->PushSample(input, keep);
+      const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+      compute_s += s;
+      if (poses.size() > before || f + 1 == sensors.frame_count) frame_ms.push_back(1e3 * s);
     }
     while ((*rec)->Flush(&pose)) poses.push_back(pose);
     take.frames = static_cast<int>(poses.size());
+    const double take_s = compute_s - compute_before;
+    take.frames_per_second = take_s > 0 ? take.frames / take_s : 0;
     take.metrics =
         ScoreTake(db, *truth, poses, take.label, (*rec)->labels(), &take.frame_errors_cm);
     if (!options.out_dir.empty()) {
@@ -228,7 +230,7 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
     t.mean_joint_error_cm = sum / all_errors.size();
     t.p90_joint_error_cm = Percentile(all_errors, 0.9);
   }
-  result.frames_per_second = compute_s > 0 ? frame_ms.size() / compute_s : 0;
+  result.frames_per_second = compute_s > 0 ? result.test_frames / compute_s : 0;
   result.p50_frame_ms = Percentile(frame_ms, 0.5);
   result.p99_frame_ms = Percentile(frame_ms, 0.99);
   return result;

@@ -46,6 +46,7 @@ struct TakeResult {
   std::string label;
   bool left_out = false;  // its own take was excluded from the database
   Metrics metrics;
+  double frames_per_second = 0;
   std::vector<double> frame_errors_cm;  // per scored frame, for totals
 };
 

@@ -86,6 +86,7 @@ Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOption
       cand_rot_(static_cast<size_t>(o.k) * db.joint_count()),
       scratch_q_(o.k),
       order_(o.k),
+      aligner_(db.params.rate),
       labeler_(static_cast<int>(labels_.size()), o.label_time_constant),
       filter_(db.joint_count(), o.temporal_filter && o.method == Method::kCiolng),
       fk_pos_(db.joint_count()),
@@ -95,7 +96,7 @@ Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOption
     const auto it = std::find(labels_.begin(), labels_.end(), t.label);
     take_label_.push_back(static_cast<int>(it - labels_.begin()));
   }
-  pose_ = MakePose();
+  pose_ = ready_ = MakePose();
   if (o.method == Method::kOlng || (o.method == Method::kCiolng && o.ciolng_energy)) {
     optimizer_ = std::make_unique<PoseOptimizer>(
         db, o.candidates, db.params.features == FeatureSet::kAccOri, o.energy, o.energy_iterations);
@@ -173,7 +174,7 @@ void Reconstructor::Search(const AlignedFrame& frame) {
                : options_.exclude_take == 0 && db_.takes.size() > 1 ? db_.takes[1].first_frame
                                                                     : 0;
     hit_takes_[0] = db_.frame_take[hits_[0]];
-    hit_dist_[0] = search_dist_[0];
+    hit_dist_[0] = std::sqrt(search_dist_[0]);
     found = 1;
   }
   if (options_.method == Method::kOlng || clips) {
@@ -223,7 +224,9 @@ void Reconstructor::Choose() {
                   std::span<float>(path_weight_.data(), n));
       for (int c = 0; c < n; ++c) cand_weight_[c] = path_weight_[c];
     } else {
-      // Eq. (12): distance of each candidate's state to the best one's.
+      // Eq. (12): distance of each candidate's state to the best one's. The
+      // bone-length-weighted rotated bone vectors are summed here as what
+      // they add up to, the joints' root-frame positions.
       const int E = db_.evaluation_joint_count();
       const int b = cand_frame_[0];
       for (int c = 0; c < n; ++c) {

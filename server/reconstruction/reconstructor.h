@@ -1,7 +1,8 @@
 #pragma once
 // One person's streaming reconstruction: database-rate sensor frames in,
-// poses out. Deterministic, and after construction it allocates nothing per
-// frame. The server runs it live; posewatch-eval drives it offline.
+// poses out. Deterministic; after construction it allocates nothing per
+// frame outside Ceres' solver (the energy problem itself is built once).
+// The server runs it live; posewatch-eval drives it offline.
 //
 // Methods (thesis chapters 4-5):
 //   mean-pose  the database's mean pose (a reference)
@@ -65,6 +66,15 @@ class Reconstructor {
   static Result<std::unique_ptr<Reconstructor>> Create(const MotionDatabase& db,
                                                        const ReconstructorOptions& options);
 
+  // One sensor sample in, at any rate: it is aligned to the database rate
+  // and SINK(const PoseFrame&) gets every pose that becomes ready.
+  template <class Sink>
+  void PushSample(const SensorInput& sample, Sink&& sink) {
+    aligner_.Push(sample, [&](const AlignedFrame& frame) {
+      if (Push(frame, &ready_)) sink(static_cast<const PoseFrame&>(ready_));
+    });
+  }
+
   // One database-rate frame in. Returns true and fills OUT (sized by
   // MakePose) when a pose is ready; poses come LatencyFrames() behind.
   bool Push(const AlignedFrame& frame, PoseFrame* out);
@@ -119,7 +129,8 @@ class Reconstructor {
   glm::dvec3 root_{0.0};
   glm::dquat heading_{1, 0, 0, 0};
   bool placed_ = false;
-  PoseFrame pose_;
+  PoseFrame pose_, ready_;
+  SensorAligner aligner_;
   ActionLabeler labeler_;
   TemporalFilter filter_;
   std::vector<glm::dvec3> fk_pos_;

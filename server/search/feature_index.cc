@@ -1,5 +1,6 @@
 #include "server/search/feature_index.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -117,6 +118,22 @@ int FeatureIndex::Search(std::span<const float> query, std::span<int> indices,
   flann::Matrix<float> dist(squared_distances.data(), 1, k);
   impl_->index->knnSearch(q, idx, dist, k, impl_->search);
   return static_cast<int>(k);
+}
+
+std::vector<int> ExactNeighbours(const float* data, size_t rows, size_t dim,
+                                 std::span<const float> query, int k) {
+  std::vector<std::pair<float, int>> d(rows);
+  for (size_t r = 0; r < rows; ++r) {
+    float s = 0;
+    for (size_t c = 0; c < dim; ++c)
+      s += (data[r * dim + c] - query[c]) * (data[r * dim + c] - query[c]);
+    d[r] = {s, static_cast<int>(r)};
+  }
+  const size_t n = std::min(rows, static_cast<size_t>(std::max(k, 0)));
+  std::partial_sort(d.begin(), d.begin() + n, d.end());
+  std::vector<int> out(n);
+  for (size_t i = 0; i < n; ++i) out[i] = d[i].second;
+  return out;
 }
 
 }  // namespace posewatch

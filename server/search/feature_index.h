@@ -8,6 +8,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "common/util/result.h"
 
@@ -57,5 +58,10 @@ class FeatureIndex {
   size_t dim_ = 0;
   IndexParams params_;
 };
+
+// The K nearest rows of DATA (ROWS x DIM) to QUERY by brute force, nearest
+// first: the reference the index is measured against.
+std::vector<int> ExactNeighbours(const float* data, size_t rows, size_t dim,
+                                 std::span<const float> query, int k);
 
 }  // namespace posewatch

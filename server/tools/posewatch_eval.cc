@@ -36,7 +36,7 @@ void PutMetrics(const pw::Metrics& m, ordered_json* j) {
 int main(int argc, char** argv) {
   CLI::App app{"posewatch-eval: reconstruction quality and speed on ground-truth takes"};
   std::vector<std::string> db_dirs, tests;
-  std::string method = "ciolng", sensors = "5", features = "acc", noise = "wiimote";
+  std::string method = "ciolng", sensors = "5", features = "acc+ori", noise = "wiimote";
   std::string json_path, out_dir, cache, skeletons = POSEWATCH_SKELETON_DIR;
   double rate = 100;
   uint64_t seed = 1;
@@ -159,6 +159,8 @@ int main(int argc, char** argv) {
       tj["frames"] = t.frames;
       tj["label"] = t.label;
       PutMetrics(t.metrics, &tj);
+      tj["frames_per_second"] = t.frames_per_second;
+      tj["left_out"] = t.left_out;
       takes.push_back(tj);
     }
     j["takes"] = takes;

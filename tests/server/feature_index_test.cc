@@ -15,21 +15,6 @@
 namespace posewatch {
 namespace {
 
-std::vector<int> BruteForce(const std::vector<float>& data, size_t dim, std::span<const float> q,
-                            int k) {
-  const size_t rows = data.size() / dim;
-  std::vector<std::pair<float, int>> d(rows);
-  for (size_t r = 0; r < rows; ++r) {
-    float s = 0;
-    for (size_t c = 0; c < dim; ++c) s += (data[r * dim + c] - q[c]) * (data[r * dim + c] - q[c]);
-    d[r] = {s, static_cast<int>(r)};
-  }
-  std::partial_sort(d.begin(), d.begin() + k, d.end());
-  std::vector<int> out;
-  for (int i = 0; i < k; ++i) out.push_back(d[i].second);
-  return out;
-}
-
 const MotionDatabase& CmuDatabase() {
   static const MotionDatabase* db = [] {
     DatabaseParams p;
@@ -73,7 +58,8 @@ TEST(FeatureIndex, ExactIndexEqualsBruteForceOnARealDatabase) {
   std::vector<float> dist(K);
   for (const std::vector<float>& q : Queries(db, 50)) {
     ASSERT_EQ(db.index.Search(q, idx, dist), K);
-    const std::vector<int> expected = BruteForce(db.features, dim, q, K);
+    const std::vector<int> expected =
+        ExactNeighbours(db.features.data(), db.indexed_frames.size(), dim, q, K);
     EXPECT_EQ(idx, expected);
     EXPECT_TRUE(std::is_sorted(dist.begin(), dist.end()));
   }
@@ -92,7 +78,8 @@ TEST(FeatureIndex, DefaultSettingsFindMostExactNeighbours) {
   int found = 0, total = 0;
   for (const std::vector<float>& q : Queries(db, 100)) {
     forest.Search(q, idx, dist);
-    const std::vector<int> exact = BruteForce(db.features, dim, q, K);
+    const std::vector<int> exact =
+        ExactNeighbours(db.features.data(), db.indexed_frames.size(), dim, q, K);
     for (int i : idx) found += std::find(exact.begin(), exact.end(), i) != exact.end();
     total += K;
   }
