@@ -51,7 +51,7 @@ struct ReconstructorOptions {
   // ciolng when set; with acc+ori features it adds the orientation term.
   bool ciolng_energy = true;
   EnergyWeights energy;
-  int energy_iterations = 5;
+  int energy_iterations = 1;  // one reweighted Gauss-Newton step: more change nothing measurable
   // Leave-one-out evaluation: never return frames of this database take.
   int exclude_take = -1;
 };

@@ -134,7 +134,7 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
           nullptr, blocks);
     }
   }
-  options_.linear_solver_type = ceres::DENSE_QR;
+  options_.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   options_.max_num_iterations = iterations;
   options_.num_threads = 1;
   options_.logging_type = ceres::SILENT;
