@@ -24,6 +24,7 @@ experiment_noise() {
       add "noise-bandai-$m-$n --db $mocap/bandai --test $bandai_tests --method $m --noise $n --features acc+ori"
     done
   done
+  add "noise-cmu-ciolng-no-energy-wiimote --db $cmu --test $cmu --method ciolng --no-energy --features acc+ori"
 }
 experiment_sensors() {
   for s in 2 4 5 6u 6l 8 10; do
@@ -58,6 +59,8 @@ experiment_speed() {
     $eval_bin --db "$cmu" --test "$cmu/006_01.bvh" "$cmu/002_05.bvh" --method $m --json "$out/speed-cmu-$m.json" > "$out/speed-cmu-$m.txt"
     $eval_bin --db "$mocap/bandai" --test $(echo $bandai_tests | cut -d' ' -f1-4) --method $m --json "$out/speed-bandai-$m.json" > "$out/speed-bandai-$m.txt"
   done
+  $eval_bin --db "$mocap/bandai" --test $(echo $bandai_tests | cut -d' ' -f1-4) --method ciolng --no-energy \
+    --json "$out/speed-bandai-ciolng-no-energy.json" > "$out/speed-bandai-ciolng-no-energy.txt"
 }
 
 which=${1:-all}
