@@ -14,7 +14,30 @@ glm::dvec3 Axis(int a) {
   return v;
 }
 
+// Angles about AXES[0..n) in turn, each the twist of what the earlier ones
+// left (exact for one axis, the closest fit for more).
+void PeelAxes(glm::dquat rest, const int* axes, const size_t* slot, int n,
+              std::span<double> values) {
+  for (int k = 0; k < n; ++k) {
+    const glm::dvec3 axis = Axis(axes[k]);
+    const double angle = TwistAngle(rest, axis);
+    values[slot[k]] = glm::degrees(angle);
+    rest = glm::inverse(glm::angleAxis(angle, axis)) * rest;
+  }
+}
+
 }  // namespace
+
+double TwistAngle(const glm::dquat& q, const glm::dvec3& axis) {
+  double angle = 2.0 * std::atan2(glm::dot(glm::dvec3(q.x, q.y, q.z), axis), q.w);
+  if (angle > glm::pi<double>()) angle -= 2.0 * glm::pi<double>();
+  if (angle < -glm::pi<double>()) angle += 2.0 * glm::pi<double>();
+  return angle;
+}
+
+glm::dquat Twist(const glm::dquat& q, const glm::dvec3& axis) {
+  return glm::angleAxis(TwistAngle(q, axis), axis);
+}
 
 glm::dquat RotationFromChannels(std::span<const Channel> channels, std::span<const double> values) {
   glm::dquat q(1, 0, 0, 0);
@@ -39,18 +62,8 @@ void ChannelsFromRotation(std::span<const Channel> channels, const glm::dquat& q
   if (n == 0) return;
   if (n < 3) {
     // Fewer than three rotation channels cannot hold an arbitrary rotation:
-    // keep the part about the channels' own axes (swing-twist decomposition).
-    glm::dquat rest = q;
-    for (int k = 0; k < n; ++k) {
-      const glm::dvec3 axis = Axis(axes[k]);
-      const glm::dvec3 v(rest.x, rest.y, rest.z);
-      const double along = glm::dot(v, axis);
-      double angle = 2.0 * std::atan2(along, rest.w);
-      if (angle > glm::pi<double>()) angle -= 2.0 * glm::pi<double>();
-      if (angle < -glm::pi<double>()) angle += 2.0 * glm::pi<double>();
-      values[slot[k]] = glm::degrees(angle);
-      rest = glm::inverse(glm::angleAxis(angle, axis)) * rest;
-    }
+    // keep the part about the channels' own axes.
+    PeelAxes(q, axes, slot, n, values);
     return;
   }
   const glm::dmat4 m = glm::mat4_cast(q);
@@ -75,19 +88,10 @@ void ChannelsFromRotation(std::span<const Channel> channels, const glm::dquat& q
     case 210:
       glm::extractEulerAngleZYX(m, a, b, c);
       break;
-    default: {
-      // Repeated axes (e.g. "Zrotation Xrotation Zrotation"): solve by
-      // peeling one axis at a time, which is exact for the first two.
-      glm::dquat rest = q;
-      for (int k = 0; k < 3; ++k) {
-        const glm::dvec3 axis = Axis(axes[k]);
-        const double along = glm::dot(glm::dvec3(rest.x, rest.y, rest.z), axis);
-        const double angle = 2.0 * std::atan2(along, rest.w);
-        values[slot[k]] = glm::degrees(angle);
-        rest = glm::inverse(glm::angleAxis(angle, axis)) * rest;
-      }
+    default:
+      // Repeated axes (e.g. "Zrotation Xrotation Zrotation").
+      PeelAxes(q, axes, slot, 3, values);
       return;
-    }
   }
   values[slot[0]] = glm::degrees(a);
   values[slot[1]] = glm::degrees(b);

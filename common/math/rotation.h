@@ -24,6 +24,11 @@ void ChannelsFromRotation(std::span<const Channel> channels, const glm::dquat& q
 glm::dvec3 LogMap(const glm::dquat& q);
 glm::dquat ExpMap(const glm::dvec3& rotation_vector);
 
+// The rotation about unit AXIS closest to Q (the twist of a swing-twist
+// split), and its angle in (-pi, pi].
+glm::dquat Twist(const glm::dquat& q, const glm::dvec3& axis);
+double TwistAngle(const glm::dquat& q, const glm::dvec3& axis);
+
 // Angle in radians between two rotations.
 double AngleBetween(const glm::dquat& a, const glm::dquat& b);
 

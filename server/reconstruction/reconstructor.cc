@@ -11,15 +11,6 @@
 namespace posewatch {
 namespace {
 
-// The rotation about UP closest to Q (the twist of a swing-twist split).
-glm::dquat Twist(const glm::dquat& q, const glm::dvec3& up) {
-  const glm::dvec3 v(q.x, q.y, q.z);
-  const glm::dvec3 p = glm::dot(v, up) * up;
-  const glm::dquat t(q.w, p.x, p.y, p.z);
-  const double len = glm::length(t);
-  return len > 1e-9 ? t / len : glm::dquat(1, 0, 0, 0);
-}
-
 glm::dquat Orientation(const float* sensor) {
   return glm::dquat(sensor[6], sensor[7], sensor[8], sensor[9]);
 }

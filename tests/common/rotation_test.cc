@@ -68,3 +68,19 @@ TEST(Rotation, HeadingRotationIsAboutUp) {
 
 }  // namespace
 }  // namespace posewatch
+
+namespace posewatch {
+namespace {
+
+TEST(Rotation, TwistIsTheTurnAboutTheAxis) {
+  const glm::dvec3 up(0, 1, 0);
+  const glm::dquat q = glm::angleAxis(0.8, up) * glm::angleAxis(0.3, glm::dvec3(1, 0, 0));
+  EXPECT_NEAR(TwistAngle(glm::angleAxis(0.8, up), up), 0.8, 1e-12);
+  // Tilt about a horizontal axis carries no twist about up; heading survives a tilt.
+  EXPECT_NEAR(TwistAngle(glm::angleAxis(0.3, glm::dvec3(1, 0, 0)), up), 0.0, 1e-12);
+  EXPECT_NEAR(TwistAngle(q, up), 0.8, 0.05);
+  EXPECT_LT(glm::length(glm::dvec3(Twist(q, up).x, 0, Twist(q, up).z)), 1e-12);
+}
+
+}  // namespace
+}  // namespace posewatch
