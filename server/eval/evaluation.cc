@@ -182,6 +182,7 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
     }
     while ((*rec)->Flush(&pose)) poses.push_back(pose);
     take.frames = static_cast<int>(poses.size());
+    result.latency_frames = (*rec)->LatencyFrames();
     const double take_s = compute_s - compute_before;
     take.frames_per_second = take_s > 0 ? take.frames / take_s : 0;
     take.metrics =

@@ -55,6 +55,7 @@ struct EvalResult {
   Metrics total;
   double frames_per_second = 0;
   double p50_frame_ms = 0, p99_frame_ms = 0;
+  int latency_frames = 0;  // the temporal filter's delay
   int test_frames = 0;
 };
 

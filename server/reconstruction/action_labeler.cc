@@ -7,11 +7,6 @@ namespace posewatch {
 ActionLabeler::ActionLabeler(int labels, double time_constant_frames)
     : alpha_(1.0 / std::max(1.0, time_constant_frames)), score_(labels, 0.0), frame_(labels, 0.0) {}
 
-void ActionLabeler::Reset() {
-  std::fill(score_.begin(), score_.end(), 0.0);
-  started_ = false;
-}
-
 void ActionLabeler::Vote(std::span<const int> labels, std::span<const double> weights) {
   std::fill(frame_.begin(), frame_.end(), 0.0);
   double total = 0;

@@ -17,7 +17,6 @@ class ActionLabeler {
   void Vote(std::span<const int> labels, std::span<const double> weights);
   int label() const { return label_; }
   float confidence() const { return confidence_; }
-  void Reset();
 
  private:
   double alpha_;

@@ -13,12 +13,6 @@ LazyNeighborhoodGraph::LazyNeighborhoodGraph(int columns, int k, int max_step)
       counts_(columns_, 0),
       worst_(columns_, 0.0f) {}
 
-void LazyNeighborhoodGraph::Reset() {
-  filled_ = 0;
-  newest_ = -1;
-  std::fill(counts_.begin(), counts_.end(), 0);
-}
-
 void LazyNeighborhoodGraph::Update(std::span<const int> frames, std::span<const int> takes,
                                    std::span<const float> distances) {
   newest_ = (newest_ + 1) % columns_;

@@ -29,7 +29,6 @@ class LazyNeighborhoodGraph {
   // FRAMES, TAKES and DISTANCES of the new column's nodes (up to K).
   void Update(std::span<const int> frames, std::span<const int> takes,
               std::span<const float> distances);
-  void Reset();
 
   // The newest column, with path costs.
   std::span<const GraphNode> Newest() const;

@@ -75,7 +75,6 @@ Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOption
       cand_label_(o.k),
       cand_pose_(o.k),
       cand_rot_(static_cast<size_t>(o.k) * db.joint_count()),
-      scratch_q_(o.k),
       order_(o.k),
       aligner_(db.params.rate),
       labeler_(static_cast<int>(labels_.size()), o.label_time_constant),
@@ -113,12 +112,6 @@ PoseFrame Reconstructor::MakePose() const {
   PoseFrame p;
   p.rotations.assign(db_.joint_count(), glm::dquat(1, 0, 0, 0));
   return p;
-}
-
-int Reconstructor::NextFrame(int frame) const {
-  const int take = db_.frame_take[frame];
-  const DatabaseTake& t = db_.takes[take];
-  return std::min(frame + 1, t.first_frame + t.frame_count - 1);
 }
 
 void Reconstructor::Search(const AlignedFrame& frame) {

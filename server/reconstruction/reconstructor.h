@@ -83,7 +83,6 @@ class Reconstructor {
 
   PoseFrame MakePose() const;
   int LatencyFrames() const { return filter_.latency(); }
-  const MotionDatabase& database() const { return db_; }
   const std::vector<std::string>& labels() const { return labels_; }
 
  private:
@@ -94,7 +93,6 @@ class Reconstructor {
   void Choose();
   void Compose(const AlignedFrame& frame);
   void KeepFeetOnGround();
-  int NextFrame(int frame) const;
 
   const MotionDatabase& db_;
   ReconstructorOptions options_;
@@ -121,7 +119,6 @@ class Reconstructor {
   std::vector<int> cand_label_;
   std::vector<std::span<const glm::dquat>> cand_pose_;
   std::vector<glm::dquat> cand_rot_;  // candidates x joints
-  std::vector<glm::dquat> scratch_q_;
   std::vector<std::pair<float, int>> order_;
 
   // Output state.

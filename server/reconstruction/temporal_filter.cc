@@ -18,10 +18,6 @@ TemporalFilter::TemporalFilter(int joints, bool enabled) : enabled_(enabled) {
   for (FilteredPose& p : ring_) p.rotations.resize(joints);
 }
 
-void TemporalFilter::Reset() {
-  count_ = emitted_ = head_ = 0;
-}
-
 // Slot of the pose pushed as number I (clamped to what exists).
 void TemporalFilter::Emit(FilteredPose* out) const {
   const int center = emitted_;

@@ -40,7 +40,6 @@ class TemporalFilter {
   bool Push(const FilteredPose& in, FilteredPose* out);
   // After the last Push: the remaining poses, one per call, until false.
   bool Flush(FilteredPose* out);
-  void Reset();
 
  private:
   void Emit(FilteredPose* out) const;

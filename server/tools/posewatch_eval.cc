@@ -132,8 +132,11 @@ int main(int argc, char** argv) {
   };
   for (const pw::TakeResult& t : r->takes) row(t.file, t.frames, t.metrics);
   row("all", r->test_frames, r->total);
-  std::printf("%.0f frames/s on one core, per frame p50 %.3f ms, p99 %.3f ms\n",
-              r->frames_per_second, r->p50_frame_ms, r->p99_frame_ms);
+  std::printf(
+      "%.0f frames/s on one core, per frame p50 %.3f ms, p99 %.3f ms; filter latency %d frames "
+      "(%.0f ms)\n",
+      r->frames_per_second, r->p50_frame_ms, r->p99_frame_ms, r->latency_frames,
+      1e3 * r->latency_frames / db.params.rate);
 
   if (!json_path.empty()) {
     ordered_json j;
@@ -150,7 +153,8 @@ int main(int argc, char** argv) {
     j["index_build_s"] = opened->from_cache ? opened->seconds : opened->timings.index_s;
     j["p50_frame_ms"] = r->p50_frame_ms;
     j["p99_frame_ms"] = r->p99_frame_ms;
-    j["latency_frames"] = ro.method == pw::Method::kCiolng && ro.temporal_filter ? 3 : 0;
+    j["latency_frames"] = r->latency_frames;
+    j["latency_s"] = r->latency_frames / db.params.rate;
     j["leave_one_out"] = left_out > 0;
     ordered_json takes = ordered_json::array();
     for (const pw::TakeResult& t : r->takes) {

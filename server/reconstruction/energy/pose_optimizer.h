@@ -38,7 +38,6 @@ class PoseOptimizer {
   // for the orientation term).
   void Optimize(std::span<const int> frames, std::span<const double> weights,
                 const SensorFrame& sensors, std::span<glm::dquat> pose);
-  void Reset() { history_ = 0; }
 
  private:
   // Root-frame positions of the targets and rotations of the remotes' joints.
