@@ -1,6 +1,7 @@
 #include "common/bvh/bvh_reader.h"
 
 #include <charconv>
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -13,12 +14,13 @@ bool IsSpace(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
 }
 
-// Parses one number starting at p (after optional blanks); from_chars does not
-// take a leading '+', which some exporters write.
+// Parses one number starting at p; from_chars does not take a leading '+',
+// which some exporters write, and does take "nan" and "inf", which no
+// motion can hold.
 const char* ParseNumber(const char* p, const char* end, double* out) {
   if (p < end && *p == '+') ++p;
   const auto [ptr, ec] = std::from_chars(p, end, *out);
-  if (ec != std::errc()) return nullptr;
+  if (ec != std::errc() || !std::isfinite(*out)) return nullptr;
   return ptr;
 }
 

@@ -26,6 +26,8 @@ double Seconds(Clock::time_point since) {
 struct ProcessedTake {
   DatabaseTake info;
   Skeleton skeleton;
+  const SkeletonMapping* mapping = nullptr;  // the one PrepareTake matched
+  JointMap joints;
   std::vector<int32_t> kept;  // source frame (at the database rate) of each kept frame
   std::vector<float> frame_time, root_position, root_rotation, root_heading, root_velocity,
       root_height, local_rotations, joint_positions, joint_velocities, joint_accelerations, sensors,
@@ -61,6 +63,8 @@ Result<ProcessedTake> ProcessTake(const std::filesystem::path& file,
   const GlobalTrack& global = prepared->global;
 
   out.skeleton = prepared->take.skeleton;
+  out.mapping = prepared->mapping;
+  out.joints = prepared->joints;
   out.info.file = file.string();
   out.info.description = descriptions.Describe(file);
   out.info.label = LabelFromDescription(out.info.description);
@@ -201,9 +205,8 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
     ProcessedTake& p = results[i].value();
     if (i == 0) {
       db.skeleton = p.skeleton;
-      Result<const SkeletonMapping*> m = FindMapping(mappings, p.skeleton, p.info.file);
-      db.mapping = **m;
-      db.joints = *ResolveMapping(db.mapping, db.skeleton);
+      db.mapping = *p.mapping;
+      db.joints = p.joints;
     } else if (!p.skeleton.SameHierarchy(db.skeleton)) {
       return Error{
           p.info.file + ": its skeleton differs from " + db.takes.front().file +

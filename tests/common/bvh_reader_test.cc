@@ -111,6 +111,8 @@ INSTANTIATE_TEST_SUITE_P(
                 "bad.bvh:19: frame 0 has 7 values, the hierarchy declares 12 channels"},
         BadCase{"not_a_number", Replace(kSmall, "1 2 3 90", "1 2 x3 90"),
                 "bad.bvh:19: value 3: 'x3' is not a number"},
+        BadCase{"not_finite", Replace(kSmall, "1 2 3 90", "1 2 nan 90"),
+                "bad.bvh:19: value 3: 'nan' is not a number"},
         BadCase{"bad_offset", Replace(kSmall, "OFFSET 0 10 0", "OFFSET 0 ten 0"),
                 "bad.bvh:8: OFFSET of 'Spine': 'ten' is not a number"},
         BadCase{"unknown_channel",
