@@ -22,6 +22,7 @@ set(POSEWATCH_SKELETON_DIR "${CMAKE_CURRENT_SOURCE_DIR}/skeletons" CACHE PATH "S
 set(POSEWATCH_MOCAP_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/mocap" CACHE PATH "Motion-capture collections")
 
 add_subdirectory(common)
+add_subdirectory(proto)
 add_subdirectory(server)
 
 if(POSEWATCH_BUILD_TESTS)

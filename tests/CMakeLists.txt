@@ -54,3 +54,10 @@ add_test(NAME posewatch_eval_missing_test
 add_test(NAME posewatch_eval_unknown_sensor_set
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "unknown sensor set '3'"
           $<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test ${POSEWATCH_MOCAP_DIR}/xia --sensors 3)
+
+posewatch_test(proto_tests
+  proto/framing_test.cc
+  proto/sample_log_test.cc
+  proto/wire_convert_test.cc
+)
+target_link_libraries(proto_tests PRIVATE posewatch_proto)

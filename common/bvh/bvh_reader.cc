@@ -137,12 +137,7 @@ class Parser {
   }
 
   Result<Channel> ParseChannel(std::string_view name) {
-    static constexpr Channel kAll[] = {Channel::kXposition, Channel::kYposition,
-                                       Channel::kZposition, Channel::kXrotation,
-                                       Channel::kYrotation, Channel::kZrotation};
-    for (Channel c : kAll) {
-      if (ChannelName(c) == name) return c;
-    }
+    if (std::optional<Channel> c = ChannelFromName(name)) return *c;
     return Fail(line_, "unknown channel '" + std::string(name) + "'");
   }
 

@@ -20,6 +20,13 @@ std::string_view ChannelName(Channel c) {
   return "?";
 }
 
+std::optional<Channel> ChannelFromName(std::string_view name) {
+  for (int c = 0; c < 6; ++c) {
+    if (ChannelName(static_cast<Channel>(c)) == name) return static_cast<Channel>(c);
+  }
+  return std::nullopt;
+}
+
 bool IsRotation(Channel c) {
   return c >= Channel::kXrotation;
 }

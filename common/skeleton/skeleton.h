@@ -2,6 +2,7 @@
 // A joint hierarchy as BVH describes it, and one take of motion over it.
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -21,6 +22,7 @@ enum class Channel : uint8_t {
 };
 
 std::string_view ChannelName(Channel c);
+std::optional<Channel> ChannelFromName(std::string_view name);  // "Xrotation" ...
 bool IsRotation(Channel c);
 int ChannelAxis(Channel c);  // 0 = x, 1 = y, 2 = z
 

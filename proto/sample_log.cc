@@ -1,0 +1,130 @@
+#include "proto/sample_log.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "common/util/file_io.h"
+#include "proto/framing.h"
+
+namespace posewatch {
+namespace {
+
+std::string Header() {
+  std::string h(kSampleLogMagic, sizeof(kSampleLogMagic));
+  for (int i = 3; i >= 0; --i)
+    h.push_back(static_cast<char>((kSampleLogVersion >> (8 * i)) & 0xFF));
+  return h;
+}
+
+Error IoError(const std::filesystem::path& path, const char* what) {
+  return Error{path.string() + ": " + what + ": " + std::strerror(errno)};
+}
+
+}  // namespace
+
+SampleLogWriter::~SampleLogWriter() {
+  Close();
+}
+
+Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
+  Close();
+  path_ = path;
+  std::error_code ec;
+  const bool fresh = truncate || !std::filesystem::exists(path, ec);
+  SampleLog old;
+  if (!fresh) {
+    Result<SampleLog> read = ReadSampleLog(path);
+    if (!read) return read.error();
+    old = std::move(*read);
+  }
+  file_ = std::fopen(path.c_str(), fresh ? "wb" : "r+b");
+  if (!file_) return IoError(path, "cannot open");
+  if (fresh) {
+    const std::string h = Header();
+    if (std::fwrite(h.data(), 1, h.size(), file_) != h.size() || std::fflush(file_) != 0) {
+      Status s = IoError(path, "cannot write the header");
+      Close();
+      return s;
+    }
+    good_size_ = static_cast<long>(h.size());
+    return {};
+  }
+  // Append after the last whole record: a torn tail is overwritten.
+  good_size_ = static_cast<long>(old.good_bytes);
+  if (std::fseek(file_, good_size_, SEEK_SET) != 0 || ftruncate(fileno(file_), good_size_) != 0) {
+    Status s = IoError(path, "cannot drop a torn last record");
+    Close();
+    return s;
+  }
+  return {};
+}
+
+Status SampleLogWriter::Append(const wire::SampleBatch& batch) {
+  if (!file_) return Error{"sample log is not open"};
+  buffer_.clear();
+  if (Status s = AppendFrame(batch, &buffer_); !s) return s;
+  if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size() ||
+      std::fflush(file_) != 0) {
+    const Error e = IoError(path_, "cannot append a record");
+    // Leave the file ending at the last whole record.
+    std::clearerr(file_);
+    if (ftruncate(fileno(file_), good_size_) == 0) std::fseek(file_, good_size_, SEEK_SET);
+    return e;
+  }
+  good_size_ += static_cast<long>(buffer_.size());
+  return {};
+}
+
+Status SampleLogWriter::Sync() {
+  if (!file_) return {};
+  if (std::fflush(file_) != 0 || fsync(fileno(file_)) != 0) return IoError(path_, "cannot sync");
+  return {};
+}
+
+void SampleLogWriter::Close() {
+  if (file_) std::fclose(file_);
+  file_ = nullptr;
+}
+
+Result<SampleLog> ReadSampleLog(const std::filesystem::path& path) {
+  Result<std::string> bytes = ReadFile(path);
+  if (!bytes) return bytes.error();
+  const std::string header = Header();
+  if (bytes->size() < header.size() ||
+      bytes->compare(0, sizeof(kSampleLogMagic), header, 0, sizeof(kSampleLogMagic)) != 0) {
+    return Error{path.string() + ": not a posewatch sample log (bad magic)"};
+  }
+  if (bytes->compare(0, header.size(), header) != 0) {
+    return Error{path.string() + ": sample log format version differs from " +
+                 std::to_string(kSampleLogVersion)};
+  }
+  SampleLog log;
+  size_t at = header.size();
+  while (at < bytes->size()) {
+    if (at + kFrameHeaderBytes > bytes->size()) {
+      log.torn_tail = true;
+      break;
+    }
+    const uint32_t size = FrameLength(bytes->data() + at);
+    if (size > kMaxFrameBytes) {
+      return Error{path.string() + ": record at byte " + std::to_string(at) + " claims " +
+                   std::to_string(size) + " bytes"};
+    }
+    if (at + kFrameHeaderBytes + size > bytes->size()) {
+      log.torn_tail = true;
+      break;
+    }
+    wire::SampleBatch batch;
+    if (!ParsePayload(std::string_view(*bytes).substr(at + kFrameHeaderBytes, size), &batch)) {
+      return Error{path.string() + ": corrupt record at byte " + std::to_string(at)};
+    }
+    log.batches.push_back(std::move(batch));
+    at += kFrameHeaderBytes + size;
+  }
+  log.good_bytes = at;
+  return log;
+}
+
+}  // namespace posewatch

@@ -1,0 +1,55 @@
+#pragma once
+// A file of sample batches: the capture node's --record log, its spool and
+// the server's per-session capture log. An 8-byte magic, a 4-byte big-endian
+// format version, then SampleBatch records framed as on the wire. Records are
+// appended and flushed one by one, so a crash leaves at most a torn last
+// record, which the reader reports and skips.
+
+#include <cstdio>
+#include <filesystem>
+#include <vector>
+
+#include "common/util/result.h"
+#include "proto/posewatch.pb.h"
+
+namespace posewatch {
+
+inline constexpr char kSampleLogMagic[8] = {'P', 'W', 'S', 'A', 'M', 'P', 'L', 'E'};
+inline constexpr uint32_t kSampleLogVersion = 1;
+
+class SampleLogWriter {
+ public:
+  SampleLogWriter() = default;
+  SampleLogWriter(const SampleLogWriter&) = delete;
+  SampleLogWriter& operator=(const SampleLogWriter&) = delete;
+  ~SampleLogWriter();
+
+  // Creates PATH (TRUNCATE) or appends to a valid log there.
+  Status Open(const std::filesystem::path& path, bool truncate);
+  // Appends one batch and hands it to the OS; a full disk is an error and
+  // leaves the file ending at the previous record.
+  Status Append(const wire::SampleBatch& batch);
+  // Forces what was appended to the disk.
+  Status Sync();
+  void Close();
+  bool is_open() const { return file_ != nullptr; }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::FILE* file_ = nullptr;
+  std::filesystem::path path_;
+  long good_size_ = 0;  // end of the last whole record
+  std::string buffer_;
+};
+
+struct SampleLog {
+  std::vector<wire::SampleBatch> batches;
+  bool torn_tail = false;  // the last record was cut short (and dropped)
+  size_t good_bytes = 0;   // where the last whole record ends
+};
+
+// Reads a whole log. A bad magic, another version or a corrupt record is an
+// error naming the file and the record's byte offset.
+Result<SampleLog> ReadSampleLog(const std::filesystem::path& path);
+
+}  // namespace posewatch

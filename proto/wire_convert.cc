@@ -1,0 +1,185 @@
+#include "proto/wire_convert.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+namespace posewatch {
+namespace {
+
+bool Finite(const wire::Vec3& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
+
+}  // namespace
+
+void ToWire(const glm::dvec3& v, wire::Vec3* out) {
+  out->set_x(static_cast<float>(v.x));
+  out->set_y(static_cast<float>(v.y));
+  out->set_z(static_cast<float>(v.z));
+}
+
+void ToWire(const glm::dquat& q, wire::Quat* out) {
+  out->set_w(static_cast<float>(q.w));
+  out->set_x(static_cast<float>(q.x));
+  out->set_y(static_cast<float>(q.y));
+  out->set_z(static_cast<float>(q.z));
+}
+
+glm::dvec3 FromWire(const wire::Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
+glm::dquat FromWire(const wire::Quat& q) {
+  return glm::normalize(glm::dquat(q.w(), q.x(), q.y(), q.z()));
+}
+
+int64_t WallClockMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+SensorReading ReadingFromWire(const wire::SensorSample& sample) {
+  SensorReading r;
+  r.accel = FromWire(sample.accel());
+  r.gyro = FromWire(sample.gyro());
+  r.orientation = FromWire(sample.orientation());
+  return r;
+}
+
+void ReadingToWire(const SensorReading& reading, wire::SensorSample* out) {
+  ToWire(reading.accel, out->mutable_accel());
+  ToWire(reading.gyro, out->mutable_gyro());
+  ToWire(reading.orientation, out->mutable_orientation());
+}
+
+Status ValidateSample(const wire::SensorSample& s) {
+  if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
+    return Error{"sample: site " + std::to_string(s.site()) + " out of range"};
+  }
+  if (s.sequence() == 0) return Error{"sample: sequence must start at 1"};
+  if (!s.has_accel() || !Finite(s.accel())) return Error{"sample: accel missing or not finite"};
+  if (!s.has_gyro() || !Finite(s.gyro())) return Error{"sample: gyro missing or not finite"};
+  if (!s.has_orientation()) return Error{"sample: orientation missing"};
+  const wire::Quat& q = s.orientation();
+  const double n = std::sqrt(double(q.w()) * q.w() + double(q.x()) * q.x() + double(q.y()) * q.y() +
+                             double(q.z()) * q.z());
+  if (!std::isfinite(n) || std::abs(n - 1) > 1e-3) {
+    return Error{"sample: orientation is not a unit quaternion"};
+  }
+  return {};
+}
+
+void DescribeSkeleton(const SkeletonInfo& info, wire::SkeletonDescription* out) {
+  out->Clear();
+  for (const Joint& j : info.skeleton.joints) {
+    wire::SkeletonJoint* w = out->add_joints();
+    w->set_name(j.name);
+    w->set_parent(j.parent);
+    ToWire(j.offset, w->mutable_offset());
+    std::string channels;
+    for (Channel c : j.channels) {
+      if (!channels.empty()) channels += ' ';
+      channels += ChannelName(c);
+    }
+    w->set_channels(channels);
+    w->set_end_site(j.is_end_site);
+  }
+  out->set_metres_per_unit(info.metres_per_unit);
+  out->set_frame_rate(info.frame_rate);
+  for (const std::string& l : info.action_labels) out->add_action_labels(l);
+  out->set_filter_latency_frames(info.filter_latency_frames);
+  out->set_name(info.name);
+}
+
+Result<SkeletonInfo> SkeletonFromWire(const wire::SkeletonDescription& desc) {
+  SkeletonInfo info;
+  if (desc.joints_size() == 0) return Error{"skeleton: no joints"};
+  if (!(desc.metres_per_unit() > 0) || !std::isfinite(desc.metres_per_unit())) {
+    return Error{"skeleton: metres_per_unit must be positive"};
+  }
+  if (!(desc.frame_rate() > 0) || desc.frame_rate() > 1000) {
+    return Error{"skeleton: frame_rate out of range"};
+  }
+  Skeleton& sk = info.skeleton;
+  for (int i = 0; i < desc.joints_size(); ++i) {
+    const wire::SkeletonJoint& w = desc.joints(i);
+    const std::string where = "skeleton joint " + std::to_string(i) + " ('" + w.name() + "')";
+    if ((i == 0) != (w.parent() < 0) || w.parent() >= i) {
+      return Error{where + ": parent " + std::to_string(w.parent()) + " is not an earlier joint"};
+    }
+    if (!w.has_offset() || !Finite(w.offset())) return Error{where + ": offset not finite"};
+    Joint j;
+    j.name = w.name();
+    j.parent = w.parent();
+    j.offset = FromWire(w.offset());
+    j.is_end_site = w.end_site();
+    j.first_channel = sk.channel_count;
+    std::istringstream in(w.channels());
+    for (std::string name; in >> name;) {
+      std::optional<Channel> c = ChannelFromName(name);
+      if (!c) return Error{where + ": unknown channel '" + name + "'"};
+      j.channels.push_back(*c);
+    }
+    if (j.is_end_site != j.channels.empty()) {
+      return Error{where + ": end sites, and only they, have no channels"};
+    }
+    sk.channel_count += static_cast<int>(j.channels.size());
+    sk.joints.push_back(std::move(j));
+  }
+  info.metres_per_unit = desc.metres_per_unit();
+  info.frame_rate = desc.frame_rate();
+  info.action_labels.assign(desc.action_labels().begin(), desc.action_labels().end());
+  info.filter_latency_frames = desc.filter_latency_frames();
+  info.name = desc.name();
+  return info;
+}
+
+void PoseToWire(const glm::dvec3& root, std::span<const glm::dquat> rotations,
+                wire::PoseFrame* out) {
+  ToWire(root, out->mutable_root_position());
+  auto* r = out->mutable_rotations();
+  r->Clear();
+  r->Reserve(static_cast<int>(rotations.size() * 4));
+  for (const glm::dquat& q : rotations) {
+    r->Add(static_cast<float>(q.w));
+    r->Add(static_cast<float>(q.x));
+    r->Add(static_cast<float>(q.y));
+    r->Add(static_cast<float>(q.z));
+  }
+}
+
+Status ValidatePose(const wire::PoseFrame& pose, const SkeletonInfo& skeleton) {
+  const size_t joints = skeleton.skeleton.joints.size();
+  if (static_cast<size_t>(pose.rotations_size()) != 4 * joints) {
+    return Error{"pose " + std::to_string(pose.sequence()) + ": " +
+                 std::to_string(pose.rotations_size()) + " rotation values for " +
+                 std::to_string(joints) + " joints"};
+  }
+  if (!pose.has_root_position() || !Finite(pose.root_position())) {
+    return Error{"pose " + std::to_string(pose.sequence()) +
+                 ": root position missing or not finite"};
+  }
+  for (float v : pose.rotations()) {
+    if (!std::isfinite(v))
+      return Error{"pose " + std::to_string(pose.sequence()) + ": rotation not finite"};
+  }
+  if (!skeleton.action_labels.empty() && pose.action() >= skeleton.action_labels.size()) {
+    return Error{"pose " + std::to_string(pose.sequence()) + ": action index out of range"};
+  }
+  return {};
+}
+
+void PoseFromWire(const wire::PoseFrame& pose, glm::dvec3* root,
+                  std::vector<glm::dquat>* rotations) {
+  *root = FromWire(pose.root_position());
+  rotations->resize(static_cast<size_t>(pose.rotations_size() / 4));
+  for (size_t j = 0; j < rotations->size(); ++j) {
+    const float* q = pose.rotations().data() + 4 * j;
+    const glm::dquat r(q[0], q[1], q[2], q[3]);
+    const double n = glm::length(r);
+    (*rotations)[j] = n > 1e-9 ? r / n : glm::dquat(1, 0, 0, 0);
+  }
+}
+
+}  // namespace posewatch

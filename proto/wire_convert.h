@@ -1,0 +1,54 @@
+#pragma once
+// The one place wire messages meet the project's types (GLM, Skeleton,
+// sensor readings), and where every received message is validated before use.
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+
+#include "common/sensors/virtual_sensors.h"
+#include "common/skeleton/skeleton.h"
+#include "common/util/result.h"
+#include "proto/posewatch.pb.h"
+
+namespace posewatch {
+
+void ToWire(const glm::dvec3& v, wire::Vec3* out);
+void ToWire(const glm::dquat& q, wire::Quat* out);
+glm::dvec3 FromWire(const wire::Vec3& v);
+glm::dquat FromWire(const wire::Quat& q);
+
+int64_t WallClockMicros();  // the clock timestamps on the wire use
+
+// The reading a sample carries (accel, gyro, orientation).
+SensorReading ReadingFromWire(const wire::SensorSample& sample);
+void ReadingToWire(const SensorReading& reading, wire::SensorSample* out);
+
+// A sample a peer sent: site in range, sequence from 1, finite values, a
+// unit orientation. The error names the field.
+Status ValidateSample(const wire::SensorSample& sample);
+
+struct SkeletonInfo {
+  Skeleton skeleton;
+  double metres_per_unit = 1;
+  double frame_rate = 30;
+  std::vector<std::string> action_labels;
+  int filter_latency_frames = 0;
+  std::string name;
+};
+void DescribeSkeleton(const SkeletonInfo& info, wire::SkeletonDescription* out);
+// Parents before children, known channel names, finite offsets, a unit and rate.
+Result<SkeletonInfo> SkeletonFromWire(const wire::SkeletonDescription& desc);
+
+// Pose frames carry local rotations as w, x, y, z per joint.
+void PoseToWire(const glm::dvec3& root, std::span<const glm::dquat> rotations,
+                wire::PoseFrame* out);
+// Checks a pose against the skeleton it claims to move.
+Status ValidatePose(const wire::PoseFrame& pose, const SkeletonInfo& skeleton);
+void PoseFromWire(const wire::PoseFrame& pose, glm::dvec3* root,
+                  std::vector<glm::dquat>* rotations);
+
+}  // namespace posewatch

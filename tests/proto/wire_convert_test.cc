@@ -1,0 +1,94 @@
+#include "proto/wire_convert.h"
+
+#include <gtest/gtest.h>
+
+#include "common/bvh/bvh_reader.h"
+#include "tests/support/test_paths.h"
+
+namespace posewatch {
+namespace {
+
+wire::SensorSample GoodSample() {
+  wire::SensorSample s;
+  s.set_site(4);
+  s.set_sequence(1);
+  SensorReading r;
+  r.accel = {0, 9.81, 0};
+  r.orientation = glm::angleAxis(0.3, glm::dvec3(0, 1, 0));
+  ReadingToWire(r, &s);
+  return s;
+}
+
+TEST(WireConvert, SampleValidationNamesTheField) {
+  EXPECT_TRUE(ValidateSample(GoodSample()).ok());
+  auto expect = [](wire::SensorSample s, const std::string& what) {
+    Status st = ValidateSample(s);
+    ASSERT_FALSE(st.ok()) << what;
+    EXPECT_NE(st.error().message.find(what), std::string::npos) << st.error().message;
+  };
+  wire::SensorSample s = GoodSample();
+  s.set_site(11);
+  expect(s, "site");
+  s = GoodSample();
+  s.set_sequence(0);
+  expect(s, "sequence");
+  s = GoodSample();
+  s.mutable_accel()->set_x(std::numeric_limits<float>::quiet_NaN());
+  expect(s, "accel");
+  s = GoodSample();
+  s.clear_gyro();
+  expect(s, "gyro");
+  s = GoodSample();
+  s.mutable_orientation()->set_w(3);
+  expect(s, "orientation");
+}
+
+TEST(WireConvert, SkeletonRoundTripsThroughTheWire) {
+  Result<Take> take = ReadBvhFile(testing::MocapDir() / "xia" / "old_13_000.bvh");
+  ASSERT_TRUE(take.ok());
+  SkeletonInfo info;
+  info.skeleton = take->skeleton;
+  info.metres_per_unit = 0.01;
+  info.action_labels = {"walking", "other"};
+  wire::SkeletonDescription desc;
+  DescribeSkeleton(info, &desc);
+  Result<SkeletonInfo> back = SkeletonFromWire(desc);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_TRUE(back->skeleton.SameHierarchy(take->skeleton));
+  EXPECT_EQ(back->skeleton.channel_count, take->skeleton.channel_count);
+  EXPECT_EQ(back->action_labels, info.action_labels);
+
+  wire::SkeletonDescription bad = desc;
+  bad.mutable_joints(3)->set_parent(5);
+  EXPECT_FALSE(SkeletonFromWire(bad).ok());
+  bad = desc;
+  bad.mutable_joints(0)->set_channels("Xposition Wrotation");
+  Result<SkeletonInfo> r = SkeletonFromWire(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("Wrotation"), std::string::npos);
+}
+
+TEST(WireConvert, PoseRoundTripAndValidation) {
+  SkeletonInfo info;
+  info.skeleton.joints.resize(3);
+  info.action_labels = {"a", "b"};
+  std::vector<glm::dquat> rot = {glm::angleAxis(0.5, glm::dvec3(1, 0, 0)), glm::dquat(1, 0, 0, 0),
+                                 glm::angleAxis(-1.0, glm::dvec3(0, 0, 1))};
+  wire::PoseFrame p;
+  PoseToWire({0.1, 0.9, -0.2}, rot, &p);
+  p.set_action(1);
+  ASSERT_TRUE(ValidatePose(p, info).ok());
+  glm::dvec3 root;
+  std::vector<glm::dquat> back;
+  PoseFromWire(p, &root, &back);
+  EXPECT_NEAR(root.y, 0.9, 1e-6);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(glm::dot(back[j], rot[j]), 1.0, 1e-6);
+  p.set_action(2);
+  EXPECT_FALSE(ValidatePose(p, info).ok());
+  p.set_action(0);
+  p.mutable_rotations()->RemoveLast();
+  EXPECT_FALSE(ValidatePose(p, info).ok());
+}
+
+}  // namespace
+}  // namespace posewatch
