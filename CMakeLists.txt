@@ -24,6 +24,7 @@ set(POSEWATCH_MOCAP_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/mocap" CACHE PATH
 add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(server)
+add_subdirectory(capture_node)
 
 if(POSEWATCH_BUILD_TESTS)
   enable_testing()

@@ -61,3 +61,10 @@ posewatch_test(proto_tests
   proto/wire_convert_test.cc
 )
 target_link_libraries(proto_tests PRIVATE posewatch_proto)
+
+posewatch_test(capture_tests
+  capture/wiimote_driver_test.cc
+)
+target_link_libraries(capture_tests PRIVATE posewatch_capture)
+target_compile_definitions(capture_tests PRIVATE
+  POSEWATCH_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
