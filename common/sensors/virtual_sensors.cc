@@ -110,6 +110,10 @@ double QuantizeGyro(double v, double bias, double noise) {
 
 }  // namespace
 
+uint64_t TakeNoiseSeed(uint64_t seed, const std::string& file_name) {
+  return seed * 1000003 + std::hash<std::string>{}(file_name);
+}
+
 void ApplyNoise(NoiseModel model, uint64_t seed, const glm::dvec3& up, SensorTrack* track) {
   if (model == NoiseModel::kNone) return;
   for (int s = 0; s < kSensorSiteCount; ++s) {

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include <glm/gtc/quaternion.hpp>
@@ -47,6 +48,11 @@ Result<NoiseModel> ParseNoiseModel(std::string_view name);
 std::string_view NoiseModelName(NoiseModel model);
 // The constants of a model, as the reports print them.
 std::string DescribeNoiseModel(NoiseModel model);
+
+// The noise seed of one take: from the run's SEED and the take's file name,
+// so adding a take leaves the others' noise alone. The evaluation and the
+// simulated capture node use it, so both see the same sensors for a take.
+uint64_t TakeNoiseSeed(uint64_t seed, const std::string& file_name);
 
 // Adds the model's noise to TRACK in place. Deterministic for a given SEED.
 void ApplyNoise(NoiseModel model, uint64_t seed, const glm::dvec3& up, SensorTrack* track);

@@ -155,10 +155,7 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
 
     SensorTrack sensors =
         ComputeVirtualSensors(live->global, options.rate, live->joints, *live->mapping);
-    // Noise per take from the seed and the take's name, so adding a take
-    // leaves the others' numbers alone.
-    ApplyNoise(options.noise,
-               options.seed * 1000003 + std::hash<std::string>{}(file.filename().string()),
+    ApplyNoise(options.noise, TakeNoiseSeed(options.seed, file.filename().string()),
                live->mapping->up, &sensors);
 
     std::vector<PoseFrame> poses;

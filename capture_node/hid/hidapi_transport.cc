@@ -1,0 +1,126 @@
+#include "capture_node/hid/hidapi_transport.h"
+
+#include <hidapi/hidapi.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "capture_node/wiimote/wiimote_protocol.h"
+
+namespace posewatch {
+namespace {
+
+std::string Narrow(const wchar_t* w) {
+  std::string s;
+  for (; w && *w; ++w) s += *w < 128 ? static_cast<char>(*w) : '?';
+  return s;
+}
+
+int64_t SteadyMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+class HidapiTransport : public HidTransport {
+ public:
+  explicit HidapiTransport(RemoteInfo remote) : remote_(std::move(remote)) {}
+  ~HidapiTransport() override {
+    if (device_) hid_close(device_);
+  }
+
+  Status Open() {
+    device_ = hid_open_path(remote_.path.c_str());
+    if (!device_) {
+      std::string why = remote_.path + ": cannot open";
+      if (const std::string advice = KernelDriverAdvice(remote_.path); !advice.empty()) {
+        why += " (" + advice + ")";
+      } else {
+        why += " (no permission? install scripts/99-posewatch-wiimote.rules)";
+      }
+      return Error{why};
+    }
+    return {};
+  }
+
+  Result<ReadResult> Read(HidReport* report, int timeout_ms) override {
+    if (!device_) return ReadResult::kGone;
+    const int n = hid_read_timeout(device_, report->bytes.data(), report->bytes.size(), timeout_ms);
+    if (n < 0) {
+      hid_close(device_);
+      device_ = nullptr;
+      return ReadResult::kGone;
+    }
+    if (n == 0) return ReadResult::kTimeout;
+    report->size = n;
+    report->time_us = SteadyMicros();
+    return ReadResult::kReport;
+  }
+
+  Status Write(std::span<const uint8_t> report) override {
+    if (!device_) return Error{remote_.path + ": the remote is gone"};
+    // hid_write (the interrupt channel): -TR remotes ignore SET_REPORT.
+    if (hid_write(device_, report.data(), report.size()) < 0) {
+      return Error{remote_.path + ": write failed: " + Narrow(hid_error(device_))};
+    }
+    return {};
+  }
+
+  Result<bool> Reopen() override {
+    if (device_) return true;
+    // A returning remote may get another hidraw node: look it up by address.
+    Result<std::vector<RemoteInfo>> found = FindRemotes();
+    if (!found) return found.error();
+    for (const RemoteInfo& r : *found) {
+      if (r.serial == remote_.serial) {
+        remote_ = r;
+        return Open().ok();
+      }
+    }
+    return false;
+  }
+
+  std::string Describe() const override { return remote_.path + " (" + remote_.serial + ")"; }
+
+ private:
+  RemoteInfo remote_;
+  hid_device* device_ = nullptr;
+};
+
+}  // namespace
+
+Result<std::vector<RemoteInfo>> FindRemotes() {
+  if (hid_init() != 0) return Error{"hidapi could not start"};
+  std::vector<RemoteInfo> remotes;
+  hid_device_info* list = hid_enumerate(wiimote::kVendorId, 0);
+  for (hid_device_info* d = list; d; d = d->next) {
+    const std::string product = Narrow(d->product_string);
+    const bool id_ok = d->product_id == wiimote::kProductOriginal || d->product_id == wiimote::kProductTr;
+    if (!id_ok || product.find("RVL-CNT-01") == std::string::npos) continue;
+    remotes.push_back({d->path, Narrow(d->serial_number), product, d->product_id});
+  }
+  hid_free_enumeration(list);
+  return remotes;
+}
+
+std::string KernelDriverAdvice(const std::string& path) {
+  const std::filesystem::path node(path);
+  const std::filesystem::path driver =
+      std::filesystem::path("/sys/class/hidraw") / node.filename() / "device" / "driver";
+  std::error_code ec;
+  const std::filesystem::path target = std::filesystem::read_symlink(driver, ec);
+  if (ec || target.filename() != "wiimote") return "";
+  const std::string device = std::filesystem::canonical(driver.parent_path(), ec).filename();
+  return "the kernel's hid-wiimote driver is bound to " + device +
+         " and keeps rewriting its reporting mode; unbind it with `echo " + device +
+         " | sudo tee /sys/bus/hid/drivers/wiimote/unbind` (then bind it to hid-generic), or "
+         "blacklist hid_wiimote";
+}
+
+Result<std::unique_ptr<HidTransport>> OpenHidapiTransport(const RemoteInfo& remote) {
+  auto t = std::make_unique<HidapiTransport>(remote);
+  if (Status s = t->Open(); !s) return s.error();
+  return std::unique_ptr<HidTransport>(std::move(t));
+}
+
+}  // namespace posewatch

@@ -1,0 +1,124 @@
+#include "capture_node/uplink/spool.h"
+
+#include <random>
+#include <sstream>
+
+#include "common/sensors/sensor_sites.h"
+#include "common/util/file_io.h"
+#include "proto/wire_convert.h"
+
+namespace posewatch {
+namespace {
+
+constexpr size_t kCompactAfter = 100000;  // samples logged before the log is restarted
+
+}  // namespace
+
+Result<std::unique_ptr<Spool>> Spool::Open(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Error{dir.string() + ": cannot create the spool folder: " + ec.message()};
+  std::unique_ptr<Spool> spool(new Spool(dir));
+  if (Status s = spool->Load(); !s) return s.error();
+  return spool;
+}
+
+Status Spool::Load() {
+  const auto state_path = dir_ / "state";
+  std::error_code ec;
+  if (std::filesystem::exists(state_path, ec)) {
+    Result<std::string> text = ReadFile(state_path);
+    if (!text) return text.error();
+    std::istringstream in(*text);
+    std::string key;
+    int line = 0;
+    for (std::string row; std::getline(in, row);) {
+      ++line;
+      std::istringstream fields(row);
+      if (!(fields >> key)) continue;
+      uint64_t a = 0, b = 0;
+      const bool ok = key == "run" ? static_cast<bool>(fields >> run_id_)
+                                   : static_cast<bool>(fields >> a >> b) && a < next_.size();
+      if (!ok || (key != "run" && key != "next" && key != "acked")) {
+        return Error{state_path.string() + ":" + std::to_string(line) + ": cannot read '" + row + "'"};
+      }
+      if (key == "next") next_[a] = b;
+      if (key == "acked") acked_[a] = b;
+    }
+  }
+  if (run_id_ == 0) run_id_ = std::random_device{}() * 0x100000000ull + std::random_device{}() + 1;
+  const auto log_path = dir_ / "pending.pwlog";
+  if (std::filesystem::exists(log_path, ec)) {
+    Result<SampleLog> log = ReadSampleLog(log_path);
+    if (!log) return log.error();
+    for (const wire::SampleBatch& b : log->batches) {
+      for (const wire::SensorSample& s : b.samples()) {
+        if (s.site() >= next_.size()) continue;
+        next_[s.site()] = std::max(next_[s.site()], s.sequence() + 1);
+        if (s.sequence() > acked_[s.site()]) pending_.push_back(s);
+      }
+    }
+    logged_since_compaction_ = pending_.size();
+  }
+  for (auto& n : next_) n = std::max<uint64_t>(n, 1);
+  if (Status s = log_.Open(log_path, false); !s) return s;
+  return SaveState();
+}
+
+Status Spool::SaveState() {
+  std::ostringstream out;
+  out << "run " << run_id_ << "\n";
+  for (size_t s = 0; s < next_.size(); ++s) {
+    if (next_[s] > 1) out << "next " << s << " " << next_[s] << "\n";
+    if (acked_[s] > 0) out << "acked " << s << " " << acked_[s] << "\n";
+  }
+  state_saved_us_ = WallClockMicros();
+  return WriteFileAtomically(dir_ / "state", out.str());
+}
+
+Status Spool::Add(std::vector<wire::SensorSample>* samples) {
+  wire::SampleBatch batch;
+  for (wire::SensorSample& s : *samples) {
+    if (s.site() >= next_.size()) return Error{"sample for an unknown site " + std::to_string(s.site())};
+    s.set_sequence(next_[s.site()]++);
+    *batch.add_samples() = s;
+  }
+  // On disk first: a sample the log could not take is not sent either.
+  if (Status st = log_.Append(batch); !st) {
+    for (const wire::SensorSample& s : *samples) --next_[s.site()];
+    return st;
+  }
+  pending_.insert(pending_.end(), samples->begin(), samples->end());
+  logged_since_compaction_ += samples->size();
+  return {};
+}
+
+Result<size_t> Spool::Acknowledge(
+    const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got) {
+  for (const wire::StreamPosition& p : got) {
+    if (p.site() < acked_.size()) acked_[p.site()] = std::max(acked_[p.site()], p.sequence());
+  }
+  size_t dropped = 0;
+  // Sites interleave in the spool; each site's samples are in order.
+  std::deque<wire::SensorSample> keep;
+  for (wire::SensorSample& s : pending_) {
+    if (s.sequence() <= acked_[s.site()]) {
+      ++dropped;
+    } else {
+      keep.push_back(std::move(s));
+    }
+  }
+  pending_.swap(keep);
+  if (pending_.empty() && logged_since_compaction_ > kCompactAfter) {
+    // Everything is acknowledged: the log can start again (state first, so
+    // the sequence numbers survive a crash in between).
+    if (Status s = SaveState(); !s) return s.error();
+    if (Status s = log_.Open(dir_ / "pending.pwlog", true); !s) return s.error();
+    logged_since_compaction_ = 0;
+  } else if (WallClockMicros() - state_saved_us_ > 500000) {
+    if (Status s = SaveState(); !s) return s.error();
+  }
+  return dropped;
+}
+
+}  // namespace posewatch

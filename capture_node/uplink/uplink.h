@@ -1,0 +1,70 @@
+#pragma once
+// The capture node's link to the server: connects (and reconnects with
+// back-off), says hello with the session, token and spool run, sends the
+// spool's samples in order in batches, and drops them as acknowledgements
+// arrive. After a reconnect it resends whatever was not acknowledged; the
+// server ignores what it already has. Runs on the caller's io_context.
+
+#include <memory>
+#include <optional>
+
+#include "capture_node/uplink/spool.h"
+#include "proto/framed_socket.h"
+
+namespace posewatch {
+
+struct UplinkOptions {
+  HostPort server;
+  std::string session;
+  std::string token;
+  std::string client_name = "posewatch-capture";
+  size_t batch_samples = 50;
+  size_t batches_in_flight = 8;
+  double heartbeat_seconds = 1.0;
+  double dead_after_seconds = 5.0;  // nothing heard for this long: reconnect
+  double max_backoff_seconds = 4.0;
+};
+
+class Uplink {
+ public:
+  using Logger = std::function<void(const std::string&)>;
+  Uplink(asio::io_context& io, UplinkOptions options, Spool* spool, Logger log);
+  ~Uplink();
+
+  void Start();
+  // New samples are in the spool.
+  void Notify();
+  // The source has ended: once everything is sent, tell the server.
+  void FinishTake();
+  // The end of the take was acknowledged and nothing is pending.
+  bool done() const { return done_; }
+  // The server refused the node (token, version, session): do not retry.
+  const std::optional<std::string>& refused() const { return refused_; }
+  int connections() const { return connections_; }
+
+ private:
+  void Connect();
+  void Retry(const std::string& why);
+  void OnMessage(const wire::Envelope& message);
+  void Pump();
+  void Beat();
+
+  asio::io_context& io_;
+  UplinkOptions options_;
+  Spool* spool_;
+  Logger log_;
+  asio::steady_timer retry_timer_, heartbeat_timer_;
+  asio::ip::tcp::resolver resolver_;
+  std::shared_ptr<FramedSocket> socket_;
+  bool welcomed_ = false;
+  size_t sent_ = 0;  // pending samples already written on this connection
+  size_t in_flight_ = 0;
+  double backoff_ = 0.25;
+  bool finishing_ = false, end_sent_ = false, done_ = false;
+  std::optional<std::string> refused_;
+  int64_t heard_us_ = 0;
+  int connections_ = 0;
+  std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
+};
+
+}  // namespace posewatch

@@ -1,0 +1,125 @@
+#include "proto/framed_socket.h"
+
+namespace posewatch {
+
+FramedSocket::FramedSocket(asio::ip::tcp::socket socket, size_t max_queued)
+    : socket_(std::move(socket)), max_queued_(max_queued) {
+  std::error_code ec;
+  const auto remote = socket_.remote_endpoint(ec);
+  peer_ = ec ? "unknown peer" : remote.address().to_string() + ":" + std::to_string(remote.port());
+  socket_.set_option(asio::ip::tcp::no_delay(true), ec);
+}
+
+void FramedSocket::Start(MessageHandler on_message, CloseHandler on_close) {
+  on_message_ = std::move(on_message);
+  on_close_ = std::move(on_close);
+  Read();
+}
+
+void FramedSocket::Read() {
+  socket_.async_read_some(
+      asio::buffer(read_buffer_), [self = shared_from_this()](std::error_code ec, size_t n) {
+        if (self->closed_) return;
+        if (ec) {
+          self->Close(ec == asio::error::eof ? "peer closed the connection" : ec.message());
+          return;
+        }
+        self->decoder_.Feed(std::span<const uint8_t>(self->read_buffer_.data(), n));
+        wire::Envelope message;
+        for (;;) {
+          Result<bool> next = self->decoder_.Next(&message);
+          if (!next) {
+            wire::Envelope error;
+            error.mutable_error()->set_code(wire::ERROR_MALFORMED);
+            error.mutable_error()->set_message(next.error().message);
+            self->CloseWith(&error, "bad frame: " + next.error().message);
+            return;
+          }
+          if (!*next) break;
+          self->on_message_(message);
+          if (self->closed_ || self->close_after_write_) return;
+        }
+        self->Read();
+      });
+}
+
+void FramedSocket::Send(const wire::Envelope& message, bool droppable) {
+  if (closed_ || close_after_write_) return;
+  Pending p{std::string(), droppable};
+  if (Status s = AppendFrame(message, &p.bytes); !s) {
+    Close("cannot send: " + s.error().message);
+    return;
+  }
+  if (queue_.size() >= max_queued_) {
+    // Drop the oldest droppable message that is not being written.
+    auto it = queue_.begin() + (writing_ ? 1 : 0);
+    while (it != queue_.end() && !it->droppable) ++it;
+    if (it != queue_.end()) {
+      queue_.erase(it);
+      ++dropped_;
+    } else if (droppable) {
+      ++dropped_;
+      return;
+    } else {
+      Close("peer does not read: send queue full");
+      return;
+    }
+  }
+  queue_.push_back(std::move(p));
+  if (!writing_) Write();
+}
+
+void FramedSocket::Write() {
+  writing_ = true;
+  asio::async_write(socket_, asio::buffer(queue_.front().bytes),
+                    [self = shared_from_this()](std::error_code ec, size_t) {
+                      self->writing_ = false;
+                      if (self->closed_) return;
+                      if (ec) {
+                        self->Close(ec.message());
+                        return;
+                      }
+                      self->queue_.pop_front();
+                      if (!self->queue_.empty()) {
+                        self->Write();
+                      } else if (self->close_after_write_) {
+                        self->Close(self->close_reason_);
+                      }
+                    });
+}
+
+void FramedSocket::CloseWith(const wire::Envelope* last, const std::string& reason) {
+  if (closed_) return;
+  if (last) Send(*last);
+  close_after_write_ = true;
+  close_reason_ = reason;
+  if (!writing_) Close(reason);
+}
+
+void FramedSocket::Close(const std::string& reason) {
+  if (closed_) return;
+  closed_ = true;
+  std::error_code ec;
+  socket_.shutdown(asio::ip::tcp::socket::shutdown_both, ec);
+  socket_.close(ec);
+  queue_.clear();
+  if (on_close_) {
+    CloseHandler handler = std::move(on_close_);
+    handler(reason);
+  }
+  on_message_ = nullptr;
+}
+
+Result<HostPort> ParseHostPort(const std::string& text) {
+  const size_t colon = text.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == text.size()) {
+    return Error{"'" + text + "': expected HOST:PORT"};
+  }
+  HostPort hp{text.substr(0, colon), text.substr(colon + 1)};
+  for (char c : hp.port) {
+    if (c < '0' || c > '9') return Error{"'" + text + "': the port must be a number"};
+  }
+  return hp;
+}
+
+}  // namespace posewatch

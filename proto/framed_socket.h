@@ -1,0 +1,73 @@
+#pragma once
+// One TCP connection speaking the framed protocol (Asio's chat example:
+// a read loop, a write queue with one write in flight). Used by the server
+// for every peer and by the capture node and the viewer for their link.
+// All calls happen on the socket's io_context thread.
+//
+// The queue is bounded: messages sent as droppable (pose frames) are
+// discarded oldest first when the peer falls behind, so a slow viewer loses
+// old poses and never grows the server's memory; a queue full of
+// non-droppable messages closes the connection.
+
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include <asio.hpp>
+
+#include "proto/framing.h"
+
+namespace posewatch {
+
+class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
+ public:
+  using MessageHandler = std::function<void(const wire::Envelope&)>;
+  using CloseHandler = std::function<void(const std::string& reason)>;
+
+  FramedSocket(asio::ip::tcp::socket socket, size_t max_queued);
+
+  // Starts reading; ON_MESSAGE gets every decoded message, ON_CLOSE the
+  // reason once when the connection ends (peer gone, garbage, Close()).
+  void Start(MessageHandler on_message, CloseHandler on_close);
+  void Send(const wire::Envelope& message, bool droppable = false);
+  // Sends ERROR (when set) and closes once it is written.
+  void CloseWith(const wire::Envelope* last, const std::string& reason);
+  void Close(const std::string& reason);
+
+  bool open() const { return !closed_; }
+  size_t queued() const { return queue_.size(); }
+  uint64_t dropped() const { return dropped_; }
+  std::string peer() const { return peer_; }
+
+ private:
+  struct Pending {
+    std::string bytes;
+    bool droppable;
+  };
+  void Read();
+  void Write();
+
+  asio::ip::tcp::socket socket_;
+  size_t max_queued_;
+  std::string peer_;
+  FrameDecoder decoder_;
+  std::array<uint8_t, 16384> read_buffer_;
+  std::deque<Pending> queue_;
+  bool writing_ = false;
+  bool closed_ = false;
+  bool close_after_write_ = false;
+  std::string close_reason_;
+  uint64_t dropped_ = 0;
+  MessageHandler on_message_;
+  CloseHandler on_close_;
+};
+
+// "HOST:PORT" -> endpoint pieces; an error names what is wrong.
+struct HostPort {
+  std::string host;
+  std::string port;
+};
+Result<HostPort> ParseHostPort(const std::string& text);
+
+}  // namespace posewatch
