@@ -25,6 +25,7 @@ add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(server)
 add_subdirectory(capture_node)
+add_subdirectory(viewer)
 
 if(POSEWATCH_BUILD_TESTS)
   enable_testing()

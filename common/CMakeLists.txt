@@ -3,6 +3,7 @@ add_library(posewatch_common
   bvh/bvh_writer.cc
   math/rotation.cc
   motion/body_kinematics.cc
+  motion/pose_recording.cc
   motion/pose_track.cc
   motion/prepared_take.cc
   sensors/orientation_filter.cc

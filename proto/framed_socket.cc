@@ -45,11 +45,17 @@ void FramedSocket::Read() {
 
 void FramedSocket::Send(const wire::Envelope& message, bool droppable) {
   if (closed_ || close_after_write_) return;
-  Pending p{std::string(), droppable};
-  if (Status s = AppendFrame(message, &p.bytes); !s) {
+  auto bytes = std::make_shared<std::string>();
+  if (Status s = AppendFrame(message, bytes.get()); !s) {
     Close("cannot send: " + s.error().message);
     return;
   }
+  SendEncoded(std::move(bytes), droppable);
+}
+
+void FramedSocket::SendEncoded(std::shared_ptr<const std::string> frame, bool droppable) {
+  if (closed_ || close_after_write_) return;
+  Pending p{std::move(frame), droppable};
   if (queue_.size() >= max_queued_) {
     // Drop the oldest droppable message that is not being written.
     auto it = queue_.begin() + (writing_ ? 1 : 0);
@@ -71,7 +77,7 @@ void FramedSocket::Send(const wire::Envelope& message, bool droppable) {
 
 void FramedSocket::Write() {
   writing_ = true;
-  asio::async_write(socket_, asio::buffer(queue_.front().bytes),
+  asio::async_write(socket_, asio::buffer(*queue_.front().bytes),
                     [self = shared_from_this()](std::error_code ec, size_t) {
                       self->writing_ = false;
                       if (self->closed_) return;

@@ -31,6 +31,9 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   // reason once when the connection ends (peer gone, garbage, Close()).
   void Start(MessageHandler on_message, CloseHandler on_close);
   void Send(const wire::Envelope& message, bool droppable = false);
+  // The same for a frame already encoded (AppendFrame), shared by many
+  // sockets: a broadcast serialises once.
+  void SendEncoded(std::shared_ptr<const std::string> frame, bool droppable);
   // Sends ERROR (when set) and closes once it is written.
   void CloseWith(const wire::Envelope* last, const std::string& reason);
   void Close(const std::string& reason);
@@ -42,7 +45,7 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
 
  private:
   struct Pending {
-    std::string bytes;
+    std::shared_ptr<const std::string> bytes;
     bool droppable;
   };
   void Read();

@@ -35,3 +35,18 @@ add_executable(posewatch-db tools/posewatch_db.cc)
 target_link_libraries(posewatch-db PRIVATE posewatch_database CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(posewatch-db PRIVATE
   POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
+
+# The live side: sessions (stream merging, reconstruction thread, broadcast,
+# recording) and the network server.
+add_library(posewatch_live
+  net/access_tokens.cc
+  net/reconstruction_server.cc
+  session/session.cc
+  session/stream_merger.cc
+)
+target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_net)
+
+add_executable(posewatch-server tools/posewatch_server.cc)
+target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog)
+target_compile_definitions(posewatch-server PRIVATE
+  POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")

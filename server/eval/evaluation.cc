@@ -5,9 +5,9 @@
 #include <cmath>
 #include <functional>
 
-#include "common/bvh/bvh_writer.h"
 #include "common/math/rotation.h"
 #include "common/motion/body_kinematics.h"
+#include "common/motion/pose_recording.h"
 #include "common/motion/prepared_take.h"
 #include "server/database/action_labels.h"
 #include "server/database/database_builder.h"
@@ -185,20 +185,11 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
     take.metrics =
         ScoreTake(db, *truth, poses, take.label, (*rec)->labels(), &take.frame_errors_cm);
     if (!options.out_dir.empty()) {
-      Take out;
-      out.skeleton = db.skeleton;
-      out.frame_time = 1.0 / db.params.rate;
-      out.frame_count = static_cast<int>(poses.size());
-      out.values.resize(static_cast<size_t>(out.frame_count) * db.skeleton.channel_count);
-      std::vector<glm::dvec3> translations(db.joint_count());
-      for (int j = 0; j < db.joint_count(); ++j) translations[j] = db.skeleton.joints[j].offset;
-      for (int f = 0; f < out.frame_count; ++f) {
-        translations[0] = poses[f].root_position / db.mapping.metres_per_unit;
-        ToChannels(db.skeleton, poses[f].rotations, translations, out.Frame(f));
-      }
+      PoseRecording out(db.skeleton, db.mapping.metres_per_unit, 1.0 / db.params.rate);
+      for (const PoseFrame& p : poses) out.Append(p.root_position, p.rotations);
       std::error_code ec;
       std::filesystem::create_directories(options.out_dir, ec);
-      if (Status s = WriteBvhFile(options.out_dir / file.filename(), out); !s) return s.error();
+      if (Status s = out.Write(options.out_dir / file.filename()); !s) return s.error();
     }
     all_errors.insert(all_errors.end(), take.frame_errors_cm.begin(), take.frame_errors_cm.end());
     result.test_frames += take.frames;

@@ -1,0 +1,181 @@
+#include "server/net/reconstruction_server.h"
+
+namespace posewatch {
+
+ReconstructionServer::ReconstructionServer(asio::io_context& io, const MotionDatabase& db,
+                                           AccessTokens tokens, ServerOptions options, Logger log)
+    : io_(io),
+      db_(db),
+      tokens_(std::move(tokens)),
+      options_(std::move(options)),
+      log_(std::move(log)),
+      acceptor_(io),
+      timer_(io) {}
+
+ReconstructionServer::~ReconstructionServer() {
+  Stop();
+}
+
+Status ReconstructionServer::Start() {
+  std::error_code ec;
+  asio::ip::tcp::resolver resolver(io_);
+  auto endpoints = resolver.resolve(options_.listen.host, options_.listen.port, ec);
+  if (ec || endpoints.empty()) {
+    return Error{"cannot resolve " + options_.listen.host + ": " + ec.message()};
+  }
+  const asio::ip::tcp::endpoint endpoint = *endpoints.begin();
+  acceptor_.open(endpoint.protocol(), ec);
+  if (!ec) acceptor_.set_option(asio::ip::tcp::acceptor::reuse_address(true), ec);
+  if (!ec) acceptor_.bind(endpoint, ec);
+  if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    return Error{"cannot listen on " + options_.listen.host + ":" + options_.listen.port + ": " +
+                 ec.message()};
+  }
+  Accept();
+  Tick();
+  return {};
+}
+
+uint16_t ReconstructionServer::port() const {
+  std::error_code ec;
+  return acceptor_.local_endpoint(ec).port();
+}
+
+void ReconstructionServer::Accept() {
+  acceptor_.async_accept([this](std::error_code ec, asio::ip::tcp::socket socket) {
+    if (stopped_) return;
+    if (!ec) {
+      auto peer = std::make_unique<Peer>();
+      peer->socket = std::make_shared<FramedSocket>(std::move(socket), options_.viewer_queue);
+      peer->heard_us = peer->since_us = WallClockMicros();
+      Peer* p = peer.get();
+      FramedSocket* key = p->socket.get();
+      peers_[key] = std::move(peer);
+      p->socket->Start([this, p](const wire::Envelope& m) { OnMessage(p, m); },
+                       [this, key](const std::string& why) {
+                         auto it = peers_.find(key);
+                         if (it == peers_.end()) return;
+                         Peer* peer = it->second.get();
+                         if (peer->session) {
+                           if (peer->role == wire::ROLE_CAPTURE) peer->session->DetachCapture(key);
+                           if (peer->role == wire::ROLE_VIEWER) peer->session->RemoveViewer(key);
+                         }
+                         log_(key->peer() + " closed: " + why);
+                         // Erased later: this runs inside the socket's own handler.
+                         asio::post(io_, [this, key] { peers_.erase(key); });
+                       });
+    }
+    Accept();
+  });
+}
+
+void ReconstructionServer::Refuse(Peer* peer, wire::ErrorCode code, const std::string& message) {
+  wire::Envelope e;
+  e.mutable_error()->set_code(code);
+  e.mutable_error()->set_message(message);
+  log_(peer->socket->peer() + " refused: " + message);
+  peer->socket->CloseWith(&e, message);
+}
+
+void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
+  if (h.protocol_version() != kProtocolVersion) {
+    return Refuse(peer, wire::ERROR_BAD_VERSION,
+                  "protocol version " + std::to_string(h.protocol_version()) +
+                      " is not supported (this server speaks " + std::to_string(kProtocolVersion) +
+                      ")");
+  }
+  if (h.role() != wire::ROLE_CAPTURE && h.role() != wire::ROLE_VIEWER) {
+    return Refuse(peer, wire::ERROR_BAD_ROLE, "unknown role " + std::to_string(h.role()));
+  }
+  if (!tokens_.Knows(h.session_id())) {
+    return Refuse(peer, wire::ERROR_UNKNOWN_SESSION, "unknown session '" + h.session_id() + "'");
+  }
+  if (!tokens_.Accepts(h.session_id(), h.token())) {
+    return Refuse(peer, wire::ERROR_BAD_TOKEN, "wrong token for session '" + h.session_id() + "'");
+  }
+  std::unique_ptr<Session>& session = sessions_[h.session_id()];
+  if (!session) {
+    session = std::make_unique<Session>(io_, h.session_id(), db_, options_.session, log_);
+  }
+  peer->session = session.get();
+  peer->role = h.role();
+  if (h.role() == wire::ROLE_CAPTURE) {
+    wire::Envelope w;
+    *w.mutable_welcome() = session->AttachCapture(peer->socket, h.run_id());
+    peer->socket->Send(w);
+    log_(peer->socket->peer() + ": capture node '" + h.client_name() + "' for session " +
+         h.session_id());
+  } else {
+    session->AddViewer(peer->socket);
+    log_(peer->socket->peer() + ": viewer '" + h.client_name() + "' for session " + h.session_id());
+  }
+}
+
+void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
+  peer->heard_us = WallClockMicros();
+  if (!peer->session) {
+    if (m.body_case() != wire::Envelope::kHello) {
+      return Refuse(peer, wire::ERROR_UNEXPECTED, "a connection must start with hello");
+    }
+    return OnHello(peer, m.hello());
+  }
+  switch (m.body_case()) {
+    case wire::Envelope::kHeartbeat: {
+      wire::Envelope hb;
+      hb.mutable_heartbeat()->set_time_us(WallClockMicros());
+      peer->socket->Send(hb);
+      return;
+    }
+    case wire::Envelope::kSamples:
+      if (peer->role == wire::ROLE_CAPTURE) {
+        peer->session->OnSamples(peer->socket.get(), m.samples());
+        return;
+      }
+      break;
+    default:
+      break;
+  }
+  Refuse(peer, wire::ERROR_UNEXPECTED,
+         "unexpected message " + std::to_string(m.body_case()) + " from a " +
+             (peer->role == wire::ROLE_CAPTURE ? "capture node" : "viewer"));
+}
+
+void ReconstructionServer::Tick() {
+  timer_.expires_after(std::chrono::seconds(1));
+  timer_.async_wait([this](std::error_code ec) {
+    if (ec || stopped_) return;
+    const int64_t now = WallClockMicros();
+    for (auto& [key, peer] : peers_) {
+      if (!peer->session && (now - peer->since_us) * 1e-6 > options_.hello_timeout_seconds) {
+        Refuse(peer.get(), wire::ERROR_UNEXPECTED, "no hello");
+      } else if ((now - peer->heard_us) * 1e-6 > options_.idle_timeout_seconds) {
+        peer->socket->Close("silent for " + std::to_string(int(options_.idle_timeout_seconds)) +
+                            " s");
+      }
+    }
+    for (auto& [id, session] : sessions_) session->Tick();
+    Tick();
+  });
+}
+
+void ReconstructionServer::Stop() {
+  if (stopped_) return;
+  stopped_ = true;
+  std::error_code ec;
+  acceptor_.close(ec);
+  timer_.cancel();
+  for (auto& [id, session] : sessions_) session->Close();
+  wire::Envelope bye;
+  bye.mutable_error()->set_code(wire::ERROR_SHUTTING_DOWN);
+  bye.mutable_error()->set_message("the server is shutting down");
+  for (auto& [key, peer] : peers_) peer->socket->CloseWith(&bye, "server stopping");
+}
+
+std::vector<std::pair<std::string, SessionCounters>> ReconstructionServer::counters() const {
+  std::vector<std::pair<std::string, SessionCounters>> out;
+  for (const auto& [id, s] : sessions_) out.emplace_back(id, s->counters());
+  return out;
+}
+
+}  // namespace posewatch

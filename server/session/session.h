@@ -1,0 +1,116 @@
+#pragma once
+// One patient's live session: the capture node's streams in (deduplicated
+// by sequence, logged, acknowledged, merged into sensor frames), the
+// reconstruction on its own thread, poses and status out to every
+// subscribed viewer through bounded queues, and a recording per take
+// (capture log + reconstructed BVH) in the data folder:
+//   DATA/SESSION/YYYYMMDDTHHMMSSZ-RUN/capture.pwlog, poses.bvh
+// Everything but the reconstruction thread runs on the io_context's thread.
+
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "common/motion/pose_recording.h"
+#include "proto/framed_socket.h"
+#include "proto/sample_log.h"
+#include "proto/wire_convert.h"
+#include "server/reconstruction/reconstructor.h"
+#include "server/session/stream_merger.h"
+
+namespace posewatch {
+
+struct SessionOptions {
+  ReconstructorOptions reconstructor;
+  MergerOptions merger;
+  double offline_alert_seconds = 5;  // no capture node for this long: an alert
+  std::filesystem::path data_dir;
+};
+
+struct SessionCounters {
+  uint64_t samples = 0, duplicates = 0, gaps = 0, frames = 0, poses = 0, dropped_poses = 0;
+  double worst_lag_s = 0;  // how far the reconstruction fell behind the stream
+};
+
+class Session {
+ public:
+  using Logger = std::function<void(const std::string&)>;
+  Session(asio::io_context& io, std::string id, const MotionDatabase& db, SessionOptions options,
+          Logger log);
+  ~Session();
+
+  const std::string& id() const { return id_; }
+
+  // A capture node said hello: it replaces any earlier link of this session.
+  wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id);
+  void OnSamples(FramedSocket* from, const wire::SampleBatch& batch);
+  void DetachCapture(FramedSocket* socket);
+
+  void AddViewer(std::shared_ptr<FramedSocket> socket);
+  void RemoveViewer(FramedSocket* socket);
+  size_t viewers() const { return viewers_.size(); }
+
+  // Once a second: status to viewers, lost-remote alerts.
+  void Tick();
+  // Ends the take in progress (server shutdown): flushes and writes it.
+  void Close();
+  SessionCounters counters() const;
+
+ private:
+  struct Item {
+    enum Kind { kStart, kFrame, kEnd } kind = kFrame;
+    MergedFrame frame;
+    std::filesystem::path take_dir;      // kStart
+    std::weak_ptr<FramedSocket> ack_to;  // kEnd: who gets ACK once the take is written
+    wire::Ack ack;
+  };
+  void StartTake();
+  // Flushes the merger; the worker writes the take, then sends ACK to ACK_TO.
+  void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack);
+  void Enqueue(Item item);
+  void EnqueueFrame(const MergedFrame& frame);
+  void Work();
+  void Broadcast(const wire::Envelope& message, bool droppable);
+  void SendStatus(FramedSocket* only);
+  void Alert(const std::string& kind, wire::Severity severity, const std::string& message);
+  wire::Ack Positions() const;
+
+  asio::io_context& io_;
+  const std::string id_;
+  const MotionDatabase& db_;
+  SessionOptions options_;
+  Logger log_;
+  wire::Envelope skeleton_;
+
+  // io thread state
+  std::shared_ptr<FramedSocket> capture_;
+  uint64_t run_id_ = 0;
+  std::array<uint64_t, kSensorSiteCount> received_{};
+  std::unique_ptr<StreamMerger> merger_;
+  SampleLogWriter capture_log_;
+  std::filesystem::path take_dir_;
+  std::set<std::shared_ptr<FramedSocket>> viewers_;
+  std::vector<wire::Envelope> alerts_;
+  uint64_t next_alert_ = 1;
+  SiteMask reported_missing_;
+  int64_t capture_gone_us_ = 0;  // when the capture node went away (0: connected or never)
+  bool offline_reported_ = false;
+  bool take_ended_ = false;
+  uint64_t poses_at_last_tick_ = 0;
+  double pose_rate_ = 0;
+
+  // shared with the worker
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<Item> queue_;
+  bool stopping_ = false;
+  SessionCounters counters_;
+  std::thread worker_;
+};
+
+}  // namespace posewatch

@@ -1,0 +1,62 @@
+#include "server/session/stream_merger.h"
+
+namespace posewatch {
+
+void StreamMerger::Add(int site, int64_t host_time_us, const SensorReading& reading,
+                       int64_t sent_time_us) {
+  if (!started_) {
+    started_ = true;
+    start_us_ = newest_us_ = host_time_us;
+  }
+  // Late samples (behind an emitted tick) still update the reading.
+  queues_[site].push_back({host_time_us, reading, sent_time_us});
+  site_newest_[site] = std::max(site_newest_[site], host_time_us);
+  newest_us_ = std::max(newest_us_, host_time_us);
+  seen_.set(site);
+}
+
+SiteMask StreamMerger::live() const {
+  SiteMask m;
+  const int64_t lost_us = static_cast<int64_t>(options_.lost_after * 1e6);
+  for (int s = 0; s < kSensorSiteCount; ++s) {
+    if (seen_[s] && newest_us_ - site_newest_[s] <= lost_us) m.set(s);
+  }
+  return m;
+}
+
+bool StreamMerger::Ready(bool flushing) const {
+  if (!started_) return false;
+  const int64_t half = static_cast<int64_t>(0.5e6 / options_.rate);
+  const int64_t window_end = TickTime() + half;
+  if (flushing) {
+    for (const auto& q : queues_) {
+      if (!q.empty()) return true;
+    }
+    return false;
+  }
+  if (newest_us_ - TickTime() > static_cast<int64_t>(options_.max_delay * 1e6)) return true;
+  const SiteMask live_sites = live();
+  for (int s = 0; s < kSensorSiteCount; ++s) {
+    if (live_sites[s] && site_newest_[s] < window_end) return false;
+  }
+  return newest_us_ >= window_end;
+}
+
+const MergedFrame& StreamMerger::Tick() {
+  const int64_t window_end = TickTime() + static_cast<int64_t>(0.5e6 / options_.rate);
+  out_.input.time = (TickTime() - start_us_) * 1e-6;
+  out_.input.present.reset();
+  for (int s = 0; s < kSensorSiteCount; ++s) {
+    auto& q = queues_[s];
+    while (!q.empty() && q.front().time_us <= window_end) {
+      out_.input.readings[s] = q.front().reading;
+      out_.sent_time_us = std::max(out_.sent_time_us, q.front().sent_us);
+      out_.input.present.set(s);
+      q.pop_front();
+    }
+  }
+  ++ticks_;
+  return out_;
+}
+
+}  // namespace posewatch

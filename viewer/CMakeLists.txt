@@ -1,0 +1,24 @@
+# The viewer: the server's poses for one session, rendered with GLFW +
+# OpenGL 3.3 core (libepoxy loads the GL functions), text from stb_easy_font,
+# screenshots through stb_image_write.
+pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+find_path(STB_INCLUDE_DIR stb/stb_easy_font.h REQUIRED)
+find_library(STB_LIBRARY stb REQUIRED)
+
+add_library(posewatch_viewer_link link/viewer_link.cc)
+target_link_libraries(posewatch_viewer_link PUBLIC posewatch_net)
+
+add_library(posewatch_render
+  render/gl_program.cc
+  render/mesh.cc
+  render/offscreen_target.cc
+  render/orbit_camera.cc
+  render/scene_renderer.cc
+  render/text_overlay.cc
+)
+target_include_directories(posewatch_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(posewatch_render PUBLIC posewatch_common PkgConfig::EPOXY PRIVATE ${STB_LIBRARY})
+
+add_executable(posewatch-viewer tools/posewatch_viewer.cc)
+target_link_libraries(posewatch-viewer PRIVATE posewatch_viewer_link posewatch_render glfw
+  CLI11::CLI11 spdlog::spdlog)

@@ -1,0 +1,186 @@
+#include "viewer/link/viewer_link.h"
+
+#include <algorithm>
+
+namespace posewatch {
+namespace {
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+}  // namespace
+
+ViewerLink::ViewerLink(LinkOptions options, PoseSink sink)
+    : options_(std::move(options)), sink_(std::move(sink)) {}
+
+ViewerLink::~ViewerLink() {
+  Stop();
+}
+
+void ViewerLink::Start() {
+  work_.emplace(io_.get_executor());
+  asio::post(io_, [this] {
+    Connect();
+    Beat();
+  });
+  thread_ = std::thread([this] { io_.run(); });
+}
+
+void ViewerLink::Stop() {
+  if (!thread_.joinable()) return;
+  asio::post(io_, [this] {
+    retry_timer_.cancel();
+    heartbeat_timer_.cancel();
+    if (socket_) socket_->Close("viewer stopping");
+    work_.reset();
+    io_.stop();
+  });
+  thread_.join();
+}
+
+void ViewerLink::Connect() {
+  resolver_.async_resolve(
+      options_.server.host, options_.server.port,
+      [this](std::error_code ec, asio::ip::tcp::resolver::results_type results) {
+        if (ec) return Retry("cannot resolve " + options_.server.host + ": " + ec.message());
+        auto socket = std::make_shared<asio::ip::tcp::socket>(io_);
+        asio::async_connect(*socket, results,
+                            [this, socket](std::error_code ec, const asio::ip::tcp::endpoint&) {
+                              if (ec) return Retry("cannot connect: " + ec.message());
+                              socket_ = std::make_shared<FramedSocket>(std::move(*socket), 64);
+                              FramedSocket* s = socket_.get();
+                              socket_->Start([this](const wire::Envelope& m) { OnMessage(m); },
+                                             [this, s](const std::string& why) {
+                                               if (socket_.get() == s) Retry(why);
+                                             });
+                              wire::Envelope hello;
+                              wire::Hello* h = hello.mutable_hello();
+                              h->set_protocol_version(kProtocolVersion);
+                              h->set_role(wire::ROLE_VIEWER);
+                              h->set_session_id(options_.session);
+                              h->set_token(options_.token);
+                              h->set_client_name(options_.client_name);
+                              socket_->Send(hello);
+                            });
+      });
+}
+
+void ViewerLink::Retry(const std::string& why) {
+  {
+    std::lock_guard lock(mutex_);
+    snapshot_.connected = false;
+    if (!snapshot_.refused) snapshot_.problem = why;
+    if (snapshot_.refused) return;  // a refusal is final
+  }
+  if (socket_) {
+    auto s = std::move(socket_);
+    s->Close(why);
+  }
+  retry_timer_.expires_after(std::chrono::microseconds(static_cast<int64_t>(backoff_ * 1e6)));
+  backoff_ = std::min(backoff_ * 2, options_.max_backoff_seconds);
+  retry_timer_.async_wait([this](std::error_code ec) {
+    if (!ec) Connect();
+  });
+}
+
+void ViewerLink::OnMessage(const wire::Envelope& m) {
+  const int64_t now = WallClockMicros();
+  switch (m.body_case()) {
+    case wire::Envelope::kWelcome: {
+      backoff_ = 0.25;
+      std::lock_guard lock(mutex_);
+      snapshot_.connected = true;
+      snapshot_.problem.clear();
+      break;
+    }
+    case wire::Envelope::kSkeleton: {
+      Result<SkeletonInfo> sk = SkeletonFromWire(m.skeleton());
+      std::lock_guard lock(mutex_);
+      if (!sk) {
+        snapshot_.problem = "bad skeleton from the server: " + sk.error().message;
+        break;
+      }
+      snapshot_.skeleton = std::make_shared<const SkeletonInfo>(std::move(*sk));
+      ++snapshot_.skeleton_version;
+      break;
+    }
+    case wire::Envelope::kPose: {
+      std::unique_lock lock(mutex_);
+      if (!snapshot_.skeleton) break;
+      if (Status v = ValidatePose(m.pose(), *snapshot_.skeleton); !v) {
+        snapshot_.problem = v.error().message;
+        break;
+      }
+      snapshot_.pose = m.pose();
+      ++snapshot_.poses;
+      if (m.pose().source_sent_time_us() > 0) {
+        latencies_.push_back((now - m.pose().source_sent_time_us()) * 1e-3);
+      }
+      arrivals_.push_back(now);
+      while (!arrivals_.empty() && now - arrivals_.front() > 2000000) arrivals_.pop_front();
+      snapshot_.pose_rate = arrivals_.size() / 2.0;
+      if (snapshot_.poses % 30 == 0) {
+        const size_t n = std::min<size_t>(latencies_.size(), 300);
+        std::vector<double> recent(latencies_.end() - n, latencies_.end());
+        snapshot_.latency_p50_ms = Percentile(recent, 0.5);
+        snapshot_.latency_p99_ms = Percentile(recent, 0.99);
+      }
+      const std::shared_ptr<const SkeletonInfo> skeleton = snapshot_.skeleton;
+      lock.unlock();
+      if (sink_) sink_(*skeleton, m.pose());
+      break;
+    }
+    case wire::Envelope::kStatus: {
+      std::lock_guard lock(mutex_);
+      snapshot_.status = m.status();
+      break;
+    }
+    case wire::Envelope::kAlert: {
+      std::lock_guard lock(mutex_);
+      snapshot_.alerts.push_back(m.alert());
+      if (snapshot_.alerts.size() > 20) snapshot_.alerts.pop_front();
+      break;
+    }
+    case wire::Envelope::kError: {
+      {
+        std::lock_guard lock(mutex_);
+        snapshot_.problem = "server: " + m.error().message();
+        snapshot_.refused = m.error().code() != wire::ERROR_SHUTTING_DOWN;
+      }
+      Retry(m.error().message());
+      break;
+    }
+    default:
+      break;
+  }
+}
+
+void ViewerLink::Beat() {
+  heartbeat_timer_.expires_after(
+      std::chrono::microseconds(static_cast<int64_t>(options_.heartbeat_seconds * 1e6)));
+  heartbeat_timer_.async_wait([this](std::error_code ec) {
+    if (ec) return;
+    if (socket_ && socket_->open()) {
+      wire::Envelope hb;
+      hb.mutable_heartbeat()->set_time_us(WallClockMicros());
+      socket_->Send(hb);
+    }
+    Beat();
+  });
+}
+
+LinkSnapshot ViewerLink::Snapshot() const {
+  std::lock_guard lock(mutex_);
+  return snapshot_;
+}
+
+std::vector<double> ViewerLink::Latencies() const {
+  std::lock_guard lock(mutex_);
+  return latencies_;
+}
+
+}  // namespace posewatch

@@ -1,0 +1,38 @@
+#pragma once
+// Screen-space text (stb_easy_font's quads), drawn over the scene.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "viewer/render/gl_program.h"
+
+namespace posewatch {
+
+class TextOverlay {
+ public:
+  static Result<std::unique_ptr<TextOverlay>> Create();
+  TextOverlay(const TextOverlay&) = delete;
+  TextOverlay& operator=(const TextOverlay&) = delete;
+  ~TextOverlay();
+
+  // Queues TEXT at pixel (X, Y) from the top left; SCALE enlarges the font.
+  void Add(float x, float y, const std::string& text, const glm::vec3& colour, float scale = 2);
+  // Draws what was queued over a WIDTH x HEIGHT viewport, then forgets it.
+  void Draw(int width, int height);
+
+ private:
+  TextOverlay() = default;
+  struct Vertex {
+    float x, y;
+    float r, g, b;
+  };
+  GlProgram program_;
+  GLuint vao_ = 0, vbo_ = 0;
+  std::vector<Vertex> vertices_;
+  std::vector<char> scratch_;
+};
+
+}  // namespace posewatch
