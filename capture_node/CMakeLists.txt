@@ -7,6 +7,7 @@ add_library(posewatch_capture
   sources/replay_source.cc
   sources/simulated_source.cc
   sources/wiimote_source.cc
+  uplink/capture_loop.cc
   uplink/spool.cc
   uplink/uplink.cc
   wiimote/wiimote_driver.cc

@@ -68,3 +68,14 @@ posewatch_test(capture_tests
 target_link_libraries(capture_tests PRIVATE posewatch_capture)
 target_compile_definitions(capture_tests PRIVATE
   POSEWATCH_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
+
+# End to end, on loopback, as users run the programs.
+add_executable(check_recordings e2e/check_recordings.cc)
+target_include_directories(check_recordings SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_link_libraries(check_recordings PRIVATE posewatch_proto CLI11::CLI11 ${STB_LIBRARY})
+add_test(NAME e2e_server_capture_two_viewers
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_e2e.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
+add_test(NAME e2e_server_killed_and_restarted
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_restart.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
+set_tests_properties(e2e_server_capture_two_viewers e2e_server_killed_and_restarted
+  PROPERTIES TIMEOUT 300 DEPENDS "")

@@ -4,6 +4,7 @@
 // or at once with FAST; host timestamps are the start plus the offset.
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include "proto/wire_convert.h"
@@ -15,7 +16,7 @@ class Pacer {
   explicit Pacer(bool fast) : fast_(fast), start_(WallClockMicros()) {}
   bool Due(double offset) const { return fast_ || offset <= Elapsed(); }
   double Wait(double offset) const { return fast_ ? 0.0 : std::max(0.0, offset - Elapsed()); }
-  int64_t HostTime(double offset) const { return start_ + static_cast<int64_t>(offset * 1e6); }
+  int64_t HostTime(double offset) const { return start_ + std::llround(offset * 1e6); }
   // Fast streams go out in slices, so the link is fed while the source runs.
   static constexpr int kFastSlice = 20;
   bool fast() const { return fast_; }

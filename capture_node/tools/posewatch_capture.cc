@@ -10,24 +10,26 @@
 #include <cstdlib>
 #include <iostream>
 
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 #include <toml++/toml.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "capture_node/hid/hidapi_transport.h"
 #include "capture_node/hid/scripted_transport.h"
 #include "capture_node/sources/replay_source.h"
 #include "capture_node/sources/simulated_source.h"
 #include "capture_node/sources/wiimote_source.h"
-#include "capture_node/uplink/uplink.h"
+#include "capture_node/uplink/capture_loop.h"
 
 namespace {
 
 using namespace posewatch;
 
 volatile std::sig_atomic_t g_stop = 0;
-void OnSignal(int) { g_stop = 1; }
+void OnSignal(int) {
+  g_stop = 1;
+}
 
 int Fail(const std::string& message) {
   spdlog::error("{}", message);
@@ -73,8 +75,9 @@ Result<std::vector<Remote>> OpenRealRemotes(const std::string& roles_file) {
   Result<std::vector<RemoteInfo>> found = FindRemotes();
   if (!found) return found.error();
   if (found->empty()) {
-    return Error{"no Wii Remote found (pair it with `bluetoothctl`, press 1+2 or the red sync "
-                 "button; the hidraw backend must see it)"};
+    return Error{
+        "no Wii Remote found (pair it with `bluetoothctl`, press 1+2 or the red sync "
+        "button; the hidraw backend must see it)"};
   }
   std::vector<Remote> remotes;
   std::vector<std::string> serials;
@@ -146,8 +149,10 @@ int main(int argc, char** argv) {
   app.add_option("--spool", spool_dir, "spool folder (default ~/.cache/posewatch/spool/SESSION)");
   app.add_option("--record", record, "also write every sample to this capture log");
   app.add_option("--roles", roles_file, "wiimote: TOML [remotes] address = \"site\"");
-  app.add_option("--role", role, "hidlog: the body site of the scripted remote")->capture_default_str();
-  app.add_option("--rest", rest, "wiimote/hidlog: seconds of T-pose at the start")->capture_default_str();
+  app.add_option("--role", role, "hidlog: the body site of the scripted remote")
+      ->capture_default_str();
+  app.add_option("--rest", rest, "wiimote/hidlog: seconds of T-pose at the start")
+      ->capture_default_str();
   app.add_option("--skeletons", skeleton_dir, "skeleton mapping folder")->capture_default_str();
   app.add_flag("--dump", dump, "hidlog: print decoded samples as JSON lines and exit");
   CLI11_PARSE(app, argc, argv);
@@ -168,8 +173,8 @@ int main(int argc, char** argv) {
   const auto log = [](const std::string& s) { spdlog::info("{}", s); };
   WiimoteSourceOptions wo;
   wo.body.rest_seconds = rest;
-  Result<std::unique_ptr<SampleSource>> src = Error{"unknown source '" + kind +
-                                                    "' (wiimote, simulate:, replay:, hidlog:)"};
+  Result<std::unique_ptr<SampleSource>> src =
+      Error{"unknown source '" + kind + "' (wiimote, simulate:, replay:, hidlog:)"};
   if (kind == "simulate") {
     SimulationOptions so;
     so.take = arg;
@@ -195,7 +200,8 @@ int main(int argc, char** argv) {
   if (spool_dir.empty()) {
     const char* cache = std::getenv("XDG_CACHE_HOME");
     const char* home = std::getenv("HOME");
-    const std::filesystem::path base = cache ? cache : (home ? std::string(home) + "/.cache" : "/tmp");
+    const std::filesystem::path base =
+        cache ? cache : (home ? std::string(home) + "/.cache" : "/tmp");
     spool_dir = (base / "posewatch" / "spool" / session).string();
   }
   Result<std::unique_ptr<Spool>> spool = Spool::Open(spool_dir);
@@ -207,53 +213,18 @@ int main(int argc, char** argv) {
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  asio::io_context io;
   UplinkOptions uo;
   uo.server = *hp;
   uo.session = session;
   uo.token = token;
-  Uplink uplink(io, uo, spool->get(), log);
-  uplink.Start();
-
-  std::vector<wire::SensorSample> samples;
-  bool more = true;
-  size_t produced = 0;
-  while (!g_stop && !uplink.done() && !uplink.refused()) {
-    if (more) {
-      samples.clear();
-      Result<bool> r = (*src)->Poll(&samples);
-      if (!r) return Fail(r.error().message);
-      more = *r;
-      if (!samples.empty()) {
-        if (Status s = (*spool)->Add(&samples); !s) return Fail(s.error().message);
-        if (recorder.is_open()) {
-          wire::SampleBatch batch;
-          for (const auto& s : samples) *batch.add_samples() = s;
-          if (Status s = recorder.Append(batch); !s) return Fail(s.error().message);
-        }
-        produced += samples.size();
-        uplink.Notify();
-      }
-      if (!more) {
-        spdlog::info("source finished after {} samples; waiting for the server's acknowledgement",
-                     produced);
-        uplink.FinishTake();
-      }
-    }
-    const double idle = more ? std::min((*src)->Idle(), 0.01) : 0.05;
-    io.restart();
-    if (idle > 0) {
-      io.run_for(std::chrono::microseconds(static_cast<int64_t>(idle * 1e6)));
-    } else {
-      io.poll();
-    }
-  }
-  if (Status s = (*spool)->SaveState(); !s) spdlog::warn("{}", s.error().message);
-  if (uplink.refused()) return 2;
-  if (g_stop) {
-    spdlog::info("stopped; {} samples left in the spool {}", (*spool)->pending().size(), spool_dir);
+  Result<CaptureResult> run = RunCapture(src->get(), spool->get(), &recorder, uo, log, &g_stop);
+  if (!run) return Fail(run.error().message);
+  if (run->refused) return 2;
+  if (!run->finished) {
+    spdlog::info("stopped; {} samples left in the spool {}", run->left_in_spool, spool_dir);
     return 130;
   }
+  const size_t produced = run->produced;
   spdlog::info("all {} samples acknowledged", produced);
   return 0;
 }

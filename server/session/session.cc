@@ -1,6 +1,9 @@
 #include "server/session/session.h"
 
+#include <cstdlib>
 #include <ctime>
+
+#include "common/util/file_io.h"
 
 namespace posewatch {
 namespace {
@@ -75,6 +78,7 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
     if (merger_) Close();
     run_id_ = run_id;
     received_.fill(0);
+    Resume();
   }
   wire::Welcome w;
   w.set_protocol_version(kProtocolVersion);
@@ -92,13 +96,52 @@ void Session::DetachCapture(FramedSocket* socket) {
   SendStatus(nullptr);
 }
 
-void Session::StartTake() {
-  take_dir_ = options_.data_dir / id_ / (UtcStamp() + "-" + std::to_string(run_id_ % 100000));
+void Session::Resume() {
+  // The newest recording of this session, if it belongs to this run.
+  std::error_code ec;
+  std::filesystem::path newest;
+  for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
+    if (e.is_directory() && e.path().filename() > newest.filename()) newest = e.path();
+  }
+  if (newest.empty()) return;
+  Result<std::string> run = ReadFile(newest / "run");
+  if (!run || std::strtoull(run->c_str(), nullptr, 10) != run_id_) return;
+  Result<SampleLog> log = ReadSampleLog(newest / "capture.pwlog");
+  if (!log) {
+    log_("session " + id_ + ": cannot resume from " + newest.string() + ": " + log.error().message);
+    return;
+  }
+  for (const wire::SampleBatch& b : log->batches) {
+    for (const wire::SensorSample& s : b.samples()) {
+      received_[s.site()] = std::max(received_[s.site()], s.sequence());
+    }
+  }
+  if (std::filesystem::exists(newest / "poses.bvh", ec)) return;  // that take was complete
+  // The take was cut short (the server stopped): carry on recording it, and
+  // rebuild the reconstruction from what it holds, for the BVH only.
+  StartTake(newest);
+  for (const wire::SampleBatch& b : log->batches) {
+    for (const wire::SensorSample& s : b.samples()) {
+      merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
+                   b.sent_time_us());
+    }
+  }
+  merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f, /*broadcast=*/false); });
+  log_("session " + id_ + ": resumed the take in " + newest.string() + " (" +
+       std::to_string(log->batches.size()) + " batches" +
+       (log->torn_tail ? ", torn tail dropped" : "") + ")");
+}
+
+void Session::StartTake(std::filesystem::path dir) {
+  const bool resumed = !dir.empty();
+  take_dir_ = resumed
+                  ? std::move(dir)
+                  : options_.data_dir / id_ / (UtcStamp() + "-" + std::to_string(run_id_ % 100000));
   std::error_code ec;
   std::filesystem::create_directories(take_dir_, ec);
-  if (Status s = capture_log_.Open(take_dir_ / "capture.pwlog", false); !s) {
-    log_("session " + id_ + ": " + s.error().message + " (the take is not recorded)");
-  }
+  Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
+  if (s) s = capture_log_.Open(take_dir_ / "capture.pwlog", false);
+  if (!s) log_("session " + id_ + ": " + s.error().message + " (the take is not recorded)");
   merger_ = std::make_unique<StreamMerger>(options_.merger);
   reported_missing_.reset();
   take_ended_ = false;
@@ -131,7 +174,7 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
     *fresh.add_samples() = s;
   }
   if (fresh.samples_size() > 0) {
-    if (!merger_) StartTake();
+    if (!merger_) StartTake({});
     fresh.set_sent_time_us(batch.sent_time_us());
     if (capture_log_.is_open()) {
       if (Status s = capture_log_.Append(fresh); !s) {
@@ -185,9 +228,10 @@ void Session::Close() {
   wake_.wait(lock, [&] { return queue_.empty() || stopping_; });
 }
 
-void Session::EnqueueFrame(const MergedFrame& frame) {
+void Session::EnqueueFrame(const MergedFrame& frame, bool broadcast) {
   Item item;
   item.frame = frame;
+  item.broadcast = broadcast;
   Enqueue(std::move(item));
 }
 
@@ -208,7 +252,7 @@ void Session::Work() {
   std::vector<glm::dquat> rotations;
   glm::dvec3 root;
 
-  auto emit = [&](const PoseFrame& p, int64_t sent_us) {
+  auto emit = [&](const PoseFrame& p, int64_t sent_us, bool broadcast) {
     auto env = std::make_shared<wire::Envelope>();
     wire::PoseFrame* w = env->mutable_pose();
     w->set_sequence(++sequence);
@@ -221,6 +265,7 @@ void Session::Work() {
     // Recorded as the viewers receive it (through the wire's floats).
     PoseFromWire(*w, &root, &rotations);
     recording->Append(root, rotations);
+    if (!broadcast) return;
     asio::post(io_, [this, env] {
       env->mutable_pose()->set_server_time_us(WallClockMicros());
       Broadcast(*env, true);
@@ -238,23 +283,22 @@ void Session::Work() {
       item = std::move(queue_.front());
     }
     if (item.kind == Item::kStart) {
+      // Made before the first frame arrives, so it does not delay that frame.
       bvh_path = item.take_dir / "poses.bvh";
-    } else if (item.kind == Item::kFrame) {
-      if (!rec) {
-        Result<std::unique_ptr<Reconstructor>> r =
-            Reconstructor::Create(db_, options_.reconstructor);
-        if (!r) {
-          log_("session " + id_ + ": " + r.error().message);
-        } else {
-          rec = std::move(*r);
-          pose = rec->MakePose();
-          recording = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
-                                                      1.0 / db_.params.rate);
-        }
+      Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(db_, options_.reconstructor);
+      if (!r) {
+        log_("session " + id_ + ": " + r.error().message);
+      } else {
+        rec = std::move(*r);
+        pose = rec->MakePose();
+        recording = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
+                                                    1.0 / db_.params.rate);
       }
+    } else if (item.kind == Item::kFrame) {
       if (rec) {
         const int64_t sent = item.frame.sent_time_us;
-        rec->PushSample(item.frame.input, [&](const PoseFrame& p) { emit(p, sent); });
+        rec->PushSample(item.frame.input,
+                        [&](const PoseFrame& p) { emit(p, sent, item.broadcast); });
         const double lag = (WallClockMicros() - sent) * 1e-6;
         std::lock_guard lock(mutex_);
         ++counters_.frames;
@@ -262,7 +306,7 @@ void Session::Work() {
       }
     } else {
       if (rec) {
-        while (rec->Flush(&pose)) emit(pose, item.frame.sent_time_us);
+        while (rec->Flush(&pose)) emit(pose, item.frame.sent_time_us, true);
         if (Status s = recording->Write(bvh_path); !s) {
           log_("session " + id_ + ": " + s.error().message);
         } else {

@@ -68,12 +68,16 @@ class Session {
     std::filesystem::path take_dir;      // kStart
     std::weak_ptr<FramedSocket> ack_to;  // kEnd: who gets ACK once the take is written
     wire::Ack ack;
+    bool broadcast = true;  // false for poses rebuilt from a recording
   };
-  void StartTake();
+  // A new take in a new folder, or (DIR) one that an earlier server left unfinished.
+  void StartTake(std::filesystem::path dir);
+  // After a server restart: what this run already delivered, from its recording.
+  void Resume();
   // Flushes the merger; the worker writes the take, then sends ACK to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack);
   void Enqueue(Item item);
-  void EnqueueFrame(const MergedFrame& frame);
+  void EnqueueFrame(const MergedFrame& frame, bool broadcast = true);
   void Work();
   void Broadcast(const wire::Envelope& message, bool droppable);
   void SendStatus(FramedSocket* only);

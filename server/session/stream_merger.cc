@@ -26,20 +26,23 @@ SiteMask StreamMerger::live() const {
 
 bool StreamMerger::Ready(bool flushing) const {
   if (!started_) return false;
-  const int64_t half = static_cast<int64_t>(0.5e6 / options_.rate);
-  const int64_t window_end = TickTime() + half;
   if (flushing) {
     for (const auto& q : queues_) {
       if (!q.empty()) return true;
     }
     return false;
   }
-  if (newest_us_ - TickTime() > static_cast<int64_t>(options_.max_delay * 1e6)) return true;
+  // A tick takes the samples within half a period of it: it is complete once
+  // every live remote has sent its sample of that window, or overdue once
+  // the newest sample is far past it.
+  const int64_t tick = TickTime();
+  if (newest_us_ - tick > static_cast<int64_t>(options_.max_delay * 1e6)) return true;
+  const int64_t half = static_cast<int64_t>(0.5e6 / options_.rate);
   const SiteMask live_sites = live();
   for (int s = 0; s < kSensorSiteCount; ++s) {
-    if (live_sites[s] && site_newest_[s] < window_end) return false;
+    if (live_sites[s] && site_newest_[s] <= tick - half) return false;
   }
-  return newest_us_ >= window_end;
+  return newest_us_ > tick - half;
 }
 
 const MergedFrame& StreamMerger::Tick() {

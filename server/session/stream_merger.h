@@ -1,9 +1,10 @@
 #pragma once
 // The session's jitter buffer: the remotes' streams, each in order but
 // arriving at their own pace, merged into sensor frames on a fixed grid of
-// the capture node's host time. A tick is emitted once every live remote
-// has delivered past it, or once it is MAX_DELAY old compared with the
-// newest sample of any remote; a remote that lags by more than LOST_AFTER
+// the capture node's host time. A tick takes the samples within half a
+// period of it and is emitted once every live remote has sent its sample of
+// that window, or once it is MAX_DELAY old compared with the newest sample
+// of any remote; a remote that lags by more than LOST_AFTER
 // is treated as gone (its site is missing from the frames) until it sends
 // again.
 

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# End to end on loopback: a server, two headless viewers (under Xvfb), and a
+# capture node simulating a real take in real time. Both viewers' BVH must
+# hold every pose, in order, identical to the server's recording; both
+# screenshots must show the body; the latency each viewer measured is printed.
+# Usage: run_e2e.sh BUILD_DIR MOCAP_DIR
+set -euo pipefail
+build=$(cd "$1" && pwd) mocap=$(cd "$2" && pwd)
+take=$mocap/cmu-cc/005_01.bvh
+work=$(mktemp -d)
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+cd "$work"
+printf '# e2e\nward-3 e2e-token\n' > tokens
+
+"$build"/server/posewatch-server --listen 127.0.0.1:0 --port-file port --db "$mocap"/cmu-cc \
+  --data data --tokens tokens --cache "$work"/db.cache > server.log 2>&1 &
+server=$!
+for _ in $(seq 600); do [ -s port ] && break; sleep 0.1; done
+[ -s port ] || { cat server.log; echo "the server did not start"; exit 1; }
+port=$(cat port)
+
+viewers=()
+for v in 1 2; do
+  xvfb-run -a "$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 \
+    --token e2e-token --headless --width 640 --height 480 --frames 1000000 --exit-when-ended \
+    --timeout 120 --screenshot shot$v.png --record viewer$v.bvh > viewer$v.log 2>&1 &
+  viewers+=($!)
+done
+for _ in $(seq 300); do
+  [ "$(grep -c "viewer 'posewatch-viewer'" server.log || true)" -ge 2 ] && break
+  sleep 0.1
+done
+
+"$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session ward-3 \
+  --token e2e-token --source simulate:"$take" --spool spool > capture.log 2>&1 \
+  || { cat capture.log server.log; echo "the capture node failed"; exit 1; }
+for v in "${viewers[@]}"; do
+  wait "$v" || { cat viewer*.log; echo "a viewer failed"; exit 1; }
+done
+kill -TERM $server
+wait $server || true
+
+recording=$(ls data/ward-3/*/poses.bvh)
+"$build"/tests/check_recordings --reference "$recording" --recording viewer1.bvh \
+  --recording viewer2.bvh --screenshot shot1.png --screenshot shot2.png
+grep -h "latency" viewer1.log viewer2.log
+grep -h "latency\|samples" server.log | tail -2

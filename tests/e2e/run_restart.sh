@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The server is killed (SIGKILL) mid-take and started again: the capture
+# node keeps its samples in the spool, reconnects, and the session's
+# recording ends up with every sample exactly once and in order, and a BVH.
+# Usage: run_restart.sh BUILD_DIR MOCAP_DIR
+set -euo pipefail
+build=$(cd "$1" && pwd) mocap=$(cd "$2" && pwd)
+take=$mocap/cmu-cc/005_08.bvh
+work=$(mktemp -d)
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+cd "$work"
+printf 'bed-12 restart-token\n' > tokens
+
+start_server() {
+  "$build"/server/posewatch-server --listen 127.0.0.1:"$1" --port-file port --db "$mocap"/cmu-cc \
+    --data data --tokens tokens --cache "$work"/db.cache >> server.log 2>&1 &
+  server=$!
+  for _ in $(seq 600); do grep -q "listening on" server.log && [ -s port ] && return; sleep 0.1; done
+  cat server.log; echo "the server did not start"; exit 1
+}
+start_server 0
+port=$(cat port)
+
+"$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session bed-12 \
+  --token restart-token --source simulate:"$take" --spool spool > capture.log 2>&1 &
+capture=$!
+sleep 2.5
+kill -KILL $server
+wait $server 2>/dev/null || true
+echo "server killed mid-take"
+sleep 2
+: > port
+start_server "$port"
+wait $capture || { cat capture.log server.log; echo "the capture node failed"; exit 1; }
+kill -TERM $server
+wait $server || true
+
+samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
+[ -n "$samples" ] || { cat capture.log; exit 1; }
+grep -q "link lost\|cannot connect" capture.log || { echo "the capture node never saw the outage"; exit 1; }
+dir=$(ls -d data/bed-12/*/)
+[ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
+"$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
+test -s "$dir"/poses.bvh
+grep -h "resumed" server.log
