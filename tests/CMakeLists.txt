@@ -55,6 +55,13 @@ add_test(NAME posewatch_eval_unknown_sensor_set
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "unknown sensor set '3'"
           $<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test ${POSEWATCH_MOCAP_DIR}/xia --sensors 3)
 
+posewatch_test(live_tests
+  server/access_tokens_test.cc
+  server/server_protocol_test.cc
+  server/stream_merger_test.cc
+)
+target_link_libraries(live_tests PRIVATE posewatch_live)
+
 posewatch_test(proto_tests
   proto/framing_test.cc
   proto/sample_log_test.cc
@@ -63,7 +70,10 @@ posewatch_test(proto_tests
 target_link_libraries(proto_tests PRIVATE posewatch_proto)
 
 posewatch_test(capture_tests
+  capture/body_stream_test.cc
+  capture/spool_test.cc
   capture/wiimote_driver_test.cc
+  capture/wiimote_source_test.cc
 )
 target_link_libraries(capture_tests PRIVATE posewatch_capture)
 target_compile_definitions(capture_tests PRIVATE

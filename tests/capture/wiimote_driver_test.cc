@@ -140,8 +140,9 @@ TEST(ScriptedTransport, WrongWriteNamesTheLine) {
   WiimoteDriver driver(&t, 0x20);  // LED 2, the script expects LED 1
   Status s = driver.Initialize();
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.error().message.find("startup.hidlog:3: the driver wrote 11 20, the script expects 11 10"),
-            std::string::npos)
+  EXPECT_NE(
+      s.error().message.find("startup.hidlog:3: the driver wrote 11 20, the script expects 11 10"),
+      std::string::npos)
       << s.error().message;
 }
 
@@ -150,7 +151,8 @@ TEST(ScriptedTransport, MalformedScriptsAreErrorsWithLineNumbers) {
     Result<ScriptedTransport> t = ScriptedTransport::Parse(text, "x.hidlog");
     return t.ok() ? std::string() : t.error().message;
   };
-  EXPECT_EQ(err("0 in 20 00\nabc in 20\n"), "x.hidlog:2: expected a time in milliseconds, found 'abc'");
+  EXPECT_EQ(err("0 in 20 00\nabc in 20\n"),
+            "x.hidlog:2: expected a time in milliseconds, found 'abc'");
   EXPECT_EQ(err("0 sideways 20\n"), "x.hidlog:1: expected 'in', 'out' or 'gone', found 'sideways'");
   EXPECT_EQ(err("0 in 2\n"), "x.hidlog:1: expected hex bytes, found ' 2'");
   EXPECT_EQ(err("0 in zz\n"), "x.hidlog:1: 'zz' is not a hex byte");

@@ -1,0 +1,72 @@
+#include "capture_node/uplink/spool.h"
+
+#include <gtest/gtest.h>
+
+#include "common/util/file_io.h"
+#include "tests/support/test_paths.h"
+
+namespace posewatch {
+namespace {
+
+std::vector<wire::SensorSample> Samples(std::initializer_list<int> sites) {
+  std::vector<wire::SensorSample> v;
+  for (int s : sites) v.emplace_back().set_site(s);
+  return v;
+}
+
+google::protobuf::RepeatedPtrField<wire::StreamPosition> Acked(int site, uint64_t seq) {
+  google::protobuf::RepeatedPtrField<wire::StreamPosition> r;
+  wire::StreamPosition* p = r.Add();
+  p->set_site(site);
+  p->set_sequence(seq);
+  return r;
+}
+
+TEST(Spool, NumbersPerSiteAndForgetsWhatIsAcknowledged) {
+  testing::ScratchDir dir;
+  Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
+  ASSERT_TRUE(spool.ok()) << spool.error().message;
+  auto a = Samples({0, 4, 0, 4});
+  ASSERT_TRUE((*spool)->Add(&a).ok());
+  EXPECT_EQ(a[0].sequence(), 1u);
+  EXPECT_EQ(a[2].sequence(), 2u);
+  EXPECT_EQ(a[3].sequence(), 2u);
+  Result<size_t> dropped = (*spool)->Acknowledge(Acked(0, 1));
+  ASSERT_TRUE(dropped.ok());
+  EXPECT_EQ(*dropped, 1u);
+  ASSERT_EQ((*spool)->pending().size(), 3u);
+  EXPECT_EQ((*spool)->pending().front().site(), 4u);
+}
+
+TEST(Spool, SurvivesARestartWithTheSameRunAndSequence) {
+  testing::ScratchDir dir;
+  uint64_t run = 0;
+  {
+    Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
+    ASSERT_TRUE(spool.ok());
+    run = (*spool)->run_id();
+    auto a = Samples({1, 1, 1});
+    ASSERT_TRUE((*spool)->Add(&a).ok());
+    ASSERT_TRUE((*spool)->Acknowledge(Acked(1, 2)).ok());
+    ASSERT_TRUE((*spool)->SaveState().ok());
+  }  // the node stops (or crashes) here
+  Result<std::unique_ptr<Spool>> again = Spool::Open(dir.path());
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_EQ((*again)->run_id(), run);
+  ASSERT_EQ((*again)->pending().size(), 1u);
+  EXPECT_EQ((*again)->pending().front().sequence(), 3u);
+  auto b = Samples({1});
+  ASSERT_TRUE((*again)->Add(&b).ok());
+  EXPECT_EQ(b[0].sequence(), 4u);
+}
+
+TEST(Spool, UnreadableStateNamesTheLine) {
+  testing::ScratchDir dir;
+  ASSERT_TRUE(WriteFileAtomically(dir.path() / "state", "run 5\nnext x y\n").ok());
+  Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
+  ASSERT_FALSE(spool.ok());
+  EXPECT_NE(spool.error().message.find("state:2"), std::string::npos) << spool.error().message;
+}
+
+}  // namespace
+}  // namespace posewatch
