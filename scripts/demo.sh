@@ -1,18 +1,63 @@
 #!/usr/bin/env bash
-# Quick start 1: installs what is missing, builds, and runs the main job on a
-# real collection: builds the motion database of ../shared/mocap/bandai
-# (preprocessing, features, kd-tree, cache), then describes it from the cache.
-#   COLLECTION=cmu-cc scripts/demo.sh   another collection
+# Quick start 1: installs what is missing, builds, and runs the whole system
+# on loopback: a reconstruction server with the cmu-cc database, a capture
+# node simulating the five Wii Remotes of a real take in real time, and
+# viewers (a window when there is a display, headless screenshots under
+# Xvfb otherwise). Everything lands in demo-output/.
+#   TAKE=path/to/take.bvh scripts/demo.sh      simulate another take
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 ./scripts/build.sh
-mocap=${POSEWATCH_MOCAP:-../shared/mocap}
-collection="$mocap/${COLLECTION:-bandai}"
-echo "== posewatch-db build $collection"
-build/server/posewatch-db build "$collection"
-echo "== posewatch-db info $collection (from the cache)"
-build/server/posewatch-db info "$collection"
-take=$(find "$collection" -name '*.bvh' | sort | head -n 1)
-echo "== posewatch-db inspect $take --frame 0 --positions"
-build/server/posewatch-db inspect "$take" --frame 0 --positions
+mocap=$(cd "${POSEWATCH_MOCAP:-../shared/mocap}" && pwd)
+take=${TAKE:-$mocap/cmu-cc/001_01.bvh}
+out=$(pwd)/demo-output
+rm -rf "$out"
+mkdir -p "$out"
+printf '# session token\ndemo-patient demo-token\n' > "$out/tokens"
+pids=()
+trap 'kill "${pids[@]}" 2>/dev/null || true' EXIT
+
+echo "== server (database: $mocap/cmu-cc)"
+build/server/posewatch-server --listen 127.0.0.1:0 --port-file "$out/port" --db "$mocap/cmu-cc" \
+  --data "$out/recordings" --tokens "$out/tokens" > "$out/server.log" 2>&1 &
+server=$!
+pids+=($server)
+for _ in $(seq 600); do [ -s "$out/port" ] && break; sleep 0.1; done
+[ -s "$out/port" ] || { cat "$out/server.log"; exit 1; }
+port=$(cat "$out/port")
+echo "   listening on 127.0.0.1:$port"
+
+viewer=(build/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session demo-patient --token demo-token)
+viewers=()
+if [ -n "${DISPLAY:-}" ]; then
+  echo "== viewer window (drag to turn, scroll to zoom; close it to end the demo)"
+  "${viewer[@]}" --record "$out/viewer.bvh" > "$out/viewer.log" 2>&1 &
+  viewers+=($!)
+else
+  echo "== no display: two headless viewers under Xvfb"
+  xvfb-run -a "${viewer[@]}" --headless --frames 200 --screenshot "$out/frame-200.png" \
+    > "$out/viewer-1.log" 2>&1 &
+  viewers+=($!)
+  xvfb-run -a "${viewer[@]}" --headless --frames 1000000 --exit-when-ended \
+    --screenshot "$out/last-frame.png" --record "$out/viewer.bvh" > "$out/viewer-2.log" 2>&1 &
+  viewers+=($!)
+fi
+pids+=("${viewers[@]}")
+sleep 1
+
+echo "== capture node: simulating $(basename "$take") in real time"
+build/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session demo-patient \
+  --token demo-token --source simulate:"$take" --spool "$out/spool" --record "$out/capture.pwlog" \
+  2>&1 | tee "$out/capture.log" | grep -v "^$" | sed 's/^/   /'
+for v in "${viewers[@]}"; do wait "$v" || true; done
+kill -TERM $server
+wait $server || true
+
+echo "== done; look at:"
+ls "$out"/*.png 2>/dev/null | sed 's/^/   screenshot: /'
+find "$out/recordings" -name poses.bvh | sed 's/^/   server recording (BVH, imports into Blender): /'
+[ -f "$out/viewer.bvh" ] && echo "   what a viewer received: $out/viewer.bvh"
+grep -h "latency" "$out"/viewer*.log | sed 's/^.*\] /   viewer: /' || true
+grep -h "session demo-patient:" "$out/server.log" | tail -1 | sed 's/^.*\] /   server: /'
+echo "   logs: $out/*.log"

@@ -23,8 +23,16 @@ add_library(posewatch_reconstruction
 )
 target_link_libraries(posewatch_reconstruction PUBLIC posewatch_database Ceres::ceres)
 
-add_library(posewatch_eval_lib eval/evaluation.cc)
-target_link_libraries(posewatch_eval_lib PUBLIC posewatch_reconstruction)
+# Surveillance: alert rules and the activity timeline, over a person's stream.
+add_library(posewatch_surveillance
+  surveillance/activity_timeline.cc
+  surveillance/alert_rules.cc
+  surveillance/surveillance_monitor.cc
+)
+target_link_libraries(posewatch_surveillance PUBLIC posewatch_reconstruction)
+
+add_library(posewatch_eval_lib eval/evaluation.cc eval/fall_evaluation.cc eval/fall_simulation.cc)
+target_link_libraries(posewatch_eval_lib PUBLIC posewatch_reconstruction posewatch_surveillance)
 
 add_executable(posewatch-eval tools/posewatch_eval.cc)
 target_link_libraries(posewatch-eval PRIVATE posewatch_eval_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -49,4 +57,9 @@ target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_n
 add_executable(posewatch-server tools/posewatch_server.cc)
 target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog)
 target_compile_definitions(posewatch-server PRIVATE
+  POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
+
+add_executable(posewatch-falls tools/posewatch_falls.cc)
+target_link_libraries(posewatch-falls PRIVATE posewatch_eval_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(posewatch-falls PRIVATE
   POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")

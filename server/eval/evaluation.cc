@@ -113,6 +113,50 @@ Metrics ScoreTake(const MotionDatabase& db, const PreparedTake& truth,
   return m;
 }
 
+int DatabaseTakeOf(const MotionDatabase& db, const std::filesystem::path& file) {
+  const std::string canonical = std::filesystem::weakly_canonical(file).string();
+  for (size_t t = 0; t < db.takes.size(); ++t) {
+    if (std::filesystem::weakly_canonical(db.takes[t].file).string() == canonical) {
+      return static_cast<int>(t);
+    }
+  }
+  return -1;
+}
+
+StreamRun RunStream(Reconstructor* rec, const SensorTrack& sensors, SurveillanceMonitor* monitor,
+                    std::vector<double>* frame_ms) {
+  StreamRun run;
+  PoseFrame pose = rec->MakePose();
+  SensorInput input;
+  input.present.set();
+  using Clock = std::chrono::steady_clock;
+  const auto keep = [&](const PoseFrame& p) { run.poses.push_back(p); };
+  const SiteMask no_battery_alarm;
+  for (int f = 0; f < sensors.frame_count; ++f) {
+    input.time = f / sensors.rate;
+    input.readings = sensors.frames[f];
+    // Timed per sample: a sample that completes a database frame costs
+    // that frame's reconstruction, the others almost nothing.
+    const size_t before = run.poses.size();
+    const auto t0 = Clock::now();
+    rec->PushSample(input, keep);
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    run.compute_s += s;
+    if (frame_ms && (run.poses.size() > before || f + 1 == sensors.frame_count)) {
+      frame_ms->push_back(1e3 * s);
+    }
+    if (monitor) {
+      for (size_t p = before; p < run.poses.size(); ++p) monitor->PushPose(run.poses[p]);
+      monitor->PushFrame(input, 0, no_battery_alarm, &run.alerts);
+    }
+  }
+  while (rec->Flush(&pose)) {
+    run.poses.push_back(pose);
+    if (monitor) monitor->PushPose(pose);
+  }
+  return run;
+}
+
 Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options) {
   Result<std::vector<std::filesystem::path>> files = ListBvhFiles(options.tests);
   if (!files) return files.error();
@@ -143,12 +187,9 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
     take.file = file.string();
     take.label = LabelFromDescription(descriptions->Describe(file));
     ReconstructorOptions ro = options.reconstructor;
-    const std::string canonical = std::filesystem::weakly_canonical(file).string();
-    for (size_t t = 0; options.leave_one_out && t < db.takes.size(); ++t) {
-      if (std::filesystem::weakly_canonical(db.takes[t].file).string() == canonical) {
-        ro.exclude_take = static_cast<int>(t);
-        take.left_out = true;
-      }
+    if (options.leave_one_out) {
+      ro.exclude_take = DatabaseTakeOf(db, file);
+      take.left_out = ro.exclude_take >= 0;
     }
     Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(db, ro);
     if (!rec) return rec.error();
@@ -158,29 +199,14 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
     ApplyNoise(options.noise, TakeNoiseSeed(options.seed, file.filename().string()),
                live->mapping->up, &sensors);
 
-    std::vector<PoseFrame> poses;
-    PoseFrame pose = (*rec)->MakePose();
-    const double compute_before = compute_s;
-    SensorInput input;
-    input.present.set();
-    using Clock = std::chrono::steady_clock;
-    const auto keep = [&](const PoseFrame& p) { poses.push_back(p); };
-    for (int f = 0; f < sensors.frame_count; ++f) {
-      input.time = f / options.rate;
-      input.readings = sensors.frames[f];
-      // Timed per sample: a sample that completes a database frame costs
-      // that frame's reconstruction, the others almost nothing.
-      const size_t before = poses.size();
-      const auto t0 = Clock::now();
-      (*rec)->PushSample(input, keep);
-      const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-      compute_s += s;
-      if (poses.size() > before || f + 1 == sensors.frame_count) frame_ms.push_back(1e3 * s);
-    }
-    while ((*rec)->Flush(&pose)) poses.push_back(pose);
+    SurveillanceMonitor monitor(options.alert_rules, (*rec)->labels());
+    StreamRun run = RunStream(rec->get(), sensors, &monitor, &frame_ms);
+    std::vector<PoseFrame>& poses = run.poses;
+    take.alerts = std::move(run.alerts);
+    compute_s += run.compute_s;
     take.frames = static_cast<int>(poses.size());
     result.latency_frames = (*rec)->LatencyFrames();
-    const double take_s = compute_s - compute_before;
+    const double take_s = run.compute_s;
     take.frames_per_second = take_s > 0 ? take.frames / take_s : 0;
     take.metrics =
         ScoreTake(db, *truth, poses, take.label, (*rec)->labels(), &take.frame_errors_cm);

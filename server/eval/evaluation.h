@@ -12,6 +12,7 @@
 #include "common/sensors/virtual_sensors.h"
 #include "server/database/motion_database.h"
 #include "server/reconstruction/reconstructor.h"
+#include "server/surveillance/surveillance_monitor.h"
 
 namespace posewatch {
 
@@ -27,6 +28,7 @@ struct EvalOptions {
   // frames (the protocol's leave-one-out); off only to check that a take can
   // find itself.
   bool leave_one_out = true;
+  AlertRuleOptions alert_rules;  // the live rules, run over every test take
 };
 
 struct Metrics {
@@ -48,6 +50,7 @@ struct TakeResult {
   Metrics metrics;
   double frames_per_second = 0;
   std::vector<double> frame_errors_cm;  // per scored frame, for totals
+  std::vector<AlertEvent> alerts;       // what the live alert rules would have raised
 };
 
 struct EvalResult {
@@ -64,6 +67,20 @@ struct EvalResult {
 Metrics ScoreTake(const MotionDatabase& db, const PreparedTake& truth,
                   const std::vector<PoseFrame>& poses, const std::string& label,
                   const std::vector<std::string>& labels, std::vector<double>* frame_errors);
+
+// The database take read from FILE, or -1 (for leave-one-out).
+int DatabaseTakeOf(const MotionDatabase& db, const std::filesystem::path& file);
+
+struct StreamRun {
+  std::vector<PoseFrame> poses;
+  std::vector<AlertEvent> alerts;
+  double compute_s = 0;  // reconstruction only
+};
+// Streams SENSORS sample by sample through REC as the server does, and the
+// surveillance MONITOR (optional) over the same frames and poses. Adds the
+// compute time of every sample that completed a pose to FRAME_MS (optional).
+StreamRun RunStream(Reconstructor* rec, const SensorTrack& sensors, SurveillanceMonitor* monitor,
+                    std::vector<double>* frame_ms);
 
 Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options);
 

@@ -132,6 +132,13 @@ int main(int argc, char** argv) {
   };
   for (const pw::TakeResult& t : r->takes) row(t.file, t.frames, t.metrics);
   row("all", r->test_frames, r->total);
+  for (const pw::TakeResult& t : r->takes) {
+    for (const pw::AlertEvent& a : t.alerts) {
+      std::printf("alert %s (%s) at %.2f s in %s: %s\n", a.kind.c_str(),
+                  std::string(pw::SeverityName(a.severity)).c_str(), a.time, t.file.c_str(),
+                  a.message.c_str());
+    }
+  }
   std::printf(
       "%.0f frames/s on one core, per frame p50 %.3f ms, p99 %.3f ms; filter latency %d frames "
       "(%.0f ms)\n",
@@ -165,6 +172,12 @@ int main(int argc, char** argv) {
       PutMetrics(t.metrics, &tj);
       tj["frames_per_second"] = t.frames_per_second;
       tj["left_out"] = t.left_out;
+      ordered_json alerts = ordered_json::array();
+      for (const pw::AlertEvent& a : t.alerts) {
+        alerts.push_back(
+            {{"kind", a.kind}, {"t", a.time}, {"severity", pw::SeverityName(a.severity)}});
+      }
+      tj["alerts"] = alerts;
       takes.push_back(tj);
     }
     j["takes"] = takes;
