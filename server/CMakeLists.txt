@@ -46,13 +46,18 @@ target_compile_definitions(posewatch-db PRIVATE
 
 # The live side: sessions (stream merging, reconstruction thread, broadcast,
 # recording) and the network server.
+# Session history in SQLite.
+add_library(posewatch_history history/history_store.cc)
+target_link_libraries(posewatch_history PUBLIC posewatch_surveillance PRIVATE SQLite::SQLite3)
+
 add_library(posewatch_live
   net/access_tokens.cc
   net/reconstruction_server.cc
   session/session.cc
   session/stream_merger.cc
 )
-target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_net)
+target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_surveillance
+  posewatch_history posewatch_net)
 
 add_executable(posewatch-server tools/posewatch_server.cc)
 target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog)

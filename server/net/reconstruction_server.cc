@@ -127,6 +127,12 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
       peer->socket->Send(hb);
       return;
     }
+    case wire::Envelope::kAlertAck:
+      if (peer->role == wire::ROLE_VIEWER) {
+        peer->session->OnAlertAck(m.alert_ack());
+        return;
+      }
+      break;
     case wire::Envelope::kSamples:
       if (peer->role == wire::ROLE_CAPTURE) {
         peer->session->OnSamples(peer->socket.get(), m.samples());

@@ -43,6 +43,25 @@ Session::Session(asio::io_context& io, std::string id, const MotionDatabase& db,
   }
   info.name = db.mapping.name;
   DescribeSkeleton(info, skeleton_.mutable_skeleton());
+  // Alerts still open from before a restart are shown to viewers again.
+  if (options_.history) {
+    Result<std::vector<AlertRow>> open = options_.history->Alerts(id_, true);
+    if (!open) log_("session " + id_ + ": " + open.error().message);
+    for (const AlertRow& a : open ? *open : std::vector<AlertRow>()) {
+      wire::Envelope e;
+      wire::Alert* w = e.mutable_alert();
+      w->set_id(static_cast<uint64_t>(a.id));
+      w->set_kind(a.event.kind);
+      w->set_severity(static_cast<wire::Severity>(a.event.severity));
+      w->set_time(a.event.time);
+      w->set_message(a.event.message);
+      w->set_state(a.state == "acknowledged" ? wire::ALERT_ACKNOWLEDGED : wire::ALERT_OPEN);
+      w->set_acknowledged_by(a.acknowledged_by);
+      w->set_raised_time_us(a.raised_us);
+      w->set_acknowledged_time_us(a.acknowledged_us);
+      alerts_[w->id()] = e;
+    }
+  }
   worker_ = std::thread([this] { Work(); });
 }
 
@@ -71,7 +90,7 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
   if (capture_ && capture_.get() != socket.get()) capture_->Close("replaced by a new link");
   capture_ = std::move(socket);
   capture_gone_us_ = 0;
-  if (offline_reported_) Alert("capture_online", wire::SEVERITY_INFO, "the capture node is back");
+  if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
   if (run_id != run_id_) {
     // Another run of the node: the take in progress is over.
@@ -117,13 +136,20 @@ void Session::Resume() {
     }
   }
   if (std::filesystem::exists(newest / "poses.bvh", ec)) return;  // that take was complete
+  if (options_.history) {
+    Result<std::optional<RecordingRow>> row = options_.history->FindRecording(newest);
+    if (row && *row) {
+      recording_id_ = (*row)->id;
+      if (Status s = options_.history->ResumeRecording(recording_id_); !s) log_(s.error().message);
+    }
+  }
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.
   StartTake(newest);
   for (const wire::SampleBatch& b : log->batches) {
     for (const wire::SensorSample& s : b.samples()) {
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
-                   b.sent_time_us());
+                   b.sent_time_us(), (s.flags() & wire::SAMPLE_BATTERY_LOW) != 0);
     }
   }
   merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f, /*broadcast=*/false); });
@@ -148,6 +174,7 @@ void Session::StartTake(std::filesystem::path dir) {
   Item start;
   start.kind = Item::kStart;
   start.take_dir = take_dir_;
+  start.recording_id = recording_id_;
   Enqueue(std::move(start));
   log_("session " + id_ + ": take started, recording in " + take_dir_.string());
 }
@@ -178,13 +205,13 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
     fresh.set_sent_time_us(batch.sent_time_us());
     if (capture_log_.is_open()) {
       if (Status s = capture_log_.Append(fresh); !s) {
-        Alert("recording_failed", wire::SEVERITY_CRITICAL, s.error().message);
+        Raise("recording_failed", AlertSeverity::kCritical, s.error().message);
         capture_log_.Close();
       }
     }
     for (const wire::SensorSample& s : fresh.samples()) {
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
-                   batch.sent_time_us());
+                   batch.sent_time_us(), (s.flags() & wire::SAMPLE_BATTERY_LOW) != 0);
     }
     merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f); });
   }
@@ -246,13 +273,31 @@ void Session::Enqueue(Item item) {
 void Session::Work() {
   std::unique_ptr<Reconstructor> rec;
   std::unique_ptr<PoseRecording> recording;
+  std::unique_ptr<SurveillanceMonitor> monitor;
   std::filesystem::path bvh_path;
+  int64_t recording_id = 0;
+  int64_t take_start_us = 0;  // capture node clock at the take's first frame
   PoseFrame pose;
   uint64_t sequence = 0;
   std::vector<glm::dquat> rotations;
   glm::dvec3 root;
+  std::vector<AlertEvent> alerts;
+  const std::vector<std::string> labels(skeleton_.skeleton().action_labels().begin(),
+                                        skeleton_.skeleton().action_labels().end());
 
-  auto emit = [&](const PoseFrame& p, int64_t sent_us, bool broadcast) {
+  // Live frames report what they find; frames rebuilt from a recording only
+  // restore the state (their alerts and segments were reported before).
+  auto segment = [&](const std::optional<ActivitySegment>& closed, bool live) {
+    if (!closed || !live) return;
+    const int64_t start_us = take_start_us + static_cast<int64_t>(closed->start * 1e6);
+    if (options_.history && recording_id) {
+      if (Status s = options_.history->AddSegment(recording_id, *closed, start_us); !s) {
+        log_(s.error().message);
+      }
+    }
+    asio::post(io_, [this, seg = *closed, start_us] { Store(seg, start_us); });
+  };
+  auto emit = [&](const PoseFrame& p, int64_t sent_us, bool live) {
     auto env = std::make_shared<wire::Envelope>();
     wire::PoseFrame* w = env->mutable_pose();
     w->set_sequence(++sequence);
@@ -265,7 +310,8 @@ void Session::Work() {
     // Recorded as the viewers receive it (through the wire's floats).
     PoseFromWire(*w, &root, &rotations);
     recording->Append(root, rotations);
-    if (!broadcast) return;
+    segment(monitor->PushPose(p), live);
+    if (!live) return;
     asio::post(io_, [this, env] {
       env->mutable_pose()->set_server_time_us(WallClockMicros());
       Broadcast(*env, true);
@@ -285,6 +331,8 @@ void Session::Work() {
     if (item.kind == Item::kStart) {
       // Made before the first frame arrives, so it does not delay that frame.
       bvh_path = item.take_dir / "poses.bvh";
+      recording_id = item.recording_id;
+      take_start_us = 0;
       Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(db_, options_.reconstructor);
       if (!r) {
         log_("session " + id_ + ": " + r.error().message);
@@ -293,29 +341,55 @@ void Session::Work() {
         pose = rec->MakePose();
         recording = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
                                                     1.0 / db_.params.rate);
+        monitor = std::make_unique<SurveillanceMonitor>(options_.alert_rules, labels,
+                                                        options_.min_segment_seconds);
       }
     } else if (item.kind == Item::kFrame) {
       if (rec) {
-        const int64_t sent = item.frame.sent_time_us;
-        rec->PushSample(item.frame.input,
-                        [&](const PoseFrame& p) { emit(p, sent, item.broadcast); });
-        const double lag = (WallClockMicros() - sent) * 1e-6;
+        const MergedFrame& f = item.frame;
+        if (take_start_us == 0)
+          take_start_us = f.host_time_us - static_cast<int64_t>(f.input.time * 1e6);
+        rec->PushSample(f.input,
+                        [&](const PoseFrame& p) { emit(p, f.sent_time_us, item.broadcast); });
+        alerts.clear();
+        monitor->PushFrame(f.input, f.host_time_us, f.battery_low, &alerts);
+        if (item.broadcast) {
+          for (const AlertEvent& e : alerts) asio::post(io_, [this, e] { Raise(e); });
+        }
+        const double lag = item.broadcast ? (WallClockMicros() - f.sent_time_us) * 1e-6 : 0;
         std::lock_guard lock(mutex_);
         ++counters_.frames;
         counters_.worst_lag_s = std::max(counters_.worst_lag_s, lag);
+        lag_s_ = lag;
+        if (const auto& cur = monitor->timeline().current()) {
+          current_activity_.set_label(cur->label);
+          current_activity_.set_start(cur->start);
+          current_activity_.set_end(f.input.time);
+        }
       }
     } else {
       if (rec) {
         while (rec->Flush(&pose)) emit(pose, item.frame.sent_time_us, true);
+        segment(monitor->timeline().Finish(), true);
         if (Status s = recording->Write(bvh_path); !s) {
           log_("session " + id_ + ": " + s.error().message);
         } else {
           log_("session " + id_ + ": take recorded, " + std::to_string(recording->frames()) +
                " poses in " + bvh_path.string());
+          if (options_.history && recording_id) {
+            const SessionCounters c = counters();
+            if (Status h = options_.history->EndRecording(recording_id, WallClockMicros(),
+                                                          static_cast<int64_t>(c.samples),
+                                                          recording->frames());
+                !h) {
+              log_(h.error().message);
+            }
+          }
         }
       }
       rec.reset();
       recording.reset();
+      monitor.reset();
       asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
         take_ended_ = !merger_;  // unless another take has begun meanwhile
         SendStatus(nullptr);
@@ -332,6 +406,17 @@ void Session::Work() {
     }
     wake_.notify_all();
   }
+}
+
+void Session::Store(const ActivitySegment& seg, int64_t) {
+  wire::ActivitySegment w;
+  w.set_label(seg.label);
+  w.set_start(seg.start);
+  w.set_end(seg.end);
+  w.set_confidence(static_cast<float>(seg.confidence));
+  w.set_steps(seg.steps);
+  recent_.push_back(w);
+  if (recent_.size() > 5) recent_.pop_front();
 }
 
 void Session::Broadcast(const wire::Envelope& message, bool droppable) {
@@ -356,7 +441,7 @@ void Session::AddViewer(std::shared_ptr<FramedSocket> socket) {
   welcome.mutable_welcome()->set_server_name("posewatch-server");
   socket->Send(welcome);
   socket->Send(skeleton_);
-  for (const wire::Envelope& a : alerts_) socket->Send(a);
+  for (const auto& [id, a] : alerts_) socket->Send(a);
   viewers_.insert(socket);
   SendStatus(socket.get());
 }
@@ -382,6 +467,12 @@ void Session::SendStatus(FramedSocket* only) {
   s->set_take_ended(take_ended_);
   s->set_pose_rate(pose_rate_);
   s->set_viewers(static_cast<int>(viewers_.size()));
+  {
+    std::lock_guard lock(mutex_);
+    if (merger_) *s->mutable_current_activity() = current_activity_;
+    s->set_reconstruction_lag(lag_s_);
+  }
+  for (const wire::ActivitySegment& seg : recent_) *s->add_recent_activities() = seg;
   if (only) {
     only->Send(e);
   } else {
@@ -389,18 +480,51 @@ void Session::SendStatus(FramedSocket* only) {
   }
 }
 
-void Session::Alert(const std::string& kind, wire::Severity severity, const std::string& message) {
+void Session::Raise(const AlertEvent& event) {
+  const int64_t now = WallClockMicros();
+  uint64_t id = next_alert_++;
+  if (options_.history) {
+    Result<int64_t> row = options_.history->AddAlert(recording_id_, id_, event, now);
+    if (!row) {
+      log_(row.error().message);
+    } else {
+      id = static_cast<uint64_t>(*row);
+    }
+  }
   wire::Envelope e;
   wire::Alert* a = e.mutable_alert();
-  a->set_id(next_alert_++);
-  a->set_kind(kind);
-  a->set_severity(severity);
-  a->set_time(merger_ ? merger_->newest_seconds() : 0);
-  a->set_message(message);
-  log_("session " + id_ + ": alert " + kind + ": " + message);
-  alerts_.push_back(e);
-  if (alerts_.size() > 100) alerts_.erase(alerts_.begin());
+  a->set_id(id);
+  a->set_kind(event.kind);
+  a->set_severity(static_cast<wire::Severity>(event.severity));
+  a->set_time(event.time);
+  a->set_message(event.message);
+  for (const auto& [key, value] : event.evidence) (*a->mutable_evidence())[key] = value;
+  a->set_state(wire::ALERT_OPEN);
+  a->set_raised_time_us(now);
+  log_("session " + id_ + ": alert " + event.kind + ": " + event.message);
+  // Informational ones are shown but do not wait for anyone.
+  if (event.severity != AlertSeverity::kInfo) alerts_[id] = e;
   Broadcast(e, false);
+}
+
+void Session::OnAlertAck(const wire::AlertAck& ack) {
+  auto it = alerts_.find(ack.id());
+  if (it == alerts_.end()) return;
+  wire::Alert* a = it->second.mutable_alert();
+  a->set_state(ack.close() ? wire::ALERT_CLOSED : wire::ALERT_ACKNOWLEDGED);
+  a->set_acknowledged_by(ack.by());
+  a->set_acknowledged_time_us(WallClockMicros());
+  if (options_.history) {
+    Result<bool> r = options_.history->SetAlertState(static_cast<int64_t>(ack.id()),
+                                                     ack.close() ? "closed" : "acknowledged",
+                                                     ack.by(), a->acknowledged_time_us());
+    if (!r) log_(r.error().message);
+  }
+  log_("session " + id_ + ": alert " + std::to_string(ack.id()) + " " +
+       (ack.close() ? "closed" : "acknowledged") + " by " + ack.by());
+  const wire::Envelope update = it->second;
+  if (ack.close()) alerts_.erase(it);
+  Broadcast(update, false);
 }
 
 void Session::Tick() {
@@ -412,17 +536,29 @@ void Session::Tick() {
   if (merger_) {
     const SiteMask missing = merger_->seen() & ~merger_->live();
     if (const SiteMask lost = missing & ~reported_missing_; lost.any()) {
-      Alert("remote_lost", wire::SEVERITY_WARNING,
+      Raise("remote_lost", AlertSeverity::kWarning,
             "no data from the " + SiteList(lost) + " remote; reconstructing without it");
     }
     if (const SiteMask back = reported_missing_ & ~missing; back.any()) {
-      Alert("remote_back", wire::SEVERITY_INFO, "the " + SiteList(back) + " remote is back");
+      Raise("remote_back", AlertSeverity::kInfo, "the " + SiteList(back) + " remote is back");
     }
     reported_missing_ = missing;
   }
+  double lag;
+  {
+    std::lock_guard lock(mutex_);
+    lag = lag_s_;
+  }
+  if (lag > options_.lag_alert_seconds && !lag_reported_) {
+    lag_reported_ = true;
+    Raise("reconstruction_behind", AlertSeverity::kWarning,
+          "the reconstruction is " + std::to_string(lag).substr(0, 4) + " s behind real time");
+  } else if (lag < options_.lag_alert_seconds / 2) {
+    lag_reported_ = false;
+  }
   if (capture_gone_us_ && !offline_reported_ && !take_ended_ &&
       (WallClockMicros() - capture_gone_us_) * 1e-6 > options_.offline_alert_seconds) {
-    Alert("capture_offline", wire::SEVERITY_WARNING,
+    Raise("capture_offline", AlertSeverity::kWarning,
           "no data from the capture node for " +
               std::to_string(static_cast<int>(options_.offline_alert_seconds)) + " s");
     offline_reported_ = true;

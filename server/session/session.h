@@ -11,6 +11,7 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -20,14 +21,20 @@
 #include "proto/framed_socket.h"
 #include "proto/sample_log.h"
 #include "proto/wire_convert.h"
+#include "server/history/history_store.h"
 #include "server/reconstruction/reconstructor.h"
 #include "server/session/stream_merger.h"
+#include "server/surveillance/surveillance_monitor.h"
 
 namespace posewatch {
 
 struct SessionOptions {
   ReconstructorOptions reconstructor;
   MergerOptions merger;
+  AlertRuleOptions alert_rules;
+  double min_segment_seconds = 2.0;  // activity debouncing
+  double lag_alert_seconds = 1.0;    // the reconstruction this far behind: an alert
+  HistoryStore* history = nullptr;   // optional; outlives the session
   double offline_alert_seconds = 5;  // no capture node for this long: an alert
   std::filesystem::path data_dir;
 };
@@ -52,6 +59,8 @@ class Session {
   void DetachCapture(FramedSocket* socket);
 
   void AddViewer(std::shared_ptr<FramedSocket> socket);
+  // A viewer acknowledges or closes an alert; every viewer sees the change.
+  void OnAlertAck(const wire::AlertAck& ack);
   void RemoveViewer(FramedSocket* socket);
   size_t viewers() const { return viewers_.size(); }
 
@@ -66,6 +75,7 @@ class Session {
     enum Kind { kStart, kFrame, kEnd } kind = kFrame;
     MergedFrame frame;
     std::filesystem::path take_dir;      // kStart
+    int64_t recording_id = 0;            // kStart: the history's row
     std::weak_ptr<FramedSocket> ack_to;  // kEnd: who gets ACK once the take is written
     wire::Ack ack;
     bool broadcast = true;  // false for poses rebuilt from a recording
@@ -81,7 +91,11 @@ class Session {
   void Work();
   void Broadcast(const wire::Envelope& message, bool droppable);
   void SendStatus(FramedSocket* only);
-  void Alert(const std::string& kind, wire::Severity severity, const std::string& message);
+  void Raise(const AlertEvent& event);
+  void Raise(const std::string& kind, AlertSeverity severity, const std::string& message) {
+    Raise(AlertEvent{kind, severity, merger_ ? merger_->newest_seconds() : 0, message, {}});
+  }
+  void Store(const ActivitySegment& segment, int64_t start_us);
   wire::Ack Positions() const;
 
   asio::io_context& io_;
@@ -99,8 +113,11 @@ class Session {
   SampleLogWriter capture_log_;
   std::filesystem::path take_dir_;
   std::set<std::shared_ptr<FramedSocket>> viewers_;
-  std::vector<wire::Envelope> alerts_;
-  uint64_t next_alert_ = 1;
+  std::map<uint64_t, wire::Envelope> alerts_;  // open and acknowledged, by id
+  uint64_t next_alert_ = 1;                    // without a history
+  int64_t recording_id_ = 0;
+  std::deque<wire::ActivitySegment> recent_;
+  bool lag_reported_ = false;
   SiteMask reported_missing_;
   int64_t capture_gone_us_ = 0;  // when the capture node went away (0: connected or never)
   bool offline_reported_ = false;
@@ -114,6 +131,8 @@ class Session {
   std::deque<Item> queue_;
   bool stopping_ = false;
   SessionCounters counters_;
+  wire::ActivitySegment current_activity_;
+  double lag_s_ = 0;
   std::thread worker_;
 };
 

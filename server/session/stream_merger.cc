@@ -3,13 +3,13 @@
 namespace posewatch {
 
 void StreamMerger::Add(int site, int64_t host_time_us, const SensorReading& reading,
-                       int64_t sent_time_us) {
+                       int64_t sent_time_us, bool battery_low) {
   if (!started_) {
     started_ = true;
     start_us_ = newest_us_ = host_time_us;
   }
   // Late samples (behind an emitted tick) still update the reading.
-  queues_[site].push_back({host_time_us, reading, sent_time_us});
+  queues_[site].push_back({host_time_us, reading, sent_time_us, battery_low});
   site_newest_[site] = std::max(site_newest_[site], host_time_us);
   newest_us_ = std::max(newest_us_, host_time_us);
   seen_.set(site);
@@ -48,6 +48,7 @@ bool StreamMerger::Ready(bool flushing) const {
 const MergedFrame& StreamMerger::Tick() {
   const int64_t window_end = TickTime() + static_cast<int64_t>(0.5e6 / options_.rate);
   out_.input.time = (TickTime() - start_us_) * 1e-6;
+  out_.host_time_us = TickTime();
   out_.input.present.reset();
   for (int s = 0; s < kSensorSiteCount; ++s) {
     auto& q = queues_[s];
@@ -55,6 +56,7 @@ const MergedFrame& StreamMerger::Tick() {
       out_.input.readings[s] = q.front().reading;
       out_.sent_time_us = std::max(out_.sent_time_us, q.front().sent_us);
       out_.input.present.set(s);
+      out_.battery_low[s] = q.front().battery_low;
       q.pop_front();
     }
   }

@@ -56,6 +56,8 @@ std::optional<ActivitySegment> ActivityTimeline::Push(double time, const std::st
 void ActivityTimeline::Close(double end) {
   current_->end = end;
   current_->confidence = frames_ ? confidence_sum_ / frames_ : 0;
+  current_->steps = 0;
+  for (double t : step_times_) current_->steps += t >= current_->start && t < end;
   closed_.push_back(*current_);
 }
 
@@ -88,7 +90,7 @@ ActivitySummary ActivityTimeline::Summarize() const {
     s.seconds[seg.label] += seg.end - seg.start;
     if (seg.label == "walk") {
       s.walking_seconds += seg.end - seg.start;
-      for (double t : step_times_) s.steps += t >= seg.start && t <= seg.end;
+      for (double t : step_times_) s.steps += t >= seg.start && t < seg.end;
     }
     if (i > 0 && all[i - 1].label == "sit" && IsUprightActivity(seg.label)) ++s.sit_to_stand;
   }

@@ -18,6 +18,7 @@ struct ActivitySegment {
   std::string label;
   double start = 0, end = 0;  // seconds
   double confidence = 0;      // mean over the segment's frames
+  int steps = 0;              // ankle steps within it
 };
 
 struct ActivitySummary {

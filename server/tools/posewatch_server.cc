@@ -59,7 +59,10 @@ int main(int argc, char** argv) {
                opened->db.takes.size(), opened->from_cache ? "from cache" : "built",
                opened->seconds);
 
+  pw::Result<std::unique_ptr<pw::HistoryStore>> history = pw::HistoryStore::Open(data);
+  if (!history) return fail(history.error().message);
   pw::ServerOptions options;
+  options.session.history = history->get();
   options.listen = *hp;
   options.session.reconstructor.method = *m;
   options.session.data_dir = data;

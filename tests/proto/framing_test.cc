@@ -73,6 +73,8 @@ std::vector<wire::Envelope> EveryMessage() {
   alert->set_kind("remote_lost");
   alert->set_severity(wire::SEVERITY_WARNING);
   alert->set_message("left ankle remote silent for 1.0 s");
+  (*alert->mutable_evidence())["impact_g"] = 3.2;
+  alert->set_state(wire::ALERT_ACKNOWLEDGED);
   all.push_back(e);
   e.Clear();
   e.mutable_status()->set_present_sites(0x1F);
@@ -85,6 +87,10 @@ std::vector<wire::Envelope> EveryMessage() {
   e.mutable_error()->set_code(wire::ERROR_BAD_TOKEN);
   e.mutable_error()->set_message("wrong token for session patient-7");
   all.push_back(e);
+  e.Clear();
+  e.mutable_alert_ack()->set_id(3);
+  e.mutable_alert_ack()->set_by("nurse Jo");
+  all.push_back(e);
   return all;
 }
 
@@ -96,7 +102,7 @@ std::string Stream(const std::vector<wire::Envelope>& messages) {
 
 TEST(Framing, EveryMessageRoundTrips) {
   const std::vector<wire::Envelope> all = EveryMessage();
-  ASSERT_EQ(all.size(), static_cast<size_t>(wire::Envelope::kErrorFieldNumber));
+  ASSERT_EQ(all.size(), static_cast<size_t>(wire::Envelope::kAlertAckFieldNumber));
   FrameDecoder decoder;
   decoder.Feed(Stream(all));
   for (const auto& expected : all) {
@@ -104,7 +110,7 @@ TEST(Framing, EveryMessageRoundTrips) {
     Result<bool> r = decoder.Next(&got);
     ASSERT_TRUE(r.ok()) << r.error().message;
     ASSERT_TRUE(*r);
-    EXPECT_EQ(got.SerializeAsString(), expected.SerializeAsString());
+    EXPECT_EQ(got.DebugString(), expected.DebugString());
   }
   wire::Envelope none;
   EXPECT_FALSE(*decoder.Next(&none));
