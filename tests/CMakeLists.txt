@@ -55,6 +55,13 @@ add_test(NAME posewatch_eval_unknown_sensor_set
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "unknown sensor set '3'"
           $<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test ${POSEWATCH_MOCAP_DIR}/xia --sensors 3)
 
+posewatch_test(surveillance_tests
+  server/activity_timeline_test.cc
+  server/alert_rules_test.cc
+  server/history_store_test.cc
+)
+target_link_libraries(surveillance_tests PRIVATE posewatch_history)
+
 posewatch_test(live_tests
   server/access_tokens_test.cc
   server/server_protocol_test.cc

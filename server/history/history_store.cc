@@ -187,9 +187,15 @@ Status HistoryStore::Reconcile(const std::filesystem::path& data_dir) {
       if (!known) return known.error();
       if (*known) continue;
       Result<std::string> run = ReadFile(take.path() / "run");
-      Result<int64_t> id =
-          BeginRecording(patient.path().filename().string(),
-                         run ? std::strtoull(run->c_str(), nullptr, 10) : 0, take.path(), 0);
+      const auto modified = std::filesystem::last_write_time(take.path(), ec);
+      const int64_t started_us =
+          ec ? 0
+             : std::chrono::duration_cast<std::chrono::microseconds>(
+                   std::chrono::file_clock::to_sys(modified).time_since_epoch())
+                   .count();
+      Result<int64_t> id = BeginRecording(patient.path().filename().string(),
+                                          run ? std::strtoull(run->c_str(), nullptr, 10) : 0,
+                                          take.path(), started_us);
       if (!id) return id.error();
       const bool complete = std::filesystem::exists(take.path() / "poses.bvh", ec);
       Statement u(db_, "UPDATE recordings SET state=? WHERE id=?");

@@ -163,6 +163,13 @@ void Session::StartTake(std::filesystem::path dir) {
   take_dir_ = resumed
                   ? std::move(dir)
                   : options_.data_dir / id_ / (UtcStamp() + "-" + std::to_string(run_id_ % 100000));
+  if (!resumed && options_.history) {
+    // Known to the history before it exists on disk.
+    Result<int64_t> row =
+        options_.history->BeginRecording(id_, run_id_, take_dir_, WallClockMicros());
+    if (!row) log_("session " + id_ + ": " + row.error().message);
+    recording_id_ = row ? *row : 0;
+  }
   std::error_code ec;
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));

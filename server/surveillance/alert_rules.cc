@@ -185,7 +185,7 @@ void AlertRules::Push(const RuleInput& in, std::vector<AlertEvent>* out) {
       battery_reported_.set(s);
       out->push_back(
           {"battery_low",
-           AlertSeverity::kInfo,
+           AlertSeverity::kWarning,
            in.time,
            "the " + std::string(SiteName(static_cast<SensorSite>(s))) + " remote's battery is low",
            {{"site", static_cast<double>(s)}}});

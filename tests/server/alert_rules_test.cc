@@ -1,0 +1,159 @@
+#include "server/surveillance/alert_rules.h"
+
+#include <functional>
+
+#include <gtest/gtest.h>
+
+#include <glm/gtc/constants.hpp>
+
+#include "common/sensors/wiimote_constants.h"
+
+namespace posewatch {
+namespace {
+
+constexpr double kG = wiimote::kStandardGravity;
+constexpr double kRate = 100;
+const int kChest = static_cast<int>(SensorSite::kChest);
+
+// A body described by its trunk and leg tilts (degrees, forward) over time,
+// with an optional jolt on the chest: the readings a still-ish person's
+// remotes would give.
+struct Motion {
+  std::function<double(double)> trunk, legs;
+  std::function<double(double)> jolt_g = [](double) { return 0.0; };
+  std::string label;
+};
+
+std::vector<AlertEvent> Simulate(const Motion& m, double seconds, AlertRuleOptions o = {},
+                            int64_t wall_us = 0, SiteMask battery = {}) {
+  AlertRules rules(o);
+  std::vector<AlertEvent> out;
+  SensorFrame frame{};
+  RuleInput in;
+  in.readings = &frame;
+  in.present.set(static_cast<int>(SensorSite::kLeftWrist))
+      .set(static_cast<int>(SensorSite::kRightWrist))
+      .set(static_cast<int>(SensorSite::kLeftAnkle))
+      .set(static_cast<int>(SensorSite::kRightAnkle))
+      .set(kChest);
+  in.battery_low = battery;
+  in.label = m.label;
+  double previous_trunk = m.trunk(0);
+  for (int f = 0; f < static_cast<int>(seconds * kRate); ++f) {
+    const double t = f / kRate;
+    const double trunk = glm::radians(m.trunk(t)), legs = glm::radians(m.legs(t));
+    const glm::dquat rt = glm::angleAxis(trunk, glm::dvec3(1, 0, 0));
+    const glm::dquat rl = glm::angleAxis(legs, glm::dvec3(1, 0, 0));
+    const glm::dvec3 gravity(0, kG, 0);
+    for (int s = 0; s < kSensorSiteCount; ++s) {
+      const bool leg = s == static_cast<int>(SensorSite::kLeftAnkle) ||
+                       s == static_cast<int>(SensorSite::kRightAnkle);
+      frame[s].orientation = leg ? rl : rt;
+      frame[s].accel = glm::inverse(frame[s].orientation) * gravity;
+      frame[s].gyro = glm::dvec3(0);
+    }
+    frame[kChest].gyro = glm::dvec3((trunk - glm::radians(previous_trunk)) * kRate, 0, 0);
+    previous_trunk = m.trunk(t);
+    const double jolt = m.jolt_g(t);
+    if (jolt > 0) frame[kChest].accel = glm::normalize(frame[kChest].accel) * jolt * kG;
+    in.time = t;
+    in.wall_time_us = wall_us ? wall_us + static_cast<int64_t>(t * 1e6) : 0;
+    rules.Push(in, &out);
+  }
+  return out;
+}
+
+// Upright until START, then TO degrees after DURATION (quadratic, like falling).
+std::function<double(double)> Topple(double start, double duration, double to) {
+  return [=](double t) {
+    if (t < start) return 2.0;
+    const double u = std::min(1.0, (t - start) / duration);
+    return 2.0 + (to - 2.0) * u * u;
+  };
+}
+std::function<double(double)> Upright() {
+  return [](double) { return 2.0; };
+}
+std::function<double(double)> Spike(double at, double g) {
+  return [=](double t) { return std::abs(t - at) < 0.015 ? g : 0.0; };
+}
+
+int Count(const std::vector<AlertEvent>& alerts, const std::string& kind) {
+  int n = 0;
+  for (const AlertEvent& a : alerts) n += a.kind == kind;
+  return n;
+}
+
+TEST(AlertRules, AFallIsReportedWithinTwoSecondsOfTheImpact) {
+  for (double duration : {0.5, 1.0, 1.5}) {
+    Motion fall{Topple(3, duration, 85), Topple(3, duration, 85), Spike(3 + duration, 3.5), ""};
+    std::vector<AlertEvent> alerts = Simulate(fall, 8);
+    ASSERT_EQ(Count(alerts, "fall"), 1) << duration;
+    const AlertEvent& a = alerts[0];
+    EXPECT_EQ(a.severity, AlertSeverity::kCritical);
+    EXPECT_GT(a.time, 3 + duration);
+    EXPECT_LT(a.time, 3 + duration + 2) << duration;
+    bool has_impact = false;
+    for (const auto& [k, v] : a.evidence) has_impact |= k == "impact_g" && v > 3;
+    EXPECT_TRUE(has_impact);
+  }
+}
+
+TEST(AlertRules, AFallFollowedByGettingUpIsStillReported) {
+  Motion m{[](double t) { return t < 4.5 ? Topple(3, 0.8, 85)(t) : 2.0; },
+           [](double t) { return t < 4.5 ? Topple(3, 0.8, 85)(t) : 2.0; }, Spike(3.8, 3.0), ""};
+  EXPECT_EQ(Count(Simulate(m, 8), "fall"), 1);
+}
+
+TEST(AlertRules, AFastSitDownIsNotAFall) {
+  Motion sit{Topple(3, 0.4, 30), Upright(), Spike(3.4, 2.8), "sit"};
+  EXPECT_EQ(Count(Simulate(sit, 8), "fall"), 0);
+}
+
+TEST(AlertRules, BendingOverWithAJoltIsNotAFall) {
+  // The trunk goes horizontal fast, but the legs stay vertical.
+  Motion bend{[](double t) { return t < 5 ? Topple(3, 0.4, 85)(t) : 2.0; }, Upright(),
+              Spike(3.4, 2.8), "lift"};
+  EXPECT_EQ(Count(Simulate(bend, 8), "fall"), 0);
+}
+
+TEST(AlertRules, LyingDownSlowlyIsNotAFallButLyingTooLongIs) {
+  AlertRuleOptions o;
+  o.long_lying_seconds = 20;
+  o.rest_start_hour = 0;  // an empty rest window
+  o.rest_end_hour = 0;
+  Motion lie{Topple(2, 3, 88), Topple(2, 3, 88), Spike(-1, 0), ""};
+  std::vector<AlertEvent> alerts = Simulate(lie, 30, o, 1700000000000000);
+  EXPECT_EQ(Count(alerts, "fall"), 0);
+  EXPECT_EQ(Count(alerts, "long_lying"), 1);
+  // Inside the rest window lying is expected.
+  o.rest_end_hour = 24;
+  EXPECT_EQ(Count(Simulate(lie, 30, o, 1700000000000000), "long_lying"), 0);
+}
+
+TEST(AlertRules, NoMotionWhileNotLyingOrSittingIsInactivity) {
+  AlertRuleOptions o;
+  o.inactivity_seconds = 10;
+  EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 15, o), "inactivity"), 1);
+  EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), "sit"}, 15, o), "inactivity"), 0);
+  EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 8, o), "inactivity"), 0);
+}
+
+TEST(AlertRules, ALowBatteryIsReportedOncePerRemote) {
+  SiteMask low;
+  low.set(static_cast<int>(SensorSite::kLeftAnkle));
+  std::vector<AlertEvent> alerts = Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 3, {}, 0, low);
+  ASSERT_EQ(Count(alerts, "battery_low"), 1);
+  EXPECT_NE(alerts[0].message.find("left_ankle"), std::string::npos);
+}
+
+TEST(AlertRules, TrunkTilt) {
+  EXPECT_NEAR(TrunkTiltDegrees(glm::dquat(1, 0, 0, 0), {0, 1, 0}), 0, 1e-9);
+  EXPECT_NEAR(TrunkTiltDegrees(glm::angleAxis(glm::radians(70.0), glm::dvec3(0, 0, 1)), {0, 1, 0}),
+              70, 1e-9);
+  // Turning about the vertical is no tilt.
+  EXPECT_NEAR(TrunkTiltDegrees(glm::angleAxis(2.0, glm::dvec3(0, 1, 0)), {0, 1, 0}), 0, 1e-6);
+}
+
+}  // namespace
+}  // namespace posewatch

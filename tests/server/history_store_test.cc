@@ -1,0 +1,118 @@
+#include "server/history/history_store.h"
+
+#include <sqlite3.h>
+
+#include <gtest/gtest.h>
+
+#include "common/util/file_io.h"
+#include "tests/support/test_paths.h"
+
+namespace posewatch {
+namespace {
+
+constexpr int64_t kDay = 86400LL * 1000000;
+constexpr int64_t kNoon = 1765800000LL * 1000000;  // 2025-12-15 12:00 UTC
+
+TEST(HistoryStore, KeepsRecordingsSegmentsAndAlertsAcrossReopening) {
+  testing::ScratchDir dir;
+  int64_t alert = 0;
+  {
+    Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
+    ASSERT_TRUE(h.ok()) << h.error().message;
+    EXPECT_EQ((*h)->schema_version(), kHistorySchemaVersion);
+    Result<int64_t> rec = (*h)->BeginRecording("ward-3", 7, dir.path() / "ward-3" / "a", kNoon);
+    ASSERT_TRUE(rec.ok()) << rec.error().message;
+    ASSERT_TRUE((*h)->AddSegment(*rec, {"sit", 0, 600, 0.9, 0}, kNoon).ok());
+    ASSERT_TRUE((*h)->AddSegment(*rec, {"walk", 600, 660, 0.8, 90}, kNoon + 600000000).ok());
+    ASSERT_TRUE((*h)->AddSegment(*rec, {"sit", 660, 700, 0.7, 0}, kNoon + 660000000).ok());
+    ASSERT_TRUE((*h)->AddSegment(*rec, {"walk", 700, 730, 0.8, 40}, kNoon + kDay).ok());
+    Result<int64_t> a = (*h)->AddAlert(*rec, "ward-3",
+                                       {"fall", AlertSeverity::kCritical, 650, "a fall, \"hard\"",
+                                        {{"impact_g", 3.5}}},
+                                       kNoon + 650000000);
+    ASSERT_TRUE(a.ok());
+    alert = *a;
+    ASSERT_TRUE((*h)->EndRecording(*rec, kNoon + 700000000, 70000, 21000).ok());
+  }
+  Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
+  ASSERT_TRUE(h.ok());
+  Result<std::vector<RecordingRow>> recs = (*h)->Recordings("ward-3");
+  ASSERT_TRUE(recs.ok());
+  ASSERT_EQ(recs->size(), 1u);
+  EXPECT_EQ((*recs)[0].state, "complete");
+  EXPECT_EQ((*recs)[0].poses, 21000);
+  Result<std::vector<AlertRow>> open = (*h)->Alerts("ward-3", true);
+  ASSERT_TRUE(open.ok());
+  ASSERT_EQ(open->size(), 1u);
+  EXPECT_EQ((*open)[0].state, "open");
+  // Acknowledged by one person, then closed by another.
+  ASSERT_TRUE(*(*h)->SetAlertState(alert, "acknowledged", "nurse Jo", kNoon + 700000000));
+  EXPECT_EQ((*(*h)->Alerts("ward-3", true))[0].acknowledged_by, "nurse Jo");
+  ASSERT_TRUE(*(*h)->SetAlertState(alert, "closed", "Dr Lee", kNoon + 800000000));
+  EXPECT_TRUE((*h)->Alerts("ward-3", true)->empty());
+  EXPECT_FALSE(*(*h)->SetAlertState(alert + 100, "closed", "x", 0));
+
+  Result<std::vector<DailySummary>> days = (*h)->Days("ward-3");
+  ASSERT_TRUE(days.ok());
+  ASSERT_EQ(days->size(), 2u);
+  EXPECT_EQ((*days)[0].day, "2025-12-15");
+  EXPECT_NEAR((*days)[0].activity.seconds.at("sit"), 640, 1e-9);
+  EXPECT_EQ((*days)[0].activity.sit_to_stand, 1);
+  EXPECT_EQ((*days)[0].activity.steps, 90);
+  EXPECT_EQ((*days)[0].alerts, 1);
+  EXPECT_EQ((*days)[1].activity.sit_to_stand, 1);  // across midnight: the sit was the day before
+
+  Result<std::string> timeline = (*h)->TimelineCsv("ward-3");
+  ASSERT_TRUE(timeline.ok());
+  EXPECT_EQ(timeline->substr(0, timeline->find('\n')),
+            "recording,activity,start_s,end_s,start_utc_us,confidence,steps");
+  EXPECT_NE(timeline->find(",walk,600,660,"), std::string::npos);
+  Result<std::string> alerts = (*h)->AlertsCsv("ward-3");
+  ASSERT_TRUE(alerts.ok());
+  EXPECT_NE(alerts->find("fall,critical,650"), std::string::npos);
+  EXPECT_NE(alerts->find("\"a fall, \"\"hard\"\"\""), std::string::npos);  // quoted for CSV
+}
+
+TEST(HistoryStore, AfterACrashNothingOnDiskIsUnknown) {
+  testing::ScratchDir dir;
+  {
+    Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
+    ASSERT_TRUE(h.ok());
+    ASSERT_TRUE((*h)->BeginRecording("ward-3", 1, dir.path() / "ward-3" / "a", 1).ok());
+  }  // the server dies mid-take
+  // A folder written by a server that had no history.
+  std::filesystem::create_directories(dir.path() / "ward-3" / "b");
+  ASSERT_TRUE(WriteFileAtomically(dir.path() / "ward-3" / "b" / "run", "42").ok());
+  ASSERT_TRUE(WriteFileAtomically(dir.path() / "ward-3" / "b" / "poses.bvh", "x").ok());
+  Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
+  ASSERT_TRUE(h.ok()) << h.error().message;
+  Result<std::vector<RecordingRow>> recs = (*h)->Recordings("ward-3");
+  ASSERT_TRUE(recs.ok());
+  ASSERT_EQ(recs->size(), 2u);
+  EXPECT_EQ((*recs)[0].state, "interrupted");
+  EXPECT_EQ((*recs)[1].state, "complete");
+  EXPECT_EQ((*recs)[1].run_id, 42u);
+}
+
+TEST(HistoryStore, ANewerSchemaIsRefusedNotTouched) {
+  testing::ScratchDir dir;
+  { ASSERT_TRUE(HistoryStore::Open(dir.path()).ok()); }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir.path() / "history.sqlite").c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "PRAGMA user_version=99", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
+  ASSERT_FALSE(h.ok());
+  EXPECT_NE(h.error().message.find("version 99 is newer"), std::string::npos) << h.error().message;
+}
+
+TEST(HistoryStore, AFileThatIsNotADatabaseIsAClearError) {
+  testing::ScratchDir dir;
+  ASSERT_TRUE(WriteFileAtomically(dir.path() / "history.sqlite", std::string(4096, 'x')).ok());
+  Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
+  ASSERT_FALSE(h.ok());
+  EXPECT_NE(h.error().message.find("history.sqlite"), std::string::npos) << h.error().message;
+}
+
+}  // namespace
+}  // namespace posewatch
