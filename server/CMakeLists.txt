@@ -68,3 +68,6 @@ add_executable(posewatch-falls tools/posewatch_falls.cc)
 target_link_libraries(posewatch-falls PRIVATE posewatch_eval_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(posewatch-falls PRIVATE
   POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
+
+add_executable(posewatch-history tools/posewatch_history.cc)
+target_link_libraries(posewatch-history PRIVATE posewatch_history CLI11::CLI11)

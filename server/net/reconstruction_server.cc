@@ -127,6 +127,12 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
       peer->socket->Send(hb);
       return;
     }
+    case wire::Envelope::kHistoryRequest:
+      if (peer->role == wire::ROLE_VIEWER) {
+        peer->socket->Send(History(peer->session->id()));
+        return;
+      }
+      break;
     case wire::Envelope::kAlertAck:
       if (peer->role == wire::ROLE_VIEWER) {
         peer->session->OnAlertAck(m.alert_ack());
@@ -145,6 +151,45 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
   Refuse(peer, wire::ERROR_UNEXPECTED,
          "unexpected message " + std::to_string(m.body_case()) + " from a " +
              (peer->role == wire::ROLE_CAPTURE ? "capture node" : "viewer"));
+}
+
+wire::Envelope ReconstructionServer::History(const std::string& patient) {
+  wire::Envelope e;
+  wire::HistoryReply* h = e.mutable_history();
+  HistoryStore* store = options_.session.history;
+  if (!store) {
+    h->set_error("this server keeps no history");
+    return e;
+  }
+  Result<std::vector<RecordingRow>> recordings = store->Recordings(patient);
+  Result<std::vector<DailySummary>> days = store->Days(patient);
+  Result<std::vector<AlertRow>> alerts = store->Alerts(patient, false);
+  if (!recordings || !days || !alerts) {
+    h->set_error(!recordings ? recordings.error().message
+                 : !days     ? days.error().message
+                             : alerts.error().message);
+    return e;
+  }
+  for (const RecordingRow& r : *recordings) {
+    wire::RecordingInfo* w = h->add_recordings();
+    w->set_id(r.id);
+    w->set_started_time_us(r.started_us);
+    w->set_ended_time_us(r.ended_us);
+    w->set_state(r.state);
+    w->set_poses(r.poses);
+    w->set_folder(r.folder);
+  }
+  for (const DailySummary& d : *days) {
+    wire::DaySummary* w = h->add_days();
+    w->set_day(d.day);
+    for (const auto& [label, s] : d.activity.seconds) (*w->mutable_seconds())[label] = s;
+    w->set_sit_to_stand(d.activity.sit_to_stand);
+    w->set_walking_seconds(d.activity.walking_seconds);
+    w->set_steps(d.activity.steps);
+    w->set_alerts(d.alerts);
+  }
+  for (const AlertRow& a : *alerts) AlertRowToWire(a, h->add_alerts());
+  return e;
 }
 
 void ReconstructionServer::Tick() {

@@ -47,6 +47,7 @@ class ReconstructionServer {
   void OnHello(Peer* peer, const wire::Hello& hello);
   void Refuse(Peer* peer, wire::ErrorCode code, const std::string& message);
   void Tick();
+  wire::Envelope History(const std::string& patient);
 
   asio::io_context& io_;
   const MotionDatabase& db_;

@@ -29,6 +29,20 @@ std::string SiteList(const SiteMask& m) {
 
 }  // namespace
 
+void AlertRowToWire(const AlertRow& a, wire::Alert* w) {
+  w->set_id(static_cast<uint64_t>(a.id));
+  w->set_kind(a.event.kind);
+  w->set_severity(static_cast<wire::Severity>(a.event.severity));
+  w->set_time(a.event.time);
+  w->set_message(a.event.message);
+  w->set_state(a.state == "closed"         ? wire::ALERT_CLOSED
+               : a.state == "acknowledged" ? wire::ALERT_ACKNOWLEDGED
+                                           : wire::ALERT_OPEN);
+  w->set_acknowledged_by(a.acknowledged_by);
+  w->set_raised_time_us(a.raised_us);
+  w->set_acknowledged_time_us(a.acknowledged_us);
+}
+
 Session::Session(asio::io_context& io, std::string id, const MotionDatabase& db,
                  SessionOptions options, Logger log)
     : io_(io), id_(std::move(id)), db_(db), options_(std::move(options)), log_(std::move(log)) {
@@ -49,17 +63,8 @@ Session::Session(asio::io_context& io, std::string id, const MotionDatabase& db,
     if (!open) log_("session " + id_ + ": " + open.error().message);
     for (const AlertRow& a : open ? *open : std::vector<AlertRow>()) {
       wire::Envelope e;
-      wire::Alert* w = e.mutable_alert();
-      w->set_id(static_cast<uint64_t>(a.id));
-      w->set_kind(a.event.kind);
-      w->set_severity(static_cast<wire::Severity>(a.event.severity));
-      w->set_time(a.event.time);
-      w->set_message(a.event.message);
-      w->set_state(a.state == "acknowledged" ? wire::ALERT_ACKNOWLEDGED : wire::ALERT_OPEN);
-      w->set_acknowledged_by(a.acknowledged_by);
-      w->set_raised_time_us(a.raised_us);
-      w->set_acknowledged_time_us(a.acknowledged_us);
-      alerts_[w->id()] = e;
+      AlertRowToWire(a, e.mutable_alert());
+      alerts_[e.alert().id()] = e;
     }
   }
   worker_ = std::thread([this] { Work(); });
@@ -248,6 +253,7 @@ void Session::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack) 
   end.kind = Item::kEnd;
   end.ack_to = std::move(ack_to);
   end.ack = ack;
+  for (uint64_t n : received_) end.samples += static_cast<int64_t>(n);
   Enqueue(std::move(end));
   if (Status s = capture_log_.Sync(); !s) log_(s.error().message);
   capture_log_.Close();
@@ -384,10 +390,8 @@ void Session::Work() {
           log_("session " + id_ + ": take recorded, " + std::to_string(recording->frames()) +
                " poses in " + bvh_path.string());
           if (options_.history && recording_id) {
-            const SessionCounters c = counters();
             if (Status h = options_.history->EndRecording(recording_id, WallClockMicros(),
-                                                          static_cast<int64_t>(c.samples),
-                                                          recording->frames());
+                                                          item.samples, recording->frames());
                 !h) {
               log_(h.error().message);
             }

@@ -39,6 +39,9 @@ struct SessionOptions {
   std::filesystem::path data_dir;
 };
 
+// A stored alert as viewers receive it.
+void AlertRowToWire(const AlertRow& row, wire::Alert* out);
+
 struct SessionCounters {
   uint64_t samples = 0, duplicates = 0, gaps = 0, frames = 0, poses = 0, dropped_poses = 0;
   double worst_lag_s = 0;  // how far the reconstruction fell behind the stream
@@ -78,6 +81,7 @@ class Session {
     int64_t recording_id = 0;            // kStart: the history's row
     std::weak_ptr<FramedSocket> ack_to;  // kEnd: who gets ACK once the take is written
     wire::Ack ack;
+    int64_t samples = 0;    // kEnd: how many the take holds
     bool broadcast = true;  // false for poses rebuilt from a recording
   };
   // A new take in a new folder, or (DIR) one that an earlier server left unfinished.

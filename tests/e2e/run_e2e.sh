@@ -37,11 +37,19 @@ done
 for v in "${viewers[@]}"; do
   wait "$v" || { cat viewer*.log; echo "a viewer failed"; exit 1; }
 done
+# The history, as a viewer asks for it, while the server still runs.
+"$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 --token e2e-token \
+  --history --timeout 20 | tee history.txt
+grep -q "complete" history.txt || { echo "the history does not list the recording"; exit 1; }
+grep -q "walking" history.txt || { echo "no daily summary"; exit 1; }
 kill -TERM $server
 wait $server || true
 
 recording=$(ls data/ward-3/*/poses.bvh)
+# The recording replayed through the same rendering.
+xvfb-run -a "$build"/viewer/posewatch-viewer --replay "$recording" --headless --width 640 \
+  --height 480 --speed 4 --screenshot replay.png > replay.log 2>&1 || { cat replay.log; exit 1; }
 "$build"/tests/check_recordings --reference "$recording" --recording viewer1.bvh \
-  --recording viewer2.bvh --screenshot shot1.png --screenshot shot2.png
+  --recording viewer2.bvh --screenshot shot1.png --screenshot shot2.png --screenshot replay.png
 grep -h "latency" viewer1.log viewer2.log
 grep -h "latency\|samples" server.log | tail -2

@@ -43,3 +43,6 @@ dir=$(ls -d data/bed-12/*/)
 "$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
 test -s "$dir"/poses.bvh
 grep -h "resumed" server.log
+# The history knows the recording, and that it completed after the restart.
+"$build"/server/posewatch-history --data data recordings bed-12 | tee history.txt
+grep -q "complete" history.txt || { echo "the history lost the recording"; exit 1; }

@@ -91,6 +91,13 @@ std::vector<wire::Envelope> EveryMessage() {
   e.mutable_alert_ack()->set_id(3);
   e.mutable_alert_ack()->set_by("nurse Jo");
   all.push_back(e);
+  e.Clear();
+  e.mutable_history_request();
+  all.push_back(e);
+  e.Clear();
+  e.mutable_history()->add_recordings()->set_state("complete");
+  (*e.mutable_history()->add_days()->mutable_seconds())["walk"] = 120;
+  all.push_back(e);
   return all;
 }
 
@@ -102,7 +109,7 @@ std::string Stream(const std::vector<wire::Envelope>& messages) {
 
 TEST(Framing, EveryMessageRoundTrips) {
   const std::vector<wire::Envelope> all = EveryMessage();
-  ASSERT_EQ(all.size(), static_cast<size_t>(wire::Envelope::kAlertAckFieldNumber));
+  ASSERT_EQ(all.size(), static_cast<size_t>(wire::Envelope::kHistoryFieldNumber));
   FrameDecoder decoder;
   decoder.Feed(Stream(all));
   for (const auto& expected : all) {

@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "server/database/database_cache.h"
 #include "server/net/reconstruction_server.h"
 #include "tests/support/test_paths.h"
@@ -176,6 +178,89 @@ TEST_F(ServerProtocol, BadPeersDoNotDisturbAGoodViewer) {
   EXPECT_TRUE(welcome);
   EXPECT_TRUE(skeleton);
   EXPECT_TRUE(heartbeat);
+}
+
+}  // namespace
+}  // namespace posewatch
+
+namespace posewatch {
+namespace {
+
+// Reads messages until one satisfies PRED (or the socket's timeout).
+std::optional<wire::Envelope> ReadUntil(asio::ip::tcp::socket& s, FrameDecoder* decoder,
+                                        const std::function<bool(const wire::Envelope&)>& pred) {
+  std::array<uint8_t, 65536> buf;
+  for (int i = 0; i < 500; ++i) {
+    wire::Envelope e;
+    for (Result<bool> r = decoder->Next(&e); r.ok() && *r; r = decoder->Next(&e)) {
+      if (pred(e)) return e;
+    }
+    std::error_code ec;
+    const size_t n = s.read_some(asio::buffer(buf), ec);
+    if (ec) return std::nullopt;
+    decoder->Feed(std::span<const uint8_t>(buf.data(), n));
+  }
+  return std::nullopt;
+}
+
+TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
+  asio::ip::tcp::socket a = Connect(), b = Connect();
+  Write(a, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good"));
+  Write(b, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good"));
+  FrameDecoder da, db;
+  const auto welcome = [](const wire::Envelope& e) { return e.has_welcome(); };
+  ASSERT_TRUE(ReadUntil(a, &da, welcome));
+  ASSERT_TRUE(ReadUntil(b, &db, welcome));
+
+  // A capture node whose left ankle remote reports a low battery.
+  asio::ip::tcp::socket node = Connect();
+  Write(node, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good"));
+  wire::Envelope batch;
+  for (int f = 0; f < 60; ++f) {
+    for (SensorSite site : {SensorSite::kLeftWrist, SensorSite::kRightWrist, SensorSite::kLeftAnkle,
+                            SensorSite::kRightAnkle, SensorSite::kChest}) {
+      wire::SensorSample* s = batch.mutable_samples()->add_samples();
+      s->set_site(static_cast<uint32_t>(site));
+      s->set_sequence(f + 1);
+      s->set_host_time_us(1000000 + f * 10000);
+      SensorReading r;
+      r.accel = {0, 9.81, 0};
+      ReadingToWire(r, s);
+      if (site == SensorSite::kLeftAnkle) s->set_flags(wire::SAMPLE_BATTERY_LOW);
+    }
+  }
+  std::string bytes;
+  ASSERT_TRUE(AppendFrame(batch, &bytes).ok());
+  Write(node, bytes);
+
+  const auto battery = [](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().kind() == "battery_low";
+  };
+  std::optional<wire::Envelope> seen_a = ReadUntil(a, &da, battery);
+  ASSERT_TRUE(seen_a);
+  EXPECT_EQ(seen_a->alert().state(), wire::ALERT_OPEN);
+  ASSERT_TRUE(ReadUntil(b, &db, battery));
+
+  wire::Envelope ack;
+  ack.mutable_alert_ack()->set_id(seen_a->alert().id());
+  ack.mutable_alert_ack()->set_by("nurse Jo");
+  bytes.clear();
+  ASSERT_TRUE(AppendFrame(ack, &bytes).ok());
+  Write(a, bytes);
+  std::optional<wire::Envelope> seen_b = ReadUntil(b, &db, [&](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().id() == seen_a->alert().id() &&
+           e.alert().state() == wire::ALERT_ACKNOWLEDGED;
+  });
+  ASSERT_TRUE(seen_b);
+  EXPECT_EQ(seen_b->alert().acknowledged_by(), "nurse Jo");
+
+  // A viewer that connects later sees it, acknowledged.
+  asio::ip::tcp::socket c = Connect();
+  Write(c, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good"));
+  FrameDecoder dc;
+  std::optional<wire::Envelope> seen_c = ReadUntil(c, &dc, battery);
+  ASSERT_TRUE(seen_c);
+  EXPECT_EQ(seen_c->alert().state(), wire::ALERT_ACKNOWLEDGED);
 }
 
 }  // namespace

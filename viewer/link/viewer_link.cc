@@ -141,8 +141,20 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
     }
     case wire::Envelope::kAlert: {
       std::lock_guard lock(mutex_);
-      snapshot_.alerts.push_back(m.alert());
-      if (snapshot_.alerts.size() > 20) snapshot_.alerts.pop_front();
+      // A known alert is updated in place (acknowledged, closed).
+      auto same = std::find_if(snapshot_.alerts.begin(), snapshot_.alerts.end(),
+                               [&](const wire::Alert& a) { return a.id() == m.alert().id(); });
+      if (same != snapshot_.alerts.end()) {
+        *same = m.alert();
+      } else {
+        snapshot_.alerts.push_back(m.alert());
+        if (snapshot_.alerts.size() > 20) snapshot_.alerts.pop_front();
+      }
+      break;
+    }
+    case wire::Envelope::kHistory: {
+      std::lock_guard lock(mutex_);
+      snapshot_.history = m.history();
       break;
     }
     case wire::Envelope::kError: {
@@ -170,6 +182,12 @@ void ViewerLink::Beat() {
       socket_->Send(hb);
     }
     Beat();
+  });
+}
+
+void ViewerLink::Send(const wire::Envelope& message) {
+  asio::post(io_, [this, message] {
+    if (socket_ && socket_->open()) socket_->Send(message);
   });
 }
 

@@ -37,6 +37,7 @@ struct LinkSnapshot {
   std::deque<wire::Alert> alerts;                 // newest last
   double latency_p50_ms = 0, latency_p99_ms = 0;  // sample sent -> pose received, last poses
   double pose_rate = 0;                           // received per second
+  std::optional<wire::HistoryReply> history;      // once asked for and answered
 };
 
 class ViewerLink {
@@ -48,6 +49,8 @@ class ViewerLink {
   void Start();
   void Stop();
   LinkSnapshot Snapshot() const;
+  // Sends MESSAGE (an alert acknowledgement, a history request) when connected.
+  void Send(const wire::Envelope& message);
   // All latencies measured so far, in ms (for the end-of-run report).
   std::vector<double> Latencies() const;
 

@@ -1,9 +1,14 @@
-// posewatch-viewer: one session's reconstructed body, live, in 3D.
+// posewatch-viewer: one session's reconstructed body, live, in 3D; or a
+// recorded one, replayed through the same rendering.
 //
 //   posewatch-viewer --server HOST:PORT --session ID --token TOKEN
 //                    [--headless --frames N --screenshot out.png] [--record out.bvh]
+//   posewatch-viewer --server HOST:PORT --session ID --token TOKEN --history
+//   posewatch-viewer --replay RECORDING.bvh [--speed X]
 //
-// Drag with the left button to turn around the body, scroll to zoom.
+// Live: drag to turn around the body, scroll to zoom, A acknowledges the
+// newest open alert, C closes it. Replay: space pauses, left/right seek 5 s,
+// up/down double or halve the speed.
 
 #include <epoxy/gl.h>
 #define GLFW_INCLUDE_NONE
@@ -11,13 +16,17 @@
 
 #include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <thread>
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_recording.h"
+#include "common/motion/pose_track.h"
 #include "common/skeleton/forward_kinematics.h"
+#include "common/skeleton/skeleton_mapping.h"
 #include "viewer/link/viewer_link.h"
 #include "viewer/render/offscreen_target.h"
 #include "viewer/render/scene_renderer.h"
@@ -50,8 +59,8 @@ class Recorder {
     if (!recording_) {
       recording_.emplace(skeleton.skeleton, skeleton.metres_per_unit, 1.0 / skeleton.frame_rate);
     }
-    if (last_sequence_ && pose.sequence() != last_sequence_ + 1) {
-      gaps_ += pose.sequence() > last_sequence_ ? pose.sequence() - last_sequence_ - 1 : 0;
+    if (last_sequence_ && pose.sequence() > last_sequence_ + 1) {
+      gaps_ += pose.sequence() - last_sequence_ - 1;
     }
     last_sequence_ = pose.sequence();
     PoseFromWire(pose, &root_, &rotations_);
@@ -76,23 +85,21 @@ class Recorder {
   std::vector<glm::dquat> rotations_;
 };
 
-// Joint positions (metres) of a received pose.
-void PoseToBody(const SkeletonInfo& sk, const wire::PoseFrame& pose, BodyPose* body) {
-  const size_t n = sk.skeleton.joints.size();
-  std::vector<glm::dquat> local(n), global_rot(n);
+// Joint positions (metres) of a pose of SKELETON.
+void PoseToBody(const Skeleton& skeleton, double metres_per_unit, const glm::dvec3& root,
+                std::span<const glm::dquat> local, BodyPose* body) {
+  const size_t n = skeleton.joints.size();
+  std::vector<glm::dquat> global_rot(n);
   std::vector<glm::dvec3> translations(n), global(n);
-  glm::dvec3 root;
-  PoseFromWire(pose, &root, &local);
-  for (size_t j = 0; j < n; ++j)
-    translations[j] = sk.skeleton.joints[j].offset * sk.metres_per_unit;
+  for (size_t j = 0; j < n; ++j) translations[j] = skeleton.joints[j].offset * metres_per_unit;
   translations[0] = root;
-  ForwardKinematicsJob job{&sk.skeleton, local, translations, global, global_rot};
+  ForwardKinematicsJob job{&skeleton, local, translations, global, global_rot};
   if (!job.Run()) return;
   body->joints.resize(n);
   body->parents.resize(n);
   for (size_t j = 0; j < n; ++j) {
     body->joints[j] = glm::vec3(global[j]);
-    body->parents[j] = sk.skeleton.joints[j].parent;
+    body->parents[j] = skeleton.joints[j].parent;
   }
 }
 
@@ -106,84 +113,234 @@ std::string SiteNames(uint32_t mask) {
   return s;
 }
 
-void Overlay(const LinkSnapshot& snap, const std::string& session, TextOverlay* text) {
-  const glm::vec3 white(0.95f), grey(0.7f), amber(1, 0.7f, 0.2f), red(1, 0.35f, 0.3f);
-  float y = 12;
-  auto line = [&](const std::string& s, const glm::vec3& c) {
-    text->Add(12, y, s, c);
-    y += 22;
-  };
-  line("posewatch  session " + session, white);
+std::string Clock(double seconds) {
+  char buf[32];
+  const int s = static_cast<int>(seconds);
+  std::snprintf(buf, sizeof(buf), "%d:%02d:%02d", s / 3600, s / 60 % 60, s % 60);
+  return buf;
+}
+
+struct Lines {
+  std::vector<std::pair<std::string, glm::vec3>> lines;
+  void Add(const std::string& s, const glm::vec3& c) { lines.emplace_back(s, c); }
+};
+const glm::vec3 kWhite(0.95f), kGrey(0.7f), kAmber(1, 0.7f, 0.2f), kRed(1, 0.35f, 0.3f);
+
+void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* out) {
+  out->Add("posewatch  session " + session, kWhite);
   if (!snap.connected) {
-    line("link down: " + (snap.problem.empty() ? std::string("connecting") : snap.problem), red);
+    out->Add("link down: " + (snap.problem.empty() ? std::string("connecting") : snap.problem),
+             kRed);
   } else {
     char buf[160];
     std::snprintf(buf, sizeof(buf), "link: %.0f poses/s, latency p50 %.1f ms p99 %.1f ms%s",
                   snap.pose_rate, snap.latency_p50_ms, snap.latency_p99_ms,
                   snap.status.capture_connected() ? "" : ", capture node offline");
-    line(buf, snap.status.capture_connected() ? grey : amber);
+    out->Add(buf, snap.status.capture_connected() ? kGrey : kAmber);
   }
   if (snap.pose && snap.skeleton) {
     const auto& labels = snap.skeleton->action_labels;
     const uint32_t a = snap.pose->action();
     char buf[160];
-    std::snprintf(buf, sizeof(buf), "action: %s (%.0f%%)",
+    std::snprintf(buf, sizeof(buf), "action now: %s (%.0f%%)",
                   a < labels.size() ? labels[a].c_str() : "?", 100.0 * snap.pose->confidence());
-    line(buf, white);
+    out->Add(buf, kWhite);
   }
-  if (uint32_t missing = snap.status.missing_sites())
-    line("missing remotes: " + SiteNames(missing), amber);
-  if (snap.status.take_ended()) line("take ended", grey);
-  const size_t shown = std::min<size_t>(snap.alerts.size(), 4);
-  for (size_t i = snap.alerts.size() - shown; i < snap.alerts.size(); ++i) {
-    const wire::Alert& al = snap.alerts[i];
-    line("alert: " + al.kind() + ": " + al.message(),
-         al.severity() == wire::SEVERITY_CRITICAL ? red : amber);
+  const wire::SessionStatus& st = snap.status;
+  if (st.has_current_activity() && !st.current_activity().label().empty()) {
+    out->Add("activity: " + st.current_activity().label() + " since " +
+                 Clock(st.current_activity().start()),
+             kWhite);
+  }
+  for (int i = st.recent_activities_size() - 1; i >= 0; --i) {
+    const wire::ActivitySegment& s = st.recent_activities(i);
+    out->Add("  " + s.label() + " " + Clock(s.start()) + "-" + Clock(s.end()) +
+                 (s.steps() ? " (" + std::to_string(s.steps()) + " steps)" : ""),
+             kGrey);
+  }
+  if (uint32_t missing = st.missing_sites())
+    out->Add("missing remotes: " + SiteNames(missing), kAmber);
+  if (st.take_ended()) out->Add("take ended", kGrey);
+  int shown = 0;
+  for (auto it = snap.alerts.rbegin(); it != snap.alerts.rend() && shown < 4; ++it) {
+    if (it->state() == wire::ALERT_CLOSED) continue;
+    ++shown;
+    const bool open = it->state() == wire::ALERT_OPEN;
+    out->Add(
+        "alert #" + std::to_string(it->id()) + " " + it->kind() + ": " + it->message() +
+            (open ? "  [A: acknowledge]" : "  (acknowledged by " + it->acknowledged_by() + ")"),
+        it->severity() == wire::SEVERITY_CRITICAL && open ? kRed : kAmber);
   }
 }
 
-struct MouseState {
+// --history: asks the server, prints, exits.
+int PrintHistory(ViewerLink* link, double timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  bool asked = false;
+  for (;;) {
+    LinkSnapshot s = link->Snapshot();
+    if (s.refused) return Fail(s.problem);
+    if (s.connected && !asked) {
+      wire::Envelope e;
+      e.mutable_history_request();
+      link->Send(e);
+      asked = true;
+    }
+    if (s.history) {
+      const wire::HistoryReply& h = *s.history;
+      if (!h.error().empty()) return Fail(h.error());
+      std::printf("recordings:\n");
+      for (const auto& r : h.recordings()) {
+        const std::time_t t = static_cast<std::time_t>(r.started_time_us() / 1000000);
+        char when[32];
+        std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M:%SZ", std::gmtime(&t));
+        std::printf("  %s  %-11s %6lld poses  %s\n", when, r.state().c_str(),
+                    static_cast<long long>(r.poses()), r.folder().c_str());
+      }
+      std::printf("days:\n");
+      for (const auto& d : h.days()) {
+        std::printf("  %s  walking %.0f s, %d steps, %d sit-to-stand, %d alerts;", d.day().c_str(),
+                    d.walking_seconds(), d.steps(), d.sit_to_stand(), d.alerts());
+        std::map<std::string, double> sorted(d.seconds().begin(), d.seconds().end());
+        for (const auto& [label, sec] : sorted) std::printf(" %s %.0f s", label.c_str(), sec);
+        std::printf("\n");
+      }
+      std::printf("alerts:\n");
+      for (const auto& a : h.alerts()) {
+        std::printf("  #%llu %s (%s) at %.1f s: %s%s\n", static_cast<unsigned long long>(a.id()),
+                    a.kind().c_str(),
+                    a.state() == wire::ALERT_OPEN           ? "open"
+                    : a.state() == wire::ALERT_ACKNOWLEDGED ? "acknowledged"
+                                                            : "closed",
+                    a.time(), a.message().c_str(),
+                    a.acknowledged_by().empty() ? "" : (" [" + a.acknowledged_by() + "]").c_str());
+      }
+      return 0;
+    }
+    if (g_stop || std::chrono::steady_clock::now() > deadline) {
+      return Fail("no history from the server (" + (s.problem.empty() ? "timeout" : s.problem) +
+                  ")");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+// A recorded take played back: its skeleton, unit and poses.
+struct Replay {
+  Take take;
+  PoseTrack track;
+  double metres_per_unit = 0.01;
+  double time = 0, speed = 1;
+  bool paused = false;
+};
+
+Result<Replay> LoadReplay(const std::filesystem::path& file,
+                          const std::filesystem::path& skeletons) {
+  Result<Take> take = ReadBvhFile(file);
+  if (!take) return take.error();
+  if (take->frame_count == 0) return Error{file.string() + ": no frames to replay"};
+  Result<std::vector<SkeletonMapping>> mappings = LoadMappings(skeletons);
+  if (!mappings) return mappings.error();
+  Result<const SkeletonMapping*> mapping = FindMapping(*mappings, take->skeleton, file.string());
+  if (!mapping) return mapping.error();
+  Replay r;
+  r.metres_per_unit = (*mapping)->metres_per_unit;
+  r.track = ToPoseTrack(*take);
+  r.take = std::move(*take);
+  return r;
+}
+
+struct InputState {
   OrbitCamera* camera = nullptr;
   bool dragging = false;
   double x = 0, y = 0;
+  ViewerLink* link = nullptr;
+  std::string user;
+  Replay* replay = nullptr;
 };
+
+void OnKey(GLFWwindow* w, int key, int, int action, int) {
+  if (action != GLFW_PRESS) return;
+  auto* in = static_cast<InputState*>(glfwGetWindowUserPointer(w));
+  if (Replay* r = in->replay) {
+    const double length = r->track.frame_count / r->track.frame_rate;
+    if (key == GLFW_KEY_SPACE) r->paused = !r->paused;
+    if (key == GLFW_KEY_LEFT) r->time = std::max(0.0, r->time - 5);
+    if (key == GLFW_KEY_RIGHT) r->time = std::min(length, r->time + 5);
+    if (key == GLFW_KEY_UP) r->speed = std::min(16.0, r->speed * 2);
+    if (key == GLFW_KEY_DOWN) r->speed = std::max(1.0 / 16, r->speed / 2);
+    return;
+  }
+  if (!in->link || (key != GLFW_KEY_A && key != GLFW_KEY_C)) return;
+  const LinkSnapshot snap = in->link->Snapshot();
+  for (auto it = snap.alerts.rbegin(); it != snap.alerts.rend(); ++it) {
+    if (it->state() == wire::ALERT_CLOSED) continue;
+    if (key == GLFW_KEY_A && it->state() != wire::ALERT_OPEN) continue;
+    wire::Envelope e;
+    e.mutable_alert_ack()->set_id(it->id());
+    e.mutable_alert_ack()->set_by(in->user);
+    e.mutable_alert_ack()->set_close(key == GLFW_KEY_C);
+    in->link->Send(e);
+    return;
+  }
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"posewatch-viewer: a session's reconstructed body, live"};
-  std::string server = "127.0.0.1:7420", session, token, screenshot, record;
-  bool headless = false, exit_when_ended = false;
+  CLI::App app{"posewatch-viewer: a session's reconstructed body, live or replayed"};
+  std::string server = "127.0.0.1:7420", session, token, screenshot, record, replay_file;
+  std::string skeletons = POSEWATCH_SKELETON_DIR;
+  const char* env_user = std::getenv("USER");
+  std::string user = env_user ? env_user : "viewer";
+  bool headless = false, exit_when_ended = false, history = false;
   int frames = 0, width = 960, height = 720;
-  double timeout = 120;
+  double timeout = 120, speed = 1;
   app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
-  app.add_option("--session", session, "session (patient) id")->required();
-  app.add_option("--token", token, "the session's access token")->required();
+  app.add_option("--session", session, "session (patient) id");
+  app.add_option("--token", token, "the session's access token");
   app.add_flag("--headless", headless, "render off-screen (under Xvfb without a display)");
   app.add_option("--frames", frames, "stop after rendering this many poses");
   app.add_option("--screenshot", screenshot, "write the last rendered frame as PNG");
   app.add_option("--record", record, "write every pose received as BVH on exit");
   app.add_flag("--exit-when-ended", exit_when_ended, "stop when the capture node's take has ended");
-  app.add_option("--timeout", timeout, "headless: give up after this many seconds")
+  app.add_flag("--history", history, "print the patient's recordings, days and alerts, and exit");
+  app.add_option("--user", user, "who acknowledges alerts from this viewer")->capture_default_str();
+  app.add_option("--replay", replay_file, "replay a recorded BVH (a session's poses.bvh)");
+  app.add_option("--speed", speed, "replay speed")->capture_default_str();
+  app.add_option("--skeletons", skeletons, "skeleton mapping folder (replay)")
+      ->capture_default_str();
+  app.add_option("--timeout", timeout, "headless or --history: give up after this many seconds")
       ->capture_default_str();
   app.add_option("--width", width)->capture_default_str();
   app.add_option("--height", height)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+
+  std::optional<Replay> replay;
+  if (!replay_file.empty()) {
+    Result<Replay> r = LoadReplay(replay_file, skeletons);
+    if (!r) return Fail(r.error().message);
+    replay = std::move(*r);
+    replay->speed = speed;
+  } else if (session.empty() || token.empty()) {
+    return Fail("--session and --token are required (or --replay FILE)");
+  }
   Result<HostPort> hp = ParseHostPort(server);
   if (!hp) return Fail("--server: " + hp.error().message);
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   Recorder recorder;
-  LinkOptions lo;
-  lo.server = *hp;
-  lo.session = session;
-  lo.token = token;
-  ViewerLink link(
-      lo, record.empty()
-              ? ViewerLink::PoseSink()
-              : [&](const SkeletonInfo& s, const wire::PoseFrame& p) { recorder.Add(s, p); });
-  link.Start();
+  std::unique_ptr<ViewerLink> link;
+  if (!replay) {
+    link = std::make_unique<ViewerLink>(
+        LinkOptions{*hp, session, token},
+        record.empty()
+            ? ViewerLink::PoseSink()
+            : [&](const SkeletonInfo& s, const wire::PoseFrame& p) { recorder.Add(s, p); });
+    link->Start();
+    if (history) return PrintHistory(link.get(), timeout);
+  }
 
   glfwSetErrorCallback(OnGlfwError);
   if (!glfwInit()) {
@@ -196,8 +353,8 @@ int main(int argc, char** argv) {
   glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
   glfwWindowHint(GLFW_SAMPLES, headless ? 0 : 4);
   if (headless) glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
-  GLFWwindow* window =
-      glfwCreateWindow(width, height, ("posewatch - " + session).c_str(), nullptr, nullptr);
+  const std::string title = "posewatch - " + (replay ? replay_file : session);
+  GLFWwindow* window = glfwCreateWindow(width, height, title.c_str(), nullptr, nullptr);
   if (!window) {
     glfwTerminate();
     return Fail("cannot create an OpenGL 3.3 core window: " + g_glfw_error);
@@ -217,52 +374,91 @@ int main(int argc, char** argv) {
                           : target.error().message);
     }
     OrbitCamera camera;
-    MouseState mouse{&camera};
-    glfwSetWindowUserPointer(window, &mouse);
+    InputState input{&camera, false, 0, 0, link.get(), user, replay ? &*replay : nullptr};
+    glfwSetWindowUserPointer(window, &input);
+    glfwSetKeyCallback(window, OnKey);
     glfwSetMouseButtonCallback(window, [](GLFWwindow* w, int button, int action, int) {
-      auto* m = static_cast<MouseState*>(glfwGetWindowUserPointer(w));
+      auto* m = static_cast<InputState*>(glfwGetWindowUserPointer(w));
       if (button == GLFW_MOUSE_BUTTON_LEFT) m->dragging = action == GLFW_PRESS;
       glfwGetCursorPos(w, &m->x, &m->y);
     });
     glfwSetCursorPosCallback(window, [](GLFWwindow* w, double x, double y) {
-      auto* m = static_cast<MouseState*>(glfwGetWindowUserPointer(w));
+      auto* m = static_cast<InputState*>(glfwGetWindowUserPointer(w));
       if (m->dragging) m->camera->Turn(float(x - m->x) * -0.01f, float(y - m->y) * 0.01f);
       m->x = x;
       m->y = y;
     });
     glfwSetScrollCallback(window, [](GLFWwindow* w, double, double dy) {
-      static_cast<MouseState*>(glfwGetWindowUserPointer(w))->camera->Zoom(dy > 0 ? 0.9f : 1.1f);
+      static_cast<InputState*>(glfwGetWindowUserPointer(w))->camera->Zoom(dy > 0 ? 0.9f : 1.1f);
     });
 
     BodyPose body;
     uint64_t rendered_pose = 0;
     int rendered = 0;
     const auto started = std::chrono::steady_clock::now();
+    auto last = started;
+    glm::dvec3 root;
+    std::vector<glm::dquat> rotations;
     if (headless) (*target)->Bind();
     while (!g_stop && !glfwWindowShouldClose(window)) {
-      const LinkSnapshot snap = link.Snapshot();
-      if (snap.refused) {
-        status = Fail(snap.problem);
-        break;
+      // What to show: the newest pose received, or the replay's current frame.
+      Lines lines;
+      bool fresh = false, ended = false;
+      const auto now = std::chrono::steady_clock::now();
+      const double dt = std::chrono::duration<double>(now - last).count();
+      last = now;
+      if (replay) {
+        Replay& r = *replay;
+        const double length = r.track.frame_count / r.track.frame_rate;
+        // Headless replays advance one frame per render, at any speed.
+        if (!r.paused) r.time += headless ? r.speed / r.track.frame_rate : dt * r.speed;
+        if (r.time >= length) {
+          r.time = length;
+          r.paused = true;
+          ended = headless || exit_when_ended;
+        }
+        const int f =
+            std::min(r.track.frame_count - 1, static_cast<int>(r.time * r.track.frame_rate));
+        root = r.track.Translations(f)[0] * r.metres_per_unit;
+        PoseToBody(r.take.skeleton, r.metres_per_unit, root, r.track.Rotations(f), &body);
+        fresh = true;
+        char buf[160];
+        std::snprintf(buf, sizeof(buf), "replay %s  %s / %s  speed %gx%s",
+                      std::filesystem::path(replay_file).filename().c_str(), Clock(r.time).c_str(),
+                      Clock(length).c_str(), r.speed, r.paused ? "  [paused]" : "");
+        lines.Add(buf, kWhite);
+        lines.Add("space: pause  left/right: seek 5 s  up/down: speed", kGrey);
+      } else {
+        const LinkSnapshot snap = link->Snapshot();
+        if (snap.refused) {
+          status = Fail(snap.problem);
+          break;
+        }
+        fresh = snap.pose && snap.skeleton && snap.poses != rendered_pose;
+        if (fresh) {
+          PoseFromWire(*snap.pose, &root, &rotations);
+          PoseToBody(snap.skeleton->skeleton, snap.skeleton->metres_per_unit, root, rotations,
+                     &body);
+          rendered_pose = snap.poses;
+        }
+        LiveOverlay(snap, session, &lines);
+        ended = exit_when_ended && snap.status.take_ended() && snap.poses > 0;
       }
-      const bool fresh = snap.pose && snap.skeleton && snap.poses != rendered_pose;
-      if (fresh) {
-        PoseToBody(*snap.skeleton, *snap.pose, &body);
-        if (!body.joints.empty()) camera.Follow(body.joints[0], rendered == 0 ? 1.0f : 0.05f);
-      }
+      if (fresh && !body.joints.empty())
+        camera.Follow(body.joints[0], rendered == 0 ? 1.0f : 0.05f);
       int fb_w = width, fb_h = height;
       if (!headless) glfwGetFramebufferSize(window, &fb_w, &fb_h);
       if (!headless || fresh) {
         (*scene)->Draw(camera, fb_w, fb_h, body.joints.empty() ? nullptr : &body);
-        Overlay(snap, session, text->get());
-        (*text)->Draw(fb_w, fb_h);
-        if (fresh) {
-          rendered_pose = snap.poses;
-          ++rendered;
+        float y = 12;
+        for (const auto& [s, c] : lines.lines) {
+          (*text)->Add(12, y, s, c);
+          y += 22;
         }
+        (*text)->Draw(fb_w, fb_h);
+        if (fresh) ++rendered;
       }
       const bool enough = frames > 0 && rendered >= frames;
-      const bool ended = exit_when_ended && snap.status.take_ended() && snap.poses > 0;
       const bool too_long =
           headless &&
           std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() >
@@ -289,13 +485,15 @@ int main(int argc, char** argv) {
       }
     }
   }
-  link.Stop();
-  const std::vector<double> latencies = link.Latencies();
-  if (!latencies.empty()) {
-    std::vector<double> sorted = latencies;
-    std::sort(sorted.begin(), sorted.end());
-    spdlog::info("latency sample sent -> pose received over {} poses: p50 {:.2f} ms, p99 {:.2f} ms",
-                 sorted.size(), sorted[sorted.size() / 2], sorted[sorted.size() * 99 / 100]);
+  if (link) {
+    link->Stop();
+    std::vector<double> sorted = link->Latencies();
+    if (!sorted.empty()) {
+      std::sort(sorted.begin(), sorted.end());
+      spdlog::info(
+          "latency sample sent -> pose received over {} poses: p50 {:.2f} ms, p99 {:.2f} ms",
+          sorted.size(), sorted[sorted.size() / 2], sorted[sorted.size() * 99 / 100]);
+    }
   }
   if (!record.empty()) {
     if (Status s = recorder.Write(record); !s) {
