@@ -89,17 +89,19 @@ void AlertRules::Fall(const RuleInput& in, double tilt, double accel_g,
   // Lying, not bending over or tumbling on: the trunk nearly still and the legs down.
   const double trunk_rotation = glm::length(lying_gyro_sum_ / double(std::max(lying_frames_, 1)));
   // Still, an accelerometer reads gravity: how far it turned from where it
-  // pointed while standing is how far the leg tilted.
-  double shank = 90;
+  // pointed while standing is how far the leg tilted. The more tilted leg
+  // counts (one may have been mid-stride when the fall began); without
+  // ankle remotes the check is left out.
+  double shank = -1;
   for (int k = 0; k < 2; ++k) {
     const int a = static_cast<int>(k ? SensorSite::kRightAnkle : SensorSite::kLeftAnkle);
     const double n = glm::length(ankle_accel_sum_[k]), r = glm::length(standing_gravity_[k]);
     if (!in.present[a] || n < 1e-9 || r < 0.5) continue;
     const double c =
         glm::clamp(glm::dot(ankle_accel_sum_[k] / n, standing_gravity_[k] / r), -1.0, 1.0);
-    shank = std::min(shank, std::acos(c) * 180.0 / glm::pi<double>());
+    shank = std::max(shank, std::acos(c) * 180.0 / glm::pi<double>());
   }
-  if (trunk_rotation > options_.lying_max_gyro || shank < options_.lying_shank_deg) {
+  if (trunk_rotation > options_.lying_max_gyro || (shank >= 0 && shank < options_.lying_shank_deg)) {
     fall_reported_ = true;  // this episode is not a fall; wait for the next upright
     return;
   }

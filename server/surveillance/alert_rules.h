@@ -30,7 +30,7 @@ struct AlertRuleOptions {
   double impact_window = 0.5;       // s: impact this close to reaching horizontal
   double lying_confirm = 0.8;       // s lying after reaching horizontal
   double lying_max_gyro = 1.0;      // rad/s: the trunk's mean rotation while lying (not rolling on)
-  double lying_shank_deg = 45;      // ankle remotes: legs at least this far from vertical
+  double lying_shank_deg = 45;      // ankle remotes: a leg at least this far from standing
   double fallen_root_height = 0.6;  // m: the reconstruction agrees below this
   double long_lying_seconds = 1800;
   int rest_start_hour = 21, rest_end_hour = 8;  // local time: lying is expected
