@@ -20,10 +20,8 @@ std::string_view SeverityName(AlertSeverity s) {
   return "?";
 }
 
-double TrunkTiltDegrees(const glm::dquat& chest, const glm::dvec3& up) {
-  // In the rest pose every segment is aligned with the world, so the chest
-  // segment's own up is the world's up rotated by its orientation.
-  const double c = glm::clamp(glm::dot(chest * up, up), -1.0, 1.0);
+double TiltDegrees(const glm::dquat& q, const glm::dvec3& axis, const glm::dvec3& up) {
+  const double c = glm::clamp(glm::dot(q * axis, up), -1.0, 1.0);
   return std::acos(c) * 180.0 / glm::pi<double>();
 }
 
@@ -134,8 +132,17 @@ void AlertRules::Push(const RuleInput& in, std::vector<AlertEvent>* out) {
   double tilt = -1;
   if (have_chest) {
     const SensorReading& r = (*in.readings)[chest];
-    tilt = TrunkTiltDegrees(r.orientation, up_);
-    Fall(in, tilt, glm::length(r.accel) / wiimote::kStandardGravity, out);
+    if (first_time_ < 0) first_time_ = in.time;
+    if (!trunk_axis_) {
+      trunk_axis_sum_ += glm::inverse(r.orientation) * up_;
+      if (in.time - first_time_ >= options_.reference_seconds) {
+        trunk_axis_ = glm::normalize(trunk_axis_sum_);
+      }
+    }
+    if (trunk_axis_) {
+      tilt = TiltDegrees(r.orientation, *trunk_axis_, up_);
+      Fall(in, tilt, glm::length(r.accel) / wiimote::kStandardGravity, out);
+    }
   }
 
   // Lying: the trunk horizontal, or the reconstruction says so.

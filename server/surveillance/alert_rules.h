@@ -12,7 +12,11 @@
 //   inactivity  no motion at all for a long time while not lying or sitting
 //   battery_low a remote reports a low battery
 // Trunk tilt comes from the chest remote's orientation alone (no
-// reconstruction needed): the angle between its segment's up and the world's.
+// reconstruction needed): the angle between the trunk's up and the world's,
+// where the trunk's up in the remote's frame is learned over the first
+// second of the stream, when the person stands (the capture node's T-pose
+// rest; for simulated takes, their start). So it holds however the remote
+// (or a skeleton's chest joint) is oriented on the body.
 
 #include <deque>
 #include <optional>
@@ -37,6 +41,7 @@ struct AlertRuleOptions {
   double inactivity_seconds = 900;
   double still_gyro = 0.1;   // rad/s on every remote
   double still_accel = 0.4;  // m/s^2 from 1 g on every remote
+  double reference_seconds = 1.0;  // at the start: the trunk's up is learned
 };
 
 // One 100 Hz frame as the rules see it.
@@ -50,8 +55,9 @@ struct RuleInput {
   double root_height = -1;  // metres; < 0 when no pose yet
 };
 
-// The trunk's tilt from vertical (degrees) for a chest orientation.
-double TrunkTiltDegrees(const glm::dquat& chest, const glm::dvec3& up);
+// The tilt from vertical (degrees) of the axis AXIS (in the segment's frame)
+// of a segment with orientation Q.
+double TiltDegrees(const glm::dquat& q, const glm::dvec3& axis, const glm::dvec3& up);
 
 class AlertRules {
  public:
@@ -68,6 +74,9 @@ class AlertRules {
   AlertRuleOptions options_;
   glm::dvec3 up_;
   double last_upright_ = -1e9;
+  glm::dvec3 trunk_axis_sum_{0.0};  // the trunk's up in the chest remote's frame, while learning
+  std::optional<glm::dvec3> trunk_axis_;
+  double first_time_ = -1;
   struct Peak {
     double time, g;
   };

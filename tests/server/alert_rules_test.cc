@@ -147,12 +147,34 @@ TEST(AlertRules, ALowBatteryIsReportedOncePerRemote) {
   EXPECT_NE(alerts[0].message.find("left_ankle"), std::string::npos);
 }
 
-TEST(AlertRules, TrunkTilt) {
-  EXPECT_NEAR(TrunkTiltDegrees(glm::dquat(1, 0, 0, 0), {0, 1, 0}), 0, 1e-9);
-  EXPECT_NEAR(TrunkTiltDegrees(glm::angleAxis(glm::radians(70.0), glm::dvec3(0, 0, 1)), {0, 1, 0}),
-              70, 1e-9);
+TEST(AlertRules, Tilt) {
+  const glm::dvec3 y(0, 1, 0);
+  EXPECT_NEAR(TiltDegrees(glm::dquat(1, 0, 0, 0), y, y), 0, 1e-9);
+  EXPECT_NEAR(TiltDegrees(glm::angleAxis(glm::radians(70.0), glm::dvec3(0, 0, 1)), y, y), 70, 1e-9);
   // Turning about the vertical is no tilt.
-  EXPECT_NEAR(TrunkTiltDegrees(glm::angleAxis(2.0, glm::dvec3(0, 1, 0)), {0, 1, 0}), 0, 1e-6);
+  EXPECT_NEAR(TiltDegrees(glm::angleAxis(2.0, y), y, y), 0, 1e-6);
+}
+
+TEST(AlertRules, TheTrunkAxisIsLearnedWhateverWayTheRemoteIsWorn) {
+  // The chest remote (or a skeleton's chest joint) turned 97 degrees on the
+  // body: standing reads as tilted in its own frame, yet a fall is a fall.
+  const glm::dquat worn = glm::angleAxis(glm::radians(97.0), glm::dvec3(0, 0, 1));
+  AlertRules rules({});
+  std::vector<AlertEvent> out;
+  SensorFrame frame{};
+  RuleInput in;
+  in.readings = &frame;
+  in.present.set(kChest);
+  for (int f = 0; f < 800; ++f) {
+    const double t = f / kRate;
+    const glm::dquat body = glm::angleAxis(glm::radians(Topple(3, 0.8, 85)(t)), glm::dvec3(1, 0, 0));
+    frame[kChest].orientation = body * worn;
+    frame[kChest].accel = glm::inverse(frame[kChest].orientation) * glm::dvec3(0, kG, 0);
+    if (std::abs(t - 3.8) < 0.015) frame[kChest].accel *= 3.5;
+    in.time = t;
+    rules.Push(in, &out);
+  }
+  EXPECT_EQ(Count(out, "fall"), 1);
 }
 
 }  // namespace
