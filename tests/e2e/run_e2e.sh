@@ -11,6 +11,9 @@ work=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 cd "$work"
 printf '# e2e\nward-3 e2e-token\n' > tokens
+# Under the sanitizers, LeakSanitizer's exit scan crashes on Mesa's llvmpipe
+# threads in the viewer (not on project code); the viewers run without it.
+viewer_env=(env "ASAN_OPTIONS=${ASAN_OPTIONS:-}:detect_leaks=0")
 
 "$build"/server/posewatch-server --listen 127.0.0.1:0 --port-file port --db "$mocap"/cmu-cc \
   --data data --tokens tokens --cache "$work"/db.cache > server.log 2>&1 &
@@ -21,7 +24,7 @@ port=$(cat port)
 
 viewers=()
 for v in 1 2; do
-  xvfb-run -a "$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 \
+  "${viewer_env[@]}" xvfb-run -a "$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 \
     --token e2e-token --headless --width 640 --height 480 --frames 1000000 --exit-when-ended \
     --timeout 120 --screenshot shot$v.png --record viewer$v.bvh > viewer$v.log 2>&1 &
   viewers+=($!)
@@ -47,7 +50,7 @@ wait $server || true
 
 recording=$(ls data/ward-3/*/poses.bvh)
 # The recording replayed through the same rendering.
-xvfb-run -a "$build"/viewer/posewatch-viewer --replay "$recording" --headless --width 640 \
+"${viewer_env[@]}" xvfb-run -a "$build"/viewer/posewatch-viewer --replay "$recording" --headless --width 640 \
   --height 480 --speed 4 --screenshot replay.png > replay.log 2>&1 || { cat replay.log; exit 1; }
 "$build"/tests/check_recordings --reference "$recording" --recording viewer1.bvh \
   --recording viewer2.bvh --screenshot shot1.png --screenshot shot2.png --screenshot replay.png
