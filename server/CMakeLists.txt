@@ -53,6 +53,7 @@ target_link_libraries(posewatch_history PUBLIC posewatch_surveillance PRIVATE SQ
 add_library(posewatch_live
   net/access_tokens.cc
   net/reconstruction_server.cc
+  net/replay_stream.cc
   session/session.cc
   session/stream_merger.cc
 )

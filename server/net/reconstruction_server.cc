@@ -1,5 +1,8 @@
 #include "server/net/reconstruction_server.h"
 
+#include "common/bvh/bvh_reader.h"
+#include "common/motion/pose_track.h"
+
 namespace posewatch {
 
 ReconstructionServer::ReconstructionServer(asio::io_context& io, const MotionDatabase& db,
@@ -57,6 +60,7 @@ void ReconstructionServer::Accept() {
                          auto it = peers_.find(key);
                          if (it == peers_.end()) return;
                          Peer* peer = it->second.get();
+                         if (peer->replay) peer->replay->Stop();
                          if (peer->session) {
                            if (peer->role == wire::ROLE_CAPTURE) peer->session->DetachCapture(key);
                            if (peer->role == wire::ROLE_VIEWER) peer->session->RemoveViewer(key);
@@ -133,6 +137,12 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
         return;
       }
       break;
+    case wire::Envelope::kReplayRequest:
+      if (peer->role == wire::ROLE_VIEWER) {
+        Replay(peer, m.replay_request());
+        return;
+      }
+      break;
     case wire::Envelope::kAlertAck:
       if (peer->role == wire::ROLE_VIEWER) {
         peer->session->OnAlertAck(m.alert_ack());
@@ -151,6 +161,36 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
   Refuse(peer, wire::ERROR_UNEXPECTED,
          "unexpected message " + std::to_string(m.body_case()) + " from a " +
              (peer->role == wire::ROLE_CAPTURE ? "capture node" : "viewer"));
+}
+
+void ReconstructionServer::Replay(Peer* peer, const wire::ReplayRequest& request) {
+  if (peer->replay) return peer->replay->Control(request);
+  auto refuse = [&](const std::string& why) {
+    wire::Envelope e;
+    e.mutable_replay_status()->set_recording(request.recording());
+    e.mutable_replay_status()->set_error(why);
+    peer->socket->Send(e);
+  };
+  HistoryStore* store = options_.session.history;
+  if (!store) return refuse("this server keeps no history");
+  Result<std::vector<RecordingRow>> rows = store->Recordings(peer->session->id());
+  if (!rows) return refuse(rows.error().message);
+  auto row = std::find_if(rows->begin(), rows->end(),
+                          [&](const RecordingRow& r) { return r.id == request.recording(); });
+  if (row == rows->end()) {
+    return refuse("no recording " + std::to_string(request.recording()) + " for this patient");
+  }
+  Result<Take> take = ReadBvhFile(std::filesystem::path(row->folder) / "poses.bvh");
+  if (!take) return refuse(take.error().message);
+  if (!take->skeleton.SameHierarchy(db_.skeleton) || take->frame_count == 0) {
+    return refuse(row->folder + ": not a recording of this server's skeleton");
+  }
+  // From now on this connection watches the recording, not the live session.
+  peer->session->RemoveViewer(peer->socket.get());
+  peer->replay = std::make_shared<ReplayStream>(io_, peer->socket, request.recording(),
+                                                ToPoseTrack(*take), db_.mapping.metres_per_unit);
+  log_(peer->socket->peer() + ": replaying recording " + std::to_string(request.recording()));
+  peer->replay->Control(request);
 }
 
 wire::Envelope ReconstructionServer::History(const std::string& patient) {

@@ -9,6 +9,7 @@
 
 #include "proto/framed_socket.h"
 #include "server/net/access_tokens.h"
+#include "server/net/replay_stream.h"
 #include "server/session/session.h"
 
 namespace posewatch {
@@ -41,6 +42,7 @@ class ReconstructionServer {
     wire::Role role = wire::ROLE_UNSPECIFIED;
     int64_t heard_us = 0;
     int64_t since_us = 0;
+    std::shared_ptr<ReplayStream> replay;  // a viewer watching a recording
   };
   void Accept();
   void OnMessage(Peer* peer, const wire::Envelope& m);
@@ -48,6 +50,7 @@ class ReconstructionServer {
   void Refuse(Peer* peer, wire::ErrorCode code, const std::string& message);
   void Tick();
   wire::Envelope History(const std::string& patient);
+  void Replay(Peer* peer, const wire::ReplayRequest& request);
 
   asio::io_context& io_;
   const MotionDatabase& db_;

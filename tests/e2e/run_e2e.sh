@@ -45,6 +45,12 @@ done
   --history --timeout 20 | tee history.txt
 grep -q "complete" history.txt || { echo "the history does not list the recording"; exit 1; }
 grep -q "walking" history.txt || { echo "no daily summary"; exit 1; }
+# The recording streamed back from the server to a viewer, at 8x.
+id=$(sed -n 's/^  #\([0-9]*\) .*complete.*/\1/p' history.txt | head -n 1)
+"${viewer_env[@]}" xvfb-run -a "$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" \
+  --session ward-3 --token e2e-token --recording "$id" --speed 8 --headless --width 640 \
+  --height 480 --frames 1000000 --exit-when-ended --timeout 60 --screenshot remote-replay.png \
+  --record remote-replay.bvh > remote-replay.log 2>&1 || { cat remote-replay.log; exit 1; }
 kill -TERM $server
 wait $server || true
 
@@ -53,6 +59,7 @@ recording=$(ls data/ward-3/*/poses.bvh)
 "${viewer_env[@]}" xvfb-run -a "$build"/viewer/posewatch-viewer --replay "$recording" --headless --width 640 \
   --height 480 --speed 4 --screenshot replay.png > replay.log 2>&1 || { cat replay.log; exit 1; }
 "$build"/tests/check_recordings --reference "$recording" --recording viewer1.bvh \
-  --recording viewer2.bvh --screenshot shot1.png --screenshot shot2.png --screenshot replay.png
+  --recording viewer2.bvh --recording remote-replay.bvh --screenshot shot1.png \
+  --screenshot shot2.png --screenshot replay.png --screenshot remote-replay.png
 grep -h "latency" viewer1.log viewer2.log
 grep -h "latency\|samples" server.log | tail -2

@@ -98,6 +98,13 @@ std::vector<wire::Envelope> EveryMessage() {
   e.mutable_history()->add_recordings()->set_state("complete");
   (*e.mutable_history()->add_days()->mutable_seconds())["walk"] = 120;
   all.push_back(e);
+  e.Clear();
+  e.mutable_replay_request()->set_recording(4);
+  e.mutable_replay_request()->set_speed(2);
+  all.push_back(e);
+  e.Clear();
+  e.mutable_replay_status()->set_duration(61.5);
+  all.push_back(e);
   return all;
 }
 
@@ -109,7 +116,7 @@ std::string Stream(const std::vector<wire::Envelope>& messages) {
 
 TEST(Framing, EveryMessageRoundTrips) {
   const std::vector<wire::Envelope> all = EveryMessage();
-  ASSERT_EQ(all.size(), static_cast<size_t>(wire::Envelope::kHistoryFieldNumber));
+  ASSERT_EQ(all.size(), static_cast<size_t>(wire::Envelope::kReplayStatusFieldNumber));
   FrameDecoder decoder;
   decoder.Feed(Stream(all));
   for (const auto& expected : all) {

@@ -92,9 +92,30 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
   switch (m.body_case()) {
     case wire::Envelope::kWelcome: {
       backoff_ = 0.25;
+      {
+        std::lock_guard lock(mutex_);
+        snapshot_.connected = true;
+        snapshot_.problem.clear();
+      }
+      if (options_.replay_recording) {
+        // (Again after a reconnect, from where it was.)
+        wire::Envelope r;
+        wire::ReplayRequest* q = r.mutable_replay_request();
+        q->set_recording(options_.replay_recording);
+        q->set_speed(options_.replay_speed);
+        std::lock_guard lock(mutex_);
+        if (snapshot_.replay) q->set_start(snapshot_.replay->time());
+        socket_->Send(r);
+      }
+      break;
+    }
+    case wire::Envelope::kReplayStatus: {
       std::lock_guard lock(mutex_);
-      snapshot_.connected = true;
-      snapshot_.problem.clear();
+      snapshot_.replay = m.replay_status();
+      if (!m.replay_status().error().empty()) {
+        snapshot_.problem = "replay: " + m.replay_status().error();
+        snapshot_.refused = true;
+      }
       break;
     }
     case wire::Envelope::kSkeleton: {
@@ -117,6 +138,7 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
       }
       snapshot_.pose = m.pose();
       ++snapshot_.poses;
+      if (snapshot_.replay) snapshot_.replay->set_time(m.pose().time());
       if (m.pose().source_sent_time_us() > 0) {
         latencies_.push_back((now - m.pose().source_sent_time_us()) * 1e-3);
       }

@@ -23,6 +23,8 @@ struct LinkOptions {
   std::string client_name = "posewatch-viewer";
   double max_backoff_seconds = 4;
   double heartbeat_seconds = 1;
+  int64_t replay_recording = 0;  // watch this recording instead of the live session
+  double replay_speed = 1;
 };
 
 struct LinkSnapshot {
@@ -38,6 +40,7 @@ struct LinkSnapshot {
   double latency_p50_ms = 0, latency_p99_ms = 0;  // sample sent -> pose received, last poses
   double pose_rate = 0;                           // received per second
   std::optional<wire::HistoryReply> history;      // once asked for and answered
+  std::optional<wire::ReplayStatus> replay;       // when watching a recording
 };
 
 class ViewerLink {

@@ -4,11 +4,13 @@
 //   posewatch-viewer --server HOST:PORT --session ID --token TOKEN
 //                    [--headless --frames N --screenshot out.png] [--record out.bvh]
 //   posewatch-viewer --server HOST:PORT --session ID --token TOKEN --history
+//   posewatch-viewer --server HOST:PORT --session ID --token TOKEN --recording N [--speed X]
 //   posewatch-viewer --replay RECORDING.bvh [--speed X]
 //
 // Live: drag to turn around the body, scroll to zoom, A acknowledges the
-// newest open alert, C closes it. Replay: space pauses, left/right seek 5 s,
-// up/down double or halve the speed.
+// newest open alert, C closes it. Replay (a recording on the server, listed
+// by --history, or a local BVH): space pauses, left/right seek 5 s, up/down
+// double or halve the speed.
 
 #include <epoxy/gl.h>
 #define GLFW_INCLUDE_NONE
@@ -194,8 +196,8 @@ int PrintHistory(ViewerLink* link, double timeout) {
         const std::time_t t = static_cast<std::time_t>(r.started_time_us() / 1000000);
         char when[32];
         std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M:%SZ", std::gmtime(&t));
-        std::printf("  %s  %-11s %6lld poses  %s\n", when, r.state().c_str(),
-                    static_cast<long long>(r.poses()), r.folder().c_str());
+        std::printf("  #%lld  %s  %-11s %6lld poses  %s\n", static_cast<long long>(r.id()), when,
+                    r.state().c_str(), static_cast<long long>(r.poses()), r.folder().c_str());
       }
       std::printf("days:\n");
       for (const auto& d : h.days()) {
@@ -271,8 +273,27 @@ void OnKey(GLFWwindow* w, int key, int, int action, int) {
     if (key == GLFW_KEY_DOWN) r->speed = std::max(1.0 / 16, r->speed / 2);
     return;
   }
-  if (!in->link || (key != GLFW_KEY_A && key != GLFW_KEY_C)) return;
+  if (!in->link) return;
   const LinkSnapshot snap = in->link->Snapshot();
+  if (snap.replay) {
+    // A recording on the server: every request restates start, speed, pause.
+    wire::ReplayStatus s = *snap.replay;
+    if (key == GLFW_KEY_SPACE) s.set_paused(!s.paused());
+    if (key == GLFW_KEY_LEFT) s.set_time(std::max(0.0, s.time() - 5));
+    if (key == GLFW_KEY_RIGHT) s.set_time(std::min(s.duration(), s.time() + 5));
+    if (key == GLFW_KEY_UP) s.set_speed(std::min(16.0, s.speed() * 2));
+    if (key == GLFW_KEY_DOWN) s.set_speed(std::max(1.0 / 16, s.speed() / 2));
+    if (key == GLFW_KEY_SPACE && !s.paused() && s.time() >= s.duration()) s.set_time(0);
+    wire::Envelope e;
+    wire::ReplayRequest* r = e.mutable_replay_request();
+    r->set_recording(s.recording());
+    r->set_start(s.time());
+    r->set_speed(s.speed());
+    r->set_paused(s.paused());
+    in->link->Send(e);
+    return;
+  }
+  if (key != GLFW_KEY_A && key != GLFW_KEY_C) return;
   for (auto it = snap.alerts.rbegin(); it != snap.alerts.rend(); ++it) {
     if (it->state() == wire::ALERT_CLOSED) continue;
     if (key == GLFW_KEY_A && it->state() != wire::ALERT_OPEN) continue;
@@ -306,7 +327,9 @@ int main(int argc, char** argv) {
   app.add_flag("--exit-when-ended", exit_when_ended, "stop when the capture node's take has ended");
   app.add_flag("--history", history, "print the patient's recordings, days and alerts, and exit");
   app.add_option("--user", user, "who acknowledges alerts from this viewer")->capture_default_str();
-  app.add_option("--replay", replay_file, "replay a recorded BVH (a session's poses.bvh)");
+  int64_t recording = 0;
+  app.add_option("--recording", recording, "watch this recording of the session (see --history)");
+  app.add_option("--replay", replay_file, "replay a local BVH (a session's poses.bvh)");
   app.add_option("--speed", speed, "replay speed")->capture_default_str();
   app.add_option("--skeletons", skeletons, "skeleton mapping folder (replay)")
       ->capture_default_str();
@@ -333,11 +356,13 @@ int main(int argc, char** argv) {
   Recorder recorder;
   std::unique_ptr<ViewerLink> link;
   if (!replay) {
+    LinkOptions lo{*hp, session, token};
+    lo.replay_recording = recording;
+    lo.replay_speed = speed;
     link = std::make_unique<ViewerLink>(
-        LinkOptions{*hp, session, token},
-        record.empty()
-            ? ViewerLink::PoseSink()
-            : [&](const SkeletonInfo& s, const wire::PoseFrame& p) { recorder.Add(s, p); });
+        lo, record.empty()
+                ? ViewerLink::PoseSink()
+                : [&](const SkeletonInfo& s, const wire::PoseFrame& p) { recorder.Add(s, p); });
     link->Start();
     if (history) return PrintHistory(link.get(), timeout);
   }
@@ -441,8 +466,19 @@ int main(int argc, char** argv) {
                      &body);
           rendered_pose = snap.poses;
         }
-        LiveOverlay(snap, session, &lines);
-        ended = exit_when_ended && snap.status.take_ended() && snap.poses > 0;
+        if (snap.replay) {
+          const wire::ReplayStatus& r = *snap.replay;
+          char buf[160];
+          std::snprintf(buf, sizeof(buf), "replay of recording %lld  %s / %s  speed %gx%s",
+                        static_cast<long long>(r.recording()), Clock(r.time()).c_str(),
+                        Clock(r.duration()).c_str(), r.speed(), r.paused() ? "  [paused]" : "");
+          lines.Add(buf, kWhite);
+          lines.Add("space: pause  left/right: seek 5 s  up/down: speed", kGrey);
+          ended = exit_when_ended && r.paused() && r.time() >= r.duration() && snap.poses > 0;
+        } else {
+          LiveOverlay(snap, session, &lines);
+          ended = exit_when_ended && snap.status.take_ended() && snap.poses > 0;
+        }
       }
       if (fresh && !body.joints.empty())
         camera.Follow(body.joints[0], rendered == 0 ? 1.0f : 0.05f);
