@@ -308,7 +308,7 @@ void Session::Work() {
         log_(s.error().message);
       }
     }
-    asio::post(io_, [this, seg = *closed, start_us] { Store(seg, start_us); });
+    asio::post(io_, [this, seg = *closed] { RememberSegment(seg); });
   };
   auto emit = [&](const PoseFrame& p, int64_t sent_us, bool live) {
     auto env = std::make_shared<wire::Envelope>();
@@ -419,7 +419,7 @@ void Session::Work() {
   }
 }
 
-void Session::Store(const ActivitySegment& seg, int64_t) {
+void Session::RememberSegment(const ActivitySegment& seg) {
   wire::ActivitySegment w;
   w.set_label(seg.label);
   w.set_start(seg.start);

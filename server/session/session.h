@@ -99,7 +99,8 @@ class Session {
   void Raise(const std::string& kind, AlertSeverity severity, const std::string& message) {
     Raise(AlertEvent{kind, severity, merger_ ? merger_->newest_seconds() : 0, message, {}});
   }
-  void Store(const ActivitySegment& segment, int64_t start_us);
+  // The last segments, for the status viewers get.
+  void RememberSegment(const ActivitySegment& segment);
   wire::Ack Positions() const;
 
   asio::io_context& io_;
