@@ -14,10 +14,10 @@
 namespace posewatch {
 
 struct BodyStreamOptions {
-  double rest_seconds = 2.0;      // T-pose period
-  double accel_cutoff_hz = 8.0;   // first-order low pass
-  double max_rest_gyro = 0.15;    // rad/s: above this the person moved during the T-pose
-  glm::dvec3 up{0, 1, 0};         // world up of the database
+  double rest_seconds = 2.0;     // T-pose period
+  double accel_cutoff_hz = 8.0;  // first-order low pass
+  double max_rest_gyro = 0.15;   // rad/s: above this the person moved during the T-pose
+  glm::dvec3 up{0, 1, 0};        // world up of the database
 };
 
 class BodyStream {

@@ -95,7 +95,8 @@ Result<std::vector<RemoteInfo>> FindRemotes() {
   hid_device_info* list = hid_enumerate(wiimote::kVendorId, 0);
   for (hid_device_info* d = list; d; d = d->next) {
     const std::string product = Narrow(d->product_string);
-    const bool id_ok = d->product_id == wiimote::kProductOriginal || d->product_id == wiimote::kProductTr;
+    const bool id_ok =
+        d->product_id == wiimote::kProductOriginal || d->product_id == wiimote::kProductTr;
     if (!id_ok || product.find("RVL-CNT-01") == std::string::npos) continue;
     remotes.push_back({d->path, Narrow(d->serial_number), product, d->product_id});
   }

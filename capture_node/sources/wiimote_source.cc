@@ -42,7 +42,8 @@ Result<std::vector<SensorSite>> AssignRolesByButton(std::vector<WiimoteDriver*> 
         if (!r) return r.error();
         if (*r == PollResult::kGone) continue;
         any_alive = true;
-        if (*r == PollResult::kSample && (s.buttons & wiimote::kButtonA)) chosen = static_cast<int>(d);
+        if (*r == PollResult::kSample && (s.buttons & wiimote::kButtonA))
+          chosen = static_cast<int>(d);
       }
       if (!any_alive && chosen < 0) {
         return Error{"no remote left to take the " + std::string(SiteName(site)) + " role"};
@@ -71,7 +72,10 @@ class WiimoteSource : public SampleSource {
   };
 
   WiimoteSource(std::vector<Slot> slots, const WiimoteSourceOptions& options, Logger log)
-      : slots_(std::move(slots)), options_(options), log_(std::move(log)), start_(WallClockMicros()) {}
+      : slots_(std::move(slots)),
+        options_(options),
+        log_(std::move(log)),
+        start_(WallClockMicros()) {}
 
   Result<bool> Poll(std::vector<wire::SensorSample>* out) override {
     bool any_left = false;
@@ -130,8 +134,8 @@ class WiimoteSource : public SampleSource {
       log_(s.error().message);
       return false;
     }
-    log_(std::string(SiteName(slot->remote.site)) + " remote back: " +
-         slot->remote.transport->Describe());
+    log_(std::string(SiteName(slot->remote.site)) +
+         " remote back: " + slot->remote.transport->Describe());
     slot->body = BodyStream(options_.body);
     slot->up = true;
     return true;
@@ -151,11 +155,13 @@ Result<std::unique_ptr<SampleSource>> CreateWiimoteSource(std::vector<Remote> re
   std::vector<WiimoteSource::Slot> slots;
   for (Remote& r : remotes) {
     WiimoteSource::Slot slot{std::move(r), nullptr, BodyStream(options.body)};
-    slot.driver = std::make_unique<WiimoteDriver>(slot.remote.transport.get(), RoleLeds(slot.remote.site));
+    slot.driver =
+        std::make_unique<WiimoteDriver>(slot.remote.transport.get(), RoleLeds(slot.remote.site));
     if (Status s = slot.driver->Initialize(); !s) return s.error();
     slot.up = true;
-    log(std::string(SiteName(slot.remote.site)) + " remote ready: " +
-        slot.remote.transport->Describe() + (slot.driver->state().motion_plus ? ", MotionPlus" : ", no MotionPlus"));
+    log(std::string(SiteName(slot.remote.site)) +
+        " remote ready: " + slot.remote.transport->Describe() +
+        (slot.driver->state().motion_plus ? ", MotionPlus" : ", no MotionPlus"));
     slots.push_back(std::move(slot));
   }
   return std::unique_ptr<SampleSource>(

@@ -40,7 +40,8 @@ Status Spool::Load() {
       const bool ok = key == "run" ? static_cast<bool>(fields >> run_id_)
                                    : static_cast<bool>(fields >> a >> b) && a < next_.size();
       if (!ok || (key != "run" && key != "next" && key != "acked")) {
-        return Error{state_path.string() + ":" + std::to_string(line) + ": cannot read '" + row + "'"};
+        return Error{state_path.string() + ":" + std::to_string(line) + ": cannot read '" + row +
+                     "'"};
       }
       if (key == "next") next_[a] = b;
       if (key == "acked") acked_[a] = b;
@@ -79,7 +80,8 @@ Status Spool::SaveState() {
 Status Spool::Add(std::vector<wire::SensorSample>* samples) {
   wire::SampleBatch batch;
   for (wire::SensorSample& s : *samples) {
-    if (s.site() >= next_.size()) return Error{"sample for an unknown site " + std::to_string(s.site())};
+    if (s.site() >= next_.size())
+      return Error{"sample for an unknown site " + std::to_string(s.site())};
     s.set_sequence(next_[s.site()]++);
     *batch.add_samples() = s;
   }

@@ -116,7 +116,9 @@ void Uplink::OnMessage(const wire::Envelope& m) {
   }
 }
 
-void Uplink::Notify() { Pump(); }
+void Uplink::Notify() {
+  Pump();
+}
 
 void Uplink::FinishTake() {
   finishing_ = true;
@@ -153,7 +155,8 @@ void Uplink::Beat() {
     if (ec || !*alive) return;
     if (socket_ && socket_->open() && welcomed_) {
       if ((WallClockMicros() - heard_us_) * 1e-6 > options_.dead_after_seconds) {
-        Retry("no word from the server for " + std::to_string(int(options_.dead_after_seconds)) + " s");
+        Retry("no word from the server for " + std::to_string(int(options_.dead_after_seconds)) +
+              " s");
       } else {
         wire::Envelope hb;
         hb.mutable_heartbeat()->set_time_us(WallClockMicros());

@@ -50,8 +50,8 @@ Result<HidReport> WiimoteDriver::Expect(uint8_t id, const char* what) {
 }
 
 Result<std::optional<std::vector<uint8_t>>> WiimoteDriver::ReadMemory(bool registers,
-                                                                       uint32_t address,
-                                                                       uint16_t size) {
+                                                                      uint32_t address,
+                                                                      uint16_t size) {
   if (Status s = Send(ReadReport(registers, address, size)); !s) return s.error();
   std::vector<uint8_t> data;
   while (data.size() < size) {
@@ -157,7 +157,9 @@ Result<PollResult> WiimoteDriver::Poll(int timeout_ms, WiimoteSample* out) {
       out->accel = CalibratedAccel(core.accel, state_.accel);
       out->battery = state_.battery;
       out->battery_low = state_.battery_low;
-      const int ext = r.bytes[0] == kButtonsAccelExt16 ? 6 : r.bytes[0] == kButtonsAccelIrExt6 ? 16 : -1;
+      const int ext = r.bytes[0] == kButtonsAccelExt16    ? 6
+                      : r.bytes[0] == kButtonsAccelIrExt6 ? 16
+                                                          : -1;
       if (ext > 0 && state_.motion_plus) {
         if (auto mp = DecodeMotionPlus(r.view().subspan(ext, 6))) {
           out->gyro = CalibratedGyro(*mp, state_.gyro);

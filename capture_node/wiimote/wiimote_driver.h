@@ -59,7 +59,7 @@ class WiimoteDriver {
   // Reads SIZE bytes of memory, in 16-byte replies; nullopt when the remote
   // reports an error (no such device at that address).
   Result<std::optional<std::vector<uint8_t>>> ReadMemory(bool registers, uint32_t address,
-                                                          uint16_t size);
+                                                         uint16_t size);
   Status WriteRegister(uint32_t address, uint8_t value);
   Status StartMotionPlus();
   void HandleStatus(const HidReport& r);

@@ -114,9 +114,15 @@ glm::dvec3 CalibratedGyro(const MotionPlusData& d, const GyroCalibration& c) {
   return w;
 }
 
-std::vector<uint8_t> LedsReport(uint8_t leds) { return {kLeds, static_cast<uint8_t>(leds & 0xF0)}; }
-std::vector<uint8_t> ModeReport(uint8_t mode) { return {kReportingMode, 0x04, mode}; }
-std::vector<uint8_t> StatusRequestReport() { return {kStatusRequest, 0x00}; }
+std::vector<uint8_t> LedsReport(uint8_t leds) {
+  return {kLeds, static_cast<uint8_t>(leds & 0xF0)};
+}
+std::vector<uint8_t> ModeReport(uint8_t mode) {
+  return {kReportingMode, 0x04, mode};
+}
+std::vector<uint8_t> StatusRequestReport() {
+  return {kStatusRequest, 0x00};
+}
 
 std::vector<uint8_t> ReadReport(bool registers, uint32_t address, uint16_t size) {
   return {kReadMemory,

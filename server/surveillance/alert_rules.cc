@@ -99,7 +99,8 @@ void AlertRules::Fall(const RuleInput& in, double tilt, double accel_g,
         glm::clamp(glm::dot(ankle_accel_sum_[k] / n, standing_gravity_[k] / r), -1.0, 1.0);
     shank = std::max(shank, std::acos(c) * 180.0 / glm::pi<double>());
   }
-  if (trunk_rotation > options_.lying_max_gyro || (shank >= 0 && shank < options_.lying_shank_deg)) {
+  if (trunk_rotation > options_.lying_max_gyro ||
+      (shank >= 0 && shank < options_.lying_shank_deg)) {
     fall_reported_ = true;  // this episode is not a fall; wait for the next upright
     return;
   }

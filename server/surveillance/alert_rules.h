@@ -39,8 +39,8 @@ struct AlertRuleOptions {
   double long_lying_seconds = 1800;
   int rest_start_hour = 21, rest_end_hour = 8;  // local time: lying is expected
   double inactivity_seconds = 900;
-  double still_gyro = 0.1;   // rad/s on every remote
-  double still_accel = 0.4;  // m/s^2 from 1 g on every remote
+  double still_gyro = 0.1;         // rad/s on every remote
+  double still_accel = 0.4;        // m/s^2 from 1 g on every remote
   double reference_seconds = 1.0;  // at the start: the trunk's up is learned
 };
 

@@ -25,7 +25,7 @@ struct Motion {
 };
 
 std::vector<AlertEvent> Simulate(const Motion& m, double seconds, AlertRuleOptions o = {},
-                            int64_t wall_us = 0, SiteMask battery = {}) {
+                                 int64_t wall_us = 0, SiteMask battery = {}) {
   AlertRules rules(o);
   std::vector<AlertEvent> out;
   SensorFrame frame{};
@@ -134,15 +134,18 @@ TEST(AlertRules, LyingDownSlowlyIsNotAFallButLyingTooLongIs) {
 TEST(AlertRules, NoMotionWhileNotLyingOrSittingIsInactivity) {
   AlertRuleOptions o;
   o.inactivity_seconds = 10;
-  EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 15, o), "inactivity"), 1);
-  EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), "sit"}, 15, o), "inactivity"), 0);
+  EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 15, o), "inactivity"),
+            1);
+  EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), "sit"}, 15, o), "inactivity"),
+            0);
   EXPECT_EQ(Count(Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 8, o), "inactivity"), 0);
 }
 
 TEST(AlertRules, ALowBatteryIsReportedOncePerRemote) {
   SiteMask low;
   low.set(static_cast<int>(SensorSite::kLeftAnkle));
-  std::vector<AlertEvent> alerts = Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 3, {}, 0, low);
+  std::vector<AlertEvent> alerts =
+      Simulate(Motion{Upright(), Upright(), Spike(-1, 0), ""}, 3, {}, 0, low);
   ASSERT_EQ(Count(alerts, "battery_low"), 1);
   EXPECT_NE(alerts[0].message.find("left_ankle"), std::string::npos);
 }
@@ -167,7 +170,8 @@ TEST(AlertRules, TheTrunkAxisIsLearnedWhateverWayTheRemoteIsWorn) {
   in.present.set(kChest);
   for (int f = 0; f < 800; ++f) {
     const double t = f / kRate;
-    const glm::dquat body = glm::angleAxis(glm::radians(Topple(3, 0.8, 85)(t)), glm::dvec3(1, 0, 0));
+    const glm::dquat body =
+        glm::angleAxis(glm::radians(Topple(3, 0.8, 85)(t)), glm::dvec3(1, 0, 0));
     frame[kChest].orientation = body * worn;
     frame[kChest].accel = glm::inverse(frame[kChest].orientation) * glm::dvec3(0, kG, 0);
     if (std::abs(t - 3.8) < 0.015) frame[kChest].accel *= 3.5;

@@ -26,10 +26,10 @@ TEST(HistoryStore, KeepsRecordingsSegmentsAndAlertsAcrossReopening) {
     ASSERT_TRUE((*h)->AddSegment(*rec, {"walk", 600, 660, 0.8, 90}, kNoon + 600000000).ok());
     ASSERT_TRUE((*h)->AddSegment(*rec, {"sit", 660, 700, 0.7, 0}, kNoon + 660000000).ok());
     ASSERT_TRUE((*h)->AddSegment(*rec, {"walk", 700, 730, 0.8, 40}, kNoon + kDay).ok());
-    Result<int64_t> a = (*h)->AddAlert(*rec, "ward-3",
-                                       {"fall", AlertSeverity::kCritical, 650, "a fall, \"hard\"",
-                                        {{"impact_g", 3.5}}},
-                                       kNoon + 650000000);
+    Result<int64_t> a = (*h)->AddAlert(
+        *rec, "ward-3",
+        {"fall", AlertSeverity::kCritical, 650, "a fall, \"hard\"", {{"impact_g", 3.5}}},
+        kNoon + 650000000);
     ASSERT_TRUE(a.ok());
     alert = *a;
     ASSERT_TRUE((*h)->EndRecording(*rec, kNoon + 700000000, 70000, 21000).ok());

@@ -5,6 +5,8 @@
 namespace posewatch {
 namespace {
 
+constexpr size_t kMaxLatencies = 1000000;
+
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
@@ -140,6 +142,10 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
       ++snapshot_.poses;
       if (snapshot_.replay) snapshot_.replay->set_time(m.pose().time());
       if (m.pose().source_sent_time_us() > 0) {
+        // A viewer left running for days keeps the newest million.
+        if (latencies_.size() >= kMaxLatencies) {
+          latencies_.erase(latencies_.begin(), latencies_.begin() + kMaxLatencies / 2);
+        }
         latencies_.push_back((now - m.pose().source_sent_time_us()) * 1e-3);
       }
       arrivals_.push_back(now);
