@@ -3,7 +3,7 @@
 # ../shared/mocap with leave-one-out, JSON into docs/results/json/, then the
 # plots. Two runs at a time; the speed table runs alone afterwards.
 #   scripts/experiments.sh            everything (about 30 minutes on 2 cores)
-#   scripts/experiments.sh noise      one experiment: noise, sensors, features, actor, speed
+#   scripts/experiments.sh noise      one experiment: noise, ablation, sensors, features, actor, speed
 set -euo pipefail
 cd "$(dirname "$0")/.."
 eval_bin=build/server/posewatch-eval
@@ -25,6 +25,13 @@ experiment_noise() {
     done
   done
   add "noise-cmu-ciolng-no-energy-wiimote --db $cmu --test $cmu --method ciolng --no-energy --features acc+ori"
+}
+experiment_ablation() {
+  # What each of this project's additions to the thesis' energy and blending buys.
+  add "ablation-cmu-ciolng-no-tilt --db $cmu --test $cmu --method ciolng --w-tilt 0"
+  add "ablation-cmu-ciolng-no-follow --db $cmu --test $cmu --method ciolng --follow-gain 1 --follow-height-gain 1"
+  add "ablation-cmu-olng-no-follow --db $cmu --test $cmu --method olng --follow-gain 1 --follow-height-gain 1"
+  add "ablation-cmu-ciolng-thesis --db $cmu --test $cmu --method ciolng --w-tilt 0 --follow-gain 1 --follow-height-gain 1"
 }
 experiment_sensors() {
   for s in 2 4 5 6u 6l 8 10; do
@@ -65,7 +72,7 @@ experiment_speed() {
 
 which=${1:-all}
 case $which in
-  all) experiment_noise; experiment_sensors; experiment_features; experiment_actor; run_all; experiment_speed ;;
+  all) experiment_noise; experiment_ablation; experiment_sensors; experiment_features; experiment_actor; run_all; experiment_speed ;;
   speed) experiment_speed ;;
   *) "experiment_$which"; run_all ;;
 esac

@@ -61,7 +61,7 @@ HEADER = ["run", "error cm", "p90 cm", "angle deg", "root height cm", "jitter / 
 def main(directory):
     runs = load(directory)
     md = []
-    for name, pattern in [("noise", "noise-"), ("sensors", "sensors-"), ("features", "features-"),
+    for name, pattern in [("noise", "noise-"), ("ablation", "ablation-"), ("sensors", "sensors-"), ("features", "features-"),
                           ("actor", "actor-"), ("speed", "speed-")]:
         rows = [row(k, v) for k, v in runs.items() if k.startswith(pattern)]
         if rows:

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "common/math/rotation.h"
+
 namespace posewatch {
 
 void SimilarityWeights(std::span<const double> distances, int best, double best_weight,
@@ -36,6 +38,12 @@ glm::dquat BlendRotation(std::span<const glm::dquat> rotations, std::span<const 
   }
   const double len = glm::length(sum);
   return len > 1e-12 ? sum / len : rotations[0];
+}
+
+glm::dquat CarryOn(const glm::dquat& previous, const glm::dvec3& step, const glm::dquat& blend,
+                   double gain) {
+  const glm::dquat carried = previous * ExpMap(step);
+  return glm::normalize(glm::slerp(carried, blend, gain));
 }
 
 void BlendRotations(std::span<const std::span<const glm::dquat>> poses,

@@ -20,6 +20,12 @@ void SimilarityWeights(std::span<const double> distances, int best, double best_
 void BlendRotations(std::span<const std::span<const glm::dquat>> poses,
                     std::span<const double> weights, std::span<glm::dquat> out);
 
+// The motion-field step of one joint: PREVIOUS turned on by STEP (a
+// rotation vector in its local frame: the candidates' own weighted motion
+// since their previous frames), then GAIN of the way towards BLEND.
+glm::dquat CarryOn(const glm::dquat& previous, const glm::dvec3& step, const glm::dquat& blend,
+                   double gain);
+
 glm::dquat BlendRotation(std::span<const glm::dquat> rotations, std::span<const double> weights);
 
 }  // namespace posewatch

@@ -45,6 +45,10 @@ Result<std::unique_ptr<Reconstructor>> Reconstructor::Create(const MotionDatabas
     return Error{"need k >= 1, window >= 1 and 1 <= candidates <= k"};
   }
   if (!(o.best_weight > 0 && o.best_weight <= 1)) return Error{"best weight must be in (0, 1]"};
+  if (!(o.follow_gain > 0 && o.follow_gain <= 1 && o.follow_height_gain > 0 &&
+        o.follow_height_gain <= 1)) {
+    return Error{"follow gains must be in (0, 1]"};
+  }
   if (db.frame_count == 0 || !db.index.built() || !db.clip_index.built()) {
     return Error{"the database has no search index"};
   }
@@ -81,7 +85,8 @@ Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOption
       filter_(db.joint_count(), o.temporal_filter && o.method == Method::kCiolng),
       fk_pos_(db.joint_count()),
       fk_rot_(db.joint_count()),
-      translations_(db.joint_count()) {
+      translations_(db.joint_count()),
+      previous_(db.joint_count()) {
   for (const DatabaseTake& t : db.takes) {
     const auto it = std::find(labels_.begin(), labels_.end(), t.label);
     take_label_.push_back(static_cast<int>(it - labels_.begin()));
@@ -161,7 +166,7 @@ void Reconstructor::Search(const AlignedFrame& frame) {
     hit_dist_[0] = std::sqrt(search_dist_[0]);
     found = 1;
   }
-  if (options_.method == Method::kOlng || clips) {
+  if (options_.method != Method::kKnn) {
     graph_.Update(std::span<const int>(hits_.data(), found),
                   std::span<const int>(hit_takes_.data(), found),
                   std::span<const float>(hit_dist_.data(), found));
@@ -231,12 +236,17 @@ void Reconstructor::Choose() {
   best_frame_ = cand_frame_[0];
 }
 
+int Reconstructor::StepFrom(int frame) const {
+  return frame > db_.takes[db_.frame_take[frame]].first_frame ? frame - 1 : frame;
+}
+
 void Reconstructor::Compose(const AlignedFrame& frame) {
   const int J = db_.joint_count();
   const int n = candidate_count_;
   const glm::dvec3& up = db_.mapping.up;
   const double dt = 1.0 / db_.params.rate;
   const std::span<const double> weights(cand_weight_.data(), n);
+  const bool follow = options_.method == Method::kOlng || options_.method == Method::kCiolng;
 
   if (options_.method == Method::kMeanPose) {
     std::copy(mean_pose_.begin(), mean_pose_.end(), pose_.rotations.begin());
@@ -252,10 +262,23 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
       cand_label_[c] = take_label_[db_.frame_take[f]];
     }
     BlendRotations(std::span(cand_pose_.data(), n), weights, pose_.rotations);
+    if (follow && frames_composed_ > 0) {
+      for (int j = 0; j < J; ++j) {
+        glm::dvec3 step(0.0);
+        for (int c = 0; c < n; ++c) {
+          const int from = StepFrom(cand_frame_[c]);
+          glm::dquat q = db_.LocalRotation(from, j);
+          if (j == 0) q = glm::inverse(db_.Quat(db_.root_heading, from)) * q;
+          step += weights[c] * LogMap(glm::inverse(q) * cand_pose_[c][j]);
+        }
+        pose_.rotations[j] = CarryOn(previous_[j], step, pose_.rotations[j], options_.follow_gain);
+      }
+    }
     if (optimizer_) {
       optimizer_->Optimize(std::span<const int>(cand_frame_.data(), n), weights, history_.back(),
                            pose_.rotations);
     }
+    std::copy(pose_.rotations.begin(), pose_.rotations.end(), previous_.begin());
     labeler_.Vote(std::span<const int>(cand_label_.data(), n), weights);
   }
 
@@ -285,7 +308,17 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
       height += weights[c] * db_.root_height[cand_frame_[c]];
       velocity += weights[c] * db_.Vec(db_.root_velocity, cand_frame_[c]);
     }
+    if (follow && frames_composed_ > 0) {
+      double step = 0;
+      for (int c = 0; c < n; ++c) {
+        const int f = cand_frame_[c];
+        step += weights[c] * (db_.root_height[f] - db_.root_height[StepFrom(f)]);
+      }
+      const double carried = glm::dot(root_, up) + step;
+      height = carried + options_.follow_height_gain * (height - carried);
+    }
   }
+  ++frames_composed_;
   glm::dvec3 horizontal = heading_ * velocity * dt;
   horizontal -= glm::dot(horizontal, up) * up;
   root_ += horizontal;

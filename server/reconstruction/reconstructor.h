@@ -47,6 +47,12 @@ struct ReconstructorOptions {
   bool temporal_filter = true;      // eq. (15) (ciolng)
   double contact_height = 0.05;     // m: a lower foot below this is standing
   double label_time_constant = 10;  // frames
+  // Motion-field step (olng, ciolng): the last pose moves on as the
+  // candidates moved since their previous frames, then closes this fraction
+  // of the gap to their blend. Lower is smoother and strays further from the
+  // candidates; 1 is the plain blend. Measured on cmu-cc: docs/results.md.
+  double follow_gain = 0.5;
+  double follow_height_gain = 0.2;  // the same for the root's height
   // Energy minimisation (eqs. 2-10) of the blended candidates: olng always,
   // ciolng when set; with acc+ori features it adds the orientation term.
   bool ciolng_energy = true;
@@ -92,6 +98,8 @@ class Reconstructor {
   void RefineInClip(int* frame, float* squared_distance) const;
   void Choose();
   void Compose(const AlignedFrame& frame);
+  // The database frame a candidate moved on from: the one before, in its take.
+  int StepFrom(int frame) const;
   void KeepFeetOnGround();
 
   const MotionDatabase& db_;
@@ -134,6 +142,8 @@ class Reconstructor {
   std::vector<glm::dquat> fk_rot_;
   std::vector<glm::dvec3> translations_;
   std::vector<glm::dquat> mean_pose_;
+  std::vector<glm::dquat> previous_;  // the last pose, root relative to the heading
+  int frames_composed_ = 0;
   std::unique_ptr<PoseOptimizer> optimizer_;
   double mean_height_ = 0;
 };

@@ -68,6 +68,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--w-orientation", ro.energy.orientation, "Energy weight: orientation term")
       ->capture_default_str();
+  app.add_option("--w-tilt", ro.energy.tilt, "Energy weight: tilt term")->capture_default_str();
+  app.add_option(
+         "--follow-gain", ro.follow_gain,
+         "Motion-field step: fraction of the way to the candidates' blend per frame (1: the "
+         "plain blend)")
+      ->capture_default_str();
+  app.add_option("--follow-height-gain", ro.follow_height_gain, "The same for the root's height")
+      ->capture_default_str();
   app.add_option("--energy-iterations", ro.energy_iterations, "Solver iterations per frame")
       ->capture_default_str();
   app.add_flag("--no-foot-contact", no_contact, "Without the foot-contact cleanup");

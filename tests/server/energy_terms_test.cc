@@ -107,6 +107,34 @@ TEST(OrientationTerm, ZeroWhenMeasuredMatchesAndGradientMatches) {
   ExpectGradientsMatch(*cost, blocks);
 }
 
+TEST(TiltTerm, IsUpInTheSiteFrameAgainstTheMeasuredAndGradientMatches) {
+  Arm arm;
+  const Chain site = {{0, &arm.rest[0], {0.3, 0, 0}, -1}, {1, &arm.rest[1], {0, 0, 0}, -1}};
+  const glm::dquat global = arm.rest[0] * ExpMap({arm.root[0], arm.root[1], arm.root[2]}) *
+                            arm.rest[1] * ExpMap({arm.elbow[0], arm.elbow[1], arm.elbow[2]});
+  const double up[3] = {0, 1, 0};
+  const glm::dvec3 local = glm::inverse(global) * glm::dvec3(0, 1, 0);
+  double measured[3] = {local.x, local.y, local.z};
+  const double weight = 4.0;
+  std::vector<double*> blocks;
+  std::unique_ptr<ceres::CostFunction> cost(
+      TiltTerm::Create(site, up, measured, &weight, arm.joint_blocks, &blocks));
+  double r[3];
+  ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
+  for (double x : r) EXPECT_NEAR(x, 0, 1e-12);
+  // A turn about up changes nothing: the term sees tilt only.
+  const glm::dquat turned = glm::angleAxis(1.2, glm::dvec3(0, 1, 0)) * global;
+  const glm::dvec3 same = glm::inverse(turned) * glm::dvec3(0, 1, 0);
+  EXPECT_NEAR(glm::length(same - local), 0, 1e-12);
+  // Measured 0.3 rad off: the residual is 2 sin(0.15) long, times sqrt(weight).
+  const glm::dvec3 across = glm::normalize(glm::cross(local, glm::dvec3(1, 0, 0)));
+  const glm::dvec3 off = glm::angleAxis(0.3, across) * local;
+  measured[0] = off.x, measured[1] = off.y, measured[2] = off.z;
+  ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
+  EXPECT_NEAR(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 2.0 * 2 * std::sin(0.15), 1e-9);
+  ExpectGradientsMatch(*cost, blocks);
+}
+
 TEST(KernelWeight, MatchesTheSquareRootKernelsGradient) {
   // d/dx (w sqrt x) = d/dx (u x^2) at x0.
   for (double x0 : {0.05, 0.3, 2.0}) {

@@ -86,6 +86,21 @@ TEST(PoseBlend, EqualBlendOfTwoTurnsIsHalfway) {
   EXPECT_LT(AngleBetween(BlendRotation(q, w), glm::angleAxis(0.5, axis)), 1e-9);
 }
 
+TEST(PoseBlend, CarryOnFollowsTheCandidatesMotionAndThenTheirBlend) {
+  const glm::dvec3 axis = glm::normalize(glm::dvec3(1, 2, 0));
+  const glm::dquat before = glm::angleAxis(0.4, axis), now = glm::angleAxis(0.5, axis);
+  const glm::dvec3 step = LogMap(glm::inverse(before) * now);
+  // On track: moved on as the candidates moved, whatever the gain.
+  for (double gain : {0.2, 0.5, 1.0}) {
+    EXPECT_LT(AngleBetween(CarryOn(before, step, now, gain), now), 1e-9);
+  }
+  // Off track: closes GAIN of the gap to the blend per frame.
+  const glm::dquat off = glm::angleAxis(0.1, axis);
+  const glm::dquat out = CarryOn(off, step, now, 0.5);
+  EXPECT_NEAR(AngleBetween(out, now), 0.5 * AngleBetween(off * ExpMap(step), now), 1e-9);
+  EXPECT_LT(AngleBetween(CarryOn(off, step, now, 1.0), now), 1e-9);
+}
+
 TEST(TemporalFilter, ImpulseResponseIsTheKernel) {
   TemporalFilter filter(1, true);
   EXPECT_EQ(filter.latency(), 3);

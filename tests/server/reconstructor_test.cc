@@ -115,6 +115,9 @@ TEST(Reconstructor, BadOptionsAndInputsAreErrors) {
   ReconstructorOptions o;
   o.candidates = 20;  // more than k
   EXPECT_FALSE(Reconstructor::Create(Cmu(), o));
+  o = {};
+  o.follow_gain = 0;  // would never come back to the candidates
+  EXPECT_FALSE(Reconstructor::Create(Cmu(), o));
   EXPECT_EQ(ParseMethod("magic").error().message,
             "unknown method 'magic' (known: mean-pose, knn, olng, ciolng)");
   EvalOptions e;

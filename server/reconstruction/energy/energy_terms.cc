@@ -64,4 +64,13 @@ ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain
                  blocks->size(), 3);
 }
 
+ceres::CostFunction* TiltTerm::Create(const Chain& site, const double* up, const double* measured,
+                                      const double* weight,
+                                      const std::vector<double*>& joint_blocks,
+                                      std::vector<double*>* blocks) {
+  blocks->clear();
+  Chain s = BindChain(site, joint_blocks, blocks);
+  return Dynamic(new TiltTerm{std::move(s), up, measured, weight}, blocks->size(), 3);
+}
+
 }  // namespace posewatch

@@ -86,6 +86,14 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
   control_weight_.assign(I * S, 0.0);
   orient_measured_.assign(S * 4, 0.0);
   orient_weight_.assign(S, 0.0);
+  for (size_t k = 0; k < S; ++k) {
+    if (orientation_ || (sites[k] == SensorSite::kChest && db.layout.sensors.chest_orientation)) {
+      tilt_sites_.push_back(static_cast<int>(k));
+    }
+  }
+  up_ = {db.mapping.up.x, db.mapping.up.y, db.mapping.up.z};
+  tilt_measured_.assign(S * 3, 0.0);
+  tilt_weight_.assign(S, 0.0);
   zero_.assign(3, 0.0);
   x1_.assign(targets_.size(), glm::dvec3(0.0));
   x2_ = x0_ = x1_;
@@ -133,6 +141,11 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
                                   &blocks),
           nullptr, blocks);
     }
+  }
+  for (int k : tilt_sites_) {
+    problem_->AddResidualBlock(TiltTerm::Create(site_chains_[k], up_.data(), &tilt_measured_[k * 3],
+                                                &tilt_weight_[k], joint_blocks_, &blocks),
+                               nullptr, blocks);
   }
   options_.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   options_.max_num_iterations = iterations;
@@ -214,6 +227,13 @@ void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double
       const double angle = AngleBetween(m, inv_ref0 * site_rot0_[s]);
       orient_weight_[s] = KernelWeight(w_.orientation, angle, kAngleFloor);
     }
+  }
+  for (int s : tilt_sites_) {
+    const glm::dvec3& up = db_.mapping.up;
+    const glm::dvec3 m = glm::inverse(sensors[static_cast<int>(sites[s])].orientation) * up;
+    for (int k = 0; k < 3; ++k) tilt_measured_[s * 3 + k] = m[k];
+    const double chord = glm::length(glm::inverse(site_rot0_[s]) * up - m);
+    tilt_weight_[s] = KernelWeight(w_.tilt, chord, kAngleFloor);
   }
   std::fill(delta_.begin(), delta_.end(), 0.0);
   ceres::Solver::Summary summary;

@@ -23,12 +23,14 @@ struct EnergyWeights {  // thesis values; orientation is this project's term
   double motion = 0.2;
   double smooth = 0.2;
   double orientation = 30.0;  // measured on cmu-cc leave-one-out: see docs/results.md
+  double tilt = 300.0;        // the remotes' tilts: measured the same way
 };
 
 class PoseOptimizer {
  public:
   // CANDIDATES: how many candidates each frame brings. ORIENTATION: add the
-  // control term on the remotes' relative orientations.
+  // control terms on the remotes' relative orientations and tilts (without
+  // it only the chest's tilt counts, when the chest gives the root).
   PoseOptimizer(const MotionDatabase& db, int candidates, bool orientation,
                 const EnergyWeights& weights, int iterations);
 
@@ -65,6 +67,8 @@ class PoseOptimizer {
   std::vector<double> smooth_target_, smooth_offset_, smooth_weight_;
   std::vector<double> control_target_, control_weight_;
   std::vector<double> orient_measured_, orient_weight_;
+  std::vector<int> tilt_sites_;  // worn sites whose tilt counts
+  std::vector<double> up_, tilt_measured_, tilt_weight_;
   std::vector<double> zero_;
 
   // The last two refined poses: target positions and remotes' rotations.
