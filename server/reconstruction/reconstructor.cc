@@ -166,7 +166,7 @@ void Reconstructor::Search(const AlignedFrame& frame) {
     hit_dist_[0] = std::sqrt(search_dist_[0]);
     found = 1;
   }
-  if (options_.method != Method::kKnn) {
+  if (options_.method == Method::kOlng || clips) {
     graph_.Update(std::span<const int>(hits_.data(), found),
                   std::span<const int>(hit_takes_.data(), found),
                   std::span<const float>(hit_dist_.data(), found));

@@ -15,6 +15,9 @@
 //              OLNG over those, candidates blended with the similarity weights
 //              of eqs. (12)-(14), refined by the same energy, the lower foot
 //              kept on the ground and the 7-tap filter of eq. (15)
+// Both OLNG methods move the last pose on by the candidates' own motion
+// before blending towards them (a motion-field step, see follow_gain): the
+// candidate set changes from frame to frame, the motion should not.
 
 #include <memory>
 #include <span>
@@ -54,7 +57,8 @@ struct ReconstructorOptions {
   double follow_gain = 0.5;
   double follow_height_gain = 0.2;  // the same for the root's height
   // Energy minimisation (eqs. 2-10) of the blended candidates: olng always,
-  // ciolng when set; with acc+ori features it adds the orientation term.
+  // ciolng when set; with acc+ori features it adds the orientation term and
+  // holds every remote's tilt (else the chest's).
   bool ciolng_energy = true;
   EnergyWeights energy;
   int energy_iterations = 1;  // one reweighted Gauss-Newton step: more change nothing measurable
