@@ -16,7 +16,7 @@
 
 namespace posewatch {
 
-struct EnergyWeights {  // thesis values; orientation is this project's term
+struct EnergyWeights {  // thesis values; orientation and tilt are this project's terms
   double control = 1.0;
   double prior = 5.0;
   double pose = 0.6;
