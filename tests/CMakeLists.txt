@@ -73,8 +73,9 @@ posewatch_test(proto_tests
   proto/framing_test.cc
   proto/sample_log_test.cc
   proto/wire_convert_test.cc
+  proto/client_connection_test.cc
 )
-target_link_libraries(proto_tests PRIVATE posewatch_proto)
+target_link_libraries(proto_tests PRIVATE posewatch_net)
 
 posewatch_test(capture_tests
   capture/body_stream_test.cc

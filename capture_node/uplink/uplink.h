@@ -9,7 +9,7 @@
 #include <optional>
 
 #include "capture_node/uplink/spool.h"
-#include "proto/framed_socket.h"
+#include "proto/client_connection.h"
 
 namespace posewatch {
 
@@ -29,7 +29,6 @@ class Uplink {
  public:
   using Logger = std::function<void(const std::string&)>;
   Uplink(asio::io_context& io, UplinkOptions options, Spool* spool, Logger log);
-  ~Uplink();
 
   void Start();
   // New samples are in the spool.
@@ -40,31 +39,23 @@ class Uplink {
   bool done() const { return done_; }
   // The server refused the node (token, version, session): do not retry.
   const std::optional<std::string>& refused() const { return refused_; }
-  int connections() const { return connections_; }
+  int connections() const { return link_.connections(); }
 
  private:
-  void Connect();
-  void Retry(const std::string& why);
+  wire::Envelope Hello() const;
+  bool OnDown(const std::string& why, double retry_in);
   void OnMessage(const wire::Envelope& message);
   void Pump();
-  void Beat();
 
-  asio::io_context& io_;
   UplinkOptions options_;
   Spool* spool_;
   Logger log_;
-  asio::steady_timer retry_timer_, heartbeat_timer_;
-  asio::ip::tcp::resolver resolver_;
-  std::shared_ptr<FramedSocket> socket_;
   bool welcomed_ = false;
   size_t sent_ = 0;  // pending samples already written on this connection
   size_t in_flight_ = 0;
-  double backoff_ = 0.25;
   bool finishing_ = false, end_sent_ = false, done_ = false;
   std::optional<std::string> refused_;
-  int64_t heard_us_ = 0;
-  int connections_ = 0;
-  std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
+  ClientConnection link_;  // last: it goes first, before what its handlers use
 };
 
 }  // namespace posewatch

@@ -17,7 +17,12 @@ double Percentile(std::vector<double> v, double q) {
 }  // namespace
 
 ViewerLink::ViewerLink(LinkOptions options, PoseSink sink)
-    : options_(std::move(options)), sink_(std::move(sink)) {}
+    : options_(std::move(options)),
+      sink_(std::move(sink)),
+      link_(
+          io_, {options_.server, options_.heartbeat_seconds, 0, options_.max_backoff_seconds},
+          [this] { return Hello(); }, [this](const wire::Envelope& m) { OnMessage(m); },
+          [this](const std::string& why, double) { return OnDown(why); }) {}
 
 ViewerLink::~ViewerLink() {
   Stop();
@@ -25,75 +30,43 @@ ViewerLink::~ViewerLink() {
 
 void ViewerLink::Start() {
   work_.emplace(io_.get_executor());
-  asio::post(io_, [this] {
-    Connect();
-    Beat();
-  });
+  asio::post(io_, [this] { link_.Start(); });
   thread_ = std::thread([this] { io_.run(); });
 }
 
 void ViewerLink::Stop() {
   if (!thread_.joinable()) return;
   asio::post(io_, [this] {
-    retry_timer_.cancel();
-    heartbeat_timer_.cancel();
-    if (socket_) socket_->Close("viewer stopping");
+    link_.Stop("viewer stopping");
     work_.reset();
     io_.stop();
   });
   thread_.join();
 }
 
-void ViewerLink::Connect() {
-  resolver_.async_resolve(
-      options_.server.host, options_.server.port,
-      [this](std::error_code ec, asio::ip::tcp::resolver::results_type results) {
-        if (ec) return Retry("cannot resolve " + options_.server.host + ": " + ec.message());
-        auto socket = std::make_shared<asio::ip::tcp::socket>(io_);
-        asio::async_connect(*socket, results,
-                            [this, socket](std::error_code ec, const asio::ip::tcp::endpoint&) {
-                              if (ec) return Retry("cannot connect: " + ec.message());
-                              socket_ = std::make_shared<FramedSocket>(std::move(*socket), 64);
-                              FramedSocket* s = socket_.get();
-                              socket_->Start([this](const wire::Envelope& m) { OnMessage(m); },
-                                             [this, s](const std::string& why) {
-                                               if (socket_.get() == s) Retry(why);
-                                             });
-                              wire::Envelope hello;
-                              wire::Hello* h = hello.mutable_hello();
-                              h->set_protocol_version(kProtocolVersion);
-                              h->set_role(wire::ROLE_VIEWER);
-                              h->set_session_id(options_.session);
-                              h->set_token(options_.token);
-                              h->set_client_name(options_.client_name);
-                              socket_->Send(hello);
-                            });
-      });
+wire::Envelope ViewerLink::Hello() const {
+  wire::Envelope hello;
+  wire::Hello* h = hello.mutable_hello();
+  h->set_protocol_version(kProtocolVersion);
+  h->set_role(wire::ROLE_VIEWER);
+  h->set_session_id(options_.session);
+  h->set_token(options_.token);
+  h->set_client_name(options_.client_name);
+  return hello;
 }
 
-void ViewerLink::Retry(const std::string& why) {
-  {
-    std::lock_guard lock(mutex_);
-    snapshot_.connected = false;
-    if (!snapshot_.refused) snapshot_.problem = why;
-    if (snapshot_.refused) return;  // a refusal is final
-  }
-  if (socket_) {
-    auto s = std::move(socket_);
-    s->Close(why);
-  }
-  retry_timer_.expires_after(std::chrono::microseconds(static_cast<int64_t>(backoff_ * 1e6)));
-  backoff_ = std::min(backoff_ * 2, options_.max_backoff_seconds);
-  retry_timer_.async_wait([this](std::error_code ec) {
-    if (!ec) Connect();
-  });
+bool ViewerLink::OnDown(const std::string& why) {
+  std::lock_guard lock(mutex_);
+  snapshot_.connected = false;
+  if (!snapshot_.refused) snapshot_.problem = why;
+  return !snapshot_.refused;  // a refusal is final
 }
 
 void ViewerLink::OnMessage(const wire::Envelope& m) {
   const int64_t now = WallClockMicros();
   switch (m.body_case()) {
     case wire::Envelope::kWelcome: {
-      backoff_ = 0.25;
+      link_.Welcomed();
       {
         std::lock_guard lock(mutex_);
         snapshot_.connected = true;
@@ -107,7 +80,7 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
         q->set_speed(options_.replay_speed);
         std::lock_guard lock(mutex_);
         if (snapshot_.replay) q->set_start(snapshot_.replay->time());
-        socket_->Send(r);
+        if (FramedSocket* s = link_.socket()) s->Send(r);
       }
       break;
     }
@@ -191,7 +164,7 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
         snapshot_.problem = "server: " + m.error().message();
         snapshot_.refused = m.error().code() != wire::ERROR_SHUTTING_DOWN;
       }
-      Retry(m.error().message());
+      link_.Drop(m.error().message());
       break;
     }
     default:
@@ -199,23 +172,9 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
   }
 }
 
-void ViewerLink::Beat() {
-  heartbeat_timer_.expires_after(
-      std::chrono::microseconds(static_cast<int64_t>(options_.heartbeat_seconds * 1e6)));
-  heartbeat_timer_.async_wait([this](std::error_code ec) {
-    if (ec) return;
-    if (socket_ && socket_->open()) {
-      wire::Envelope hb;
-      hb.mutable_heartbeat()->set_time_us(WallClockMicros());
-      socket_->Send(hb);
-    }
-    Beat();
-  });
-}
-
 void ViewerLink::Send(const wire::Envelope& message) {
   asio::post(io_, [this, message] {
-    if (socket_ && socket_->open()) socket_->Send(message);
+    if (FramedSocket* s = link_.socket()) s->Send(message);
   });
 }
 

@@ -11,7 +11,7 @@
 #include <optional>
 #include <thread>
 
-#include "proto/framed_socket.h"
+#include "proto/client_connection.h"
 #include "proto/wire_convert.h"
 
 namespace posewatch {
@@ -58,18 +58,14 @@ class ViewerLink {
   std::vector<double> Latencies() const;
 
  private:
-  void Connect();
-  void Retry(const std::string& why);
+  wire::Envelope Hello() const;
+  bool OnDown(const std::string& why);
   void OnMessage(const wire::Envelope& m);
-  void Beat();
 
   LinkOptions options_;
   PoseSink sink_;
   asio::io_context io_;
-  asio::steady_timer retry_timer_{io_}, heartbeat_timer_{io_};
-  asio::ip::tcp::resolver resolver_{io_};
-  std::shared_ptr<FramedSocket> socket_;
-  double backoff_ = 0.25;
+  ClientConnection link_;
   std::thread thread_;
   std::optional<asio::executor_work_guard<asio::io_context::executor_type>> work_;
 
