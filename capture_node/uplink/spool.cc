@@ -100,17 +100,16 @@ Result<size_t> Spool::Acknowledge(
   for (const wire::StreamPosition& p : got) {
     if (p.site() < acked_.size()) acked_[p.site()] = std::max(acked_[p.site()], p.sequence());
   }
+  // The server receives in the spool's order, so what it has is a prefix;
+  // popping only that prefix keeps each ack as cheap as what it drops (a
+  // long outage leaves a long spool) and the uplink's count of what is sent
+  // in step. An acknowledged sample behind an unacknowledged one is resent
+  // later, and the server ignores it.
   size_t dropped = 0;
-  // Sites interleave in the spool; each site's samples are in order.
-  std::deque<wire::SensorSample> keep;
-  for (wire::SensorSample& s : pending_) {
-    if (s.sequence() <= acked_[s.site()]) {
-      ++dropped;
-    } else {
-      keep.push_back(std::move(s));
-    }
+  while (!pending_.empty() && pending_.front().sequence() <= acked_[pending_.front().site()]) {
+    pending_.pop_front();
+    ++dropped;
   }
-  pending_.swap(keep);
   if (pending_.empty() && logged_since_compaction_ > kCompactAfter) {
     // Everything is acknowledged: the log can start again (state first, so
     // the sequence numbers survive a crash in between).

@@ -38,6 +38,25 @@ TEST(Spool, NumbersPerSiteAndForgetsWhatIsAcknowledged) {
   EXPECT_EQ((*spool)->pending().front().site(), 4u);
 }
 
+// The uplink counts what it has sent from the front of the spool, so an
+// acknowledgement only ever takes a prefix; what is acknowledged further
+// back goes when it reaches the front.
+TEST(Spool, AcknowledgementsTakeThePrefixOnly) {
+  testing::ScratchDir dir;
+  Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
+  ASSERT_TRUE(spool.ok()) << spool.error().message;
+  auto a = Samples({0, 4, 0});  // site 0 #1, site 4 #1, site 0 #2
+  ASSERT_TRUE((*spool)->Add(&a).ok());
+  Result<size_t> dropped = (*spool)->Acknowledge(Acked(0, 2));
+  ASSERT_TRUE(dropped.ok());
+  EXPECT_EQ(*dropped, 1u);
+  ASSERT_EQ((*spool)->pending().size(), 2u);
+  dropped = (*spool)->Acknowledge(Acked(4, 1));
+  ASSERT_TRUE(dropped.ok());
+  EXPECT_EQ(*dropped, 2u);
+  EXPECT_TRUE((*spool)->pending().empty());
+}
+
 TEST(Spool, SurvivesARestartWithTheSameRunAndSequence) {
   testing::ScratchDir dir;
   uint64_t run = 0;
