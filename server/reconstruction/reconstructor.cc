@@ -290,11 +290,10 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
     const glm::dquat db_chest = Orientation(db_.Sensor(best, SensorSite::kChest));
     heading_ = glm::normalize(Twist(live, up) * glm::inverse(Twist(db_chest, up)) *
                               db_.Quat(db_.root_heading, best));
-  } else if (best > 0 && db_.frame_take[best - 1] == db_.frame_take[best]) {
-    heading_ = glm::normalize(
-        Twist(db_.Quat(db_.root_heading, best) * glm::inverse(db_.Quat(db_.root_heading, best - 1)),
-              up) *
-        heading_);
+  } else if (best >= 0 && StepFrom(best) != best) {
+    const glm::dquat turn =
+        db_.Quat(db_.root_heading, best) * glm::inverse(db_.Quat(db_.root_heading, StepFrom(best)));
+    heading_ = glm::normalize(Twist(turn, up) * heading_);
   }
   pose_.rotations[0] = glm::normalize(heading_ * pose_.rotations[0]);
 
