@@ -61,11 +61,13 @@ struct Arm {
   double root[3] = {0, 0, 0.1}, elbow[3] = {0.2, -0.1, 0};
   std::vector<double*> joint_blocks = {root, elbow};
   Chain chain = {{0, &rest[0], {0.3, 0, 0}, -1}, {1, &rest[1], {0.25, 0, 0}, -1}};
+  // Root .. the elbow joint's own frame, where the orientation terms look.
+  Chain elbow_site = {{0, &rest[0], {0.3, 0, 0}, -1}, {1, &rest[1], {0, 0, 0}, -1}};
 
+  glm::dquat Root() const { return rest[0] * ExpMap({root[0], root[1], root[2]}); }
+  glm::dquat ElbowLocal() const { return rest[1] * ExpMap({elbow[0], elbow[1], elbow[2]}); }
   glm::dvec3 Hand() const {
-    const glm::dquat r0 = rest[0] * ExpMap({root[0], root[1], root[2]});
-    const glm::dquat r1 = r0 * rest[1] * ExpMap({elbow[0], elbow[1], elbow[2]});
-    return r0 * glm::dvec3(0.3, 0, 0) + r1 * glm::dvec3(0.25, 0, 0);
+    return Root() * glm::dvec3(0.3, 0, 0) + Root() * ElbowLocal() * glm::dvec3(0.25, 0, 0);
   }
 };
 
@@ -89,13 +91,12 @@ TEST(OrientationTerm, ZeroWhenMeasuredMatchesAndGradientMatches) {
   Arm arm;
   // The reference is the root, the site the elbow joint's own frame.
   const Chain reference = {{0, &arm.rest[0], {0, 0, 0}, -1}};
-  const Chain site = {{0, &arm.rest[0], {0.3, 0, 0}, -1}, {1, &arm.rest[1], {0, 0, 0}, -1}};
-  const glm::dquat relative = arm.rest[1] * ExpMap({arm.elbow[0], arm.elbow[1], arm.elbow[2]});
+  const glm::dquat relative = arm.ElbowLocal();
   double measured[4] = {relative.w, relative.x, relative.y, relative.z};
   const double weight = 1.0;
   std::vector<double*> blocks;
-  std::unique_ptr<ceres::CostFunction> cost(
-      OrientationTerm::Create(reference, site, measured, &weight, arm.joint_blocks, &blocks));
+  std::unique_ptr<ceres::CostFunction> cost(OrientationTerm::Create(
+      reference, arm.elbow_site, measured, &weight, arm.joint_blocks, &blocks));
   double r[3];
   ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
   for (double x : r) EXPECT_NEAR(x, 0, 1e-9);
@@ -109,23 +110,26 @@ TEST(OrientationTerm, ZeroWhenMeasuredMatchesAndGradientMatches) {
 
 TEST(TiltTerm, IsUpInTheSiteFrameAgainstTheMeasuredAndGradientMatches) {
   Arm arm;
-  const Chain site = {{0, &arm.rest[0], {0.3, 0, 0}, -1}, {1, &arm.rest[1], {0, 0, 0}, -1}};
-  const glm::dquat global = arm.rest[0] * ExpMap({arm.root[0], arm.root[1], arm.root[2]}) *
-                            arm.rest[1] * ExpMap({arm.elbow[0], arm.elbow[1], arm.elbow[2]});
   const double up[3] = {0, 1, 0};
-  const glm::dvec3 local = glm::inverse(global) * glm::dvec3(0, 1, 0);
+  const glm::dvec3 local = glm::inverse(arm.Root() * arm.ElbowLocal()) * glm::dvec3(0, 1, 0);
   double measured[3] = {local.x, local.y, local.z};
   const double weight = 4.0;
   std::vector<double*> blocks;
   std::unique_ptr<ceres::CostFunction> cost(
-      TiltTerm::Create(site, up, measured, &weight, arm.joint_blocks, &blocks));
+      TiltTerm::Create(arm.elbow_site, up, measured, &weight, arm.joint_blocks, &blocks));
   double r[3];
   ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
   for (double x : r) EXPECT_NEAR(x, 0, 1e-12);
-  // A turn about up changes nothing: the term sees tilt only.
-  const glm::dquat turned = glm::angleAxis(1.2, glm::dvec3(0, 1, 0)) * global;
-  const glm::dvec3 same = glm::inverse(turned) * glm::dvec3(0, 1, 0);
-  EXPECT_NEAR(glm::length(same - local), 0, 1e-12);
+  // The whole arm turned about up: still zero, the term sees tilt only.
+  const glm::dquat rest = arm.rest[0];
+  arm.rest[0] = glm::angleAxis(1.2, glm::dvec3(0, 1, 0)) * rest;
+  ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
+  for (double x : r) EXPECT_NEAR(x, 0, 1e-12);
+  // Tipped about a horizontal axis instead: no longer zero.
+  arm.rest[0] = glm::angleAxis(0.3, glm::dvec3(1, 0, 0)) * rest;
+  ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
+  EXPECT_GT(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 0.1);
+  arm.rest[0] = rest;
   // Measured 0.3 rad off: the residual is 2 sin(0.15) long, times sqrt(weight).
   const glm::dvec3 across = glm::normalize(glm::cross(local, glm::dvec3(1, 0, 0)));
   const glm::dvec3 off = glm::angleAxis(0.3, across) * local;
