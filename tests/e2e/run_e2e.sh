@@ -4,22 +4,14 @@
 # hold every pose, in order, identical to the server's recording; both
 # screenshots must show the body; the latency each viewer measured is printed.
 # Usage: run_e2e.sh BUILD_DIR MOCAP_DIR
-set -euo pipefail
-build=$(cd "$1" && pwd) mocap=$(cd "$2" && pwd)
+source "$(dirname "$0")"/e2e_common.sh
 take=$mocap/cmu-cc/005_01.bvh
-work=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
-cd "$work"
 printf '# e2e\nward-3 e2e-token\n' > tokens
 # Under the sanitizers, LeakSanitizer's exit scan crashes on Mesa's llvmpipe
 # threads in the viewer (not on project code); the viewers run without it.
 viewer_env=(env "ASAN_OPTIONS=${ASAN_OPTIONS:-}:detect_leaks=0")
 
-"$build"/server/posewatch-server --listen 127.0.0.1:0 --port-file port --db "$mocap"/cmu-cc \
-  --data data --tokens tokens --cache "$work"/db.cache > server.log 2>&1 &
-server=$!
-for _ in $(seq 600); do [ -s port ] && break; sleep 0.1; done
-[ -s port ] || { cat server.log; echo "the server did not start"; exit 1; }
+start_server 0
 port=$(cat port)
 
 viewers=()

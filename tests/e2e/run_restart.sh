@@ -3,21 +3,10 @@
 # node keeps its samples in the spool, reconnects, and the session's
 # recording ends up with every sample exactly once and in order, and a BVH.
 # Usage: run_restart.sh BUILD_DIR MOCAP_DIR
-set -euo pipefail
-build=$(cd "$1" && pwd) mocap=$(cd "$2" && pwd)
+source "$(dirname "$0")"/e2e_common.sh
 take=$mocap/cmu-cc/005_08.bvh
-work=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
-cd "$work"
 printf 'bed-12 restart-token\n' > tokens
 
-start_server() {
-  "$build"/server/posewatch-server --listen 127.0.0.1:"$1" --port-file port --db "$mocap"/cmu-cc \
-    --data data --tokens tokens --cache "$work"/db.cache >> server.log 2>&1 &
-  server=$!
-  for _ in $(seq 600); do grep -q "listening on" server.log && [ -s port ] && return; sleep 0.1; done
-  cat server.log; echo "the server did not start"; exit 1
-}
 start_server 0
 port=$(cat port)
 
@@ -29,7 +18,6 @@ kill -KILL $server
 wait $server 2>/dev/null || true
 echo "server killed mid-take"
 sleep 2
-: > port
 start_server "$port"
 wait $capture || { cat capture.log server.log; echo "the capture node failed"; exit 1; }
 kill -TERM $server

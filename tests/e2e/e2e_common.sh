@@ -1,0 +1,19 @@
+# Sourced by the end-to-end scripts: BUILD_DIR and MOCAP_DIR from the
+# command line, a scratch folder to work in (removed on exit, with every
+# process still running), and the server.
+set -euo pipefail
+build=$(cd "$1" && pwd) mocap=$(cd "$2" && pwd)
+work=$(mktemp -d)
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+cd "$work"
+
+# start_server PORT (0: any free one): in the background, its pid in $server
+# and the port it listens on in ./port; the log is appended to server.log.
+start_server() {
+  : > port
+  "$build"/server/posewatch-server --listen 127.0.0.1:"$1" --port-file port --db "$mocap"/cmu-cc \
+    --data data --tokens tokens --cache "$work"/db.cache >> server.log 2>&1 &
+  server=$!
+  for _ in $(seq 600); do grep -q "listening on" server.log && [ -s port ] && return; sleep 0.1; done
+  cat server.log; echo "the server did not start"; exit 1
+}
