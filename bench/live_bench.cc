@@ -119,12 +119,12 @@ int main(int argc, char** argv) {
     received += l->Snapshot().poses;
     l->Stop();
   }
-  uint64_t sent = 0, arrived = 0, gaps = 0, duplicates = 0, poses = 0, dropped = 0;
+  uint64_t sent = 0, arrived = 0, refused = 0, duplicates = 0, poses = 0, dropped = 0;
   double worst_lag = 0;
   for (const auto& r : results) sent += r.produced;
   for (const auto& [id, c] : server.counters()) {
     arrived += c.samples;
-    gaps += c.gaps;
+    refused += c.refused;
     duplicates += c.duplicates;
     poses += c.poses;
     dropped += c.dropped_poses;
@@ -141,8 +141,8 @@ int main(int argc, char** argv) {
   std::printf("patients %d, viewers %d, method %s, take %.1f s, wall %.1f s (real time: %s)\n",
               patients, viewers, method.c_str(), take_s, wall,
               wall < take_s * 1.05 + 1 ? "yes" : "no");
-  std::printf("samples: sent %llu, arrived %llu, gaps %llu, duplicates %llu, failed nodes %d\n",
-              (unsigned long long)sent, (unsigned long long)arrived, (unsigned long long)gaps,
+  std::printf("samples: sent %llu, arrived %llu, refused %llu, duplicates %llu, failed nodes %d\n",
+              (unsigned long long)sent, (unsigned long long)arrived, (unsigned long long)refused,
               (unsigned long long)duplicates, failures.load());
   std::printf(
       "poses: made %llu, received by viewers %llu (expected %llu), dropped for slow viewers %llu\n",
@@ -162,7 +162,7 @@ int main(int argc, char** argv) {
     j["wall_s"] = wall;
     j["samples_sent"] = sent;
     j["samples_arrived"] = arrived;
-    j["gaps"] = gaps;
+    j["refused"] = refused;
     j["poses"] = poses;
     j["poses_received"] = received;
     j["dropped"] = dropped;

@@ -13,6 +13,7 @@ add_library(posewatch_common
   skeleton/skeleton.cc
   skeleton/skeleton_mapping.cc
   util/file_io.cc
+  util/log_text.cc
 )
 target_include_directories(posewatch_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posewatch_common PUBLIC glm::glm PRIVATE tomlplusplus::tomlplusplus)

@@ -17,30 +17,47 @@ void FramedSocket::Start(MessageHandler on_message, CloseHandler on_close) {
 }
 
 void FramedSocket::Read() {
+  reading_ = true;
   socket_.async_read_some(
       asio::buffer(read_buffer_), [self = shared_from_this()](std::error_code ec, size_t n) {
+        self->reading_ = false;
         if (self->closed_) return;
         if (ec) {
           self->Close(ec == asio::error::eof ? "peer closed the connection" : ec.message());
           return;
         }
         self->decoder_.Feed(std::span<const uint8_t>(self->read_buffer_.data(), n));
-        wire::Envelope message;
-        for (;;) {
-          Result<bool> next = self->decoder_.Next(&message);
-          if (!next) {
-            wire::Envelope error;
-            error.mutable_error()->set_code(wire::ERROR_MALFORMED);
-            error.mutable_error()->set_message(next.error().message);
-            self->CloseWith(&error, "bad frame: " + next.error().message);
-            return;
-          }
-          if (!*next) break;
-          self->on_message_(message);
-          if (self->closed_ || self->close_after_write_) return;
-        }
-        self->Read();
+        self->Deliver();
       });
+}
+
+void FramedSocket::Deliver() {
+  wire::Envelope message;
+  while (!paused_) {
+    Result<bool> next = decoder_.Next(&message);
+    if (!next) {
+      wire::Envelope error;
+      error.mutable_error()->set_code(wire::ERROR_MALFORMED);
+      error.mutable_error()->set_message(next.error().message);
+      CloseWith(&error, "bad frame: " + next.error().message);
+      return;
+    }
+    if (!*next) {
+      Read();
+      return;
+    }
+    on_message_(message);
+    if (closed_ || close_after_write_) return;
+  }
+}
+
+void FramedSocket::ResumeReading() {
+  if (!paused_) return;
+  paused_ = false;
+  if (closed_ || reading_) return;
+  asio::post(socket_.get_executor(), [self = shared_from_this()] {
+    if (!self->closed_ && !self->reading_ && !self->paused_) self->Deliver();
+  });
 }
 
 void FramedSocket::Send(const wire::Envelope& message, bool droppable) {

@@ -38,6 +38,13 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   void CloseWith(const wire::Envelope* last, const std::string& reason);
   void Close(const std::string& reason);
 
+  // Backpressure: stop taking messages (TCP then holds the peer back) until
+  // ResumeReading. Messages already buffered wait too.
+  void PauseReading() { paused_ = true; }
+  void ResumeReading();
+  // The largest frame this connection accepts from now on.
+  void set_max_frame(size_t bytes) { decoder_.set_max_frame(bytes); }
+
   bool open() const { return !closed_; }
   size_t queued() const { return queue_.size(); }
   uint64_t dropped() const { return dropped_; }
@@ -49,6 +56,8 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
     bool droppable;
   };
   void Read();
+  // Hands buffered messages on while not paused, then reads more.
+  void Deliver();
   void Write();
 
   asio::ip::tcp::socket socket_;
@@ -58,6 +67,8 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   std::array<uint8_t, 16384> read_buffer_;
   std::deque<Pending> queue_;
   bool writing_ = false;
+  bool reading_ = false;  // a read is in flight
+  bool paused_ = false;
   bool closed_ = false;
   bool close_after_write_ = false;
   std::string close_reason_;

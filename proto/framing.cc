@@ -29,9 +29,9 @@ void FrameDecoder::Feed(std::span<const uint8_t> bytes) {
 Result<bool> FrameDecoder::Next(wire::Envelope* out) {
   if (buffered() < kFrameHeaderBytes) return false;
   const uint32_t size = FrameLength(buffer_.data() + consumed_);
-  if (size > kMaxFrameBytes) {
+  if (size > max_frame_) {
     return Error{"frame of " + std::to_string(size) + " bytes exceeds the limit of " +
-                 std::to_string(kMaxFrameBytes)};
+                 std::to_string(max_frame_)};
   }
   if (size == 0) return Error{"empty frame"};
   if (buffered() < kFrameHeaderBytes + size) return false;

@@ -3,6 +3,7 @@
 // serialised message. The decoder never trusts a length it has not checked
 // against kMaxFrameBytes, so a hostile prefix cannot make it allocate.
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -32,6 +33,11 @@ Status AppendFrame(const google::protobuf::MessageLite& message, std::string* ou
 // call Next until it returns false. After an error the stream is unusable.
 class FrameDecoder {
  public:
+  // Frames longer than MAX_FRAME are refused before they are buffered: a
+  // server keeps it small until the peer has said who it is.
+  void set_max_frame(size_t max_frame) { max_frame_ = std::min(max_frame, kMaxFrameBytes); }
+  size_t max_frame() const { return max_frame_; }
+
   void Feed(std::span<const uint8_t> bytes);
   void Feed(std::string_view bytes) {
     Feed({reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()});
@@ -46,6 +52,7 @@ class FrameDecoder {
  private:
   std::string buffer_;
   size_t consumed_ = 0;
+  size_t max_frame_ = kMaxFrameBytes;
 };
 
 // Decodes one frame's payload into MESSAGE: used for records of log files,

@@ -48,11 +48,11 @@ Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
       Close();
       return s;
     }
-    good_size_ = static_cast<long>(h.size());
+    good_size_ = synced_size_ = static_cast<long>(h.size());
     return {};
   }
   // Append after the last whole record: a torn tail is overwritten.
-  good_size_ = static_cast<long>(old.good_bytes);
+  good_size_ = synced_size_ = static_cast<long>(old.good_bytes);
   if (std::fseek(file_, good_size_, SEEK_SET) != 0 || ftruncate(fileno(file_), good_size_) != 0) {
     Status s = IoError(path, "cannot drop a torn last record");
     Close();
@@ -79,7 +79,18 @@ Status SampleLogWriter::Append(const wire::SampleBatch& batch) {
 
 Status SampleLogWriter::Sync() {
   if (!file_) return {};
-  if (std::fflush(file_) != 0 || fsync(fileno(file_)) != 0) return IoError(path_, "cannot sync");
+  if (std::fflush(file_) != 0 || fsync(fileno(file_)) != 0) {
+    const Error e = IoError(path_, "cannot sync");
+    // What was written since the last sync may or may not be on the disk:
+    // the file goes back to what is known to be there.
+    std::clearerr(file_);
+    if (ftruncate(fileno(file_), synced_size_) == 0 &&
+        std::fseek(file_, synced_size_, SEEK_SET) == 0) {
+      good_size_ = synced_size_;
+    }
+    return e;
+  }
+  synced_size_ = good_size_;
   return {};
 }
 

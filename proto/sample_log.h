@@ -29,7 +29,8 @@ class SampleLogWriter {
   // Appends one batch and hands it to the OS; a full disk is an error and
   // leaves the file ending at the previous record.
   Status Append(const wire::SampleBatch& batch);
-  // Forces what was appended to the disk.
+  // Forces what was appended to the disk. On failure the file is cut back
+  // to where the last successful sync left it.
   Status Sync();
   void Close();
   bool is_open() const { return file_ != nullptr; }
@@ -38,7 +39,8 @@ class SampleLogWriter {
  private:
   std::FILE* file_ = nullptr;
   std::filesystem::path path_;
-  long good_size_ = 0;  // end of the last whole record
+  long good_size_ = 0;    // end of the last whole record
+  long synced_size_ = 0;  // end of what the last sync made durable
   std::string buffer_;
 };
 

@@ -54,19 +54,43 @@ void ReadingToWire(const SensorReading& reading, wire::SensorSample* out) {
 }
 
 Status ValidateSample(const wire::SensorSample& s) {
+  const std::string where = "sample (site " + std::to_string(s.site()) + ", sequence " +
+                            std::to_string(s.sequence()) + "): ";
   if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
-    return Error{"sample: site " + std::to_string(s.site()) + " out of range"};
+    return Error{where + "site " + std::to_string(s.site()) + " out of range"};
   }
-  if (s.sequence() == 0) return Error{"sample: sequence must start at 1"};
-  if (!s.has_accel() || !Finite(s.accel())) return Error{"sample: accel missing or not finite"};
-  if (!s.has_gyro() || !Finite(s.gyro())) return Error{"sample: gyro missing or not finite"};
-  if (!s.has_orientation()) return Error{"sample: orientation missing"};
+  if (s.sequence() == 0) return Error{where + "sequence must start at 1"};
+  auto within = [&](const char* field, const wire::Vec3& v, double limit) -> Status {
+    const float c[3] = {v.x(), v.y(), v.z()};
+    for (int i = 0; i < 3; ++i) {
+      if (!std::isfinite(c[i]) || std::abs(c[i]) > limit) {
+        return Error{where + field + "." + "xyz"[i] + " " + std::to_string(c[i]) +
+                     " is not finite or beyond +-" + std::to_string(limit)};
+      }
+    }
+    return {};
+  };
+  if (!s.has_accel()) return Error{where + "accel missing"};
+  if (Status st = within("accel", s.accel(), kMaxSampleAccel); !st) return st;
+  if (!s.has_gyro()) return Error{where + "gyro missing"};
+  if (Status st = within("gyro", s.gyro(), kMaxSampleGyro); !st) return st;
+  if (!s.has_orientation()) return Error{where + "orientation missing"};
   const wire::Quat& q = s.orientation();
   const double n = std::sqrt(double(q.w()) * q.w() + double(q.x()) * q.x() + double(q.y()) * q.y() +
                              double(q.z()) * q.z());
   if (!std::isfinite(n) || std::abs(n - 1) > 1e-3) {
-    return Error{"sample: orientation is not a unit quaternion"};
+    return Error{where + "orientation is not a unit quaternion"};
   }
+  for (auto [field, t] : {std::pair{"host_time_us", s.host_time_us()},
+                          std::pair{"device_time_us", s.device_time_us()}}) {
+    if (t < 0 || t > kMaxTimestampUs) {
+      return Error{where + field + " " + std::to_string(t) + " out of range"};
+    }
+  }
+  if (s.battery() > 255) return Error{where + "battery " + std::to_string(s.battery()) + " > 255"};
+  if (s.buttons() > 0xFFFF) return Error{where + "buttons has bits beyond 16"};
+  constexpr uint32_t kKnownFlags = (wire::SAMPLE_CALIBRATING << 1) - 1;
+  if (s.flags() & ~kKnownFlags) return Error{where + "unknown flags"};
   return {};
 }
 

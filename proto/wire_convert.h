@@ -10,6 +10,7 @@
 #include <glm/vec3.hpp>
 
 #include "common/sensors/virtual_sensors.h"
+#include "common/sensors/wiimote_constants.h"
 #include "common/skeleton/skeleton.h"
 #include "common/util/result.h"
 #include "proto/posewatch.pb.h"
@@ -27,8 +28,20 @@ int64_t WallClockMicros();  // the clock timestamps on the wire use
 SensorReading ReadingFromWire(const wire::SensorSample& sample);
 void ReadingToWire(const SensorReading& reading, wire::SensorSample* out);
 
-// A sample a peer sent: site in range, sequence from 1, finite values, a
-// unit orientation. The error names the field.
+// What a worn remote can physically report, with room to spare: the Wii
+// Remote saturates at 3.6 g and the MotionPlus at about 32 rad/s, the belt
+// devices of real-fall recordings at 16 g and 35 rad/s. Anything beyond is
+// not a measurement and never reaches the reconstruction.
+inline constexpr double kMaxSampleAccel = 24 * wiimote::kStandardGravity;  // m/s^2, per axis
+inline constexpr double kMaxSampleGyro = 50;                               // rad/s, per axis
+// Timestamps are microseconds since 1970 on the capture node; beyond the
+// year 2200 (or before 1970) a value is an attack or a broken clock, and
+// the arithmetic on it could overflow.
+inline constexpr int64_t kMaxTimestampUs = 7'258'118'400'000'000;
+
+// A sample a peer sent: site in range, sequence from 1, values finite and
+// within what a remote can measure, a unit orientation, timestamps, flags
+// and battery in range. The error names the field and its value.
 Status ValidateSample(const wire::SensorSample& sample);
 
 struct SkeletonInfo {

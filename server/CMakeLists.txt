@@ -55,6 +55,7 @@ add_library(posewatch_live
   net/reconstruction_server.cc
   net/replay_stream.cc
   session/session.cc
+  session/sample_intake.cc
   session/stream_merger.cc
 )
 target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_surveillance

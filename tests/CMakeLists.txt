@@ -64,6 +64,7 @@ target_link_libraries(surveillance_tests PRIVATE posewatch_history)
 
 posewatch_test(live_tests
   server/access_tokens_test.cc
+  server/server_attacks_test.cc
   server/server_protocol_test.cc
   server/stream_merger_test.cc
 )

@@ -33,7 +33,7 @@ wire::Envelope Uplink::Hello() const {
 
 bool Uplink::OnDown(const std::string& why, double retry_in) {
   welcomed_ = false;
-  sent_ = in_flight_ = 0;
+  sent_ = 0;
   end_sent_ = false;
   if (refused_ || done_) return false;
   log_(why + "; retrying in " + std::to_string(retry_in).substr(0, 4) + " s");
@@ -59,7 +59,6 @@ void Uplink::OnMessage(const wire::Envelope& m) {
         break;
       }
       sent_ -= std::min(sent_, *dropped);
-      if (in_flight_ > 0) --in_flight_;
       if (m.ack().end_of_take() && spool_->pending().empty()) {
         done_ = true;
         if (Status s = spool_->SaveState(); !s) log_(s.error().message);
@@ -70,6 +69,11 @@ void Uplink::OnMessage(const wire::Envelope& m) {
     case wire::Envelope::kError:
       if (m.error().code() == wire::ERROR_SHUTTING_DOWN) {
         link_.Drop("server shutting down");
+      } else if (m.error().code() == wire::ERROR_STORAGE || m.error().code() == wire::ERROR_BUSY ||
+                 m.error().code() == wire::ERROR_TOO_MANY) {
+        // The server cannot take the samples now: they stay in the spool.
+        link_.Drop(m.error().message() + " (" + std::to_string(spool_->pending().size()) +
+                   " samples kept in the spool)");
       } else {
         refused_ = m.error().message();
         log_("server refused the capture node: " + *refused_);
@@ -94,7 +98,7 @@ void Uplink::Pump() {
   FramedSocket* socket = link_.socket();
   if (!welcomed_ || socket == nullptr || done_) return;
   const auto& pending = spool_->pending();
-  while (sent_ < pending.size() && in_flight_ < options_.batches_in_flight) {
+  while (sent_ < pending.size() && sent_ < options_.samples_in_flight) {
     wire::Envelope e;
     wire::SampleBatch* b = e.mutable_samples();
     const size_t n = std::min(options_.batch_samples, pending.size() - sent_);
@@ -102,7 +106,6 @@ void Uplink::Pump() {
     b->set_sent_time_us(WallClockMicros());
     socket->Send(e);
     sent_ += n;
-    ++in_flight_;
   }
   if (finishing_ && !end_sent_ && sent_ == pending.size()) {
     wire::Envelope e;
@@ -110,7 +113,6 @@ void Uplink::Pump() {
     e.mutable_samples()->set_sent_time_us(WallClockMicros());
     socket->Send(e);
     end_sent_ = true;
-    ++in_flight_;
   }
 }
 

@@ -19,7 +19,9 @@ struct UplinkOptions {
   std::string token;
   std::string client_name = "posewatch-capture";
   size_t batch_samples = 50;
-  size_t batches_in_flight = 8;
+  // Samples sent and not yet acknowledged; the server acknowledges what it
+  // has synced to disk, a few times a second.
+  size_t samples_in_flight = 4000;
   double heartbeat_seconds = 1.0;
   double dead_after_seconds = 5.0;  // nothing heard for this long: reconnect
   double max_backoff_seconds = 4.0;
@@ -52,7 +54,6 @@ class Uplink {
   Logger log_;
   bool welcomed_ = false;
   size_t sent_ = 0;  // pending samples already written on this connection
-  size_t in_flight_ = 0;
   bool finishing_ = false, end_sent_ = false, done_ = false;
   std::optional<std::string> refused_;
   ClientConnection link_;  // last: it goes first, before what its handlers use

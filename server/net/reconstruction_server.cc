@@ -2,8 +2,14 @@
 
 #include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_track.h"
+#include "common/util/log_text.h"
 
 namespace posewatch {
+namespace {
+
+constexpr size_t kMaxClientName = 128;  // client names and who acknowledged, for the record
+
+}  // namespace
 
 ReconstructionServer::ReconstructionServer(asio::io_context& io, const MotionDatabase& db,
                                            AccessTokens tokens, ServerOptions options, Logger log)
@@ -13,7 +19,8 @@ ReconstructionServer::ReconstructionServer(asio::io_context& io, const MotionDat
       options_(std::move(options)),
       log_(std::move(log)),
       acceptor_(io),
-      timer_(io) {}
+      timer_(io),
+      accept_backoff_(io) {}
 
 ReconstructionServer::~ReconstructionServer() {
   Stop();
@@ -48,37 +55,66 @@ uint16_t ReconstructionServer::port() const {
 void ReconstructionServer::Accept() {
   acceptor_.async_accept([this](std::error_code ec, asio::ip::tcp::socket socket) {
     if (stopped_) return;
-    if (!ec) {
-      auto peer = std::make_unique<Peer>();
-      peer->socket = std::make_shared<FramedSocket>(std::move(socket), options_.viewer_queue);
-      peer->heard_us = peer->since_us = WallClockMicros();
-      Peer* p = peer.get();
-      FramedSocket* key = p->socket.get();
-      peers_[key] = std::move(peer);
-      p->socket->Start([this, p](const wire::Envelope& m) { OnMessage(p, m); },
-                       [this, key](const std::string& why) {
-                         auto it = peers_.find(key);
-                         if (it == peers_.end()) return;
-                         Peer* peer = it->second.get();
-                         if (peer->replay) peer->replay->Stop();
-                         if (peer->session) {
-                           if (peer->role == wire::ROLE_CAPTURE) peer->session->DetachCapture(key);
-                           if (peer->role == wire::ROLE_VIEWER) peer->session->RemoveViewer(key);
-                         }
-                         log_(key->peer() + " closed: " + why);
-                         // Erased later: this runs inside the socket's own handler.
-                         asio::post(io_, [this, key] { peers_.erase(key); });
-                       });
+    if (ec) {
+      // Out of file descriptors (or another transient failure): wait, instead
+      // of spinning on an accept that fails at once.
+      log_("accept failed: " + ec.message());
+      accept_backoff_.expires_after(
+          std::chrono::microseconds(static_cast<int64_t>(options_.accept_backoff_seconds * 1e6)));
+      accept_backoff_.async_wait([this](std::error_code e) {
+        if (!e && !stopped_) Accept();
+      });
+      return;
+    }
+    auto peer = std::make_unique<Peer>();
+    std::error_code ep;
+    peer->address = socket.remote_endpoint(ep).address().to_string();
+    peer->socket = std::make_shared<FramedSocket>(std::move(socket), options_.viewer_queue);
+    peer->socket->set_max_frame(options_.hello_max_bytes);
+    peer->heard_us = peer->since_us = WallClockMicros();
+    Peer* p = peer.get();
+    FramedSocket* key = p->socket.get();
+    peers_[key] = std::move(peer);
+    ++unauthenticated_;
+    ++unauthenticated_by_address_[p->address];
+    p->socket->Start([this, p](const wire::Envelope& m) { OnMessage(p, m); },
+                     [this, key](const std::string& why) {
+                       auto it = peers_.find(key);
+                       if (it == peers_.end()) return;
+                       Peer* peer = it->second.get();
+                       if (peer->replay) peer->replay->Stop();
+                       if (peer->session) {
+                         if (peer->role == wire::ROLE_CAPTURE) peer->session->DetachCapture(key);
+                         if (peer->role == wire::ROLE_VIEWER) peer->session->RemoveViewer(key);
+                       }
+                       Authenticated(peer);
+                       log_(key->peer() + " closed: " + LogText(why, 200));
+                       // Erased later: this runs inside the socket's own handler.
+                       asio::post(io_, [this, key] { peers_.erase(key); });
+                     });
+    if (unauthenticated_ > options_.max_unauthenticated ||
+        unauthenticated_by_address_[p->address] > options_.max_unauthenticated_per_address) {
+      Refuse(p, wire::ERROR_TOO_MANY, "too many connections waiting to say hello");
     }
     Accept();
   });
+}
+
+void ReconstructionServer::Authenticated(Peer* peer) {
+  if (peer->authenticated) return;
+  peer->authenticated = true;
+  --unauthenticated_;
+  auto it = unauthenticated_by_address_.find(peer->address);
+  if (it != unauthenticated_by_address_.end() && --it->second == 0) {
+    unauthenticated_by_address_.erase(it);
+  }
 }
 
 void ReconstructionServer::Refuse(Peer* peer, wire::ErrorCode code, const std::string& message) {
   wire::Envelope e;
   e.mutable_error()->set_code(code);
   e.mutable_error()->set_message(message);
-  log_(peer->socket->peer() + " refused: " + message);
+  log_(peer->socket->peer() + " refused: " + LogText(message, 200));
   peer->socket->CloseWith(&e, message);
 }
 
@@ -92,27 +128,39 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
   if (h.role() != wire::ROLE_CAPTURE && h.role() != wire::ROLE_VIEWER) {
     return Refuse(peer, wire::ERROR_BAD_ROLE, "unknown role " + std::to_string(h.role()));
   }
-  if (!tokens_.Knows(h.session_id())) {
-    return Refuse(peer, wire::ERROR_UNKNOWN_SESSION, "unknown session '" + h.session_id() + "'");
+  if (!IsIdentifier(h.session_id())) {
+    return Refuse(peer, wire::ERROR_MALFORMED,
+                  "hello: session_id must be 1-64 letters, digits, '.', '_' or '-'");
   }
+  if (h.client_name().size() > kMaxClientName) {
+    return Refuse(peer, wire::ERROR_MALFORMED,
+                  "hello: client_name longer than " + std::to_string(kMaxClientName) + " bytes");
+  }
+  // An unknown session and a wrong token look the same, so ids cannot be probed.
   if (!tokens_.Accepts(h.session_id(), h.token())) {
-    return Refuse(peer, wire::ERROR_BAD_TOKEN, "wrong token for session '" + h.session_id() + "'");
+    return Refuse(peer, wire::ERROR_BAD_TOKEN, "session or token not accepted");
   }
   std::unique_ptr<Session>& session = sessions_[h.session_id()];
   if (!session) {
     session = std::make_unique<Session>(io_, h.session_id(), db_, options_.session, log_);
   }
+  if (h.role() == wire::ROLE_CAPTURE && session->CaptureBusy(h.run_id())) {
+    return Refuse(peer, wire::ERROR_BUSY,
+                  "session " + h.session_id() + " already has a live capture node");
+  }
+  Authenticated(peer);
+  peer->socket->set_max_frame(kMaxFrameBytes);
   peer->session = session.get();
   peer->role = h.role();
+  const std::string who = "'" + LogText(h.client_name()) + "' for session " + h.session_id();
   if (h.role() == wire::ROLE_CAPTURE) {
     wire::Envelope w;
     *w.mutable_welcome() = session->AttachCapture(peer->socket, h.run_id());
     peer->socket->Send(w);
-    log_(peer->socket->peer() + ": capture node '" + h.client_name() + "' for session " +
-         h.session_id());
+    log_(peer->socket->peer() + ": capture node " + who);
   } else {
     session->AddViewer(peer->socket);
-    log_(peer->socket->peer() + ": viewer '" + h.client_name() + "' for session " + h.session_id());
+    log_(peer->socket->peer() + ": viewer " + who);
   }
 }
 
@@ -145,6 +193,10 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
       break;
     case wire::Envelope::kAlertAck:
       if (peer->role == wire::ROLE_VIEWER) {
+        if (m.alert_ack().by().size() > kMaxClientName) {
+          return Refuse(peer, wire::ERROR_MALFORMED,
+                        "alert_ack: by longer than " + std::to_string(kMaxClientName) + " bytes");
+        }
         peer->session->OnAlertAck(m.alert_ack());
         return;
       }

@@ -20,6 +20,12 @@ struct ServerOptions {
   double hello_timeout_seconds = 5;
   double idle_timeout_seconds = 15;  // a peer silent this long is dropped
   size_t viewer_queue = 64;          // poses a slow viewer may fall behind
+  // Before a hello nothing is known of a peer, so it gets little: a few
+  // connections per address, a few hundred in all, and a small first frame.
+  size_t max_unauthenticated = 256;
+  size_t max_unauthenticated_per_address = 16;
+  size_t hello_max_bytes = 4096;
+  double accept_backoff_seconds = 0.1;  // after a failed accept (out of file descriptors)
 };
 
 class ReconstructionServer {
@@ -38,6 +44,8 @@ class ReconstructionServer {
  private:
   struct Peer {
     std::shared_ptr<FramedSocket> socket;
+    std::string address;         // the remote IP, for the per-address limit
+    bool authenticated = false;  // said a good hello
     Session* session = nullptr;
     wire::Role role = wire::ROLE_UNSPECIFIED;
     int64_t heard_us = 0;
@@ -45,6 +53,8 @@ class ReconstructionServer {
     std::shared_ptr<ReplayStream> replay;  // a viewer watching a recording
   };
   void Accept();
+  // A connection that has not said hello is one fewer.
+  void Authenticated(Peer* peer);
   void OnMessage(Peer* peer, const wire::Envelope& m);
   void OnHello(Peer* peer, const wire::Hello& hello);
   void Refuse(Peer* peer, wire::ErrorCode code, const std::string& message);
@@ -59,6 +69,9 @@ class ReconstructionServer {
   Logger log_;
   asio::ip::tcp::acceptor acceptor_;
   asio::steady_timer timer_;
+  asio::steady_timer accept_backoff_;
+  size_t unauthenticated_ = 0;
+  std::map<std::string, size_t> unauthenticated_by_address_;
   std::map<FramedSocket*, std::unique_ptr<Peer>> peers_;
   std::map<std::string, std::unique_ptr<Session>> sessions_;
   bool stopped_ = false;

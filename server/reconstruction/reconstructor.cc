@@ -158,12 +158,12 @@ void Reconstructor::Search(const AlignedFrame& frame) {
     hit_dist_[found] = std::sqrt(d2);
     ++found;
   }
-  if (found == 0) {  // everything near was the excluded take: keep the last choice
+  if (found == 0) {  // nothing, or only the excluded take, was near: keep the last choice
     hits_[0] = best_frame_ >= 0                                     ? best_frame_
                : options_.exclude_take == 0 && db_.takes.size() > 1 ? db_.takes[1].first_frame
                                                                     : 0;
     hit_takes_[0] = db_.frame_take[hits_[0]];
-    hit_dist_[0] = std::sqrt(search_dist_[0]);
+    hit_dist_[0] = returned > 0 ? std::sqrt(search_dist_[0]) : 1e6f;
     found = 1;
   }
   if (options_.method == Method::kOlng || clips) {
@@ -347,7 +347,18 @@ void Reconstructor::KeepFeetOnGround() {
   }
 }
 
-bool Reconstructor::Push(const AlignedFrame& frame, PoseFrame* out) {
+bool Reconstructor::Push(const AlignedFrame& in, PoseFrame* out) {
+  // Whatever a caller hands in, the search and the solver see finite,
+  // bounded readings: one that cannot be made so counts as not sent.
+  AlignedFrame& frame = input_;
+  frame.time = std::isfinite(in.time) ? in.time : frame.time;
+  frame.present = in.present;
+  for (int s = 0; s < kSensorSiteCount; ++s) {
+    if (!SanitizeReading(in.readings[s], &frame.readings[s])) {
+      frame.readings[s] = SensorReading{};
+      frame.present.reset(s);
+    }
+  }
   if (options_.method != Method::kMeanPose) {
     Search(frame);
     Choose();

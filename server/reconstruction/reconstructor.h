@@ -85,8 +85,9 @@ class Reconstructor {
     });
   }
 
-  // One database-rate frame in. Returns true and fills OUT (sized by
-  // MakePose) when a pose is ready; poses come LatencyFrames() behind.
+  // One database-rate frame in, any values (see SanitizeReading). Returns
+  // true and fills OUT (sized by MakePose) when a pose is ready; poses come
+  // LatencyFrames() behind.
   bool Push(const AlignedFrame& frame, PoseFrame* out);
   // After the last frame: the delayed poses, one per call, until false.
   bool Flush(PoseFrame* out);
@@ -132,6 +133,8 @@ class Reconstructor {
   std::vector<std::span<const glm::dquat>> cand_pose_;
   std::vector<glm::dquat> cand_rot_;  // candidates x joints
   std::vector<std::pair<float, int>> order_;
+
+  AlignedFrame input_;  // the frame being reconstructed, sanitised
 
   // Output state.
   int best_frame_ = -1;

@@ -1,5 +1,7 @@
 #include "server/search/feature_index.h"
 
+#include <cmath>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -113,11 +115,19 @@ int FeatureIndex::Search(std::span<const float> query, std::span<int> indices,
                          std::span<float> squared_distances) const {
   const size_t k = std::min(indices.size(), rows_);
   if (!impl_ || k == 0 || query.size() != dim_) return 0;
+  // A query FLANN cannot order (inf or NaN) finds nothing instead of rows it never wrote.
+  for (float v : query) {
+    if (!std::isfinite(v)) return 0;
+  }
+  std::fill(indices.begin(), indices.begin() + k, -1);
   flann::Matrix<float> q(const_cast<float*>(query.data()), 1, dim_);
   flann::Matrix<int> idx(indices.data(), 1, k);
   flann::Matrix<float> dist(squared_distances.data(), 1, k);
   impl_->index->knnSearch(q, idx, dist, k, impl_->search);
-  return static_cast<int>(k);
+  // FLANN fills the best first; what it could not fill stays -1.
+  size_t found = 0;
+  while (found < k && indices[found] >= 0 && static_cast<size_t>(indices[found]) < rows_) ++found;
+  return static_cast<int>(found);
 }
 
 std::vector<int> ExactNeighbours(const float* data, size_t rows, size_t dim,

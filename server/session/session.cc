@@ -4,6 +4,7 @@
 #include <ctime>
 
 #include "common/util/file_io.h"
+#include "common/util/log_text.h"
 
 namespace posewatch {
 namespace {
@@ -45,7 +46,14 @@ void AlertRowToWire(const AlertRow& a, wire::Alert* w) {
 
 Session::Session(asio::io_context& io, std::string id, const MotionDatabase& db,
                  SessionOptions options, Logger log)
-    : io_(io), id_(std::move(id)), db_(db), options_(std::move(options)), log_(std::move(log)) {
+    : io_(io),
+      id_(std::move(id)),
+      db_(db),
+      options_(std::move(options)),
+      log_(std::move(log)),
+      intake_(options_.intake),
+      durable_(options_.intake),
+      sync_timer_(io) {
   SkeletonInfo info;
   info.skeleton = db.skeleton;
   info.metres_per_unit = db.mapping.metres_per_unit;
@@ -83,12 +91,16 @@ Session::~Session() {
 wire::Ack Session::Positions() const {
   wire::Ack ack;
   for (int s = 0; s < kSensorSiteCount; ++s) {
-    if (received_[s] == 0) continue;
+    if (durable_.sequence(s) == 0) continue;
     wire::StreamPosition* p = ack.add_received();
     p->set_site(s);
-    p->set_sequence(received_[s]);
+    p->set_sequence(durable_.sequence(s));
   }
   return ack;
+}
+
+bool Session::CaptureBusy(uint64_t run_id) const {
+  return capture_ && capture_->open() && run_id != run_id_;
 }
 
 wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id) {
@@ -101,8 +113,12 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
     // Another run of the node: the take in progress is over.
     if (merger_) Close();
     run_id_ = run_id;
-    received_.fill(0);
+    intake_ = durable_ = SampleIntake(options_.intake);
     Resume();
+  }
+  // The welcome says what is stored, so what was written since the last sync is synced first.
+  if (sync_pending_ || !storage_failed_) {
+    if (Status s = Sync(); !s) StorageFailed(s.error());
   }
   wire::Welcome w;
   w.set_protocol_version(kProtocolVersion);
@@ -116,6 +132,11 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
 void Session::DetachCapture(FramedSocket* socket) {
   if (capture_.get() != socket) return;
   capture_.reset();
+  {
+    // A new link starts unpaused: its reads are throttled afresh.
+    std::lock_guard lock(mutex_);
+    intake_paused_ = false;
+  }
   capture_gone_us_ = WallClockMicros();
   SendStatus(nullptr);
 }
@@ -135,10 +156,30 @@ void Session::Resume() {
     log_("session " + id_ + ": cannot resume from " + newest.string() + ": " + log.error().message);
     return;
   }
+  // What the log holds is stored, and stays acknowledged; samples that are
+  // not valid (written by an older server) are skipped, never replayed.
+  std::vector<const wire::SensorSample*> valid;
+  uint64_t skipped = 0;
+  std::string first_bad;
   for (const wire::SampleBatch& b : log->batches) {
     for (const wire::SensorSample& s : b.samples()) {
-      received_[s.site()] = std::max(received_[s.site()], s.sequence());
+      if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
+        ++skipped;
+        continue;
+      }
+      const bool fresh = s.sequence() > intake_.sequence(static_cast<int>(s.site()));
+      intake_.Restore(static_cast<int>(s.site()), s.sequence(), s.host_time_us());
+      if (Status v = ValidateSample(s); !v) {
+        if (skipped++ == 0) first_bad = v.error().message;
+      } else if (fresh) {
+        valid.push_back(&s);
+      }
     }
+  }
+  durable_ = intake_;
+  if (skipped) {
+    log_("session " + id_ + ": " + newest.string() + ": skipped " + std::to_string(skipped) +
+         " invalid samples of the capture log (first: " + first_bad + ")");
   }
   if (std::filesystem::exists(newest / "poses.bvh", ec)) return;  // that take was complete
   if (options_.history) {
@@ -151,13 +192,15 @@ void Session::Resume() {
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.
   StartTake(newest);
-  for (const wire::SampleBatch& b : log->batches) {
-    for (const wire::SensorSample& s : b.samples()) {
-      merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
-                   b.sent_time_us(), (s.flags() & wire::SAMPLE_BATTERY_LOW) != 0);
-    }
+  for (const wire::SensorSample* s : valid) {
+    merger_->Add(static_cast<int>(s->site()), s->host_time_us(), ReadingFromWire(*s), 0,
+                 (s->flags() & wire::SAMPLE_BATTERY_LOW) != 0);
   }
   merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f, /*broadcast=*/false); });
+  if (skipped) {
+    Raise("recording_damaged", AlertSeverity::kWarning,
+          std::to_string(skipped) + " invalid samples in the resumed recording were skipped");
+  }
   log_("session " + id_ + ": resumed the take in " + newest.string() + " (" +
        std::to_string(log->batches.size()) + " batches" +
        (log->torn_tail ? ", torn tail dropped" : "") + ")");
@@ -179,7 +222,8 @@ void Session::StartTake(std::filesystem::path dir) {
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
   if (s) s = capture_log_.Open(take_dir_ / "capture.pwlog", false);
-  if (!s) log_("session " + id_ + ": " + s.error().message + " (the take is not recorded)");
+  // Store() tries again with the first batch, and refuses the node until it can.
+  if (!s) log_("session " + id_ + ": " + s.error().message);
   merger_ = std::make_unique<StreamMerger>(options_.merger);
   reported_missing_.reset();
   take_ended_ = false;
@@ -193,34 +237,28 @@ void Session::StartTake(std::filesystem::path dir) {
 
 void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
   if (from != capture_.get()) return;
+  if (batch.sent_time_us() < 0 || batch.sent_time_us() > kMaxTimestampUs) {
+    return RefuseCapture(
+        wire::ERROR_MALFORMED,
+        "batch: sent_time_us " + std::to_string(batch.sent_time_us()) + " out of range");
+  }
+  SampleIntake next = intake_;
   wire::SampleBatch fresh;
-  uint64_t duplicates = 0, gaps = 0;
-  for (const wire::SensorSample& s : batch.samples()) {
-    if (Status v = ValidateSample(s); !v) {
-      wire::Envelope e;
-      e.mutable_error()->set_code(wire::ERROR_MALFORMED);
-      e.mutable_error()->set_message(v.error().message);
-      capture_->CloseWith(&e, "invalid sample: " + v.error().message);
-      return;
+  Result<uint64_t> duplicates = next.Admit(batch, &fresh);
+  if (!duplicates) {
+    {
+      std::lock_guard lock(mutex_);
+      counters_.refused += static_cast<uint64_t>(batch.samples_size());
     }
-    uint64_t& last = received_[s.site()];
-    if (s.sequence() <= last) {
-      ++duplicates;  // resent after a reconnect: already here
-      continue;
-    }
-    if (s.sequence() != last + 1) ++gaps;
-    last = s.sequence();
-    *fresh.add_samples() = s;
+    return RefuseCapture(wire::ERROR_MALFORMED, duplicates.error().message);
   }
   if (fresh.samples_size() > 0) {
     if (!merger_) StartTake({});
     fresh.set_sent_time_us(batch.sent_time_us());
-    if (capture_log_.is_open()) {
-      if (Status s = capture_log_.Append(fresh); !s) {
-        Raise("recording_failed", AlertSeverity::kCritical, s.error().message);
-        capture_log_.Close();
-      }
-    }
+    // Stored before anything else sees it; acknowledged once synced.
+    if (Status s = Store(fresh); !s) return StorageFailed(s.error());
+    intake_ = next;
+    ScheduleSync();
     for (const wire::SensorSample& s : fresh.samples()) {
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
                    batch.sent_time_us(), (s.flags() & wire::SAMPLE_BATTERY_LOW) != 0);
@@ -230,12 +268,12 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
   {
     std::lock_guard lock(mutex_);
     counters_.samples += fresh.samples_size();
-    counters_.duplicates += duplicates;
-    counters_.gaps += gaps;
+    counters_.duplicates += *duplicates;
   }
-  wire::Envelope ack;
-  *ack.mutable_ack() = Positions();
   if (batch.end_of_take()) {
+    if (Status s = Sync(); !s) return StorageFailed(s.error());
+    wire::Envelope ack;
+    *ack.mutable_ack() = Positions();
     // Acknowledged once the last poses are out, so a node that exits on
     // this acknowledgement leaves complete recordings behind.
     ack.mutable_ack()->set_end_of_take(true);
@@ -243,8 +281,77 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
       EndTake(capture_, ack.ack());
       return;
     }
+    capture_->Send(ack);
+  } else if (fresh.samples_size() == 0 && !sync_pending_) {
+    // Only resends: what they repeat is stored and synced already.
+    wire::Envelope ack;
+    *ack.mutable_ack() = Positions();
+    capture_->Send(ack);
   }
-  capture_->Send(ack);
+}
+
+Status Session::Store(const wire::SampleBatch& fresh) {
+  if (!capture_log_.is_open()) {
+    // Opening again after a failure appends after the last whole record.
+    std::error_code ec;
+    std::filesystem::create_directories(take_dir_, ec);
+    if (ec) return Error{take_dir_.string() + ": cannot create: " + ec.message()};
+    if (Status s = capture_log_.Open(take_dir_ / "capture.pwlog", false); !s) return s;
+  }
+  if (Status s = capture_log_.Append(fresh); !s) return s;
+  if (storage_failed_) {
+    storage_failed_ = false;
+    Raise("recording_resumed", AlertSeverity::kInfo, "samples are stored again");
+  }
+  return {};
+}
+
+Status Session::Sync() {
+  sync_pending_ = false;
+  if (Status s = capture_log_.Sync(); !s) {
+    // What was written since the last sync may not be on disk: forget it,
+    // so the node (which still holds it) sends it again.
+    capture_log_.Close();
+    intake_ = durable_;
+    return s;
+  }
+  durable_ = intake_;
+  return {};
+}
+
+void Session::ScheduleSync() {
+  if (sync_pending_) return;
+  sync_pending_ = true;
+  sync_timer_.expires_after(
+      std::chrono::microseconds(static_cast<int64_t>(options_.sync_interval_seconds * 1e6)));
+  sync_timer_.async_wait([this](std::error_code ec) {
+    if (ec || !sync_pending_) return;
+    if (Status s = Sync(); !s) return StorageFailed(s.error());
+    if (capture_) {
+      wire::Envelope ack;
+      *ack.mutable_ack() = Positions();
+      capture_->Send(ack);
+    }
+  });
+}
+
+void Session::StorageFailed(const Error& error) {
+  if (!storage_failed_) {
+    storage_failed_ = true;
+    Raise("recording_failed", AlertSeverity::kCritical,
+          "samples cannot be stored (" + error.message +
+              "); the capture node keeps them until the server can store them again");
+  }
+  log_("session " + id_ + ": " + error.message);
+  RefuseCapture(wire::ERROR_STORAGE, "the server cannot store samples: " + error.message);
+}
+
+void Session::RefuseCapture(wire::ErrorCode code, const std::string& why) {
+  if (!capture_) return;
+  wire::Envelope e;
+  e.mutable_error()->set_code(code);
+  e.mutable_error()->set_message(why);
+  capture_->CloseWith(&e, why);
 }
 
 void Session::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack) {
@@ -253,9 +360,10 @@ void Session::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack) 
   end.kind = Item::kEnd;
   end.ack_to = std::move(ack_to);
   end.ack = ack;
-  for (uint64_t n : received_) end.samples += static_cast<int64_t>(n);
+  for (int s = 0; s < kSensorSiteCount; ++s)
+    end.samples += static_cast<int64_t>(durable_.sequence(s));
   Enqueue(std::move(end));
-  if (Status s = capture_log_.Sync(); !s) log_(s.error().message);
+  if (Status s = Sync(); !s) log_("session " + id_ + ": " + s.error().message);
   capture_log_.Close();
   merger_.reset();
 }
@@ -276,10 +384,14 @@ void Session::EnqueueFrame(const MergedFrame& frame, bool broadcast) {
 }
 
 void Session::Enqueue(Item item) {
+  bool pause = false;
   {
     std::lock_guard lock(mutex_);
     queue_.push_back(std::move(item));
+    if (queue_.size() > options_.max_queued_frames && !intake_paused_)
+      pause = intake_paused_ = true;
   }
+  if (pause && capture_) capture_->PauseReading();
   wake_.notify_all();
 }
 
@@ -411,9 +523,19 @@ void Session::Work() {
         }
       });
     }
+    bool resume = false;
     {
       std::lock_guard lock(mutex_);
       queue_.pop_front();
+      if (intake_paused_ && queue_.size() <= options_.max_queued_frames / 2) {
+        resume = true;
+        intake_paused_ = false;
+      }
+    }
+    if (resume) {
+      asio::post(io_, [this] {
+        if (capture_) capture_->ResumeReading();
+      });
     }
     wake_.notify_all();
   }
@@ -532,7 +654,7 @@ void Session::OnAlertAck(const wire::AlertAck& ack) {
     if (!r) log_(r.error().message);
   }
   log_("session " + id_ + ": alert " + std::to_string(ack.id()) + " " +
-       (ack.close() ? "closed" : "acknowledged") + " by " + ack.by());
+       (ack.close() ? "closed" : "acknowledged") + " by " + LogText(ack.by()));
   const wire::Envelope update = it->second;
   if (ack.close()) alerts_.erase(it);
   Broadcast(update, false);

@@ -23,6 +23,7 @@
 #include "proto/wire_convert.h"
 #include "server/history/history_store.h"
 #include "server/reconstruction/reconstructor.h"
+#include "server/session/sample_intake.h"
 #include "server/session/stream_merger.h"
 #include "server/surveillance/surveillance_monitor.h"
 
@@ -37,13 +38,20 @@ struct SessionOptions {
   HistoryStore* history = nullptr;   // optional; outlives the session
   double offline_alert_seconds = 5;  // no capture node for this long: an alert
   std::filesystem::path data_dir;
+  IntakeLimits intake;
+  // Samples are acknowledged once fsynced: the capture log is synced this
+  // long after the first unsynced batch, and every batch since is acknowledged.
+  double sync_interval_seconds = 0.05;
+  // Frames waiting for the reconstruction; beyond this the capture node's
+  // link stops being read until half of them are done.
+  size_t max_queued_frames = 4096;
 };
 
 // A stored alert as viewers receive it.
 void AlertRowToWire(const AlertRow& row, wire::Alert* out);
 
 struct SessionCounters {
-  uint64_t samples = 0, duplicates = 0, gaps = 0, frames = 0, poses = 0, dropped_poses = 0;
+  uint64_t samples = 0, duplicates = 0, refused = 0, frames = 0, poses = 0, dropped_poses = 0;
   double worst_lag_s = 0;  // how far the reconstruction fell behind the stream
 };
 
@@ -56,7 +64,10 @@ class Session {
 
   const std::string& id() const { return id_; }
 
-  // A capture node said hello: it replaces any earlier link of this session.
+  // Whether a capture node of RUN_ID may attach now: another run is refused
+  // while this session's capture link is open (one capture node per patient).
+  bool CaptureBusy(uint64_t run_id) const;
+  // A capture node said hello: it replaces any earlier link of this run.
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch);
   void DetachCapture(FramedSocket* socket);
@@ -90,6 +101,14 @@ class Session {
   void Resume();
   // Flushes the merger; the worker writes the take, then sends ACK to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack);
+  // Appends FRESH to the capture log (opening it again after a failure).
+  Status Store(const wire::SampleBatch& fresh);
+  // Makes what is stored durable; then it may be acknowledged.
+  Status Sync();
+  void ScheduleSync();
+  // Storage failed: alert, acknowledge nothing more, tell the node why.
+  void StorageFailed(const Error& error);
+  void RefuseCapture(wire::ErrorCode code, const std::string& why);
   void Enqueue(Item item);
   void EnqueueFrame(const MergedFrame& frame, bool broadcast = true);
   void Work();
@@ -101,6 +120,7 @@ class Session {
   }
   // The last segments, for the status viewers get.
   void RememberSegment(const ActivitySegment& segment);
+  // What is durably stored, per site.
   wire::Ack Positions() const;
 
   asio::io_context& io_;
@@ -113,9 +133,13 @@ class Session {
   // io thread state
   std::shared_ptr<FramedSocket> capture_;
   uint64_t run_id_ = 0;
-  std::array<uint64_t, kSensorSiteCount> received_{};
+  SampleIntake intake_;   // what the capture log holds
+  SampleIntake durable_;  // what of it is synced: what acknowledgements say
   std::unique_ptr<StreamMerger> merger_;
   SampleLogWriter capture_log_;
+  asio::steady_timer sync_timer_;
+  bool sync_pending_ = false;
+  bool storage_failed_ = false;  // until a write succeeds again
   std::filesystem::path take_dir_;
   std::set<std::shared_ptr<FramedSocket>> viewers_;
   std::map<uint64_t, wire::Envelope> alerts_;  // open and acknowledged, by id
@@ -135,6 +159,7 @@ class Session {
   std::condition_variable wake_;
   std::deque<Item> queue_;
   bool stopping_ = false;
+  bool intake_paused_ = false;  // the capture link is not read: too many frames queued
   SessionCounters counters_;
   wire::ActivitySegment current_activity_;
   double lag_s_ = 0;

@@ -1,5 +1,8 @@
 #include "server/session/stream_merger.h"
 
+#include <cmath>
+#include <limits>
+
 namespace posewatch {
 
 void StreamMerger::Add(int site, int64_t host_time_us, const SensorReading& reading,
@@ -24,20 +27,28 @@ SiteMask StreamMerger::live() const {
   return m;
 }
 
-bool StreamMerger::Ready(bool flushing) const {
+bool StreamMerger::Ready(bool flushing) {
   if (!started_) return false;
-  if (flushing) {
-    for (const auto& q : queues_) {
-      if (!q.empty()) return true;
-    }
-    return false;
+  // Ticks whose window holds no sample are skipped, not emitted empty: so
+  // frames never outnumber samples, and a stream that resumes after a gap
+  // (or a timestamp far ahead) costs one step, not a frame per tick.
+  int64_t earliest = std::numeric_limits<int64_t>::max();
+  for (const auto& q : queues_) {
+    if (!q.empty()) earliest = std::min(earliest, q.front().time_us);
   }
+  if (earliest == std::numeric_limits<int64_t>::max()) return false;
+  const int64_t half = static_cast<int64_t>(0.5e6 / options_.rate);
+  if (earliest > TickTime() + half) {
+    ticks_ = std::max(ticks_ + 1, static_cast<long long>(std::ceil((earliest - half - start_us_) *
+                                                                   1e-6 * options_.rate)));
+    while (TickTime() + half < earliest) ++ticks_;
+  }
+  if (flushing) return true;
   // A tick takes the samples within half a period of it: it is complete once
   // every live remote has sent its sample of that window, or overdue once
   // the newest sample is far past it.
   const int64_t tick = TickTime();
   if (newest_us_ - tick > static_cast<int64_t>(options_.max_delay * 1e6)) return true;
-  const int64_t half = static_cast<int64_t>(0.5e6 / options_.rate);
   const SiteMask live_sites = live();
   for (int s = 0; s < kSensorSiteCount; ++s) {
     if (live_sites[s] && site_newest_[s] <= tick - half) return false;

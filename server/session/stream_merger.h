@@ -6,7 +6,8 @@
 // that window, or once it is MAX_DELAY old compared with the newest sample
 // of any remote; a remote that lags by more than LOST_AFTER
 // is treated as gone (its site is missing from the frames) until it sends
-// again.
+// again. Ticks with no sample in their window are skipped, so the work is
+// bounded by the samples, whatever their timestamps.
 
 #include <deque>
 
@@ -58,7 +59,7 @@ class StreamMerger {
   int64_t TickTime() const {
     return start_us_ + static_cast<int64_t>(ticks_ * 1e6 / options_.rate);
   }
-  bool Ready(bool flushing) const;
+  bool Ready(bool flushing);
   const MergedFrame& Tick();
 
   MergerOptions options_;

@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "common/util/log_text.h"
 #include "server/database/database_cache.h"
 #include "server/net/reconstruction_server.h"
 
@@ -67,8 +68,9 @@ int main(int argc, char** argv) {
   options.session.reconstructor.method = *m;
   options.session.data_dir = data;
   asio::io_context io;
-  pw::ReconstructionServer server(io, opened->db, std::move(*tokens), options,
-                                  [](const std::string& s) { spdlog::info("{}", s); });
+  pw::ReconstructionServer server(
+      io, opened->db, std::move(*tokens), options,
+      [](const std::string& s) { spdlog::info("{}", pw::LogText(s, 4096)); });
   if (pw::Status s = server.Start(); !s) return fail(s.error().message);
   spdlog::info("listening on {}:{} (capture nodes and viewers), recordings in {}", hp->host,
                server.port(), data);
@@ -85,9 +87,9 @@ int main(int argc, char** argv) {
   io.run();
   for (const auto& [id, c] : server.counters()) {
     spdlog::info(
-        "session {}: {} samples ({} duplicates, {} gaps), {} frames, {} poses, {} dropped "
+        "session {}: {} samples ({} duplicates, {} refused), {} frames, {} poses, {} dropped "
         "for slow viewers, worst lag {:.3f} s",
-        id, c.samples, c.duplicates, c.gaps, c.frames, c.poses, c.dropped_poses, c.worst_lag_s);
+        id, c.samples, c.duplicates, c.refused, c.frames, c.poses, c.dropped_poses, c.worst_lag_s);
   }
   return 0;
 }

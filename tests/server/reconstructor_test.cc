@@ -128,5 +128,65 @@ TEST(Reconstructor, BadOptionsAndInputsAreErrors) {
       << r.error().message;
 }
 
+// The network checks physical limits; the reconstruction itself must still
+// take anything finite (or not) without crashing or emitting a non-finite pose.
+TEST(Reconstructor, SurvivesExtremeInputs) {
+  const double extremes[] = {1e20,
+                             -1e20,
+                             1e308,
+                             -1e308,
+                             std::numeric_limits<double>::max(),
+                             std::numeric_limits<double>::denorm_min(),
+                             0.0,
+                             std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::quiet_NaN()};
+  for (Method m : {Method::kKnn, Method::kOlng, Method::kCiolng}) {
+    ReconstructorOptions o;
+    o.method = m;
+    Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(Cmu(), o);
+    ASSERT_TRUE(rec) << rec.error().message;
+    PoseFrame pose = (*rec)->MakePose();
+    int poses = 0;
+    for (int i = 0; i < 60; ++i) {
+      const double x = extremes[i % std::size(extremes)];
+      AlignedFrame frame;
+      frame.time = i / Cmu().params.rate;
+      for (int s = 0; s < kSensorSiteCount; ++s) {
+        frame.readings[s].accel = glm::dvec3(x, -x, x * (s % 2));
+        frame.readings[s].gyro = glm::dvec3(-x, x, 0);
+        frame.readings[s].orientation =
+            i % 3 == 0 ? glm::dquat(x, 0, 0, 0) : glm::dquat(1, 0, 0, 0);
+      }
+      frame.present.set();
+      if ((*rec)->Push(frame, &pose)) {
+        ++poses;
+        ASSERT_TRUE(std::isfinite(pose.root_position.x) && std::isfinite(pose.root_position.y) &&
+                    std::isfinite(pose.root_position.z))
+            << MethodName(m) << " frame " << i;
+        for (const glm::dquat& q : pose.rotations) {
+          ASSERT_TRUE(std::isfinite(q.w) && std::isfinite(q.x)) << MethodName(m) << " frame " << i;
+        }
+      }
+    }
+    EXPECT_GT(poses, 50) << MethodName(m);
+  }
+}
+
+// Sensor samples with gaps and jumps in time go through the aligner in
+// steps: a day-long silence costs a frame, not a frame per tick.
+TEST(Reconstructor, TimeJumpsCostOneStep) {
+  Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(Cmu(), {});
+  ASSERT_TRUE(rec) << rec.error().message;
+  int poses = 0;
+  SensorInput in;
+  in.present.set();
+  for (int s = 0; s < kSensorSiteCount; ++s) in.readings[s].accel = {0, 9.8, 0};
+  for (double t : {0.0, 0.01, 0.02, 86'400.0, 86'400.01, 1e9, 1e9 + 0.5}) {
+    in.time = t;
+    (*rec)->PushSample(in, [&](const PoseFrame&) { ++poses; });
+  }
+  EXPECT_LT(poses, 20);
+}
+
 }  // namespace
 }  // namespace posewatch

@@ -2,123 +2,23 @@
 // Error message and a closed connection, while a good viewer of the same
 // session keeps being served.
 
-#include <sys/socket.h>
-
-#include <thread>
-
-#include <gtest/gtest.h>
-
-#include <functional>
-
-#include "server/database/database_cache.h"
-#include "server/net/reconstruction_server.h"
-#include "tests/support/test_paths.h"
+#include "tests/server/server_fixture.h"
 
 namespace posewatch {
 namespace {
 
-class ServerProtocol : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    DatabaseParams params;
-    params.features = FeatureSet::kAccOri;
-    Result<OpenedDatabase> db =
-        OpenDatabase({testing::MocapDir() / "xia"}, params, testing::SkeletonDir(), "-");
-    ASSERT_TRUE(db.ok()) << db.error().message;
-    db_ = new OpenedDatabase(std::move(*db));
-  }
-  static void TearDownTestSuite() { delete db_; }
-
-  void SetUp() override {
-    Result<AccessTokens> tokens = AccessTokens::Parse("ward-3 good\n", "tokens");
-    ASSERT_TRUE(tokens.ok());
-    ServerOptions o;
-    o.listen = {"127.0.0.1", "0"};
-    o.session.data_dir = scratch_.path();
-    server_ = std::make_unique<ReconstructionServer>(io_, db_->db, std::move(*tokens), o,
-                                                     [](const std::string&) {});
-    ASSERT_TRUE(server_->Start().ok());
-    thread_ = std::thread([this] { io_.run(); });
-  }
-  void TearDown() override {
-    asio::post(io_, [this] { server_->Stop(); });
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    io_.stop();
-    thread_.join();
-    server_.reset();
-  }
-
-  // A blocking client with a read timeout, so a test can never hang.
-  asio::ip::tcp::socket Connect() {
-    asio::ip::tcp::socket s(client_io_);
-    s.connect({asio::ip::make_address("127.0.0.1"), server_->port()});
-    timeval tv{5, 0};
-    setsockopt(s.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
-    return s;
-  }
-  static void Write(asio::ip::tcp::socket& s, const std::string& bytes) {
-    asio::write(s, asio::buffer(bytes));
-  }
-  static std::string Hello(uint32_t version, wire::Role role, const std::string& session,
-                           const std::string& token) {
-    wire::Envelope e;
-    e.mutable_hello()->set_protocol_version(version);
-    e.mutable_hello()->set_role(role);
-    e.mutable_hello()->set_session_id(session);
-    e.mutable_hello()->set_token(token);
-    std::string bytes;
-    EXPECT_TRUE(AppendFrame(e, &bytes).ok());
-    return bytes;
-  }
-  // Messages until the server closes the connection (or the timeout).
-  static std::vector<wire::Envelope> ReadUntilClosed(asio::ip::tcp::socket& s, bool* closed) {
-    std::vector<wire::Envelope> got;
-    FrameDecoder decoder;
-    std::array<uint8_t, 4096> buf;
-    *closed = false;
-    for (;;) {
-      std::error_code ec;
-      const size_t n = s.read_some(asio::buffer(buf), ec);
-      if (ec) {
-        *closed = ec == asio::error::eof || ec == asio::error::connection_reset;
-        return got;
-      }
-      decoder.Feed(std::span<const uint8_t>(buf.data(), n));
-      wire::Envelope e;
-      for (Result<bool> r = decoder.Next(&e); r.ok() && *r; r = decoder.Next(&e)) got.push_back(e);
-    }
-  }
-  // Expects an Error with CODE, then the close.
-  void ExpectRefused(const std::string& bytes, wire::ErrorCode code) {
-    asio::ip::tcp::socket s = Connect();
-    Write(s, bytes);
-    bool closed = false;
-    std::vector<wire::Envelope> got = ReadUntilClosed(s, &closed);
-    EXPECT_TRUE(closed);
-    ASSERT_FALSE(got.empty());
-    ASSERT_TRUE(got.back().has_error());
-    EXPECT_EQ(got.back().error().code(), code) << got.back().error().message();
-    EXPECT_FALSE(got.back().error().message().empty());
-  }
-
-  static OpenedDatabase* db_;
-  testing::ScratchDir scratch_;
-  asio::io_context io_, client_io_;
-  std::unique_ptr<ReconstructionServer> server_;
-  std::thread thread_;
-};
-
-OpenedDatabase* ServerProtocol::db_ = nullptr;
+using ServerProtocol = testing::ServerTest;
 
 TEST_F(ServerProtocol, WrongHellosAreRefusedWithAReason) {
-  ExpectRefused(Hello(kProtocolVersion + 1, wire::ROLE_VIEWER, "ward-3", "good"),
+  ExpectRefused(Hello(kProtocolVersion + 1, wire::ROLE_VIEWER, "ward-3", "good-token-1"),
                 wire::ERROR_BAD_VERSION);
-  ExpectRefused(Hello(kProtocolVersion, wire::ROLE_UNSPECIFIED, "ward-3", "good"),
+  ExpectRefused(Hello(kProtocolVersion, wire::ROLE_UNSPECIFIED, "ward-3", "good-token-1"),
                 wire::ERROR_BAD_ROLE);
-  ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-4", "good"),
-                wire::ERROR_UNKNOWN_SESSION);
-  ExpectRefused(Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "bad"),
-                wire::ERROR_BAD_TOKEN);
+  // An unknown session and a wrong token read the same: ids cannot be probed.
+  EXPECT_EQ(ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-4", "good-token-1"),
+                          wire::ERROR_BAD_TOKEN),
+            ExpectRefused(Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "bad"),
+                          wire::ERROR_BAD_TOKEN));
 }
 
 TEST_F(ServerProtocol, GarbageAndOversizedFramesAreRefused) {
@@ -133,12 +33,12 @@ TEST_F(ServerProtocol, GarbageAndOversizedFramesAreRefused) {
 
 TEST_F(ServerProtocol, BadPeersDoNotDisturbAGoodViewer) {
   asio::ip::tcp::socket viewer = Connect();
-  Write(viewer, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good"));
+  Write(viewer, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
   ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "bad"), wire::ERROR_BAD_TOKEN);
   ExpectRefused(std::string("\x00\x00\x00\x02\x0a\xff", 6), wire::ERROR_MALFORMED);
   // An invalid sample from a capture node closes that node only.
   asio::ip::tcp::socket node = Connect();
-  Write(node, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good"));
+  Write(node, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good-token-1"));
   wire::Envelope batch;
   wire::SensorSample* s = batch.mutable_samples()->add_samples();
   s->set_site(99);
@@ -180,33 +80,10 @@ TEST_F(ServerProtocol, BadPeersDoNotDisturbAGoodViewer) {
   EXPECT_TRUE(heartbeat);
 }
 
-}  // namespace
-}  // namespace posewatch
-
-namespace posewatch {
-namespace {
-
-// Reads messages until one satisfies PRED (or the socket's timeout).
-std::optional<wire::Envelope> ReadUntil(asio::ip::tcp::socket& s, FrameDecoder* decoder,
-                                        const std::function<bool(const wire::Envelope&)>& pred) {
-  std::array<uint8_t, 65536> buf;
-  for (int i = 0; i < 500; ++i) {
-    wire::Envelope e;
-    for (Result<bool> r = decoder->Next(&e); r.ok() && *r; r = decoder->Next(&e)) {
-      if (pred(e)) return e;
-    }
-    std::error_code ec;
-    const size_t n = s.read_some(asio::buffer(buf), ec);
-    if (ec) return std::nullopt;
-    decoder->Feed(std::span<const uint8_t>(buf.data(), n));
-  }
-  return std::nullopt;
-}
-
 TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
   asio::ip::tcp::socket a = Connect(), b = Connect();
-  Write(a, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good"));
-  Write(b, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good"));
+  Write(a, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
+  Write(b, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
   FrameDecoder da, db;
   const auto welcome = [](const wire::Envelope& e) { return e.has_welcome(); };
   ASSERT_TRUE(ReadUntil(a, &da, welcome));
@@ -214,7 +91,7 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
 
   // A capture node whose left ankle remote reports a low battery.
   asio::ip::tcp::socket node = Connect();
-  Write(node, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good"));
+  Write(node, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good-token-1"));
   wire::Envelope batch;
   for (int f = 0; f < 60; ++f) {
     for (SensorSite site : {SensorSite::kLeftWrist, SensorSite::kRightWrist, SensorSite::kLeftAnkle,
@@ -256,7 +133,7 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
 
   // A viewer that connects later sees it, acknowledged.
   asio::ip::tcp::socket c = Connect();
-  Write(c, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good"));
+  Write(c, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
   FrameDecoder dc;
   std::optional<wire::Envelope> seen_c = ReadUntil(c, &dc, battery);
   ASSERT_TRUE(seen_c);

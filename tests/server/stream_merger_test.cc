@@ -81,5 +81,39 @@ TEST(StreamMerger, NewestSendTimeTravelsWithTheFrame) {
   EXPECT_EQ(out[0].sent_time_us, 222);
 }
 
+TEST(StreamMerger, AGapInTheStreamCostsOneStepNotAFramePerTick) {
+  StreamMerger m(MergerOptions{});
+  std::vector<MergedFrame> out;
+  auto drain = [&] { m.Drain([&](const MergedFrame& fr) { out.push_back(fr); }); };
+  for (int f = 0; f < 5; ++f) {
+    m.Add(kChest, 1'000'000 + f * 10'000, Reading(f), 0);
+    drain();
+  }
+  const size_t before = out.size();
+  // Three hours later (every remote gone, or a timestamp far ahead): the
+  // ticks in between hold nothing and are not emitted.
+  const int64_t later = 1'000'000 + 10'800'000'000LL;
+  m.Add(kChest, later, Reading(9), 0);
+  m.Add(kChest, later + 10'000, Reading(10), 0);
+  drain();
+  m.Flush([&](const MergedFrame& fr) { out.push_back(fr); });
+  ASSERT_LE(out.size(), before + 3);
+  EXPECT_NEAR(out.back().input.time, (later + 10'000 - 1'000'000) * 1e-6, 0.006);
+  EXPECT_DOUBLE_EQ(out.back().input.readings[kChest].accel.x, 10.0);
+  for (const MergedFrame& f : out) EXPECT_TRUE(f.input.present[kChest]);
+}
+
+TEST(StreamMerger, FramesNeverOutnumberSamples) {
+  StreamMerger m(MergerOptions{});
+  size_t frames = 0;
+  // One remote whose samples jump 0.3 s each: no empty frames between them.
+  for (int i = 0; i < 100; ++i) {
+    m.Add(kChest, i * 300'000, Reading(i), 0);
+    m.Drain([&](const MergedFrame&) { ++frames; });
+  }
+  m.Flush([&](const MergedFrame&) { ++frames; });
+  EXPECT_EQ(frames, 100u);
+}
+
 }  // namespace
 }  // namespace posewatch

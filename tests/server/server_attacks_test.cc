@@ -1,0 +1,260 @@
+// What a person holding a valid session token did to a running server, each
+// attack replayed: none may crash it, stall it, or lose or forge a sample,
+// and a good viewer of the same session is served throughout.
+
+#include <sys/mount.h>
+#include <unistd.h>
+
+#include <cstring>
+
+#include "common/util/file_io.h"
+#include "proto/sample_log.h"
+#include "tests/server/server_fixture.h"
+
+namespace posewatch {
+namespace {
+
+using ServerAttacks = testing::ServerTest;
+
+constexpr uint32_t kChestSite = static_cast<uint32_t>(SensorSite::kChest);
+
+TEST_F(ServerAttacks, AHugeAccelerationIsRefusedNeverStoredNorReconstructed) {
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder vd;
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  wire::Envelope bad = Batch(1, 5);
+  bad.mutable_samples()->mutable_samples(7)->mutable_accel()->set_x(1e20f);
+  Send(node, bad);
+  const std::string why = ExpectRefusedOn(node, wire::ERROR_MALFORMED);
+  EXPECT_NE(why.find("accel.x"), std::string::npos) << why;
+  ExpectServing(viewer, &vd);
+
+  // The node's next try (the same run, good samples) is taken whole: the
+  // refused batch left nothing behind to crash a resumed take.
+  asio::ip::tcp::socket again = Connect();
+  Write(again, CaptureHello());
+  FrameDecoder d;
+  Send(again, Batch(1, 50));
+  EXPECT_TRUE(AwaitAck(again, &d, 50));
+  EXPECT_EQ(Counters().samples, 250u);
+}
+
+TEST_F(ServerAttacks, TimestampsOutOfRangeAreRefusedAndAJumpAheadCostsOneStep) {
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder vd;
+  {
+    asio::ip::tcp::socket node = Connect();
+    Write(node, CaptureHello());
+    wire::Envelope bad = Batch(1, 1);
+    bad.mutable_samples()->mutable_samples(0)->set_host_time_us(
+        std::numeric_limits<int64_t>::min() + 5);
+    Send(node, bad);
+    EXPECT_NE(ExpectRefusedOn(node, wire::ERROR_MALFORMED).find("host_time_us"), std::string::npos);
+  }
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  FrameDecoder d;
+  Send(node, Batch(1, 100));
+  ASSERT_TRUE(AwaitAck(node, &d, 100));
+  // Three hours ahead (1e10 us): within the take's window, and it costs one
+  // step, not a million empty frames.
+  Send(node, Batch(101, 100, 1'000'000 + 10'000'000'000LL));
+  ASSERT_TRUE(AwaitAck(node, &d, 200));
+  ExpectServing(viewer, &vd);
+  const SessionCounters c = Counters();
+  EXPECT_EQ(c.samples, 1000u);
+  EXPECT_LE(c.frames, 210u);
+  // Going back behind the take's newest sample by more than the window is refused.
+  wire::Envelope back = Batch(201, 1);
+  Send(node, back);
+  EXPECT_NE(ExpectRefusedOn(node, wire::ERROR_MALFORMED).find("behind"), std::string::npos);
+}
+
+TEST_F(ServerAttacks, ASequenceJumpIsRefusedSoNoRealSampleIsTakenForADuplicate) {
+  {
+    // The node's run id travels in the hello; an impostor reuses it.
+    asio::ip::tcp::socket impostor = Connect();
+    Write(impostor, CaptureHello(7));
+    wire::Envelope jump = Batch(1, 1);
+    for (wire::SensorSample& s : *jump.mutable_samples()->mutable_samples()) {
+      s.set_sequence((uint64_t{1} << 63) - 10);
+    }
+    Send(impostor, jump);
+    EXPECT_NE(ExpectRefusedOn(impostor, wire::ERROR_MALFORMED).find("sequence jumps"),
+              std::string::npos);
+  }
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7));
+  FrameDecoder d;
+  for (uint64_t first = 1; first <= 300; first += 50) Send(node, Batch(first, 50));
+  ASSERT_TRUE(AwaitAck(node, &d, 300));
+  const SessionCounters c = Counters();
+  EXPECT_EQ(c.samples, 1500u);
+  EXPECT_EQ(c.duplicates, 0u);
+}
+
+TEST_F(ServerAttacks, ASecondCaptureNodeIsRefusedWhileTheFirstIsLive) {
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7));
+  FrameDecoder d;
+  Send(node, Batch(1, 20));
+  ASSERT_TRUE(AwaitAck(node, &d, 20));
+  EXPECT_NE(ExpectRefused(CaptureHello(8), wire::ERROR_BUSY).find("already has a live capture"),
+            std::string::npos);
+  // The first node goes on, in the one recording.
+  Send(node, Batch(21, 20));
+  ASSERT_TRUE(AwaitAck(node, &d, 40));
+  size_t takes = 0;
+  for (const auto& e : std::filesystem::directory_iterator(scratch_.path() / "ward-3")) {
+    takes += e.is_directory();
+  }
+  EXPECT_EQ(takes, 1u);
+}
+
+TEST_F(ServerAttacks, NothingIsAcknowledgedThatTheFullDiskDidNotStore) {
+  const std::filesystem::path small = scratch_.path() / "small";
+  std::filesystem::create_directories(small);
+  if (mount("tmpfs", small.c_str(), "tmpfs", 0, "size=64k") != 0) {
+    GTEST_SKIP() << "needs root to mount a small tmpfs: " << std::strerror(errno);
+  }
+  StopServer();
+  ServerOptions o = DefaultOptions();
+  o.session.data_dir = small;
+  StartServer(o);
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder vd;
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  FrameDecoder d;
+  uint64_t acked = 0;
+  std::optional<wire::Envelope> error;
+  for (uint64_t first = 1; first <= 2000 && !error; first += 20) {
+    Send(node, Batch(first, 20));
+    std::optional<wire::Envelope> m = ReadUntil(node, &d, [&](const wire::Envelope& e) {
+      return e.has_error() ||
+             (e.has_ack() && Positions(e.ack().received())[kChestSite] >= first + 19);
+    });
+    if (!m) break;
+    if (m->has_error()) {
+      error = m;
+    } else {
+      acked = Positions(m->ack().received())[kChestSite];
+    }
+  }
+  ASSERT_TRUE(error) << "the disk never filled";
+  EXPECT_EQ(error->error().code(), wire::ERROR_STORAGE);
+  EXPECT_NE(error->error().message().find("No space left"), std::string::npos)
+      << error->error().message();
+  // The viewers were told, and are still served.
+  EXPECT_TRUE(ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().kind() == "recording_failed";
+  }));
+  ExpectServing(viewer, &vd);
+  StopServer();
+  // Every acknowledged sample is in the capture log.
+  uint64_t stored = 0;
+  for (const auto& dir : std::filesystem::directory_iterator(small / "ward-3")) {
+    Result<SampleLog> log = ReadSampleLog(dir.path() / "capture.pwlog");
+    ASSERT_TRUE(log) << log.error().message;
+    for (const wire::SampleBatch& b : log->batches) {
+      for (const wire::SensorSample& s : b.samples()) {
+        if (s.site() == kChestSite) stored = std::max(stored, s.sequence());
+      }
+    }
+  }
+  EXPECT_GT(acked, 0u);
+  EXPECT_GE(stored, acked);
+  umount2(small.c_str(), MNT_DETACH);
+}
+
+TEST_F(ServerAttacks, LimitsBeforeHello) {
+  // A hello far larger than any real one is refused before it is buffered.
+  EXPECT_NE(ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, std::string(100000, 'x'),
+                                "good-token-1"),
+                          wire::ERROR_MALFORMED)
+                .find("exceeds the limit of 4096"),
+            std::string::npos);
+  // Connections that never say hello: a few per address, then refused.
+  std::vector<asio::ip::tcp::socket> idle;
+  for (int i = 0; i < 16; ++i) idle.push_back(Connect());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  asio::ip::tcp::socket one_more = Connect();
+  ExpectRefusedOn(one_more, wire::ERROR_TOO_MANY);
+  // Once they go, others are let in.
+  idle.clear();
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder d;
+  EXPECT_TRUE(ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
+}
+
+TEST_F(ServerAttacks, NamesCannotForgeOrFloodTheLog) {
+  ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3\nsession p1: alert", "t"),
+                wire::ERROR_MALFORMED);
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1", 0,
+                      "laptop\nsession ward-3: alert fall: FORGED"));
+  FrameDecoder d;
+  ASSERT_TRUE(ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  // Who acknowledged is bounded too.
+  wire::Envelope ack;
+  ack.mutable_alert_ack()->set_id(1);
+  ack.mutable_alert_ack()->set_by(std::string(900'000, 'j'));
+  Send(viewer, ack);
+  ExpectRefusedOn(viewer, wire::ERROR_MALFORMED);
+  for (const std::string& line : LogLines()) {
+    EXPECT_EQ(line.find('\n'), std::string::npos) << line;
+    EXPECT_LT(line.size(), 400u) << line.substr(0, 100);
+  }
+}
+
+TEST_F(ServerAttacks, ABadRecordInAResumedCaptureLogIsSkippedAndReported) {
+  // An older server stored a sample the checks now refuse, then was killed.
+  const std::filesystem::path take = scratch_.path() / "ward-3" / "20260101T000000Z-7";
+  std::filesystem::create_directories(take);
+  ASSERT_TRUE(WriteFileAtomically(take / "run", "7").ok());
+  SampleLogWriter w;
+  ASSERT_TRUE(w.Open(take / "capture.pwlog", true).ok());
+  wire::Envelope good = Batch(1, 30), poisoned = Batch(31, 1);
+  poisoned.mutable_samples()->mutable_samples(4)->mutable_accel()->set_y(1e20f);
+  ASSERT_TRUE(w.Append(good.samples()).ok());
+  ASSERT_TRUE(w.Append(poisoned.samples()).ok());
+  w.Close();
+
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7));
+  FrameDecoder d;
+  std::optional<wire::Envelope> welcome =
+      ReadUntil(node, &d, [](const wire::Envelope& e) { return e.has_welcome(); });
+  ASSERT_TRUE(welcome);
+  // What the log holds stays acknowledged (the node dropped it long ago).
+  EXPECT_EQ(Positions(welcome->welcome().received())[kChestSite], 31u);
+  Send(node, Batch(32, 20));
+  EXPECT_TRUE(AwaitAck(node, &d, 51));
+  bool reported = false;
+  for (const std::string& line : LogLines()) {
+    reported |= line.find("skipped 1 invalid samples") != std::string::npos;
+  }
+  EXPECT_TRUE(reported);
+}
+
+TEST_F(ServerAttacks, AFastNodeIsHeldBackNotBuffered) {
+  StopServer();
+  ServerOptions o = DefaultOptions();
+  o.session.max_queued_frames = 16;  // the reconstruction's queue: the link pauses beyond it
+  StartServer(o);
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  FrameDecoder d;
+  for (uint64_t first = 1; first <= 1000; first += 100) Send(node, Batch(first, 100));
+  EXPECT_TRUE(AwaitAck(node, &d, 1000));
+  EXPECT_EQ(Counters().samples, 5000u);
+}
+
+}  // namespace
+}  // namespace posewatch
