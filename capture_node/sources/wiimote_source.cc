@@ -1,5 +1,6 @@
 #include "capture_node/sources/wiimote_source.h"
 
+#include "capture_node/sources/host_clock.h"
 #include "proto/wire_convert.h"
 
 namespace posewatch {
@@ -72,10 +73,7 @@ class WiimoteSource : public SampleSource {
   };
 
   WiimoteSource(std::vector<Slot> slots, const WiimoteSourceOptions& options, Logger log)
-      : slots_(std::move(slots)),
-        options_(options),
-        log_(std::move(log)),
-        start_(WallClockMicros()) {}
+      : slots_(std::move(slots)), options_(options), log_(std::move(log)), start_(clock_.Now()) {}
 
   Result<bool> Poll(std::vector<wire::SensorSample>* out) override {
     bool any_left = false;
@@ -96,7 +94,7 @@ class WiimoteSource : public SampleSource {
         continue;
       }
       if (*r != PollResult::kSample) continue;
-      const int64_t host = options_.script_times ? start_ + raw.time_us : WallClockMicros();
+      const int64_t host = options_.script_times ? start_ + raw.time_us : clock_.Now();
       std::optional<SensorReading> reading =
           slot.body.Push(raw.time_us * 1e-6, raw.accel, raw.gyro_valid ? raw.gyro : glm::dvec3(0));
       if (!reading) continue;  // still in the T-pose rest period
@@ -144,6 +142,7 @@ class WiimoteSource : public SampleSource {
   std::vector<Slot> slots_;
   WiimoteSourceOptions options_;
   Logger log_;
+  HostClock clock_;
   int64_t start_;
 };
 

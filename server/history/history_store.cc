@@ -112,19 +112,38 @@ std::string Csv(const std::string& s) {
 
 }  // namespace
 
-Result<std::unique_ptr<HistoryStore>> HistoryStore::Open(const std::filesystem::path& data_dir) {
+Result<std::unique_ptr<HistoryStore>> HistoryStore::Open(const std::filesystem::path& data_dir,
+                                                         Access access) {
+  const bool write = access == Access::kWrite;
   std::error_code ec;
-  std::filesystem::create_directories(data_dir, ec);
+  if (write) {
+    std::filesystem::create_directories(data_dir, ec);
+    // Recordings and history are the patient's: nobody else on the machine reads them.
+    std::filesystem::permissions(data_dir, std::filesystem::perms::owner_all, ec);
+  }
   const std::filesystem::path file = data_dir / "history.sqlite";
   sqlite3* db = nullptr;
-  if (sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
-      SQLITE_OK) {
+  const int flags = write ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY;
+  if (sqlite3_open_v2(file.c_str(), &db, flags, nullptr) != SQLITE_OK) {
     const std::string why = db ? sqlite3_errmsg(db) : "out of memory";
     sqlite3_close(db);
     return Error{file.string() + ": " + why};
   }
   std::unique_ptr<HistoryStore> store(new HistoryStore(db));
   sqlite3_busy_timeout(db, 2000);
+  if (!write) {
+    Statement v(db, "PRAGMA user_version");
+    if (!v.ok() || v.Step() != SQLITE_ROW) {
+      return WithContext(file.string(), v.Failure("reading the schema version"));
+    }
+    store->version_ = static_cast<int>(v.Int(0));
+    if (store->version_ != kHistorySchemaVersion) {
+      return Error{file.string() + ": history schema version " + std::to_string(store->version_) +
+                   ", this tool reads " + std::to_string(kHistorySchemaVersion) +
+                   " (the server migrates it when it starts)"};
+    }
+    return store;
+  }
   // WAL with synchronous FULL: a committed transaction survives power loss.
   for (const char* pragma :
        {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA foreign_keys=ON"}) {

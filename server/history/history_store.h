@@ -54,8 +54,13 @@ struct DailySummary {
 
 class HistoryStore {
  public:
-  // Opens (creating or migrating) DATA/history.sqlite and reconciles DATA.
-  static Result<std::unique_ptr<HistoryStore>> Open(const std::filesystem::path& data_dir);
+  // kWrite (the server, the one writer): opens, creating or migrating,
+  // DATA/history.sqlite and reconciles DATA. kRead (posewatch-history, any
+  // number, while the server runs): a read-only connection that changes
+  // nothing, not even a crashed take's state; it needs the current schema.
+  enum class Access { kWrite, kRead };
+  static Result<std::unique_ptr<HistoryStore>> Open(const std::filesystem::path& data_dir,
+                                                    Access access = Access::kWrite);
   ~HistoryStore();
 
   // Entered before the folder exists (see the header comment).

@@ -192,6 +192,7 @@ void Session::Resume() {
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.
   StartTake(newest);
+  for (const wire::SampleBatch& b : log->batches) take_samples_ += b.samples_size();
   for (const wire::SensorSample* s : valid) {
     merger_->Add(static_cast<int>(s->site()), s->host_time_us(), ReadingFromWire(*s), 0,
                  (s->flags() & wire::SAMPLE_BATTERY_LOW) != 0);
@@ -225,6 +226,7 @@ void Session::StartTake(std::filesystem::path dir) {
   // Store() tries again with the first batch, and refuses the node until it can.
   if (!s) log_("session " + id_ + ": " + s.error().message);
   merger_ = std::make_unique<StreamMerger>(options_.merger);
+  take_samples_ = 0;
   reported_missing_.reset();
   take_ended_ = false;
   Item start;
@@ -299,6 +301,7 @@ Status Session::Store(const wire::SampleBatch& fresh) {
     if (Status s = capture_log_.Open(take_dir_ / "capture.pwlog", false); !s) return s;
   }
   if (Status s = capture_log_.Append(fresh); !s) return s;
+  take_samples_ += fresh.samples_size();
   if (storage_failed_) {
     storage_failed_ = false;
     Raise("recording_resumed", AlertSeverity::kInfo, "samples are stored again");
@@ -360,8 +363,7 @@ void Session::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack) 
   end.kind = Item::kEnd;
   end.ack_to = std::move(ack_to);
   end.ack = ack;
-  for (int s = 0; s < kSensorSiteCount; ++s)
-    end.samples += static_cast<int64_t>(durable_.sequence(s));
+  end.samples = take_samples_;
   Enqueue(std::move(end));
   if (Status s = Sync(); !s) log_("session " + id_ + ": " + s.error().message);
   capture_log_.Close();
@@ -498,6 +500,12 @@ void Session::Work() {
         segment(monitor->timeline().Finish(), true);
         if (Status s = recording->Write(bvh_path); !s) {
           log_("session " + id_ + ": " + s.error().message);
+          // The capture log still holds every sample: the take can be rebuilt from it.
+          asio::post(io_, [this, why = s.error().message] {
+            Raise("recording_failed", AlertSeverity::kCritical,
+                  "the reconstructed take could not be written (" + why +
+                      "); its capture log is kept");
+          });
         } else {
           log_("session " + id_ + ": take recorded, " + std::to_string(recording->frames()) +
                " poses in " + bvh_path.string());

@@ -140,6 +140,7 @@ class Session {
   asio::steady_timer sync_timer_;
   bool sync_pending_ = false;
   bool storage_failed_ = false;  // until a write succeeds again
+  int64_t take_samples_ = 0;     // samples in this take's capture log
   std::filesystem::path take_dir_;
   std::set<std::shared_ptr<FramedSocket>> viewers_;
   std::map<uint64_t, wire::Envelope> alerts_;  // open and acknowledged, by id

@@ -56,7 +56,9 @@ int main(int argc, char** argv) {
   if (!std::filesystem::exists(std::filesystem::path(data) / "history.sqlite")) {
     return Fail(data + ": no history.sqlite (not a posewatch-server data folder)");
   }
-  pw::Result<std::unique_ptr<pw::HistoryStore>> h = pw::HistoryStore::Open(data);
+  // Read-only: safe while the server records, and it changes no row.
+  pw::Result<std::unique_ptr<pw::HistoryStore>> h =
+      pw::HistoryStore::Open(data, pw::HistoryStore::Access::kRead);
   if (!h) return Fail(h.error().message);
   if (recordings->parsed()) {
     pw::Result<std::vector<pw::RecordingRow>> rows = (*h)->Recordings(patient);

@@ -60,6 +60,8 @@ int main(int argc, char** argv) {
                opened->db.takes.size(), opened->from_cache ? "from cache" : "built",
                opened->seconds);
 
+  // Absolute, so the folders in the history name the same place from any working directory.
+  data = std::filesystem::absolute(data).lexically_normal().string();
   pw::Result<std::unique_ptr<pw::HistoryStore>> history = pw::HistoryStore::Open(data);
   if (!history) return fail(history.error().message);
   pw::ServerOptions options;

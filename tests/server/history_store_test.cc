@@ -114,5 +114,37 @@ TEST(HistoryStore, AFileThatIsNotADatabaseIsAClearError) {
   EXPECT_NE(h.error().message.find("history.sqlite"), std::string::npos) << h.error().message;
 }
 
+// posewatch-history reads while the server records: it changes nothing, not
+// the live take's state, and a relative data path adds no rows.
+TEST(HistoryStore, ReadAccessChangesNothingWhileTheServerRecords) {
+  testing::ScratchDir dir;
+  Result<std::unique_ptr<HistoryStore>> server = HistoryStore::Open(dir.path());
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  std::filesystem::create_directories(dir.path() / "ward-3" / "live");
+  ASSERT_TRUE((*server)->BeginRecording("ward-3", 7, dir.path() / "ward-3" / "live", kNoon).ok());
+  const std::filesystem::path cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path().parent_path());
+  Result<std::unique_ptr<HistoryStore>> reader =
+      HistoryStore::Open(dir.path().filename(), HistoryStore::Access::kRead);
+  std::filesystem::current_path(cwd);
+  ASSERT_TRUE(reader.ok()) << reader.error().message;
+  Result<std::vector<RecordingRow>> seen = (*reader)->Recordings("ward-3");
+  ASSERT_TRUE(seen.ok());
+  ASSERT_EQ(seen->size(), 1u);
+  EXPECT_EQ((*seen)[0].state, "recording");
+  // It cannot write even if asked to.
+  EXPECT_FALSE((*reader)->BeginRecording("ward-3", 8, dir.path() / "ward-3" / "x", kNoon).ok());
+  Result<std::vector<RecordingRow>> after = (*server)->Recordings("ward-3");
+  ASSERT_EQ(after->size(), 1u);
+  EXPECT_EQ((*after)[0].state, "recording");
+  // No history at all is an error naming the file, not an empty one made.
+  testing::ScratchDir empty;
+  Result<std::unique_ptr<HistoryStore>> none =
+      HistoryStore::Open(empty.path(), HistoryStore::Access::kRead);
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.error().message.find("history.sqlite"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(empty.path() / "history.sqlite"));
+}
+
 }  // namespace
 }  // namespace posewatch
