@@ -54,9 +54,18 @@ int main(int argc, char** argv) {
   params.features = pw::FeatureSet::kAccOri;
   pw::Result<pw::OpenedDatabase> db = pw::OpenDatabase({db_dir}, params, POSEWATCH_SKELETON_DIR);
   if (!db) return std::fprintf(stderr, "%s\n", db.error().message.c_str()), 1;
-  std::string token_text;
-  for (int p = 0; p < patients; ++p) token_text += "p" + std::to_string(p) + " t\n";
-  pw::Result<pw::AccessTokens> tokens = pw::AccessTokens::Parse(token_text, "bench");
+  // One capture device per patient and one clinic viewer for all.
+  pw::Credentials credentials;
+  std::vector<std::string> capture_tokens;
+  for (int p = 0; p < patients; ++p) {
+    pw::Result<std::string> t = credentials.Add(
+        "node " + std::to_string(p), pw::CredentialRole::kCapture, {"p" + std::to_string(p)});
+    if (!t) return std::fprintf(stderr, "%s\n", t.error().message.c_str()), 1;
+    capture_tokens.push_back(*t);
+  }
+  pw::Result<std::string> viewer_token =
+      credentials.Add("clinic desk", pw::CredentialRole::kClinic, {"*"});
+  if (!viewer_token) return std::fprintf(stderr, "%s\n", viewer_token.error().message.c_str()), 1;
   pw::Result<pw::Method> m = pw::ParseMethod(method);
   if (!m) return std::fprintf(stderr, "%s\n", m.error().message.c_str()), 1;
 
@@ -68,7 +77,7 @@ int main(int argc, char** argv) {
   so.session.reconstructor.method = *m;
   asio::io_context io;
   std::atomic<int> server_messages{0};
-  pw::ReconstructionServer server(io, db->db, std::move(*tokens), so,
+  pw::ReconstructionServer server(io, db->db, std::move(credentials), so,
                                   [&](const std::string&) { ++server_messages; });
   if (pw::Status s = server.Start(); !s)
     return std::fprintf(stderr, "%s\n", s.error().message.c_str()), 1;
@@ -77,7 +86,7 @@ int main(int argc, char** argv) {
 
   std::vector<std::unique_ptr<pw::ViewerLink>> links;
   for (int v = 0; v < viewers; ++v) {
-    pw::LinkOptions lo{{"127.0.0.1", port}, "p" + std::to_string(v % patients), "t"};
+    pw::LinkOptions lo{{"127.0.0.1", port}, "p" + std::to_string(v % patients), *viewer_token};
     links.push_back(std::make_unique<pw::ViewerLink>(lo, nullptr));
     links.back()->Start();
   }
@@ -100,7 +109,7 @@ int main(int argc, char** argv) {
       pw::UplinkOptions uo;
       uo.server = {"127.0.0.1", port};
       uo.session = "p" + std::to_string(p);
-      uo.token = "t";
+      uo.token = capture_tokens[p];
       pw::Result<pw::CaptureResult> r = pw::RunCapture(
           src->get(), spool->get(), nullptr, uo, [](const std::string&) {}, &never);
       if (!r || !r->finished) return void(++failures);

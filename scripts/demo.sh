@@ -14,13 +14,20 @@ take=${TAKE:-$mocap/cmu-cc/001_01.bvh}
 out=$(pwd)/demo-output
 rm -rf "$out"
 mkdir -p "$out"
-printf '# session token\ndemo-patient demo-token\n' > "$out/tokens"
+# A credential for the capture device and one for the clinic's viewer; the
+# tokens go to owner-only files, the server keeps only their hashes.
+add_credential() {
+  (umask 077 && build/server/posewatch-server credentials add --file "$out/credentials.toml" \
+    --role "$2" --session "$3" --name "$4" > "$out/$1")
+}
+add_credential capture.token capture demo-patient "demo laptop"
+add_credential viewer.token clinic demo-patient "demo nurse"
 pids=()
 trap 'kill "${pids[@]}" 2>/dev/null || true' EXIT
 
 echo "== server (database: $mocap/cmu-cc)"
 build/server/posewatch-server --listen 127.0.0.1:0 --port-file "$out/port" --db "$mocap/cmu-cc" \
-  --data "$out/recordings" --tokens "$out/tokens" > "$out/server.log" 2>&1 &
+  --data "$out/recordings" --credentials "$out/credentials.toml" > "$out/server.log" 2>&1 &
 server=$!
 pids+=($server)
 for _ in $(seq 600); do [ -s "$out/port" ] && break; sleep 0.1; done
@@ -28,7 +35,7 @@ for _ in $(seq 600); do [ -s "$out/port" ] && break; sleep 0.1; done
 port=$(cat "$out/port")
 echo "   listening on 127.0.0.1:$port"
 
-viewer=(build/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session demo-patient --token demo-token)
+viewer=(build/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session demo-patient --token-file "$out/viewer.token")
 viewers=()
 if [ -n "${DISPLAY:-}" ]; then
   echo "== viewer window (drag to turn, scroll to zoom; close it to end the demo)"
@@ -48,7 +55,7 @@ sleep 1
 
 echo "== capture node: simulating $(basename "$take") in real time"
 build/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session demo-patient \
-  --token demo-token --source simulate:"$take" --spool "$out/spool" --record "$out/capture.pwlog" \
+  --token-file "$out/capture.token" --source simulate:"$take" --spool "$out/spool" --record "$out/capture.pwlog" \
   2>&1 | tee "$out/capture.log" | grep -v "^$" | sed 's/^/   /'
 for v in "${viewers[@]}"; do wait "$v" || true; done
 kill -TERM $server

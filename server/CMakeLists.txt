@@ -51,7 +51,7 @@ add_library(posewatch_history history/history_store.cc)
 target_link_libraries(posewatch_history PUBLIC posewatch_surveillance PRIVATE SQLite::SQLite3)
 
 add_library(posewatch_live
-  net/access_tokens.cc
+  net/credentials.cc
   net/reconstruction_server.cc
   net/replay_stream.cc
   session/session.cc
@@ -59,7 +59,7 @@ add_library(posewatch_live
   session/stream_merger.cc
 )
 target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_surveillance
-  posewatch_history posewatch_net)
+  posewatch_history posewatch_net PRIVATE PkgConfig::SODIUM tomlplusplus::tomlplusplus)
 
 add_executable(posewatch-server tools/posewatch_server.cc)
 target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog)

@@ -63,7 +63,7 @@ posewatch_test(surveillance_tests
 target_link_libraries(surveillance_tests PRIVATE posewatch_history)
 
 posewatch_test(live_tests
-  server/access_tokens_test.cc
+  server/credentials_test.cc
   server/server_attacks_test.cc
   server/server_protocol_test.cc
   server/stream_merger_test.cc
@@ -87,6 +87,9 @@ posewatch_test(capture_tests
 target_link_libraries(capture_tests PRIVATE posewatch_capture)
 target_compile_definitions(capture_tests PRIVATE
   POSEWATCH_TEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
+
+add_test(NAME posewatch_server_credentials
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/credentials_cli.sh ${PROJECT_BINARY_DIR})
 
 # End to end, on loopback, as users run the programs.
 add_executable(check_recordings e2e/check_recordings.cc)

@@ -2,7 +2,7 @@
 // streams calibrated samples to the server, spooling them on disk until the
 // server acknowledges them.
 //
-//   posewatch-capture --server HOST:PORT --session ID --token TOKEN --source SOURCE
+//   posewatch-capture --server HOST:PORT --session ID --token-file FILE --source SOURCE
 //   SOURCE: wiimote | simulate:TAKE.bvh | replay:LOG | hidlog:FILE
 //   posewatch-capture --source hidlog:FILE --dump     decoded samples as JSON lines
 
@@ -21,6 +21,7 @@
 #include "capture_node/sources/simulated_source.h"
 #include "capture_node/sources/wiimote_source.h"
 #include "capture_node/uplink/capture_loop.h"
+#include "proto/client_token.h"
 
 namespace {
 
@@ -136,13 +137,14 @@ Result<std::vector<Remote>> OpenRealRemotes(const std::string& roles_file) {
 
 int main(int argc, char** argv) {
   CLI::App app{"posewatch capture node: Wii Remotes (or a simulation) to the server"};
-  std::string server = "127.0.0.1:7420", session, token, source, spool_dir, record, roles_file;
+  std::string server = "127.0.0.1:7420", session, token_file, source, spool_dir, record, roles_file;
   std::string skeleton_dir = POSEWATCH_SKELETON_DIR, role = "left_wrist";
   bool fast = false, dump = false;
   double rest = 2.0;
   app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
-  app.add_option("--token", token, "the session's access token");
+  app.add_option("--token-file", token_file,
+                 std::string("file holding this device's token (else $") + kTokenEnvironment + ")");
   app.add_option("--source", source, "wiimote | simulate:TAKE.bvh | replay:LOG | hidlog:FILE")
       ->required();
   app.add_flag("--fast", fast, "simulate/replay: as fast as the link takes it");
@@ -166,7 +168,9 @@ int main(int argc, char** argv) {
     if (kind != "hidlog") return Fail("--dump needs --source hidlog:FILE");
     return Dump(arg, RoleLeds(*hidlog_site));
   }
-  if (session.empty() || token.empty()) return Fail("--session and --token are required");
+  if (session.empty()) return Fail("--session is required");
+  Result<std::string> token = ReadClientToken(token_file);
+  if (!token) return Fail(token.error().message);
   Result<HostPort> hp = ParseHostPort(server);
   if (!hp) return Fail("--server: " + hp.error().message);
 
@@ -216,7 +220,7 @@ int main(int argc, char** argv) {
   UplinkOptions uo;
   uo.server = *hp;
   uo.session = session;
-  uo.token = token;
+  uo.token = *token;
   Result<CaptureResult> run = RunCapture(src->get(), spool->get(), &recorder, uo, log, &g_stop);
   if (!run) return Fail(run.error().message);
   if (run->refused) return 2;

@@ -7,15 +7,16 @@
 namespace posewatch {
 namespace {
 
-constexpr size_t kMaxClientName = 128;  // client names and who acknowledged, for the record
+constexpr size_t kMaxClientName = 128;  // client names, for the log
 
 }  // namespace
 
 ReconstructionServer::ReconstructionServer(asio::io_context& io, const MotionDatabase& db,
-                                           AccessTokens tokens, ServerOptions options, Logger log)
+                                           Credentials credentials, ServerOptions options,
+                                           Logger log)
     : io_(io),
       db_(db),
-      tokens_(std::move(tokens)),
+      credentials_(std::move(credentials)),
       options_(std::move(options)),
       log_(std::move(log)),
       acceptor_(io),
@@ -136,15 +137,18 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     return Refuse(peer, wire::ERROR_MALFORMED,
                   "hello: client_name longer than " + std::to_string(kMaxClientName) + " bytes");
   }
-  // An unknown session and a wrong token look the same, so ids cannot be probed.
-  if (!tokens_.Accepts(h.session_id(), h.token())) {
+  // Every way a credential can fail looks the same to the peer, so neither
+  // sessions nor credentials can be probed; the log says which it was.
+  Result<const Credential*> who = credentials_.Authenticate(h.token(), h.session_id(), h.role());
+  if (!who) {
+    log_(peer->socket->peer() + ": " + who.error().message);
     return Refuse(peer, wire::ERROR_BAD_TOKEN, "session or token not accepted");
   }
   std::unique_ptr<Session>& session = sessions_[h.session_id()];
   if (!session) {
     session = std::make_unique<Session>(io_, h.session_id(), db_, options_.session, log_);
   }
-  if (h.role() == wire::ROLE_CAPTURE && session->CaptureBusy(h.run_id())) {
+  if (h.role() == wire::ROLE_CAPTURE && session->CaptureBusy((*who)->id)) {
     return Refuse(peer, wire::ERROR_BUSY,
                   "session " + h.session_id() + " already has a live capture node");
   }
@@ -152,15 +156,20 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
   peer->socket->set_max_frame(kMaxFrameBytes);
   peer->session = session.get();
   peer->role = h.role();
-  const std::string who = "'" + LogText(h.client_name()) + "' for session " + h.session_id();
+  peer->credential = (*who)->id;
+  peer->name = (*who)->name;
+  peer->clinic = (*who)->role == CredentialRole::kClinic;
+  const std::string named = "'" + LogText(h.client_name()) + "' (" + RoleName((*who)->role).data() +
+                            " credential " + peer->credential + ", " + LogText(peer->name) +
+                            ") for session " + h.session_id();
   if (h.role() == wire::ROLE_CAPTURE) {
     wire::Envelope w;
-    *w.mutable_welcome() = session->AttachCapture(peer->socket, h.run_id());
+    *w.mutable_welcome() = session->AttachCapture(peer->socket, h.run_id(), peer->credential);
     peer->socket->Send(w);
-    log_(peer->socket->peer() + ": capture node " + who);
+    log_(peer->socket->peer() + ": capture node " + named);
   } else {
     session->AddViewer(peer->socket);
-    log_(peer->socket->peer() + ": viewer " + who);
+    log_(peer->socket->peer() + ": viewer " + named);
   }
 }
 
@@ -193,11 +202,21 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
       break;
     case wire::Envelope::kAlertAck:
       if (peer->role == wire::ROLE_VIEWER) {
-        if (m.alert_ack().by().size() > kMaxClientName) {
-          return Refuse(peer, wire::ERROR_MALFORMED,
-                        "alert_ack: by longer than " + std::to_string(kMaxClientName) + " bytes");
+        if (!peer->clinic) {
+          // Told, not dropped: a relative's viewer goes on showing the patient.
+          wire::Envelope e;
+          e.mutable_error()->set_code(wire::ERROR_FORBIDDEN);
+          e.mutable_error()->set_message("only clinic staff acknowledge or close alerts");
+          peer->socket->Send(e);
+          return;
         }
-        peer->session->OnAlertAck(m.alert_ack());
+        // Recorded under the credential's name, whatever the viewer typed.
+        if (Status s = peer->session->OnAlertAck(m.alert_ack(), peer->name); !s) {
+          wire::Envelope e;
+          e.mutable_error()->set_code(wire::ERROR_STORAGE);
+          e.mutable_error()->set_message(s.error().message);
+          peer->socket->Send(e);
+        }
         return;
       }
       break;
@@ -300,6 +319,24 @@ void ReconstructionServer::Tick() {
     for (auto& [id, session] : sessions_) session->Tick();
     Tick();
   });
+}
+
+void ReconstructionServer::Reload(Credentials credentials) {
+  credentials_ = std::move(credentials);
+  for (auto& [key, peer] : peers_) {
+    if (!peer->session) continue;
+    const Credential* c = credentials_.Find(peer->credential);
+    if (c && !c->revoked && c->Covers(peer->session->id()) && c->connection_role() == peer->role) {
+      peer->name = c->name;
+      peer->clinic = c->role == CredentialRole::kClinic;
+      continue;
+    }
+    wire::Envelope e;
+    e.mutable_error()->set_code(wire::ERROR_BAD_TOKEN);
+    e.mutable_error()->set_message("credential revoked");
+    log_(peer->socket->peer() + ": credential " + peer->credential + " revoked, disconnected");
+    peer->socket->CloseWith(&e, "credential revoked");
+  }
 }
 
 void ReconstructionServer::Stop() {

@@ -1,14 +1,14 @@
 #pragma once
 // posewatch-server's network side: accepts capture nodes and viewers on one
-// TCP port, checks each hello (protocol version, role, session, token) and
-// hands the connection to its session. Anything wrong gets an Error message
+// TCP port, checks each hello (protocol version, role, session, credential)
+// and hands the connection to its session. Anything wrong gets an Error message
 // and a closed connection; nothing else is disturbed.
 
 #include <map>
 #include <memory>
 
 #include "proto/framed_socket.h"
-#include "server/net/access_tokens.h"
+#include "server/net/credentials.h"
 #include "server/net/replay_stream.h"
 #include "server/session/session.h"
 
@@ -31,11 +31,14 @@ struct ServerOptions {
 class ReconstructionServer {
  public:
   using Logger = std::function<void(const std::string&)>;
-  ReconstructionServer(asio::io_context& io, const MotionDatabase& db, AccessTokens tokens,
+  ReconstructionServer(asio::io_context& io, const MotionDatabase& db, Credentials credentials,
                        ServerOptions options, Logger log);
   ~ReconstructionServer();
 
   Status Start();
+  // New credentials (SIGHUP): connections whose credential is gone, revoked
+  // or no longer covers their session are closed; everyone else stays.
+  void Reload(Credentials credentials);
   uint16_t port() const;
   // Stops accepting, ends every session's take (written to disk), closes all.
   void Stop();
@@ -48,6 +51,9 @@ class ReconstructionServer {
     bool authenticated = false;  // said a good hello
     Session* session = nullptr;
     wire::Role role = wire::ROLE_UNSPECIFIED;
+    std::string credential;  // its id
+    std::string name;        // the person or device, for the record
+    bool clinic = false;     // may acknowledge and close alerts
     int64_t heard_us = 0;
     int64_t since_us = 0;
     std::shared_ptr<ReplayStream> replay;  // a viewer watching a recording
@@ -64,7 +70,7 @@ class ReconstructionServer {
 
   asio::io_context& io_;
   const MotionDatabase& db_;
-  AccessTokens tokens_;
+  Credentials credentials_;
   ServerOptions options_;
   Logger log_;
   asio::ip::tcp::acceptor acceptor_;

@@ -99,13 +99,15 @@ wire::Ack Session::Positions() const {
   return ack;
 }
 
-bool Session::CaptureBusy(uint64_t run_id) const {
-  return capture_ && capture_->open() && run_id != run_id_;
+bool Session::CaptureBusy(const std::string& credential) const {
+  return capture_ && capture_->open() && credential != capture_credential_;
 }
 
-wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id) {
+wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
+                                     const std::string& credential) {
   if (capture_ && capture_.get() != socket.get()) capture_->Close("replaced by a new link");
   capture_ = std::move(socket);
+  capture_credential_ = credential;
   capture_gone_us_ = 0;
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
@@ -648,24 +650,29 @@ void Session::Raise(const AlertEvent& event) {
   Broadcast(e, false);
 }
 
-void Session::OnAlertAck(const wire::AlertAck& ack) {
+Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
   auto it = alerts_.find(ack.id());
-  if (it == alerts_.end()) return;
+  if (it == alerts_.end()) return {};  // closed meanwhile, or never raised: nothing to do
+  const int64_t now = WallClockMicros();
+  // Stored first: nobody is shown an acknowledgement the history does not hold.
+  if (options_.history) {
+    Result<bool> r = options_.history->SetAlertState(
+        static_cast<int64_t>(ack.id()), ack.close() ? "closed" : "acknowledged", by, now);
+    if (!r) {
+      log_("session " + id_ + ": " + r.error().message);
+      return Error{"the acknowledgement could not be stored: " + r.error().message};
+    }
+  }
   wire::Alert* a = it->second.mutable_alert();
   a->set_state(ack.close() ? wire::ALERT_CLOSED : wire::ALERT_ACKNOWLEDGED);
-  a->set_acknowledged_by(ack.by());
-  a->set_acknowledged_time_us(WallClockMicros());
-  if (options_.history) {
-    Result<bool> r = options_.history->SetAlertState(static_cast<int64_t>(ack.id()),
-                                                     ack.close() ? "closed" : "acknowledged",
-                                                     ack.by(), a->acknowledged_time_us());
-    if (!r) log_(r.error().message);
-  }
+  a->set_acknowledged_by(by);
+  a->set_acknowledged_time_us(now);
   log_("session " + id_ + ": alert " + std::to_string(ack.id()) + " " +
-       (ack.close() ? "closed" : "acknowledged") + " by " + LogText(ack.by()));
+       (ack.close() ? "closed" : "acknowledged") + " by " + LogText(by));
   const wire::Envelope update = it->second;
   if (ack.close()) alerts_.erase(it);
   Broadcast(update, false);
+  return {};
 }
 
 void Session::Tick() {

@@ -64,17 +64,20 @@ class Session {
 
   const std::string& id() const { return id_; }
 
-  // Whether a capture node of RUN_ID may attach now: another run is refused
-  // while this session's capture link is open (one capture node per patient).
-  bool CaptureBusy(uint64_t run_id) const;
-  // A capture node said hello: it replaces any earlier link of this run.
-  wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id);
+  // Whether a capture node with credential CREDENTIAL must be refused: one
+  // capture node per patient, so another device is refused while this
+  // session's capture link is open; the same device resuming is not.
+  bool CaptureBusy(const std::string& credential) const;
+  // A capture node said hello: it replaces any earlier link of its device.
+  wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
+                              const std::string& credential);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch);
   void DetachCapture(FramedSocket* socket);
 
   void AddViewer(std::shared_ptr<FramedSocket> socket);
-  // A viewer acknowledges or closes an alert; every viewer sees the change.
-  void OnAlertAck(const wire::AlertAck& ack);
+  // Clinic staff BY acknowledge or close an alert; every viewer sees the change.
+  // Stored before anyone is shown it; an error (nothing changed) otherwise.
+  Status OnAlertAck(const wire::AlertAck& ack, const std::string& by);
   void RemoveViewer(FramedSocket* socket);
   size_t viewers() const { return viewers_.size(); }
 
@@ -133,8 +136,9 @@ class Session {
   // io thread state
   std::shared_ptr<FramedSocket> capture_;
   uint64_t run_id_ = 0;
-  SampleIntake intake_;   // what the capture log holds
-  SampleIntake durable_;  // what of it is synced: what acknowledgements say
+  std::string capture_credential_;  // the device of the capture link
+  SampleIntake intake_;             // what the capture log holds
+  SampleIntake durable_;            // what of it is synced: what acknowledgements say
   std::unique_ptr<StreamMerger> merger_;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;

@@ -1,9 +1,17 @@
 // posewatch-server: capture nodes and viewers on one TCP port, one live
 // reconstruction session per patient, recordings in the data folder.
 //
-//   posewatch-server --listen 127.0.0.1:7420 --db DIR [--db DIR ...] --data DIR --tokens FILE
+//   posewatch-server --listen 127.0.0.1:7420 --db DIR [--db DIR ...] --data DIR --credentials FILE
+//   posewatch-server credentials add --file FILE --name NAME --role ROLE --session ID [--session
+//   ID] posewatch-server credentials list --file FILE posewatch-server credentials revoke --file
+//   FILE ID
+//
+// SIGHUP reloads the credentials: connections whose credential was revoked
+// are closed, everyone else stays.
 
+#include <cstdio>
 #include <fstream>
+#include <functional>
 #include <iostream>
 
 #include <spdlog/spdlog.h>
@@ -15,19 +23,70 @@
 
 namespace pw = posewatch;
 
+namespace {
+
+// `credentials add|list|revoke`: the file is created owner-only, and a new
+// token is printed once, alone on standard output, so a script can keep it.
+int Credentials(CLI::App* add, CLI::App* list, CLI::App* revoke, const std::string& file,
+                const std::string& name, const std::string& role,
+                const std::vector<std::string>& sessions, const std::string& id) {
+  auto fail = [](const std::string& m) {
+    std::fprintf(stderr, "posewatch-server credentials: %s\n", m.c_str());
+    return 1;
+  };
+  pw::Result<pw::Credentials> c = std::filesystem::exists(file)
+                                      ? pw::Credentials::Load(file)
+                                      : pw::Result<pw::Credentials>(pw::Credentials());
+  if (!c) return fail(c.error().message);
+  if (list->parsed()) {
+    std::printf("%-16s %-8s %-8s %-20s %-24s %s\n", "id", "role", "state", "created", "name",
+                "sessions");
+    for (const pw::Credential& cr : c->all()) {
+      std::string covered;
+      for (const std::string& s : cr.sessions) covered += (covered.empty() ? "" : ",") + s;
+      std::printf("%-16s %-8s %-8s %-20s %-24s %s\n", cr.id.c_str(),
+                  std::string(pw::RoleName(cr.role)).c_str(), cr.revoked ? "revoked" : "active",
+                  cr.created.c_str(), cr.name.c_str(), covered.c_str());
+    }
+    return 0;
+  }
+  std::string token;
+  if (add->parsed()) {
+    pw::Result<pw::CredentialRole> r = pw::ParseRole(role);
+    if (!r) return fail("--role: " + r.error().message);
+    pw::Result<std::string> t = c->Add(name, *r, sessions);
+    if (!t) return fail(t.error().message);
+    token = *t;
+  } else if (revoke->parsed()) {
+    if (pw::Status s = c->Revoke(id); !s) return fail(s.error().message);
+  }
+  if (pw::Status s = c->Save(file); !s) return fail(s.error().message);
+  if (!token.empty()) {
+    std::fprintf(stderr, "credential %s added to %s; its token (shown once, give it to %s):\n",
+                 c->all().back().id.c_str(), file.c_str(), name.c_str());
+    std::printf("%s\n", token.c_str());
+  } else {
+    std::fprintf(stderr, "credential %s revoked in %s; reload the server (SIGHUP) to apply\n",
+                 id.c_str(), file.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"posewatch-server: live whole-body reconstruction for capture nodes and viewers"};
-  std::string listen = "127.0.0.1:7420", data = "posewatch-data", tokens_file, port_file;
+  std::string listen = "127.0.0.1:7420", data = "posewatch-data", credentials_file, port_file;
   std::vector<std::string> db_dirs;
   std::string method = "ciolng", sensors = "5", features = "acc+ori", cache;
   std::string skeletons = POSEWATCH_SKELETON_DIR;
   app.add_option("--listen", listen,
                  "HOST:PORT to accept capture nodes and viewers on (port 0: any)")
       ->capture_default_str();
-  app.add_option("--db", db_dirs, "Database takes (BVH files, recursively)")->required();
+  app.add_option("--db", db_dirs, "Database takes (BVH files, recursively)");
   app.add_option("--data", data, "Folder for session recordings")->capture_default_str();
-  app.add_option("--tokens", tokens_file, "Sessions and their tokens: SESSION_ID TOKEN per line")
-      ->required();
+  app.add_option("--credentials", credentials_file,
+                 "Who may connect (see `credentials`); owner-readable only");
   app.add_option("--method", method, "mean-pose, knn, olng or ciolng")->capture_default_str();
   app.add_option("--sensors", sensors, "Sensor set the capture nodes wear")->capture_default_str();
   app.add_option("--features", features, "acc, acc+gyro or acc+ori")->capture_default_str();
@@ -35,7 +94,29 @@ int main(int argc, char** argv) {
   app.add_option("--skeletons", skeletons, "Folder of skeleton mapping files")
       ->capture_default_str();
   app.add_option("--port-file", port_file, "Write the port listened on to this file");
+  CLI::App* creds = app.add_subcommand("credentials", "add, list or revoke credentials");
+  creds->require_subcommand(1);
+  std::string cred_file, cred_name, cred_role, cred_id;
+  std::vector<std::string> cred_sessions;
+  CLI::App* add = creds->add_subcommand("add", "a new credential; prints its token once");
+  CLI::App* list = creds->add_subcommand("list", "every credential");
+  CLI::App* revoke = creds->add_subcommand("revoke", "revoke one (by id)");
+  for (CLI::App* c : {add, list, revoke}) {
+    c->add_option("--file", cred_file, "the credentials file")->required();
+  }
+  add->add_option("--name", cred_name, "the person or device")->required();
+  add->add_option("--role", cred_role, "capture, clinic or family")->required();
+  add->add_option("--session", cred_sessions, "a session it covers ('*': all, clinic only)")
+      ->required();
+  revoke->add_option("id", cred_id, "the credential's id")->required();
   CLI11_PARSE(app, argc, argv);
+  if (creds->parsed()) {
+    return Credentials(add, list, revoke, cred_file, cred_name, cred_role, cred_sessions, cred_id);
+  }
+  if (db_dirs.empty() || credentials_file.empty()) {
+    spdlog::error("--db and --credentials are required (or: posewatch-server credentials ...)");
+    return 1;
+  }
 
   auto fail = [](const std::string& m) {
     spdlog::error("{}", m);
@@ -43,8 +124,11 @@ int main(int argc, char** argv) {
   };
   pw::Result<pw::HostPort> hp = pw::ParseHostPort(listen);
   if (!hp) return fail("--listen: " + hp.error().message);
-  pw::Result<pw::AccessTokens> tokens = pw::AccessTokens::Load(tokens_file);
-  if (!tokens) return fail(tokens.error().message);
+  pw::Result<pw::Credentials> credentials = pw::Credentials::Load(credentials_file);
+  if (!credentials) return fail(credentials.error().message);
+  if (credentials->all().empty()) {
+    return fail(credentials_file + ": no credentials (add one: posewatch-server credentials add)");
+  }
   pw::Result<pw::Method> m = pw::ParseMethod(method);
   if (!m) return fail(m.error().message);
   pw::Result<pw::FeatureSet> fs = pw::ParseFeatureSet(features);
@@ -71,17 +155,34 @@ int main(int argc, char** argv) {
   options.session.data_dir = data;
   asio::io_context io;
   pw::ReconstructionServer server(
-      io, opened->db, std::move(*tokens), options,
+      io, opened->db, std::move(*credentials), options,
       [](const std::string& s) { spdlog::info("{}", pw::LogText(s, 4096)); });
   if (pw::Status s = server.Start(); !s) return fail(s.error().message);
   spdlog::info("listening on {}:{} (capture nodes and viewers), recordings in {}", hp->host,
                server.port(), data);
   if (!port_file.empty()) std::ofstream(port_file) << server.port() << "\n";
 
+  asio::signal_set reload(io, SIGHUP);
+  std::function<void()> await_reload = [&] {
+    reload.async_wait([&](std::error_code ec, int) {
+      if (ec) return;
+      pw::Result<pw::Credentials> fresh = pw::Credentials::Load(credentials_file);
+      if (!fresh) {
+        spdlog::error("SIGHUP: {}; keeping the credentials in use", fresh.error().message);
+      } else {
+        spdlog::info("SIGHUP: {} credentials reloaded from {}", fresh->all().size(),
+                     credentials_file);
+        server.Reload(std::move(*fresh));
+      }
+      await_reload();
+    });
+  };
+  await_reload();
   asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](std::error_code, int sig) {
     spdlog::info("signal {}: writing the takes in progress and stopping", sig);
     server.Stop();
+    reload.cancel();
     // Let the last messages go out, then end.
     auto timer = std::make_shared<asio::steady_timer>(io, std::chrono::milliseconds(500));
     timer->async_wait([&io, timer](std::error_code) { io.stop(); });

@@ -7,12 +7,19 @@ work=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 cd "$work"
 
+# add_credential TOKEN_FILE ROLE SESSION NAME: a credential in ./credentials,
+# its token in TOKEN_FILE (owner-only, as the clients require).
+add_credential() {
+  (umask 077 && "$build"/server/posewatch-server credentials add --file credentials \
+    --role "$2" --session "$3" --name "$4" > "$1")
+}
+
 # start_server PORT (0: any free one): in the background, its pid in $server
 # and the port it listens on in ./port; the log is appended to server.log.
 start_server() {
   : > port
   "$build"/server/posewatch-server --listen 127.0.0.1:"$1" --port-file port --db "$mocap"/cmu-cc \
-    --data data --tokens tokens --cache "$work"/db.cache >> server.log 2>&1 &
+    --data data --credentials credentials --cache "$work"/db.cache >> server.log 2>&1 &
   server=$!
   for _ in $(seq 600); do grep -q "listening on" server.log && [ -s port ] && return; sleep 0.1; done
   cat server.log; echo "the server did not start"; exit 1

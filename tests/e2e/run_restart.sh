@@ -5,13 +5,13 @@
 # Usage: run_restart.sh BUILD_DIR MOCAP_DIR
 source "$(dirname "$0")"/e2e_common.sh
 take=$mocap/cmu-cc/005_08.bvh
-printf 'bed-12 restart-token\n' > tokens
+add_credential node.token capture bed-12 "bed-12 laptop"
 
 start_server 0
 port=$(cat port)
 
 "$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session bed-12 \
-  --token restart-token --source simulate:"$take" --spool spool > capture.log 2>&1 &
+  --token-file node.token --source simulate:"$take" --spool spool > capture.log 2>&1 &
 capture=$!
 sleep 2.5
 kill -KILL $server

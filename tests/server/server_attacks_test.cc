@@ -102,8 +102,11 @@ TEST_F(ServerAttacks, ASecondCaptureNodeIsRefusedWhileTheFirstIsLive) {
   FrameDecoder d;
   Send(node, Batch(1, 20));
   ASSERT_TRUE(AwaitAck(node, &d, 20));
-  EXPECT_NE(ExpectRefused(CaptureHello(8), wire::ERROR_BUSY).find("already has a live capture"),
-            std::string::npos);
+  EXPECT_NE(
+      ExpectRefused(Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", other_capture_token_, 8),
+                    wire::ERROR_BUSY)
+          .find("already has a live capture"),
+      std::string::npos);
   // The first node goes on, in the one recording.
   Send(node, Batch(21, 20));
   ASSERT_TRUE(AwaitAck(node, &d, 40));
@@ -173,9 +176,9 @@ TEST_F(ServerAttacks, NothingIsAcknowledgedThatTheFullDiskDidNotStore) {
 
 TEST_F(ServerAttacks, LimitsBeforeHello) {
   // A hello far larger than any real one is refused before it is buffered.
-  EXPECT_NE(ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, std::string(100000, 'x'),
-                                "good-token-1"),
-                          wire::ERROR_MALFORMED)
+  EXPECT_NE(ExpectRefused(
+                Hello(kProtocolVersion, wire::ROLE_VIEWER, std::string(100000, 'x'), clinic_token_),
+                wire::ERROR_MALFORMED)
                 .find("exceeds the limit of 4096"),
             std::string::npos);
   // Connections that never say hello: a few per address, then refused.
@@ -197,16 +200,16 @@ TEST_F(ServerAttacks, NamesCannotForgeOrFloodTheLog) {
   ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3\nsession p1: alert", "t"),
                 wire::ERROR_MALFORMED);
   asio::ip::tcp::socket viewer = Connect();
-  Write(viewer, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1", 0,
+  Write(viewer, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", clinic_token_, 0,
                       "laptop\nsession ward-3: alert fall: FORGED"));
   FrameDecoder d;
   ASSERT_TRUE(ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
-  // Who acknowledged is bounded too.
+  // Who acknowledged is the credential's name: a typed 0.9 MB one goes nowhere.
   wire::Envelope ack;
   ack.mutable_alert_ack()->set_id(1);
   ack.mutable_alert_ack()->set_by(std::string(900'000, 'j'));
   Send(viewer, ack);
-  ExpectRefusedOn(viewer, wire::ERROR_MALFORMED);
+  ExpectServing(viewer, &d);
   for (const std::string& line : LogLines()) {
     EXPECT_EQ(line.find('\n'), std::string::npos) << line;
     EXPECT_LT(line.size(), 400u) << line.substr(0, 100);
@@ -254,6 +257,25 @@ TEST_F(ServerAttacks, AFastNodeIsHeldBackNotBuffered) {
   for (uint64_t first = 1; first <= 1000; first += 100) Send(node, Batch(first, 100));
   EXPECT_TRUE(AwaitAck(node, &d, 1000));
   EXPECT_EQ(Counters().samples, 5000u);
+}
+
+TEST_F(ServerAttacks, ARevokedCredentialIsDisconnectedOnReloadAndNobodyElse) {
+  asio::ip::tcp::socket nurse = Connect(), son = Connect();
+  Write(nurse, ViewerHello());
+  Write(son, ViewerHello(family_token_));
+  FrameDecoder dn, ds;
+  const auto welcome = [](const wire::Envelope& e) { return e.has_welcome(); };
+  ASSERT_TRUE(ReadUntil(nurse, &dn, welcome));
+  ASSERT_TRUE(ReadUntil(son, &ds, welcome));
+  Credentials revoked = credentials_;
+  ASSERT_TRUE(revoked.Revoke(revoked.all()[3].id).ok());  // the relative's
+  OnServer([&] {
+    server_->Reload(revoked);
+    return 0;
+  });
+  EXPECT_NE(ExpectRefusedOn(son, wire::ERROR_BAD_TOKEN).find("revoked"), std::string::npos);
+  ExpectServing(nurse, &dn);
+  ExpectRefused(ViewerHello(family_token_), wire::ERROR_BAD_TOKEN);
 }
 
 }  // namespace

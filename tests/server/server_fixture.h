@@ -43,12 +43,22 @@ class ServerTest : public ::testing::Test {
     o.session.data_dir = scratch_.path();
     return o;
   }
-  void StartServer(std::optional<ServerOptions> options = std::nullopt,
-                   const std::string& tokens_text = "ward-3 good-token-1\n") {
-    Result<AccessTokens> tokens = AccessTokens::Parse(tokens_text, "tokens");
-    ASSERT_TRUE(tokens.ok()) << tokens.error().message;
+  // The credentials of session ward-3: two capture devices, a nurse, a relative.
+  void MakeCredentials() {
+    auto add = [&](const char* name, CredentialRole role, std::vector<std::string> sessions) {
+      Result<std::string> t = credentials_.Add(name, role, sessions);
+      EXPECT_TRUE(t.ok()) << t.error().message;
+      return t ? *t : std::string();
+    };
+    capture_token_ = add("ward-3 laptop", CredentialRole::kCapture, {"ward-3"});
+    other_capture_token_ = add("spare laptop", CredentialRole::kCapture, {"ward-3"});
+    clinic_token_ = add("Nurse Jo", CredentialRole::kClinic, {"*"});
+    family_token_ = add("Sam (son)", CredentialRole::kFamily, {"ward-3"});
+  }
+  void StartServer(std::optional<ServerOptions> options = std::nullopt) {
+    if (credentials_.all().empty()) MakeCredentials();
     io_.restart();
-    server_ = std::make_unique<ReconstructionServer>(io_, db_->db, std::move(*tokens),
+    server_ = std::make_unique<ReconstructionServer>(io_, db_->db, credentials_,
                                                      options ? *options : DefaultOptions(),
                                                      [this](const std::string& line) {
                                                        std::lock_guard lock(log_mutex_);
@@ -117,10 +127,11 @@ class ServerTest : public ::testing::Test {
     return bytes;
   }
   std::string CaptureHello(uint64_t run_id = 7) {
-    return Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good-token-1", run_id);
+    return Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", capture_token_, run_id);
   }
-  std::string ViewerHello() {
-    return Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1");
+  std::string ViewerHello(const std::string& token = "") {
+    return Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3",
+                 token.empty() ? clinic_token_ : token);
   }
   // COUNT frames of the five remotes from sequence FIRST, 100 Hz from T0_US.
   static wire::Envelope Batch(uint64_t first, int count, int64_t t0_us = 1'000'000) {
@@ -223,6 +234,8 @@ class ServerTest : public ::testing::Test {
 
   static OpenedDatabase* db_;
   ScratchDir scratch_;
+  Credentials credentials_;
+  std::string capture_token_, other_capture_token_, clinic_token_, family_token_;
   asio::io_context io_, client_io_;
   std::unique_ptr<ReconstructionServer> server_;
   std::thread thread_;

@@ -10,12 +10,12 @@ namespace {
 using ServerProtocol = testing::ServerTest;
 
 TEST_F(ServerProtocol, WrongHellosAreRefusedWithAReason) {
-  ExpectRefused(Hello(kProtocolVersion + 1, wire::ROLE_VIEWER, "ward-3", "good-token-1"),
+  ExpectRefused(Hello(kProtocolVersion + 1, wire::ROLE_VIEWER, "ward-3", clinic_token_),
                 wire::ERROR_BAD_VERSION);
-  ExpectRefused(Hello(kProtocolVersion, wire::ROLE_UNSPECIFIED, "ward-3", "good-token-1"),
+  ExpectRefused(Hello(kProtocolVersion, wire::ROLE_UNSPECIFIED, "ward-3", clinic_token_),
                 wire::ERROR_BAD_ROLE);
   // An unknown session and a wrong token read the same: ids cannot be probed.
-  EXPECT_EQ(ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-4", "good-token-1"),
+  EXPECT_EQ(ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-4", family_token_),
                           wire::ERROR_BAD_TOKEN),
             ExpectRefused(Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "bad"),
                           wire::ERROR_BAD_TOKEN));
@@ -33,12 +33,12 @@ TEST_F(ServerProtocol, GarbageAndOversizedFramesAreRefused) {
 
 TEST_F(ServerProtocol, BadPeersDoNotDisturbAGoodViewer) {
   asio::ip::tcp::socket viewer = Connect();
-  Write(viewer, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
+  Write(viewer, ViewerHello());
   ExpectRefused(Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "bad"), wire::ERROR_BAD_TOKEN);
   ExpectRefused(std::string("\x00\x00\x00\x02\x0a\xff", 6), wire::ERROR_MALFORMED);
   // An invalid sample from a capture node closes that node only.
   asio::ip::tcp::socket node = Connect();
-  Write(node, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good-token-1"));
+  Write(node, CaptureHello());
   wire::Envelope batch;
   wire::SensorSample* s = batch.mutable_samples()->add_samples();
   s->set_site(99);
@@ -82,8 +82,8 @@ TEST_F(ServerProtocol, BadPeersDoNotDisturbAGoodViewer) {
 
 TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
   asio::ip::tcp::socket a = Connect(), b = Connect();
-  Write(a, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
-  Write(b, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
+  Write(a, ViewerHello());
+  Write(b, ViewerHello());
   FrameDecoder da, db;
   const auto welcome = [](const wire::Envelope& e) { return e.has_welcome(); };
   ASSERT_TRUE(ReadUntil(a, &da, welcome));
@@ -91,7 +91,7 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
 
   // A capture node whose left ankle remote reports a low battery.
   asio::ip::tcp::socket node = Connect();
-  Write(node, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", "good-token-1"));
+  Write(node, CaptureHello());
   wire::Envelope batch;
   for (int f = 0; f < 60; ++f) {
     for (SensorSite site : {SensorSite::kLeftWrist, SensorSite::kRightWrist, SensorSite::kLeftAnkle,
@@ -120,7 +120,7 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
 
   wire::Envelope ack;
   ack.mutable_alert_ack()->set_id(seen_a->alert().id());
-  ack.mutable_alert_ack()->set_by("nurse Jo");
+  ack.mutable_alert_ack()->set_by("Dr Nobody");  // typed: ignored
   bytes.clear();
   ASSERT_TRUE(AppendFrame(ack, &bytes).ok());
   Write(a, bytes);
@@ -129,11 +129,24 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
            e.alert().state() == wire::ALERT_ACKNOWLEDGED;
   });
   ASSERT_TRUE(seen_b);
-  EXPECT_EQ(seen_b->alert().acknowledged_by(), "nurse Jo");
+  EXPECT_EQ(seen_b->alert().acknowledged_by(), "Nurse Jo");  // the credential's name
 
-  // A viewer that connects later sees it, acknowledged.
+  // A relative may watch but not acknowledge: told so, and still connected.
+  asio::ip::tcp::socket family = Connect();
+  Write(family, ViewerHello(family_token_));
+  FrameDecoder df;
+  ASSERT_TRUE(ReadUntil(family, &df, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  ack.mutable_alert_ack()->set_close(true);
+  Send(family, ack);
+  std::optional<wire::Envelope> no =
+      ReadUntil(family, &df, [](const wire::Envelope& e) { return e.has_error(); });
+  ASSERT_TRUE(no);
+  EXPECT_EQ(no->error().code(), wire::ERROR_FORBIDDEN);
+  ExpectServing(family, &df);
+
+  // A viewer that connects later sees it, acknowledged (not closed).
   asio::ip::tcp::socket c = Connect();
-  Write(c, Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3", "good-token-1"));
+  Write(c, ViewerHello());
   FrameDecoder dc;
   std::optional<wire::Envelope> seen_c = ReadUntil(c, &dc, battery);
   ASSERT_TRUE(seen_c);

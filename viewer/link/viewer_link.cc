@@ -159,12 +159,16 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
       break;
     }
     case wire::Envelope::kError: {
+      // A request refused (not staff, not stored) is shown; the link stays.
+      const bool notice =
+          m.error().code() == wire::ERROR_FORBIDDEN || m.error().code() == wire::ERROR_STORAGE;
       {
         std::lock_guard lock(mutex_);
         snapshot_.problem = "server: " + m.error().message();
-        snapshot_.refused = m.error().code() != wire::ERROR_SHUTTING_DOWN;
+        snapshot_.refused = !notice && m.error().code() != wire::ERROR_SHUTTING_DOWN &&
+                            m.error().code() != wire::ERROR_TOO_MANY;
       }
-      link_.Drop(m.error().message());
+      if (!notice) link_.Drop(m.error().message());
       break;
     }
     default:

@@ -1,10 +1,10 @@
 // posewatch-viewer: one session's reconstructed body, live, in 3D; or a
 // recorded one, replayed through the same rendering.
 //
-//   posewatch-viewer --server HOST:PORT --session ID --token TOKEN
+//   posewatch-viewer --server HOST:PORT --session ID --token-file FILE
 //                    [--headless --frames N --screenshot out.png] [--record out.bvh]
-//   posewatch-viewer --server HOST:PORT --session ID --token TOKEN --history
-//   posewatch-viewer --server HOST:PORT --session ID --token TOKEN --recording N [--speed X]
+//   posewatch-viewer --server HOST:PORT --session ID --token-file FILE --history
+//   posewatch-viewer --server HOST:PORT --session ID --token-file FILE --recording N [--speed X]
 //   posewatch-viewer --replay RECORDING.bvh [--speed X]
 //
 // Live: drag to turn around the body, scroll to zoom, A acknowledges the
@@ -29,6 +29,7 @@
 #include "common/motion/pose_track.h"
 #include "common/skeleton/forward_kinematics.h"
 #include "common/skeleton/skeleton_mapping.h"
+#include "proto/client_token.h"
 #include "viewer/link/viewer_link.h"
 #include "viewer/render/offscreen_target.h"
 #include "viewer/render/scene_renderer.h"
@@ -310,7 +311,7 @@ void OnKey(GLFWwindow* w, int key, int, int action, int) {
 
 int main(int argc, char** argv) {
   CLI::App app{"posewatch-viewer: a session's reconstructed body, live or replayed"};
-  std::string server = "127.0.0.1:7420", session, token, screenshot, record, replay_file;
+  std::string server = "127.0.0.1:7420", session, token_file, screenshot, record, replay_file;
   std::string skeletons = POSEWATCH_SKELETON_DIR;
   const char* env_user = std::getenv("USER");
   std::string user = env_user ? env_user : "viewer";
@@ -319,7 +320,8 @@ int main(int argc, char** argv) {
   double timeout = 120, speed = 1;
   app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
-  app.add_option("--token", token, "the session's access token");
+  app.add_option("--token-file", token_file,
+                 std::string("file holding your token (else $") + kTokenEnvironment + ")");
   app.add_flag("--headless", headless, "render off-screen (under Xvfb without a display)");
   app.add_option("--frames", frames, "stop after rendering this many poses");
   app.add_option("--screenshot", screenshot, "write the last rendered frame as PNG");
@@ -345,8 +347,8 @@ int main(int argc, char** argv) {
     if (!r) return Fail(r.error().message);
     replay = std::move(*r);
     replay->speed = speed;
-  } else if (session.empty() || token.empty()) {
-    return Fail("--session and --token are required (or --replay FILE)");
+  } else if (session.empty()) {
+    return Fail("--session is required (or --replay FILE)");
   }
   Result<HostPort> hp = ParseHostPort(server);
   if (!hp) return Fail("--server: " + hp.error().message);
@@ -356,7 +358,9 @@ int main(int argc, char** argv) {
   Recorder recorder;
   std::unique_ptr<ViewerLink> link;
   if (!replay) {
-    LinkOptions lo{*hp, session, token};
+    Result<std::string> token = ReadClientToken(token_file);
+    if (!token) return Fail(token.error().message);
+    LinkOptions lo{*hp, session, *token};
     lo.replay_recording = recording;
     lo.replay_speed = speed;
     link = std::make_unique<ViewerLink>(
