@@ -16,10 +16,11 @@ add_executable(posewatch-bench-live live_bench.cc)
 target_link_libraries(posewatch-bench-live PRIVATE posewatch_live posewatch_capture
   posewatch_viewer_link CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(posewatch-bench-live PRIVATE
+  POSEWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   POSEWATCH_MOCAP_DIR="${POSEWATCH_MOCAP_DIR}"
   POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
 if(POSEWATCH_BUILD_TESTS)
   add_test(NAME bench_live_smoke
-    COMMAND posewatch-bench-live --patients 2 --viewers 4
+    COMMAND posewatch-bench-live --patients 2 --viewers 4 --compare-tls
             --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
 endif()

@@ -12,7 +12,8 @@ target_include_directories(posewatch_proto PUBLIC ${PROJECT_BINARY_DIR})
 target_link_libraries(posewatch_proto PUBLIC posewatch_common protobuf::libprotobuf)
 
 # The framed connection and the clients' reconnecting link, on standalone Asio.
-add_library(posewatch_net framed_socket.cc client_connection.cc client_token.cc)
+add_library(posewatch_net byte_stream.cc framed_socket.cc client_connection.cc client_token.cc
+  tls_config.cc)
 target_include_directories(posewatch_net SYSTEM PUBLIC ${ASIO_INCLUDE_DIR})
 target_compile_definitions(posewatch_net PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
-target_link_libraries(posewatch_net PUBLIC posewatch_proto Threads::Threads)
+target_link_libraries(posewatch_net PUBLIC posewatch_proto Threads::Threads OpenSSL::SSL OpenSSL::Crypto)

@@ -72,7 +72,11 @@ void ClientConnection::Connect() {
             [this, alive, socket](std::error_code ec, const asio::ip::tcp::endpoint&) {
               if (!*alive || stopped_) return;
               if (ec) return Down("cannot connect: " + ec.message());
-              socket_ = std::make_shared<FramedSocket>(std::move(*socket), kMaxQueued);
+              std::unique_ptr<ByteStream> stream =
+                  options_.tls ? TlsStream(std::move(*socket), options_.tls,
+                                           asio::ssl::stream_base::client, options_.server.host)
+                               : PlainStream(std::move(*socket));
+              socket_ = std::make_shared<FramedSocket>(std::move(stream), kMaxQueued);
               ++connections_;
               heard_us_ = WallClockMicros();
               FramedSocket* s = socket_.get();
@@ -108,7 +112,12 @@ void ClientConnection::Beat() {
   heartbeat_timer_.expires_after(Seconds(options_.heartbeat_seconds));
   heartbeat_timer_.async_wait([this, alive = alive_](std::error_code ec) {
     if (ec || !*alive || stopped_) return;
-    if (FramedSocket* s = socket(); s != nullptr && welcomed_) {
+    if (FramedSocket* s = socket(); s != nullptr && !welcomed_) {
+      if ((WallClockMicros() - heard_us_) * 1e-6 > options_.connect_timeout_seconds) {
+        Down("no answer from the server within " +
+             std::to_string(static_cast<int>(options_.connect_timeout_seconds)) + " s");
+      }
+    } else if (s != nullptr && welcomed_) {
       const double silent = (WallClockMicros() - heard_us_) * 1e-6;
       if (options_.dead_after_seconds > 0 && silent > options_.dead_after_seconds) {
         char why[64];

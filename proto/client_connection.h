@@ -16,9 +16,13 @@ namespace posewatch {
 
 struct ClientOptions {
   HostPort server;
+  std::shared_ptr<asio::ssl::context> tls;  // null: plaintext (loopback only, see tls_config.h)
   double heartbeat_seconds = 1.0;
   double dead_after_seconds = 0;  // welcomed, nothing heard for this long: reconnect (0: never)
   double max_backoff_seconds = 4.0;
+  // Welcomed or not, a connection that hears nothing for this long is given
+  // up (a blackholed link, a stalled TLS handshake): TCP alone may not notice.
+  double connect_timeout_seconds = 10.0;
 };
 
 class ClientConnection {

@@ -2,23 +2,29 @@
 
 namespace posewatch {
 
-FramedSocket::FramedSocket(asio::ip::tcp::socket socket, size_t max_queued)
-    : socket_(std::move(socket)), max_queued_(max_queued) {
+FramedSocket::FramedSocket(std::unique_ptr<ByteStream> stream, size_t max_queued)
+    : stream_(std::move(stream)), max_queued_(max_queued) {
   std::error_code ec;
-  const auto remote = socket_.remote_endpoint(ec);
+  const auto remote = stream_->tcp().remote_endpoint(ec);
   peer_ = ec ? "unknown peer" : remote.address().to_string() + ":" + std::to_string(remote.port());
-  socket_.set_option(asio::ip::tcp::no_delay(true), ec);
+  stream_->tcp().set_option(asio::ip::tcp::no_delay(true), ec);
 }
 
 void FramedSocket::Start(MessageHandler on_message, CloseHandler on_close) {
   on_message_ = std::move(on_message);
   on_close_ = std::move(on_close);
-  Read();
+  stream_->AsyncHandshake([self = shared_from_this()](std::error_code ec) {
+    if (self->closed_) return;
+    if (ec) return self->Close("TLS handshake failed: " + ec.message());
+    self->ready_ = true;
+    if (!self->queue_.empty() && !self->writing_) self->Write();
+    self->Read();
+  });
 }
 
 void FramedSocket::Read() {
   reading_ = true;
-  socket_.async_read_some(
+  stream_->AsyncReadSome(
       asio::buffer(read_buffer_), [self = shared_from_this()](std::error_code ec, size_t n) {
         self->reading_ = false;
         if (self->closed_) return;
@@ -55,7 +61,7 @@ void FramedSocket::ResumeReading() {
   if (!paused_) return;
   paused_ = false;
   if (closed_ || reading_) return;
-  asio::post(socket_.get_executor(), [self = shared_from_this()] {
+  asio::post(stream_->tcp().get_executor(), [self = shared_from_this()] {
     if (!self->closed_ && !self->reading_ && !self->paused_) self->Deliver();
   });
 }
@@ -89,26 +95,26 @@ void FramedSocket::SendEncoded(std::shared_ptr<const std::string> frame, bool dr
     }
   }
   queue_.push_back(std::move(p));
-  if (!writing_) Write();
+  if (!writing_ && ready_) Write();
 }
 
 void FramedSocket::Write() {
   writing_ = true;
-  asio::async_write(socket_, asio::buffer(*queue_.front().bytes),
-                    [self = shared_from_this()](std::error_code ec, size_t) {
-                      self->writing_ = false;
-                      if (self->closed_) return;
-                      if (ec) {
-                        self->Close(ec.message());
-                        return;
-                      }
-                      self->queue_.pop_front();
-                      if (!self->queue_.empty()) {
-                        self->Write();
-                      } else if (self->close_after_write_) {
-                        self->Close(self->close_reason_);
-                      }
-                    });
+  stream_->AsyncWrite(asio::buffer(*queue_.front().bytes),
+                      [self = shared_from_this()](std::error_code ec, size_t) {
+                        self->writing_ = false;
+                        if (self->closed_) return;
+                        if (ec) {
+                          self->Close(ec.message());
+                          return;
+                        }
+                        self->queue_.pop_front();
+                        if (!self->queue_.empty()) {
+                          self->Write();
+                        } else if (self->close_after_write_) {
+                          self->Close(self->close_reason_);
+                        }
+                      });
 }
 
 void FramedSocket::CloseWith(const wire::Envelope* last, const std::string& reason) {
@@ -122,9 +128,7 @@ void FramedSocket::CloseWith(const wire::Envelope* last, const std::string& reas
 void FramedSocket::Close(const std::string& reason) {
   if (closed_) return;
   closed_ = true;
-  std::error_code ec;
-  socket_.shutdown(asio::ip::tcp::socket::shutdown_both, ec);
-  socket_.close(ec);
+  stream_->Close();
   queue_.clear();
   if (on_close_) {
     CloseHandler handler = std::move(on_close_);

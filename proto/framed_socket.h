@@ -1,8 +1,10 @@
 #pragma once
-// One TCP connection speaking the framed protocol (Asio's chat example:
-// a read loop, a write queue with one write in flight). Used by the server
-// for every peer and by the capture node and the viewer for their link.
-// All calls happen on the socket's io_context thread.
+// One connection speaking the framed protocol (Asio's chat example: a read
+// loop, a write queue with one write in flight), over plain TCP or TLS
+// (proto/byte_stream.h): the handshake comes first, and nothing is read or
+// written before it is done. Used by the server for every peer and by the
+// capture node and the viewer for their link. All calls happen on the
+// socket's io_context thread.
 //
 // The queue is bounded: messages sent as droppable (pose frames) are
 // discarded oldest first when the peer falls behind, so a slow viewer loses
@@ -16,6 +18,7 @@
 
 #include <asio.hpp>
 
+#include "proto/byte_stream.h"
 #include "proto/framing.h"
 
 namespace posewatch {
@@ -25,10 +28,11 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   using MessageHandler = std::function<void(const wire::Envelope&)>;
   using CloseHandler = std::function<void(const std::string& reason)>;
 
-  FramedSocket(asio::ip::tcp::socket socket, size_t max_queued);
+  FramedSocket(std::unique_ptr<ByteStream> stream, size_t max_queued);
 
-  // Starts reading; ON_MESSAGE gets every decoded message, ON_CLOSE the
-  // reason once when the connection ends (peer gone, garbage, Close()).
+  // Shakes hands, then reads; ON_MESSAGE gets every decoded message,
+  // ON_CLOSE the reason once when the connection ends (peer gone, garbage,
+  // a failed handshake, Close()). Sends before then wait in the queue.
   void Start(MessageHandler on_message, CloseHandler on_close);
   void Send(const wire::Envelope& message, bool droppable = false);
   // The same for a frame already encoded (AppendFrame), shared by many
@@ -60,12 +64,13 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   void Deliver();
   void Write();
 
-  asio::ip::tcp::socket socket_;
+  std::unique_ptr<ByteStream> stream_;
   size_t max_queued_;
   std::string peer_;
   FrameDecoder decoder_;
   std::array<uint8_t, 16384> read_buffer_;
   std::deque<Pending> queue_;
+  bool ready_ = false;  // the handshake is done
   bool writing_ = false;
   bool reading_ = false;  // a read is in flight
   bool paused_ = false;

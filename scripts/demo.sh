@@ -21,13 +21,16 @@ add_credential() {
     --role "$2" --session "$3" --name "$4" > "$out/$1")
 }
 add_credential capture.token capture demo-patient "demo laptop"
+# TLS on every link, with a CA of the demo's own (scripts/make-certs.sh).
+scripts/make-certs.sh "$out/certs" > /dev/null
 add_credential viewer.token clinic demo-patient "demo nurse"
 pids=()
 trap 'kill "${pids[@]}" 2>/dev/null || true' EXIT
 
 echo "== server (database: $mocap/cmu-cc)"
 build/server/posewatch-server --listen 127.0.0.1:0 --port-file "$out/port" --db "$mocap/cmu-cc" \
-  --data "$out/recordings" --credentials "$out/credentials.toml" > "$out/server.log" 2>&1 &
+  --data "$out/recordings" --credentials "$out/credentials.toml" \
+  --tls-cert "$out/certs/server.pem" --tls-key "$out/certs/server.key" > "$out/server.log" 2>&1 &
 server=$!
 pids+=($server)
 for _ in $(seq 600); do [ -s "$out/port" ] && break; sleep 0.1; done
@@ -35,7 +38,7 @@ for _ in $(seq 600); do [ -s "$out/port" ] && break; sleep 0.1; done
 port=$(cat "$out/port")
 echo "   listening on 127.0.0.1:$port"
 
-viewer=(build/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session demo-patient --token-file "$out/viewer.token")
+viewer=(build/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session demo-patient --token-file "$out/viewer.token" --ca "$out/certs/ca.pem")
 viewers=()
 if [ -n "${DISPLAY:-}" ]; then
   echo "== viewer window (drag to turn, scroll to zoom; close it to end the demo)"
@@ -55,7 +58,7 @@ sleep 1
 
 echo "== capture node: simulating $(basename "$take") in real time"
 build/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session demo-patient \
-  --token-file "$out/capture.token" --source simulate:"$take" --spool "$out/spool" --record "$out/capture.pwlog" \
+  --token-file "$out/capture.token" --ca "$out/certs/ca.pem" --source simulate:"$take" --spool "$out/spool" --record "$out/capture.pwlog" \
   2>&1 | tee "$out/capture.log" | grep -v "^$" | sed 's/^/   /'
 for v in "${viewers[@]}"; do wait "$v" || true; done
 kill -TERM $server

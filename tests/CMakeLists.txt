@@ -4,6 +4,7 @@ add_library(posewatch_test_support STATIC support/test_paths.cc)
 target_link_libraries(posewatch_test_support PUBLIC posewatch_common GTest::gtest)
 target_compile_definitions(posewatch_test_support PUBLIC
   POSEWATCH_MOCAP_DIR="${POSEWATCH_MOCAP_DIR}"
+  POSEWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
 
 function(posewatch_test name)

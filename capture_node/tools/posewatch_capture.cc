@@ -22,6 +22,7 @@
 #include "capture_node/sources/wiimote_source.h"
 #include "capture_node/uplink/capture_loop.h"
 #include "proto/client_token.h"
+#include "proto/tls_config.h"
 
 namespace {
 
@@ -143,6 +144,11 @@ int main(int argc, char** argv) {
   double rest = 2.0;
   app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
+  ClientTlsOptions tls;
+  app.add_option("--ca", tls.ca_file, "PEM CA certificate that signed the server's");
+  app.add_option("--pin", tls.pin_sha256, "or: the server certificate's SHA-256 fingerprint");
+  app.add_flag("--insecure-loopback", tls.insecure_loopback,
+               "no TLS: only to a server on this machine (127.0.0.1)");
   app.add_option("--token-file", token_file,
                  std::string("file holding this device's token (else $") + kTokenEnvironment + ")");
   app.add_option("--source", source, "wiimote | simulate:TAKE.bvh | replay:LOG | hidlog:FILE")
@@ -173,6 +179,8 @@ int main(int argc, char** argv) {
   if (!token) return Fail(token.error().message);
   Result<HostPort> hp = ParseHostPort(server);
   if (!hp) return Fail("--server: " + hp.error().message);
+  Result<std::shared_ptr<asio::ssl::context>> context = ClientTlsContext(tls, *hp);
+  if (!context) return Fail(context.error().message);
 
   const auto log = [](const std::string& s) { spdlog::info("{}", s); };
   WiimoteSourceOptions wo;
@@ -221,6 +229,7 @@ int main(int argc, char** argv) {
   uo.server = *hp;
   uo.session = session;
   uo.token = *token;
+  uo.tls = *context;
   Result<CaptureResult> run = RunCapture(src->get(), spool->get(), &recorder, uo, log, &g_stop);
   if (!run) return Fail(run.error().message);
   if (run->refused) return 2;

@@ -10,7 +10,7 @@ Uplink::Uplink(asio::io_context& io, UplinkOptions options, Spool* spool, Logger
       log_(std::move(log)),
       link_(
           io,
-          {options_.server, options_.heartbeat_seconds, options_.dead_after_seconds,
+          {options_.server, options_.tls, options_.heartbeat_seconds, options_.dead_after_seconds,
            options_.max_backoff_seconds},
           [this] { return Hello(); }, [this](const wire::Envelope& m) { OnMessage(m); },
           [this](const std::string& why, double retry_in) { return OnDown(why, retry_in); }) {}

@@ -28,6 +28,10 @@ ReconstructionServer::~ReconstructionServer() {
 }
 
 Status ReconstructionServer::Start() {
+  if (!options_.tls && !IsLoopback(options_.listen.host)) {
+    return Error{"plaintext is for loopback only: " + options_.listen.host +
+                 " needs a TLS certificate and key"};
+  }
   std::error_code ec;
   asio::ip::tcp::resolver resolver(io_);
   auto endpoints = resolver.resolve(options_.listen.host, options_.listen.port, ec);
@@ -70,7 +74,10 @@ void ReconstructionServer::Accept() {
     auto peer = std::make_unique<Peer>();
     std::error_code ep;
     peer->address = socket.remote_endpoint(ep).address().to_string();
-    peer->socket = std::make_shared<FramedSocket>(std::move(socket), options_.viewer_queue);
+    std::unique_ptr<ByteStream> stream =
+        options_.tls ? TlsStream(std::move(socket), options_.tls, asio::ssl::stream_base::server)
+                     : PlainStream(std::move(socket));
+    peer->socket = std::make_shared<FramedSocket>(std::move(stream), options_.viewer_queue);
     peer->socket->set_max_frame(options_.hello_max_bytes);
     peer->heard_us = peer->since_us = WallClockMicros();
     Peer* p = peer.get();

@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "proto/framed_socket.h"
+#include "proto/tls_config.h"
 #include "server/net/credentials.h"
 #include "server/net/replay_stream.h"
 #include "server/session/session.h"
@@ -16,6 +17,9 @@ namespace posewatch {
 
 struct ServerOptions {
   HostPort listen{"127.0.0.1", "7420"};
+  // TLS on every connection (proto/tls_config.h); null: plaintext, which
+  // Start() allows on a loopback address only.
+  std::shared_ptr<asio::ssl::context> tls;
   SessionOptions session;
   double hello_timeout_seconds = 5;
   double idle_timeout_seconds = 15;  // a peer silent this long is dropped

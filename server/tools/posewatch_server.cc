@@ -94,6 +94,12 @@ int main(int argc, char** argv) {
   app.add_option("--skeletons", skeletons, "Folder of skeleton mapping files")
       ->capture_default_str();
   app.add_option("--port-file", port_file, "Write the port listened on to this file");
+  std::string tls_cert, tls_key;
+  bool insecure_loopback = false;
+  app.add_option("--tls-cert", tls_cert, "PEM certificate chain the server presents");
+  app.add_option("--tls-key", tls_key, "PEM private key of that certificate");
+  app.add_flag("--insecure-loopback", insecure_loopback,
+               "no TLS: only when listening on 127.0.0.1, for development");
   CLI::App* creds = app.add_subcommand("credentials", "add, list or revoke credentials");
   creds->require_subcommand(1);
   std::string cred_file, cred_name, cred_role, cred_id;
@@ -129,6 +135,18 @@ int main(int argc, char** argv) {
   if (credentials->all().empty()) {
     return fail(credentials_file + ": no credentials (add one: posewatch-server credentials add)");
   }
+  if (tls_cert.empty() != tls_key.empty()) return fail("--tls-cert and --tls-key go together");
+  std::shared_ptr<asio::ssl::context> tls;
+  if (!tls_cert.empty()) {
+    pw::Result<std::shared_ptr<asio::ssl::context>> c = pw::ServerTlsContext(tls_cert, tls_key);
+    if (!c) return fail(c.error().message);
+    tls = *c;
+  } else if (!insecure_loopback) {
+    return fail(
+        "no TLS: give --tls-cert FILE --tls-key FILE (or --insecure-loopback on 127.0.0.1)");
+  } else if (!pw::IsLoopback(hp->host)) {
+    return fail("--insecure-loopback: " + hp->host + " is not a loopback address");
+  }
   pw::Result<pw::Method> m = pw::ParseMethod(method);
   if (!m) return fail(m.error().message);
   pw::Result<pw::FeatureSet> fs = pw::ParseFeatureSet(features);
@@ -151,6 +169,7 @@ int main(int argc, char** argv) {
   pw::ServerOptions options;
   options.session.history = history->get();
   options.listen = *hp;
+  options.tls = tls;
   options.session.reconstructor.method = *m;
   options.session.data_dir = data;
   asio::io_context io;

@@ -3,9 +3,14 @@
 # process still running), and the server.
 set -euo pipefail
 build=$(cd "$1" && pwd) mocap=$(cd "$2" && pwd)
+scripts=$(cd "$(dirname "${BASH_SOURCE[0]}")"/../../scripts && pwd)
 work=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 cd "$work"
+
+# Every link is TLS: the server's certificate signed by a CA of our own.
+"$scripts"/make-certs.sh certs > /dev/null
+tls=(--ca certs/ca.pem)
 
 # add_credential TOKEN_FILE ROLE SESSION NAME: a credential in ./credentials,
 # its token in TOKEN_FILE (owner-only, as the clients require).
@@ -19,7 +24,8 @@ add_credential() {
 start_server() {
   : > port
   "$build"/server/posewatch-server --listen 127.0.0.1:"$1" --port-file port --db "$mocap"/cmu-cc \
-    --data data --credentials credentials --cache "$work"/db.cache >> server.log 2>&1 &
+    --data data --credentials credentials --tls-cert certs/server.pem --tls-key certs/server.key \
+    --cache "$work"/db.cache >> server.log 2>&1 &
   server=$!
   for _ in $(seq 600); do grep -q "listening on" server.log && [ -s port ] && return; sleep 0.1; done
   cat server.log; echo "the server did not start"; exit 1

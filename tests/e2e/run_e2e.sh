@@ -18,7 +18,7 @@ port=$(cat port)
 viewers=()
 for v in 1 2; do
   "${viewer_env[@]}" xvfb-run -a "$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 \
-    --token-file nurse.token --headless --width 640 --height 480 --frames 1000000 --exit-when-ended \
+    --token-file nurse.token "${tls[@]}" --headless --width 640 --height 480 --frames 1000000 --exit-when-ended \
     --timeout 120 --screenshot shot$v.png --record viewer$v.bvh > viewer$v.log 2>&1 &
   viewers+=($!)
 done
@@ -28,20 +28,20 @@ for _ in $(seq 300); do
 done
 
 "$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session ward-3 \
-  --token-file node.token --source simulate:"$take" --spool spool > capture.log 2>&1 \
+  --token-file node.token "${tls[@]}" --source simulate:"$take" --spool spool > capture.log 2>&1 \
   || { cat capture.log server.log; echo "the capture node failed"; exit 1; }
 for v in "${viewers[@]}"; do
   wait "$v" || { cat viewer*.log; echo "a viewer failed"; exit 1; }
 done
 # The history, as a viewer asks for it, while the server still runs.
-"$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 --token-file nurse.token \
+"$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 --token-file nurse.token "${tls[@]}" \
   --history --timeout 20 | tee history.txt
 grep -q "complete" history.txt || { echo "the history does not list the recording"; exit 1; }
 grep -q "walking" history.txt || { echo "no daily summary"; exit 1; }
 # The recording streamed back from the server to a viewer, at 8x.
 id=$(sed -n 's/^  #\([0-9]*\) .*complete.*/\1/p' history.txt | head -n 1)
 "${viewer_env[@]}" xvfb-run -a "$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" \
-  --session ward-3 --token-file nurse.token --recording "$id" --speed 8 --headless --width 640 \
+  --session ward-3 --token-file nurse.token "${tls[@]}" --recording "$id" --speed 8 --headless --width 640 \
   --height 480 --frames 1000000 --exit-when-ended --timeout 60 --screenshot remote-replay.png \
   --record remote-replay.bvh > remote-replay.log 2>&1 || { cat remote-replay.log; exit 1; }
 kill -TERM $server

@@ -11,7 +11,7 @@ start_server 0
 port=$(cat port)
 
 "$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session bed-12 \
-  --token-file node.token --source simulate:"$take" --spool spool > capture.log 2>&1 &
+  --token-file node.token "${tls[@]}" --source simulate:"$take" --spool spool > capture.log 2>&1 &
 capture=$!
 sleep 2.5
 kill -KILL $server

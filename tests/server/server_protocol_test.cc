@@ -21,6 +21,18 @@ TEST_F(ServerProtocol, WrongHellosAreRefusedWithAReason) {
                           wire::ERROR_BAD_TOKEN));
 }
 
+TEST_F(ServerProtocol, PlaintextListensOnLoopbackOnly) {
+  for (const char* host : {"0.0.0.0", "::"}) {
+    ServerOptions o = DefaultOptions();
+    o.listen = {host, "0"};
+    asio::io_context io;
+    ReconstructionServer plain(io, db_->db, credentials_, o, [](const std::string&) {});
+    Status s = plain.Start();
+    ASSERT_FALSE(s.ok()) << host;
+    EXPECT_NE(s.error().message.find("TLS"), std::string::npos) << s.error().message;
+  }
+}
+
 TEST_F(ServerProtocol, GarbageAndOversizedFramesAreRefused) {
   ExpectRefused(std::string("\x00\x00\x00\x05\xff\xff\xff\xff\xff", 9), wire::ERROR_MALFORMED);
   ExpectRefused(std::string("\x7f\xff\xff\xff", 4), wire::ERROR_MALFORMED);

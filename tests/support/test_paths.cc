@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -17,6 +19,18 @@ std::filesystem::path MocapDir() {
 
 std::filesystem::path SkeletonDir() {
   return POSEWATCH_SKELETON_DIR;
+}
+
+std::string MakeCertificates(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  const std::string command = std::string(POSEWATCH_SOURCE_DIR) + "/scripts/make-certs.sh '" +
+                              dir.string() + "' > '" + dir.string() + "/fingerprint'";
+  EXPECT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream in(dir / "fingerprint");
+  std::string fingerprint;
+  std::getline(in, fingerprint);
+  EXPECT_EQ(fingerprint.size(), 64u) << "no fingerprint from " << command;
+  return fingerprint;
 }
 
 ScratchDir::ScratchDir() {

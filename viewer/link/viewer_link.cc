@@ -20,7 +20,9 @@ ViewerLink::ViewerLink(LinkOptions options, PoseSink sink)
     : options_(std::move(options)),
       sink_(std::move(sink)),
       link_(
-          io_, {options_.server, options_.heartbeat_seconds, 0, options_.max_backoff_seconds},
+          io_,
+          {options_.server, options_.tls, options_.heartbeat_seconds, 0,
+           options_.max_backoff_seconds},
           [this] { return Hello(); }, [this](const wire::Envelope& m) { OnMessage(m); },
           [this](const std::string& why, double) { return OnDown(why); }) {}
 

@@ -30,6 +30,7 @@
 #include "common/skeleton/forward_kinematics.h"
 #include "common/skeleton/skeleton_mapping.h"
 #include "proto/client_token.h"
+#include "proto/tls_config.h"
 #include "viewer/link/viewer_link.h"
 #include "viewer/render/offscreen_target.h"
 #include "viewer/render/scene_renderer.h"
@@ -320,6 +321,11 @@ int main(int argc, char** argv) {
   double timeout = 120, speed = 1;
   app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
+  ClientTlsOptions tls;
+  app.add_option("--ca", tls.ca_file, "PEM CA certificate that signed the server's");
+  app.add_option("--pin", tls.pin_sha256, "or: the server certificate's SHA-256 fingerprint");
+  app.add_flag("--insecure-loopback", tls.insecure_loopback,
+               "no TLS: only to a server on this machine (127.0.0.1)");
   app.add_option("--token-file", token_file,
                  std::string("file holding your token (else $") + kTokenEnvironment + ")");
   app.add_flag("--headless", headless, "render off-screen (under Xvfb without a display)");
@@ -360,7 +366,9 @@ int main(int argc, char** argv) {
   if (!replay) {
     Result<std::string> token = ReadClientToken(token_file);
     if (!token) return Fail(token.error().message);
-    LinkOptions lo{*hp, session, *token};
+    Result<std::shared_ptr<asio::ssl::context>> context = ClientTlsContext(tls, *hp);
+    if (!context) return Fail(context.error().message);
+    LinkOptions lo{*hp, session, *token, *context};
     lo.replay_recording = recording;
     lo.replay_speed = speed;
     link = std::make_unique<ViewerLink>(
