@@ -102,34 +102,38 @@ void SampleLogWriter::Close() {
 Result<SampleLog> ReadSampleLog(const std::filesystem::path& path) {
   Result<std::string> bytes = ReadFile(path);
   if (!bytes) return bytes.error();
+  return ParseSampleLog(*bytes, path.string());
+}
+
+Result<SampleLog> ParseSampleLog(std::string_view bytes, const std::string& name) {
   const std::string header = Header();
-  if (bytes->size() < header.size() ||
-      bytes->compare(0, sizeof(kSampleLogMagic), header, 0, sizeof(kSampleLogMagic)) != 0) {
-    return Error{path.string() + ": not a posewatch sample log (bad magic)"};
+  if (bytes.size() < header.size() ||
+      bytes.compare(0, sizeof(kSampleLogMagic), header.substr(0, sizeof(kSampleLogMagic))) != 0) {
+    return Error{name + ": not a posewatch sample log (bad magic)"};
   }
-  if (bytes->compare(0, header.size(), header) != 0) {
-    return Error{path.string() + ": sample log format version differs from " +
+  if (bytes.compare(0, header.size(), header) != 0) {
+    return Error{name + ": sample log format version differs from " +
                  std::to_string(kSampleLogVersion)};
   }
   SampleLog log;
   size_t at = header.size();
-  while (at < bytes->size()) {
-    if (at + kFrameHeaderBytes > bytes->size()) {
+  while (at < bytes.size()) {
+    if (at + kFrameHeaderBytes > bytes.size()) {
       log.torn_tail = true;
       break;
     }
-    const uint32_t size = FrameLength(bytes->data() + at);
+    const uint32_t size = FrameLength(bytes.data() + at);
     if (size > kMaxFrameBytes) {
-      return Error{path.string() + ": record at byte " + std::to_string(at) + " claims " +
+      return Error{name + ": record at byte " + std::to_string(at) + " claims " +
                    std::to_string(size) + " bytes"};
     }
-    if (at + kFrameHeaderBytes + size > bytes->size()) {
+    if (at + kFrameHeaderBytes + size > bytes.size()) {
       log.torn_tail = true;
       break;
     }
     wire::SampleBatch batch;
-    if (!ParsePayload(std::string_view(*bytes).substr(at + kFrameHeaderBytes, size), &batch)) {
-      return Error{path.string() + ": corrupt record at byte " + std::to_string(at)};
+    if (!ParsePayload(bytes.substr(at + kFrameHeaderBytes, size), &batch)) {
+      return Error{name + ": corrupt record at byte " + std::to_string(at)};
     }
     log.batches.push_back(std::move(batch));
     at += kFrameHeaderBytes + size;

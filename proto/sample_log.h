@@ -53,5 +53,7 @@ struct SampleLog {
 // Reads a whole log. A bad magic, another version or a corrupt record is an
 // error naming the file and the record's byte offset.
 Result<SampleLog> ReadSampleLog(const std::filesystem::path& path);
+// The same over a log's bytes; NAME is for messages.
+Result<SampleLog> ParseSampleLog(std::string_view bytes, const std::string& name);
 
 }  // namespace posewatch

@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config clang-format
+  build-essential cmake ninja-build pkg-config clang-format clang-14 libclang-rt-14-dev
   libflann-dev liblz4-dev libceres-dev libeigen3-dev libglm-dev
   libglfw3-dev libgl-dev libgl1-mesa-dri libhidapi-dev
   libasio-dev libssl-dev libprotobuf-dev protobuf-compiler

@@ -50,16 +50,23 @@ target_compile_definitions(posewatch-db PRIVATE
 add_library(posewatch_history history/history_store.cc)
 target_link_libraries(posewatch_history PUBLIC posewatch_surveillance PRIVATE SQLite::SQLite3)
 
+# What a take admits from its capture node; alone, so the fuzzers link it.
+add_library(posewatch_intake session/sample_intake.cc)
+target_link_libraries(posewatch_intake PUBLIC posewatch_proto)
+
+# Who may connect: small, so the fuzzers link it alone.
+add_library(posewatch_credentials net/credentials.cc)
+target_link_libraries(posewatch_credentials PUBLIC posewatch_proto
+  PRIVATE PkgConfig::SODIUM tomlplusplus::tomlplusplus)
+
 add_library(posewatch_live
-  net/credentials.cc
   net/reconstruction_server.cc
   net/replay_stream.cc
   session/session.cc
-  session/sample_intake.cc
   session/stream_merger.cc
 )
 target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_surveillance
-  posewatch_history posewatch_net PRIVATE PkgConfig::SODIUM tomlplusplus::tomlplusplus)
+  posewatch_history posewatch_net posewatch_credentials posewatch_intake)
 
 add_executable(posewatch-server tools/posewatch_server.cc)
 target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog)

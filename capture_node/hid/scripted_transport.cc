@@ -60,8 +60,9 @@ Result<ScriptedTransport> ScriptedTransport::Parse(std::string_view text, const 
     const std::string where = name + ":" + std::to_string(number);
     double millis = 0;
     auto [end, ec] = std::from_chars(ms.data(), ms.data() + ms.size(), millis);
-    if (ec != std::errc() || end != ms.data() + ms.size() || millis < 0) {
-      return Error{where + ": expected a time in milliseconds, found '" + ms + "'"};
+    // A script of up to a year: longer is a typo, and would overflow microseconds.
+    if (ec != std::errc() || end != ms.data() + ms.size() || !(millis >= 0 && millis <= 3.2e10)) {
+      return Error{where + ": expected a time in milliseconds (0 to a year), found '" + ms + "'"};
     }
     ScriptLine l;
     l.line = number;

@@ -68,6 +68,7 @@ GyroCalibration ParseGyroCalibration(std::span<const uint8_t> b) {
 
 CoreData DecodeCore(std::span<const uint8_t> r) {
   CoreData d;
+  if (r.size() < 6) return d;  // too short for buttons and accelerometer: nothing
   const uint8_t* p = r.data() + 1;
   d.buttons = static_cast<uint16_t>(p[0] << 8 | p[1]);
   d.accel[0] = p[2] << 2 | ((p[0] >> 5) & 3);

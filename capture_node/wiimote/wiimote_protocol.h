@@ -64,7 +64,8 @@ struct CoreData {
   uint16_t buttons = 0;
   std::array<int, 3> accel{};  // 10-bit counts
 };
-CoreData DecodeCore(std::span<const uint8_t> report);  // 0x31, 0x35, 0x37
+// 0x31, 0x35, 0x37; a report shorter than 6 bytes decodes to zeros.
+CoreData DecodeCore(std::span<const uint8_t> report);
 
 struct MotionPlusData {
   std::array<int, 3> rate{};  // 14-bit counts: x = pitch, y = roll, z = yaw

@@ -1,5 +1,6 @@
 #include "common/bvh/bvh_reader.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -9,6 +10,8 @@
 
 namespace posewatch {
 namespace {
+
+constexpr double kMaxFrames = 100'000'000;  // a month at 30 Hz
 
 bool IsSpace(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
@@ -161,8 +164,9 @@ class Parser {
     if (t != "MOTION") return Fail(line_, "missing MOTION section");
     Result<double> frames = HeaderValue("Frames:", "");
     if (!frames) return frames.error();
-    if (*frames < 0 || *frames != static_cast<int>(*frames)) {
-      return Fail(line_, "Frames: must be a whole number >= 0");
+    // Checked before the conversion to int, which is undefined out of range.
+    if (!(*frames >= 0 && *frames <= kMaxFrames) || *frames != std::floor(*frames)) {
+      return Fail(line_, "Frames: must be a whole number from 0 to " + std::to_string(kMaxFrames));
     }
     Result<double> frame_time = HeaderValue("Frame", "Time:");
     if (!frame_time) return frame_time.error();
@@ -176,6 +180,15 @@ class Parser {
       ++pos_;
     }
     const size_t channels = static_cast<size_t>(take->skeleton.channel_count);
+    // Every value takes at least two bytes ("0 "): a count far beyond what
+    // the rest of the file holds is refused before memory is set aside for
+    // it (a near miss is reported below, with the frames found).
+    if (static_cast<double>(take->frame_count) *
+            static_cast<double>(std::max<size_t>(channels, 1)) * 2 >
+        static_cast<double>(text_.size() - pos_) + (16 << 20)) {
+      return Fail(line_, "Frames: " + std::to_string(take->frame_count) +
+                             " is more than the rest of the file holds");
+    }
     take->values.resize(static_cast<size_t>(take->frame_count) * channels);
     double* out = take->values.data();
     int frame = 0;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "capture_node/hid/scripted_transport.h"
+#include "capture_node/wiimote/wiimote_protocol.h"
 #include "common/sensors/wiimote_constants.h"
 
 namespace posewatch {
@@ -46,6 +47,16 @@ TEST(WiimoteProtocol, EepromTestVector) {
   std::copy(block, block + 10, bad);
   bad[9] ^= 1;
   EXPECT_FALSE(wiimote::ParseAccelCalibration(bad));
+}
+
+// Found by fuzz_wiimote_reports: a report too short for the accelerometer
+// was read past its end.
+TEST(WiimoteProtocol, ShortReportsDecodeToNothing) {
+  const std::vector<uint8_t> buttons_only = {0x30, 0x00, 0x08};
+  const wiimote::CoreData d = wiimote::DecodeCore(buttons_only);
+  EXPECT_EQ(d.buttons, 0);
+  EXPECT_EQ(d.accel, (std::array<int, 3>{0, 0, 0}));
+  EXPECT_FALSE(wiimote::DecodeMotionPlus(std::span<const uint8_t>(buttons_only)));
 }
 
 TEST(WiimoteDriver, StartsUpAndDecodesSamples) {
@@ -152,7 +163,10 @@ TEST(ScriptedTransport, MalformedScriptsAreErrorsWithLineNumbers) {
     return t.ok() ? std::string() : t.error().message;
   };
   EXPECT_EQ(err("0 in 20 00\nabc in 20\n"),
-            "x.hidlog:2: expected a time in milliseconds, found 'abc'");
+            "x.hidlog:2: expected a time in milliseconds (0 to a year), found 'abc'");
+  // Found by fuzz_hidlog: a time whose microseconds overflow int64 (undefined).
+  EXPECT_EQ(err("1e300 in 20 00\n"),
+            "x.hidlog:1: expected a time in milliseconds (0 to a year), found '1e300'");
   EXPECT_EQ(err("0 sideways 20\n"), "x.hidlog:1: expected 'in', 'out' or 'gone', found 'sideways'");
   EXPECT_EQ(err("0 in 2\n"), "x.hidlog:1: expected hex bytes, found ' 2'");
   EXPECT_EQ(err("0 in zz\n"), "x.hidlog:1: 'zz' is not a hex byte");

@@ -129,7 +129,13 @@ INSTANTIATE_TEST_SUITE_P(
                 "joint 'Spine' has no OFFSET"},
         BadCase{"bad_frame_time", Replace(kSmall, "Frame Time: 0.0333333", "Frame Time: 0"),
                 "Frame Time: must be positive"},
-        BadCase{"no_hierarchy", "MOTION\nFrames: 0\n", "bad.bvh:1: expected HIERARCHY"}),
+        BadCase{"no_hierarchy", "MOTION\nFrames: 0\n", "bad.bvh:1: expected HIERARCHY"},
+        // Found by fuzz_bvh_reader: a count beyond int (undefined), and one
+        // that would set aside gigabytes for a file of a few lines.
+        BadCase{"frames_beyond_int", Replace(kSmall, "Frames: 2", "Frames: 1e300"),
+                "Frames: must be a whole number from 0 to 100000000"},
+        BadCase{"frames_beyond_the_file", Replace(kSmall, "Frames: 2", "Frames: 90000000"),
+                "Frames: 90000000 is more than the rest of the file holds"}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(BvhReader, MissingFileIsAnError) {
