@@ -102,3 +102,15 @@ add_test(NAME e2e_server_killed_and_restarted
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_restart.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
 set_tests_properties(e2e_server_capture_two_viewers e2e_server_killed_and_restarted
   PROPERTIES TIMEOUT 300 DEPENDS "")
+
+# Faults on the link and the disk mid-take (root: the disk test mounts a tmpfs).
+add_executable(fault_proxy e2e/fault_proxy.cc)
+target_include_directories(fault_proxy SYSTEM PRIVATE ${ASIO_INCLUDE_DIR})
+target_compile_definitions(fault_proxy PRIVATE ASIO_STANDALONE ASIO_NO_DEPRECATED)
+target_link_libraries(fault_proxy PRIVATE CLI11::CLI11 Threads::Threads)
+foreach(fault cut blackhole delay disk)
+  add_test(NAME e2e_fault_${fault}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_faults.sh ${fault} ${PROJECT_BINARY_DIR}
+            ${POSEWATCH_MOCAP_DIR})
+  set_tests_properties(e2e_fault_${fault} PROPERTIES TIMEOUT 300)
+endforeach()

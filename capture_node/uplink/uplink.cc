@@ -3,6 +3,11 @@
 #include "proto/wire_convert.h"
 
 namespace posewatch {
+namespace {
+
+constexpr size_t kMaxQueuedBatches = 16;  // well inside the link's send queue
+
+}  // namespace
 
 Uplink::Uplink(asio::io_context& io, UplinkOptions options, Spool* spool, Logger log)
     : options_(std::move(options)),
@@ -36,7 +41,8 @@ bool Uplink::OnDown(const std::string& why, double retry_in) {
   sent_ = 0;
   end_sent_ = false;
   if (refused_ || done_) return false;
-  log_(why + "; retrying in " + std::to_string(retry_in).substr(0, 4) + " s");
+  log_(why + "; " + std::to_string(spool_->pending().size()) +
+       " samples kept in the spool; retrying in " + std::to_string(retry_in).substr(0, 4) + " s");
   return true;
 }
 
@@ -44,6 +50,7 @@ void Uplink::OnMessage(const wire::Envelope& m) {
   switch (m.body_case()) {
     case wire::Envelope::kWelcome: {
       welcomed_ = true;
+      sent_ = 0;  // counts what this connection carried: nothing yet
       link_.Welcomed();
       Result<size_t> dropped = spool_->Acknowledge(m.welcome().received());
       if (!dropped) log_(dropped.error().message);
@@ -98,13 +105,17 @@ void Uplink::Pump() {
   FramedSocket* socket = link_.socket();
   if (!welcomed_ || socket == nullptr || done_) return;
   const auto& pending = spool_->pending();
-  while (sent_ < pending.size() && sent_ < options_.samples_in_flight) {
+  // Bounded by what is unacknowledged and by the socket's own queue.
+  while (sent_ < pending.size() && sent_ < options_.samples_in_flight &&
+         socket->queued() < kMaxQueuedBatches) {
     wire::Envelope e;
     wire::SampleBatch* b = e.mutable_samples();
     const size_t n = std::min(options_.batch_samples, pending.size() - sent_);
     for (size_t i = 0; i < n; ++i) *b->add_samples() = pending[sent_ + i];
     b->set_sent_time_us(WallClockMicros());
     socket->Send(e);
+    // A send that fails closes the link, and its handler starts over: stop.
+    if (link_.socket() != socket) return;
     sent_ += n;
   }
   if (finishing_ && !end_sent_ && sent_ == pending.size()) {

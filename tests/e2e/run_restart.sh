@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The server is killed (SIGKILL) mid-take and started again: the capture
-# node keeps its samples in the spool, reconnects, and the session's
+# The server is killed (SIGKILL) mid-take and started again, twice: the
+# capture node keeps its samples in the spool, reconnects, and the session's
 # recording ends up with every sample exactly once and in order, and a BVH.
 # Usage: run_restart.sh BUILD_DIR MOCAP_DIR
 source "$(dirname "$0")"/e2e_common.sh
@@ -13,12 +13,14 @@ port=$(cat port)
 "$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session bed-12 \
   --token-file node.token "${tls[@]}" --source simulate:"$take" --spool spool > capture.log 2>&1 &
 capture=$!
-sleep 2.5
-kill -KILL $server
-wait $server 2>/dev/null || true
-echo "server killed mid-take"
-sleep 2
-start_server "$port"
+for round in 1 2; do
+  sleep 2.5
+  kill -KILL $server
+  wait $server 2>/dev/null || true
+  echo "server killed mid-take ($round)"
+  sleep 2
+  start_server "$port"
+done
 wait $capture || { cat capture.log server.log; echo "the capture node failed"; exit 1; }
 kill -TERM $server
 wait $server || true
