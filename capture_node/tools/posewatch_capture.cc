@@ -21,8 +21,7 @@
 #include "capture_node/sources/simulated_source.h"
 #include "capture_node/sources/wiimote_source.h"
 #include "capture_node/uplink/capture_loop.h"
-#include "proto/client_token.h"
-#include "proto/tls_config.h"
+#include "proto/client_options.h"
 
 namespace {
 
@@ -145,12 +144,7 @@ int main(int argc, char** argv) {
   app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
   ClientTlsOptions tls;
-  app.add_option("--ca", tls.ca_file, "PEM CA certificate that signed the server's");
-  app.add_option("--pin", tls.pin_sha256, "or: the server certificate's SHA-256 fingerprint");
-  app.add_flag("--insecure-loopback", tls.insecure_loopback,
-               "no TLS: only to a server on this machine (127.0.0.1)");
-  app.add_option("--token-file", token_file,
-                 std::string("file holding this device's token (else $") + kTokenEnvironment + ")");
+  AddClientOptions(app, &tls, &token_file);
   app.add_option("--source", source, "wiimote | simulate:TAKE.bvh | replay:LOG | hidlog:FILE")
       ->required();
   app.add_flag("--fast", fast, "simulate/replay: as fast as the link takes it");

@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <fstream>
 
-#include <toml++/toml.h>
-
 #include "common/motion/pose_track.h"
 #include "common/skeleton/forward_kinematics.h"
+#include "common/util/toml_text.h"
 
 namespace posewatch {
 namespace {
@@ -61,13 +60,9 @@ std::vector<std::string> SkeletonMapping::NamedJoints() const {
 
 Result<SkeletonMapping> ParseMapping(std::string_view text, const std::filesystem::path& file) {
   const std::string where = file.string();
-  toml::table t;
-  try {
-    t = toml::parse(text, where);  // Debian's toml++ reports errors by exception
-  } catch (const toml::parse_error& e) {
-    return Error{where + ":" + std::to_string(e.source().begin.line) + ": " +
-                 std::string(e.description())};
-  }
+  Result<toml::table> parsed = ParseToml(text, where);
+  if (!parsed) return parsed.error();
+  toml::table& t = *parsed;
   SkeletonMapping m;
   m.file = file;
   Result<std::string> name = RequiredString(t, "", "name", where);

@@ -8,10 +8,9 @@
 #include <ctime>
 #include <sstream>
 
-#include <toml++/toml.h>
-
 #include "common/util/file_io.h"
 #include "common/util/log_text.h"
+#include "common/util/toml_text.h"
 
 namespace posewatch {
 namespace {
@@ -93,13 +92,9 @@ Result<Credentials> Credentials::Load(const std::filesystem::path& file) {
 
 Result<Credentials> Credentials::Parse(std::string_view text, const std::string& name) {
   if (!SodiumReady()) return Error{"libsodium could not be initialised"};
-  toml::table t;
-  try {
-    t = toml::parse(text, name);  // Debian's toml++ reports errors by exception
-  } catch (const toml::parse_error& e) {
-    return Error{name + ":" + std::to_string(e.source().begin.line) + ": " +
-                 std::string(e.description())};
-  }
+  Result<toml::table> parsed = ParseToml(text, name);
+  if (!parsed) return parsed.error();
+  toml::table& t = *parsed;
   if (t["format"].value<int64_t>() != kFormat) {
     return Error{name + ": format must be " + std::to_string(kFormat)};
   }

@@ -29,8 +29,7 @@
 #include "common/motion/pose_track.h"
 #include "common/skeleton/forward_kinematics.h"
 #include "common/skeleton/skeleton_mapping.h"
-#include "proto/client_token.h"
-#include "proto/tls_config.h"
+#include "proto/client_options.h"
 #include "viewer/link/viewer_link.h"
 #include "viewer/render/offscreen_target.h"
 #include "viewer/render/scene_renderer.h"
@@ -322,12 +321,7 @@ int main(int argc, char** argv) {
   app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
   ClientTlsOptions tls;
-  app.add_option("--ca", tls.ca_file, "PEM CA certificate that signed the server's");
-  app.add_option("--pin", tls.pin_sha256, "or: the server certificate's SHA-256 fingerprint");
-  app.add_flag("--insecure-loopback", tls.insecure_loopback,
-               "no TLS: only to a server on this machine (127.0.0.1)");
-  app.add_option("--token-file", token_file,
-                 std::string("file holding your token (else $") + kTokenEnvironment + ")");
+  AddClientOptions(app, &tls, &token_file);
   app.add_flag("--headless", headless, "render off-screen (under Xvfb without a display)");
   app.add_option("--frames", frames, "stop after rendering this many poses");
   app.add_option("--screenshot", screenshot, "write the last rendered frame as PNG");
