@@ -263,6 +263,13 @@ Result<const Credential*> Credentials::Authenticate(std::string_view token,
   if (!c->Covers(session)) {
     return Error{"credential " + c->id + " (" + c->name + ") does not cover session " + session};
   }
+  // A patient is a session some capture device sends: a clinic "*" cannot
+  // open sessions that no one wears sensors for (each would cost a session).
+  const bool patient =
+      std::any_of(credentials_.begin(), credentials_.end(), [&](const Credential& d) {
+        return d.role == CredentialRole::kCapture && !d.revoked && d.Covers(session);
+      });
+  if (!patient) return Error{"no capture device is registered for session " + session};
   if (c->connection_role() != role) {
     return Error{"credential " + c->id + " (" + c->name + ") is a " +
                  std::string(RoleName(c->role)) + " credential"};

@@ -69,7 +69,8 @@ class Credentials {
                           const std::vector<std::string>& sessions);
   Status Revoke(const std::string& id);
 
-  // The credential TOKEN stands for, if it may open SESSION as ROLE; else an
+  // The credential TOKEN stands for, if it may open SESSION as ROLE (and
+  // SESSION is a patient's: some capture credential covers it); else an
   // error saying why, for the server's log (peers all get the same answer).
   // Takes as long for an unknown id as for a wrong secret.
   Result<const Credential*> Authenticate(std::string_view token, const std::string& session,

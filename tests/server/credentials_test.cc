@@ -22,11 +22,16 @@ TEST(Credentials, AddedTokensAuthenticateForTheirSessionAndRoleOnly) {
   EXPECT_TRUE(ok(*laptop, "ward-3", wire::ROLE_CAPTURE));
   EXPECT_FALSE(ok(*laptop, "ward-3", wire::ROLE_VIEWER));   // a device does not view
   EXPECT_FALSE(ok(*laptop, "ward-4", wire::ROLE_CAPTURE));  // nor send another's samples
-  EXPECT_TRUE(ok(*nurse, "anyone", wire::ROLE_VIEWER));
-  EXPECT_FALSE(ok(*nurse, "anyone", wire::ROLE_CAPTURE));  // people never send samples
+  EXPECT_TRUE(ok(*nurse, "ward-3", wire::ROLE_VIEWER));
+  EXPECT_FALSE(ok(*nurse, "ward-3", wire::ROLE_CAPTURE));  // people never send samples
+  // "*" covers every patient, and a patient is a session a device sends.
+  EXPECT_FALSE(ok(*nurse, "anyone", wire::ROLE_VIEWER));
+  EXPECT_FALSE(ok(*son, "ward-4", wire::ROLE_VIEWER));
+  ASSERT_TRUE(c.Add("ward-4 laptop", CredentialRole::kCapture, {"ward-4"}));
   EXPECT_TRUE(ok(*son, "ward-4", wire::ROLE_VIEWER));
+  EXPECT_TRUE(ok(*nurse, "ward-4", wire::ROLE_VIEWER));
   EXPECT_FALSE(ok(*son, "ward-5", wire::ROLE_VIEWER));
-  EXPECT_EQ((*c.Authenticate(*nurse, "x", wire::ROLE_VIEWER))->name, "Nurse Jo");
+  EXPECT_EQ((*c.Authenticate(*nurse, "ward-3", wire::ROLE_VIEWER))->name, "Nurse Jo");
 
   // A secret one digit off, cut short, or with a '#': refused.
   std::string off = *son;
@@ -38,7 +43,7 @@ TEST(Credentials, AddedTokensAuthenticateForTheirSessionAndRoleOnly) {
   EXPECT_FALSE(ok("", "ward-3", wire::ROLE_VIEWER));
 
   // Revoked: refused, the others unaffected.
-  ASSERT_TRUE(c.Revoke(c.all()[2].id).ok());
+  ASSERT_TRUE(c.Revoke(c.all()[2].id).ok());  // the son's
   EXPECT_FALSE(ok(*son, "ward-3", wire::ROLE_VIEWER));
   EXPECT_TRUE(ok(*nurse, "ward-3", wire::ROLE_VIEWER));
   EXPECT_FALSE(c.Revoke("0000000000000000").ok());
@@ -61,6 +66,8 @@ TEST(Credentials, RoundTripThroughAnOwnerOnlyFileHoldingNoToken) {
   ASSERT_TRUE(back) << back.error().message;
   ASSERT_EQ(back->all().size(), 1u);
   EXPECT_EQ(back->all()[0].name, "Anna \"the nurse\" Berg");
+  EXPECT_FALSE(back->Authenticate(*t, "b", wire::ROLE_VIEWER).ok());  // no device sends "b"
+  ASSERT_TRUE(back->Add("b laptop", CredentialRole::kCapture, {"b"}));
   EXPECT_TRUE(back->Authenticate(*t, "b", wire::ROLE_VIEWER).ok());
   // Open to others: refused, naming the fix.
   std::filesystem::permissions(file, std::filesystem::perms::group_read,
