@@ -20,8 +20,9 @@ struct ClientOptions {
   double heartbeat_seconds = 1.0;
   double dead_after_seconds = 0;  // welcomed, nothing heard for this long: reconnect (0: never)
   double max_backoff_seconds = 4.0;
-  // Welcomed or not, a connection that hears nothing for this long is given
-  // up (a blackholed link, a stalled TLS handshake): TCP alone may not notice.
+  // A connection not welcomed within this long is given up (a blackholed
+  // link, a stalled TLS handshake): TCP alone may not notice. Once
+  // welcomed, dead_after_seconds watches it.
   double connect_timeout_seconds = 10.0;
 };
 

@@ -39,7 +39,9 @@ void FramedSocket::Read() {
 
 void FramedSocket::Deliver() {
   wire::Envelope message;
-  while (!paused_) {
+  // Nothing is handed on once the connection is being closed (CloseWith):
+  // a refused peer's buffered messages are not acted upon.
+  while (!paused_ && !closed_ && !close_after_write_) {
     Result<bool> next = decoder_.Next(&message);
     if (!next) {
       wire::Envelope error;
@@ -53,7 +55,6 @@ void FramedSocket::Deliver() {
       return;
     }
     on_message_(message);
-    if (closed_ || close_after_write_) return;
   }
 }
 

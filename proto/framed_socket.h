@@ -46,6 +46,7 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   // ResumeReading. Messages already buffered wait too.
   void PauseReading() { paused_ = true; }
   void ResumeReading();
+  bool paused() const { return paused_; }
   // The largest frame this connection accepts from now on.
   void set_max_frame(size_t bytes) { decoder_.set_max_frame(bytes); }
 

@@ -41,7 +41,8 @@ std::shared_ptr<asio::ssl::context> Context(asio::ssl::context::method method) {
   auto ctx = std::make_shared<asio::ssl::context>(method);
   ctx->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::no_sslv2 |
                    asio::ssl::context::no_sslv3 | asio::ssl::context::no_tlsv1 |
-                   asio::ssl::context::no_tlsv1_1 | asio::ssl::context::single_dh_use);
+                   asio::ssl::context::no_tlsv1_1 | asio::ssl::context::single_dh_use |
+                   SSL_OP_NO_RENEGOTIATION);
   return ctx;
 }
 

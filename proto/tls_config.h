@@ -2,7 +2,8 @@
 // TLS set-up for both ends. The server presents a certificate (PEM chain
 // and key); a client verifies it against a CA certificate and the host name
 // it connected to, or against a pinned SHA-256 fingerprint of the server's
-// certificate, and refuses otherwise. TLS 1.2 at least. Plaintext exists
+// certificate (a pin, when given, is all that is checked), and refuses
+// otherwise. No renegotiation. TLS 1.2 at least. Plaintext exists
 // only on loopback, when asked for by name (--insecure-loopback).
 
 #include <memory>

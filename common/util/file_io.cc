@@ -23,14 +23,16 @@ Result<std::string> ReadFile(const std::filesystem::path& path) {
   return data;
 }
 
-Status WriteFileAtomically(const std::filesystem::path& path, std::string_view data) {
+Status WriteFileAtomically(const std::filesystem::path& path, std::string_view data,
+                           unsigned mode) {
   const std::filesystem::path tmp = path.string() + ".tmp";
   const auto fail = [&](const char* what) {
     const std::string reason = std::strerror(errno);
     std::filesystem::remove(tmp);
     return Error{path.string() + ": " + what + ": " + reason};
   };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  ::unlink(tmp.c_str());  // a leftover keeps its own mode
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
   if (fd < 0) return Error{tmp.string() + ": cannot create: " + std::strerror(errno)};
   size_t written = 0;
   while (written < data.size()) {
@@ -48,6 +50,16 @@ Status WriteFileAtomically(const std::filesystem::path& path, std::string_view d
   }
   if (::close(fd) != 0) return fail("close failed");
   if (::rename(tmp.c_str(), path.c_str()) != 0) return fail("rename failed");
+  return Status::Ok();
+}
+
+Status SyncFile(const std::filesystem::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return Error{path.string() + ": cannot open to sync: " + std::strerror(errno)};
+  const bool ok = ::fsync(fd) == 0;
+  const std::string reason = std::strerror(errno);
+  ::close(fd);
+  if (!ok) return Error{path.string() + ": cannot sync: " + reason};
   return Status::Ok();
 }
 

@@ -183,7 +183,7 @@ std::string Credentials::Serialize() const {
 }
 
 Status Credentials::Save(const std::filesystem::path& file) const {
-  if (Status s = WriteFileAtomically(file, Serialize()); !s) return s;
+  if (Status s = WriteFileAtomically(file, Serialize(), 0600); !s) return s;
   std::error_code ec;
   std::filesystem::permissions(
       file, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write, ec);
@@ -257,7 +257,7 @@ Result<const Credential*> Credentials::Authenticate(std::string_view token,
   const bool match = sodium_memcmp(got, want, kDigestBytes) == 0;
   sodium_memzero(secret, sizeof(secret));
   if (!shaped) return Error{"a token that is not ID.SECRET"};
-  if (!c) return Error{"unknown credential " + std::string(token.substr(0, dot))};
+  if (!c) return Error{"unknown credential " + LogText(token.substr(0, dot), 16)};
   if (!match) return Error{"wrong secret for credential " + c->id};
   if (c->revoked) return Error{"credential " + c->id + " (" + c->name + ") is revoked"};
   if (!c->Covers(session)) {

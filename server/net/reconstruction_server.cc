@@ -318,6 +318,8 @@ void ReconstructionServer::Tick() {
     for (auto& [key, peer] : peers_) {
       if (!peer->session && (now - peer->since_us) * 1e-6 > options_.hello_timeout_seconds) {
         Refuse(peer.get(), wire::ERROR_UNEXPECTED, "no hello");
+      } else if (peer->socket->paused()) {
+        peer->heard_us = now;  // not read on purpose (backpressure): not silent
       } else if ((now - peer->heard_us) * 1e-6 > options_.idle_timeout_seconds) {
         peer->socket->Close("silent for " + std::to_string(int(options_.idle_timeout_seconds)) +
                             " s");

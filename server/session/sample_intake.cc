@@ -16,26 +16,25 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
   };
   for (const wire::SensorSample& s : batch.samples()) {
     if (Status v = ValidateSample(s); !v) return refuse(v.error().message);
-    Last& last = next.last_[s.site()];
+    uint64_t& last = next.last_[s.site()];
     const std::string where = "sample (" + std::string(SiteName(SensorSite(s.site()))) +
                               ", sequence " + std::to_string(s.sequence()) + "): ";
-    if (s.sequence() <= last.sequence) {
+    if (s.sequence() <= last) {
       ++duplicates;  // resent after a reconnect: already here
       continue;
     }
-    if (s.sequence() != last.sequence + 1) {
-      return refuse(where + "sequence jumps from " + std::to_string(last.sequence) + " (expected " +
-                    std::to_string(last.sequence + 1) + ")");
+    if (s.sequence() != last + 1) {
+      return refuse(where + "sequence jumps from " + std::to_string(last) + " (expected " +
+                    std::to_string(last + 1) + ")");
     }
     if (next.newest_us_ >= 0) {
-      const double behind = (next.newest_us_ - s.host_time_us()) * 1e-6;
-      if (behind > limits_.max_behind_seconds || -behind > limits_.max_ahead_seconds) {
+      const double ahead = (s.host_time_us() - next.newest_us_) * 1e-6;
+      if (ahead > limits_.max_ahead_seconds) {
         return refuse(where + "host_time_us " + std::to_string(s.host_time_us()) + " is " +
-                      std::to_string(behind > 0 ? behind : -behind) + " s " +
-                      (behind > 0 ? "behind" : "ahead of") + " the take's newest sample");
+                      std::to_string(ahead) + " s ahead of the take's newest sample");
       }
     }
-    last = {s.sequence(), s.host_time_us()};
+    last = s.sequence();
     next.newest_us_ = std::max(next.newest_us_, s.host_time_us());
     *fresh->add_samples() = s;
   }
@@ -44,9 +43,8 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
 }
 
 void SampleIntake::Restore(int site, uint64_t sequence, int64_t host_time_us) {
-  if (sequence <= last_[site].sequence) return;
-  last_[site] = {sequence, host_time_us};
-  newest_us_ = std::max(newest_us_, host_time_us);
+  last_[site] = std::max(last_[site], sequence);
+  if (host_time_us >= 0) newest_us_ = std::max(newest_us_, host_time_us);
 }
 
 }  // namespace posewatch

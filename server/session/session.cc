@@ -9,6 +9,8 @@
 namespace posewatch {
 namespace {
 
+constexpr size_t kAlertsOnJoin = 32;  // well inside a viewer's send queue
+
 std::string UtcStamp() {
   const std::time_t now = std::time(nullptr);
   std::tm tm{};
@@ -112,16 +114,15 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
   if (run_id != run_id_) {
-    // Another run of the node: the take in progress is over.
-    if (merger_) Close();
+    // Another run of the node: the take in progress is over (written by the
+    // worker in its turn; the io thread does not wait for it).
+    if (merger_) EndTake({}, {});
     run_id_ = run_id;
     intake_ = durable_ = SampleIntake(options_.intake);
     Resume();
   }
   // The welcome says what is stored, so what was written since the last sync is synced first.
-  if (sync_pending_ || !storage_failed_) {
-    if (Status s = Sync(); !s) StorageFailed(s.error());
-  }
+  if (Status s = Sync(); !s) StorageFailed(s.error());
   wire::Welcome w;
   w.set_protocol_version(kProtocolVersion);
   w.set_session_id(id_);
@@ -144,46 +145,63 @@ void Session::DetachCapture(FramedSocket* socket) {
 }
 
 void Session::Resume() {
-  // The newest recording of this session, if it belongs to this run.
+  // Every recording of this run holds samples that were acknowledged (a run
+  // is split into takes by server restarts): all of them set the positions,
+  // so none is asked for again. The newest folder, if it is this run's and
+  // unfinished, is carried on.
   std::error_code ec;
+  std::vector<std::filesystem::path> takes;
   std::filesystem::path newest;
   for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
-    if (e.is_directory() && e.path().filename() > newest.filename()) newest = e.path();
+    if (!e.is_directory()) continue;
+    if (e.path().filename() > newest.filename()) newest = e.path();
+    Result<std::string> run = ReadFile(e.path() / "run");
+    if (run && std::strtoull(run->c_str(), nullptr, 10) == run_id_) takes.push_back(e.path());
   }
-  if (newest.empty()) return;
-  Result<std::string> run = ReadFile(newest / "run");
-  if (!run || std::strtoull(run->c_str(), nullptr, 10) != run_id_) return;
-  Result<SampleLog> log = ReadSampleLog(newest / "capture.pwlog");
-  if (!log) {
-    log_("session " + id_ + ": cannot resume from " + newest.string() + ": " + log.error().message);
-    return;
-  }
-  // What the log holds is stored, and stays acknowledged; samples that are
-  // not valid (written by an older server) are skipped, never replayed.
-  std::vector<const wire::SensorSample*> valid;
+  std::sort(takes.begin(), takes.end());
+  std::optional<SampleLog> last;
+  std::vector<const wire::SensorSample*> valid;  // of the newest take, new to the positions
   uint64_t skipped = 0;
   std::string first_bad;
-  for (const wire::SampleBatch& b : log->batches) {
-    for (const wire::SensorSample& s : b.samples()) {
-      if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
-        ++skipped;
-        continue;
-      }
-      const bool fresh = s.sequence() > intake_.sequence(static_cast<int>(s.site()));
-      intake_.Restore(static_cast<int>(s.site()), s.sequence(), s.host_time_us());
-      if (Status v = ValidateSample(s); !v) {
-        if (skipped++ == 0) first_bad = v.error().message;
-      } else if (fresh) {
-        valid.push_back(&s);
+  for (const std::filesystem::path& take : takes) {
+    Result<SampleLog> log = ReadSampleLog(take / "capture.pwlog");
+    if (!log) {
+      Raise("recording_damaged", AlertSeverity::kWarning,
+            "cannot read " + take.string() + " back: " + log.error().message);
+      continue;
+    }
+    // Made durable now, whatever the last server managed: the welcome will say it is held.
+    if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
+    const bool carried_on = take == newest;
+    if (carried_on) last = std::move(*log);
+    for (const wire::SampleBatch& b : carried_on ? last->batches : log->batches) {
+      for (const wire::SensorSample& s : b.samples()) {
+        if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
+          if (skipped++ == 0) first_bad = "site " + std::to_string(s.site()) + " out of range";
+          continue;
+        }
+        const int site = static_cast<int>(s.site());
+        const bool fresh = s.sequence() > intake_.sequence(site);
+        // Samples that are not valid (written by an older server) keep their
+        // place in the sequence but are never replayed, nor set the clock.
+        Status v = ValidateSample(s);
+        intake_.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
+        if (!v) {
+          if (skipped++ == 0) first_bad = v.error().message;
+        } else if (fresh && carried_on) {
+          valid.push_back(&s);
+        }
       }
     }
   }
   durable_ = intake_;
   if (skipped) {
-    log_("session " + id_ + ": " + newest.string() + ": skipped " + std::to_string(skipped) +
-         " invalid samples of the capture log (first: " + first_bad + ")");
+    log_("session " + id_ + ": skipped " + std::to_string(skipped) +
+         " invalid samples of the run's capture logs (first: " + first_bad + ")");
+    Raise("recording_damaged", AlertSeverity::kWarning,
+          std::to_string(skipped) + " invalid samples in the resumed recording were skipped");
   }
-  if (std::filesystem::exists(newest / "poses.bvh", ec)) return;  // that take was complete
+  if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) return;  // nothing to carry on
   if (options_.history) {
     Result<std::optional<RecordingRow>> row = options_.history->FindRecording(newest);
     if (row && *row) {
@@ -194,19 +212,16 @@ void Session::Resume() {
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.
   StartTake(newest);
-  for (const wire::SampleBatch& b : log->batches) take_samples_ += b.samples_size();
+  for (const wire::SampleBatch& b : last->batches) take_samples_ += b.samples_size();
+  synced_take_samples_ = take_samples_;
   for (const wire::SensorSample* s : valid) {
     merger_->Add(static_cast<int>(s->site()), s->host_time_us(), ReadingFromWire(*s), 0,
                  (s->flags() & wire::SAMPLE_BATTERY_LOW) != 0);
   }
   merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f, /*broadcast=*/false); });
-  if (skipped) {
-    Raise("recording_damaged", AlertSeverity::kWarning,
-          std::to_string(skipped) + " invalid samples in the resumed recording were skipped");
-  }
   log_("session " + id_ + ": resumed the take in " + newest.string() + " (" +
-       std::to_string(log->batches.size()) + " batches" +
-       (log->torn_tail ? ", torn tail dropped" : "") + ")");
+       std::to_string(last->batches.size()) + " batches" +
+       (last->torn_tail ? ", torn tail dropped" : "") + ")");
 }
 
 void Session::StartTake(std::filesystem::path dir) {
@@ -225,10 +240,14 @@ void Session::StartTake(std::filesystem::path dir) {
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
   if (s) s = capture_log_.Open(take_dir_ / "capture.pwlog", false);
+  // The new folder and log are entries of their folders: synced too, or a
+  // power cut could lose a take whose samples were acknowledged.
+  if (s && !resumed) s = SyncFile(take_dir_);
+  if (s && !resumed) s = SyncFile(take_dir_.parent_path());
   // Store() tries again with the first batch, and refuses the node until it can.
   if (!s) log_("session " + id_ + ": " + s.error().message);
   merger_ = std::make_unique<StreamMerger>(options_.merger);
-  take_samples_ = 0;
+  take_samples_ = synced_take_samples_ = 0;
   reported_missing_.reset();
   take_ended_ = false;
   Item start;
@@ -318,9 +337,11 @@ Status Session::Sync() {
     // so the node (which still holds it) sends it again.
     capture_log_.Close();
     intake_ = durable_;
+    take_samples_ = synced_take_samples_;
     return s;
   }
   durable_ = intake_;
+  synced_take_samples_ = take_samples_;
   return {};
 }
 
@@ -392,6 +413,7 @@ void Session::Enqueue(Item item) {
   {
     std::lock_guard lock(mutex_);
     queue_.push_back(std::move(item));
+    counters_.peak_queue = std::max(counters_.peak_queue, queue_.size());
     if (queue_.size() > options_.max_queued_frames && !intake_paused_)
       pause = intake_paused_ = true;
   }
@@ -566,7 +588,9 @@ void Session::Broadcast(const wire::Envelope& message, bool droppable) {
   auto frame = std::make_shared<std::string>();
   if (Status s = AppendFrame(message, frame.get()); !s) return;
   uint64_t dropped = 0;
-  for (const auto& v : viewers_) {
+  // A copy: a viewer whose queue overflows is closed, and so removed, mid-loop.
+  const std::vector<std::shared_ptr<FramedSocket>> viewers(viewers_.begin(), viewers_.end());
+  for (const auto& v : viewers) {
     const uint64_t before = v->dropped();
     v->SendEncoded(frame, droppable);
     dropped += v->dropped() - before;
@@ -584,7 +608,17 @@ void Session::AddViewer(std::shared_ptr<FramedSocket> socket) {
   welcome.mutable_welcome()->set_server_name("posewatch-server");
   socket->Send(welcome);
   socket->Send(skeleton_);
-  for (const auto& [id, a] : alerts_) socket->Send(a);
+  // The newest open alerts, as many as leave room in the viewer's queue (the
+  // rest are in the history): a flapping remote's warnings cannot shut viewers out.
+  size_t skip = alerts_.size() > kAlertsOnJoin ? alerts_.size() - kAlertsOnJoin : 0;
+  for (const auto& [id, a] : alerts_) {
+    if (skip > 0) {
+      --skip;
+      continue;
+    }
+    socket->Send(a);
+  }
+  if (!socket->open()) return;
   viewers_.insert(socket);
   SendStatus(socket.get());
 }
@@ -625,7 +659,7 @@ void Session::SendStatus(FramedSocket* only) {
 
 void Session::Raise(const AlertEvent& event) {
   const int64_t now = WallClockMicros();
-  uint64_t id = next_alert_++;
+  uint64_t id = next_unstored_alert_++;
   if (options_.history) {
     Result<int64_t> row = options_.history->AddAlert(recording_id_, id_, event, now);
     if (!row) {
@@ -658,9 +692,13 @@ Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
   if (options_.history) {
     Result<bool> r = options_.history->SetAlertState(
         static_cast<int64_t>(ack.id()), ack.close() ? "closed" : "acknowledged", by, now);
-    if (!r) {
-      log_("session " + id_ + ": " + r.error().message);
-      return Error{"the acknowledgement could not be stored: " + r.error().message};
+    // An alert the history never held (raised while it could not write) is
+    // acknowledged here only; any other failure changes nothing.
+    const bool unstored = ack.id() >= kFirstUnstoredAlert;
+    if (!r || (!*r && !unstored)) {
+      const std::string why = r ? "no such alert in the history" : r.error().message;
+      log_("session " + id_ + ": " + why);
+      return Error{"the acknowledgement could not be stored: " + why};
     }
   }
   wire::Alert* a = it->second.mutable_alert();
@@ -676,10 +714,17 @@ Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
 }
 
 void Session::Tick() {
+  bool paused;
   {
     std::lock_guard lock(mutex_);
     pose_rate_ = static_cast<double>(counters_.poses - poses_at_last_tick_);
     poses_at_last_tick_ = counters_.poses;
+    paused = intake_paused_;
+  }
+  if (paused && capture_) {
+    wire::Envelope hb;
+    hb.mutable_heartbeat()->set_time_us(WallClockMicros());
+    capture_->Send(hb);
   }
   if (merger_) {
     const SiteMask missing = merger_->seen() & ~merger_->live();

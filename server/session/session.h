@@ -43,7 +43,8 @@ struct SessionOptions {
   // long after the first unsynced batch, and every batch since is acknowledged.
   double sync_interval_seconds = 0.05;
   // Frames waiting for the reconstruction; beyond this the capture node's
-  // link stops being read until half of them are done.
+  // link stops being read until half of them are done (the node is sent
+  // heartbeats meanwhile, so it does not take the pause for a dead server).
   size_t max_queued_frames = 4096;
 };
 
@@ -52,6 +53,7 @@ void AlertRowToWire(const AlertRow& row, wire::Alert* out);
 
 struct SessionCounters {
   uint64_t samples = 0, duplicates = 0, refused = 0, frames = 0, poses = 0, dropped_poses = 0;
+  size_t peak_queue = 0;   // frames that waited for the reconstruction at once
   double worst_lag_s = 0;  // how far the reconstruction fell behind the stream
 };
 
@@ -100,7 +102,7 @@ class Session {
   };
   // A new take in a new folder, or (DIR) one that an earlier server left unfinished.
   void StartTake(std::filesystem::path dir);
-  // After a server restart: what this run already delivered, from its recording.
+  // After a server restart: what this run already delivered, from its recordings.
   void Resume();
   // Flushes the merger; the worker writes the take, then sends ACK to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack);
@@ -143,12 +145,16 @@ class Session {
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;
   bool sync_pending_ = false;
-  bool storage_failed_ = false;  // until a write succeeds again
-  int64_t take_samples_ = 0;     // samples in this take's capture log
+  bool storage_failed_ = false;      // until a write succeeds again
+  int64_t take_samples_ = 0;         // samples in this take's capture log
+  int64_t synced_take_samples_ = 0;  // of them, synced
   std::filesystem::path take_dir_;
   std::set<std::shared_ptr<FramedSocket>> viewers_;
   std::map<uint64_t, wire::Envelope> alerts_;  // open and acknowledged, by id
-  uint64_t next_alert_ = 1;                    // without a history
+  // Ids for alerts the history does not hold (none, or it could not write):
+  // far above its row ids, so they never collide with one.
+  static constexpr uint64_t kFirstUnstoredAlert = uint64_t{1} << 62;
+  uint64_t next_unstored_alert_ = kFirstUnstoredAlert;
   int64_t recording_id_ = 0;
   std::deque<wire::ActivitySegment> recent_;
   bool lag_reported_ = false;

@@ -64,13 +64,16 @@ TEST_F(ServerAttacks, TimestampsOutOfRangeAreRefusedAndAJumpAheadCostsOneStep) {
   Send(node, Batch(101, 100, 1'000'000 + 10'000'000'000LL));
   ASSERT_TRUE(AwaitAck(node, &d, 200));
   ExpectServing(viewer, &vd);
-  const SessionCounters c = Counters();
-  EXPECT_EQ(c.samples, 1000u);
-  EXPECT_LE(c.frames, 210u);
-  // Going back behind the take's newest sample by more than the window is refused.
-  wire::Envelope back = Batch(201, 1);
-  Send(node, back);
-  EXPECT_NE(ExpectRefusedOn(node, wire::ERROR_MALFORMED).find("behind"), std::string::npos);
+  EXPECT_EQ(Counters().samples, 1000u);
+  EXPECT_LE(Counters().frames, 210u);
+  // True samples after the one stamped ahead are still taken (late, not
+  // refused): one bad timestamp cannot shut the node out.
+  Send(node, Batch(201, 50));
+  ASSERT_TRUE(AwaitAck(node, &d, 250));
+  // More than a day ahead is refused.
+  Send(node, Batch(251, 1, 1'000'000 + 10'000'000'000LL + 90'000'000'000LL));
+  EXPECT_NE(ExpectRefusedOn(node, wire::ERROR_MALFORMED).find("ahead of the take's newest"),
+            std::string::npos);
 }
 
 TEST_F(ServerAttacks, ASequenceJumpIsRefusedSoNoRealSampleIsTakenForADuplicate) {
@@ -123,6 +126,11 @@ TEST_F(ServerAttacks, NothingIsAcknowledgedThatTheFullDiskDidNotStore) {
   if (mount("tmpfs", small.c_str(), "tmpfs", 0, "size=64k") != 0) {
     GTEST_SKIP() << "needs root to mount a small tmpfs: " << std::strerror(errno);
   }
+  // Unmounted however the test ends, so the scratch folder can go.
+  struct Unmount {
+    std::filesystem::path dir;
+    ~Unmount() { umount2(dir.c_str(), MNT_DETACH); }
+  } unmount{small};
   StopServer();
   ServerOptions o = DefaultOptions();
   o.session.data_dir = small;
@@ -171,7 +179,6 @@ TEST_F(ServerAttacks, NothingIsAcknowledgedThatTheFullDiskDidNotStore) {
   }
   EXPECT_GT(acked, 0u);
   EXPECT_GE(stored, acked);
-  umount2(small.c_str(), MNT_DETACH);
 }
 
 TEST_F(ServerAttacks, LimitsBeforeHello) {
@@ -256,7 +263,11 @@ TEST_F(ServerAttacks, AFastNodeIsHeldBackNotBuffered) {
   FrameDecoder d;
   for (uint64_t first = 1; first <= 1000; first += 100) Send(node, Batch(first, 100));
   EXPECT_TRUE(AwaitAck(node, &d, 1000));
-  EXPECT_EQ(Counters().samples, 5000u);
+  const SessionCounters c = Counters();
+  EXPECT_EQ(c.samples, 5000u);
+  // Paused past 16: at most one batch (100 frames) more was taken before the pause.
+  EXPECT_GT(c.peak_queue, 16u);
+  EXPECT_LE(c.peak_queue, 16u + 100u + 1u);
 }
 
 TEST_F(ServerAttacks, ARevokedCredentialIsDisconnectedOnReloadAndNobodyElse) {

@@ -57,21 +57,22 @@ class ServerTest : public ::testing::Test {
   }
   void StartServer(std::optional<ServerOptions> options = std::nullopt) {
     if (credentials_.all().empty()) MakeCredentials();
-    io_.restart();
-    server_ = std::make_unique<ReconstructionServer>(io_, db_->db, credentials_,
+    // A fresh io_context for each server: nothing queued for the last one runs on.
+    io_ = std::make_unique<asio::io_context>();
+    server_ = std::make_unique<ReconstructionServer>(*io_, db_->db, credentials_,
                                                      options ? *options : DefaultOptions(),
                                                      [this](const std::string& line) {
                                                        std::lock_guard lock(log_mutex_);
                                                        log_.push_back(line);
                                                      });
     ASSERT_TRUE(server_->Start().ok());
-    thread_ = std::thread([this] { io_.run(); });
+    thread_ = std::thread([this] { io_->run(); });
   }
   void StopServer() {
     if (!server_) return;
-    asio::post(io_, [this] { server_->Stop(); });
+    asio::post(*io_, [this] { server_->Stop(); });
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    io_.stop();
+    io_->stop();
     thread_.join();
     server_.reset();
   }
@@ -80,7 +81,7 @@ class ServerTest : public ::testing::Test {
   auto OnServer(F&& f) {
     std::packaged_task<decltype(f())()> task(std::forward<F>(f));
     auto result = task.get_future();
-    asio::post(io_, [&task] { task(); });
+    asio::post(*io_, [&task] { task(); });
     return result.get();
   }
   SessionCounters Counters(const std::string& session = "ward-3") {
@@ -236,7 +237,8 @@ class ServerTest : public ::testing::Test {
   ScratchDir scratch_;
   Credentials credentials_;
   std::string capture_token_, other_capture_token_, clinic_token_, family_token_;
-  asio::io_context io_, client_io_;
+  std::unique_ptr<asio::io_context> io_;
+  asio::io_context client_io_;
   std::unique_ptr<ReconstructionServer> server_;
   std::thread thread_;
   std::mutex log_mutex_;

@@ -21,7 +21,8 @@ ViewerLink::ViewerLink(LinkOptions options, PoseSink sink)
       sink_(std::move(sink)),
       link_(
           io_,
-          {options_.server, options_.tls, options_.heartbeat_seconds, 0,
+          // Dead after 10 s of silence: the server echoes the heartbeats each second.
+          {options_.server, options_.tls, options_.heartbeat_seconds, 10,
            options_.max_backoff_seconds},
           [this] { return Hello(); }, [this](const wire::Envelope& m) { OnMessage(m); },
           [this](const std::string& why, double) { return OnDown(why); }) {}
