@@ -8,7 +8,7 @@ std::string LogText(std::string_view text, size_t max_bytes) {
   if (cut) text = text.substr(0, max_bytes);
   out.reserve(text.size());
   for (unsigned char c : text) {
-    if (c >= 0x20 && c < 0x7f) {
+    if (c >= 0x20 && c < 0x7f && c != '\\') {
       out += static_cast<char>(c);
     } else {
       static constexpr char kHex[] = "0123456789abcdef";

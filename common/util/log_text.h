@@ -2,8 +2,8 @@
 // Text from outside (a peer's session id, a client name, a file's line) made
 // safe to put in a log line: control characters and bytes that are not
 // printable ASCII are written as \xNN, so nobody can forge a log line, and
-// it is cut to MAX_BYTES with "..." so nobody can flood one. Escaping twice
-// changes nothing more.
+// it is cut to MAX_BYTES with "..." so nobody can flood one. A backslash is
+// escaped too, so a written "\x0a" cannot pass for an escaped newline.
 
 #include <string>
 #include <string_view>

@@ -1,5 +1,7 @@
 #include "server/net/reconstruction_server.h"
 
+#include <span>
+
 #include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_track.h"
 #include "common/util/log_text.h"
@@ -8,6 +10,11 @@ namespace posewatch {
 namespace {
 
 constexpr size_t kMaxClientName = 128;  // client names, for the log
+// A history reply's rows (each well under 1 KiB): far inside a frame.
+constexpr size_t kHistoryRecordings = 300, kHistoryDays = 400, kHistoryAlerts = 300;
+// What one credential may hold open at once (a family's few screens), and
+// replays per session (each holds a recording in memory).
+constexpr size_t kConnectionsPerCredential = 16, kReplaysPerSession = 4;
 
 }  // namespace
 
@@ -151,6 +158,14 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     log_(peer->socket->peer() + ": " + who.error().message);
     return Refuse(peer, wire::ERROR_BAD_TOKEN, "session or token not accepted");
   }
+  const size_t open =
+      static_cast<size_t>(std::count_if(peers_.begin(), peers_.end(), [&](const auto& p) {
+        return p.second->session && p.second->credential == (*who)->id && p.second->socket->open();
+      }));
+  if (open >= kConnectionsPerCredential) {
+    return Refuse(peer, wire::ERROR_TOO_MANY,
+                  "this credential has " + std::to_string(open) + " connections open already");
+  }
   std::unique_ptr<Session>& session = sessions_[h.session_id()];
   if (!session) {
     session = std::make_unique<Session>(io_, h.session_id(), db_, options_.session, log_);
@@ -251,6 +266,13 @@ void ReconstructionServer::Replay(Peer* peer, const wire::ReplayRequest& request
   };
   HistoryStore* store = options_.session.history;
   if (!store) return refuse("this server keeps no history");
+  const auto replays = std::count_if(peers_.begin(), peers_.end(), [&](const auto& p) {
+    return p.second->replay && p.second->session == peer->session;
+  });
+  if (static_cast<size_t>(replays) >= kReplaysPerSession) {
+    return refuse("this patient's recordings are being replayed " + std::to_string(replays) +
+                  " times already; try again later");
+  }
   Result<std::vector<RecordingRow>> rows = store->Recordings(peer->session->id());
   if (!rows) return refuse(rows.error().message);
   auto row = std::find_if(rows->begin(), rows->end(),
@@ -288,7 +310,13 @@ wire::Envelope ReconstructionServer::History(const std::string& patient) {
                              : alerts.error().message);
     return e;
   }
-  for (const RecordingRow& r : *recordings) {
+  // The newest of each: a patient's years of history never outgrow a frame.
+  const auto newest = [](const auto& rows, size_t keep, uint32_t* older) {
+    *older = static_cast<uint32_t>(rows.size() > keep ? rows.size() - keep : 0);
+    return std::span(rows).subspan(*older);
+  };
+  uint32_t older = 0;
+  for (const RecordingRow& r : newest(*recordings, kHistoryRecordings, &older)) {
     wire::RecordingInfo* w = h->add_recordings();
     w->set_id(r.id);
     w->set_started_time_us(r.started_us);
@@ -297,7 +325,8 @@ wire::Envelope ReconstructionServer::History(const std::string& patient) {
     w->set_poses(r.poses);
     w->set_folder(r.folder);
   }
-  for (const DailySummary& d : *days) {
+  h->set_older_recordings(older);
+  for (const DailySummary& d : newest(*days, kHistoryDays, &older)) {
     wire::DaySummary* w = h->add_days();
     w->set_day(d.day);
     for (const auto& [label, s] : d.activity.seconds) (*w->mutable_seconds())[label] = s;
@@ -306,7 +335,11 @@ wire::Envelope ReconstructionServer::History(const std::string& patient) {
     w->set_steps(d.activity.steps);
     w->set_alerts(d.alerts);
   }
-  for (const AlertRow& a : *alerts) AlertRowToWire(a, h->add_alerts());
+  h->set_older_days(older);
+  for (const AlertRow& a : newest(*alerts, kHistoryAlerts, &older)) {
+    AlertRowToWire(a, h->add_alerts());
+  }
+  h->set_older_alerts(older);
   return e;
 }
 

@@ -229,6 +229,13 @@ void Session::StartTake(std::filesystem::path dir) {
   take_dir_ = resumed
                   ? std::move(dir)
                   : options_.data_dir / id_ / (UtcStamp() + "-" + std::to_string(run_id_ % 100000));
+  // Two takes of one run in the same second get folders of their own.
+  std::error_code exists;
+  for (int n = 2; !resumed && std::filesystem::exists(take_dir_, exists); ++n) {
+    take_dir_ = take_dir_.parent_path() /
+                (take_dir_.filename().string().substr(0, take_dir_.filename().string().rfind('.')) +
+                 "." + std::to_string(n));
+  }
   if (!resumed && options_.history) {
     // Known to the history before it exists on disk.
     Result<int64_t> row =

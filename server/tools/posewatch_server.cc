@@ -17,7 +17,6 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include "common/util/log_text.h"
 #include "server/database/database_cache.h"
 #include "server/net/reconstruction_server.h"
 
@@ -173,9 +172,8 @@ int main(int argc, char** argv) {
   options.session.reconstructor.method = *m;
   options.session.data_dir = data;
   asio::io_context io;
-  pw::ReconstructionServer server(
-      io, opened->db, std::move(*credentials), options,
-      [](const std::string& s) { spdlog::info("{}", pw::LogText(s, 4096)); });
+  pw::ReconstructionServer server(io, opened->db, std::move(*credentials), options,
+                                  [](const std::string& s) { spdlog::info("{}", s); });
   if (pw::Status s = server.Start(); !s) return fail(s.error().message);
   spdlog::info("listening on {}:{} (capture nodes and viewers), recordings in {}", hp->host,
                server.port(), data);

@@ -289,5 +289,78 @@ TEST_F(ServerAttacks, ARevokedCredentialIsDisconnectedOnReloadAndNobodyElse) {
   ExpectRefused(ViewerHello(family_token_), wire::ERROR_BAD_TOKEN);
 }
 
+TEST_F(ServerAttacks, ACredentialHoldsAFewConnectionsNotTheServersFileDescriptors) {
+  std::vector<asio::ip::tcp::socket> screens;
+  for (int i = 0; i < 16; ++i) {
+    screens.push_back(Connect());
+    Write(screens.back(), ViewerHello(family_token_));
+    FrameDecoder d;
+    ASSERT_TRUE(
+        ReadUntil(screens.back(), &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  }
+  EXPECT_NE(
+      ExpectRefused(ViewerHello(family_token_), wire::ERROR_TOO_MANY).find("connections open"),
+      std::string::npos);
+  // Others are not affected.
+  asio::ip::tcp::socket nurse = Connect();
+  Write(nurse, ViewerHello());
+  FrameDecoder d;
+  EXPECT_TRUE(ReadUntil(nurse, &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
+}
+
+TEST_F(ServerAttacks, TakesOfOneRunInTheSameSecondGetFoldersOfTheirOwn) {
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  FrameDecoder d;
+  for (uint64_t first : {1, 11, 21}) {
+    wire::Envelope b = Batch(first, 10);
+    b.mutable_samples()->set_end_of_take(true);
+    Send(node, b);
+    ASSERT_TRUE(ReadUntil(
+        node, &d, [](const wire::Envelope& e) { return e.has_ack() && e.ack().end_of_take(); }));
+  }
+  size_t logs = 0;
+  for (const auto& e : std::filesystem::directory_iterator(scratch_.path() / "ward-3")) {
+    Result<SampleLog> log = ReadSampleLog(e.path() / "capture.pwlog");
+    ASSERT_TRUE(log) << log.error().message;
+    EXPECT_EQ(log->batches.size(), 1u) << e.path();
+    ++logs;
+  }
+  EXPECT_EQ(logs, 3u);
+}
+
+TEST_F(ServerAttacks, AHistoryReplyFitsAFrameHoweverLongTheHistory) {
+  testing::ScratchDir history_dir;
+  Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(history_dir.path());
+  ASSERT_TRUE(history) << history.error().message;
+  for (int i = 0; i < 2000; ++i) {
+    ASSERT_TRUE((*history)
+                    ->AddAlert(0, "ward-3",
+                               {"battery_low",
+                                AlertSeverity::kWarning,
+                                i * 1.0,
+                                std::string(400, 'm'),
+                                {{"battery", 10}}},
+                               i)
+                    .ok());
+  }
+  StopServer();
+  ServerOptions o = DefaultOptions();
+  o.session.history = history->get();
+  StartServer(o);
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello(family_token_));
+  wire::Envelope ask;
+  ask.mutable_history_request();
+  Send(viewer, ask);
+  FrameDecoder d;
+  std::optional<wire::Envelope> reply =
+      ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_history(); });
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->history().alerts_size(), 300);
+  EXPECT_EQ(reply->history().older_alerts(), 1700u);
+  StopServer();
+}
+
 }  // namespace
 }  // namespace posewatch

@@ -192,7 +192,12 @@ int PrintHistory(ViewerLink* link, double timeout) {
     if (s.history) {
       const wire::HistoryReply& h = *s.history;
       if (!h.error().empty()) return Fail(h.error());
+      // The server sends the newest of each; it says how many older ones it left out.
+      const auto older = [](uint32_t n) {
+        if (n) std::printf("  (%u older ones: posewatch-history on the server has them)\n", n);
+      };
       std::printf("recordings:\n");
+      older(h.older_recordings());
       for (const auto& r : h.recordings()) {
         const std::time_t t = static_cast<std::time_t>(r.started_time_us() / 1000000);
         char when[32];
@@ -201,6 +206,7 @@ int PrintHistory(ViewerLink* link, double timeout) {
                     r.state().c_str(), static_cast<long long>(r.poses()), r.folder().c_str());
       }
       std::printf("days:\n");
+      older(h.older_days());
       for (const auto& d : h.days()) {
         std::printf("  %s  walking %.0f s, %d steps, %d sit-to-stand, %d alerts;", d.day().c_str(),
                     d.walking_seconds(), d.steps(), d.sit_to_stand(), d.alerts());
@@ -209,6 +215,7 @@ int PrintHistory(ViewerLink* link, double timeout) {
         std::printf("\n");
       }
       std::printf("alerts:\n");
+      older(h.older_alerts());
       for (const auto& a : h.alerts()) {
         std::printf("  #%llu %s (%s) at %.1f s: %s%s\n", static_cast<unsigned long long>(a.id()),
                     a.kind().c_str(),
