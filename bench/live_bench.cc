@@ -59,18 +59,18 @@ int main(int argc, char** argv) {
   params.features = pw::FeatureSet::kAccOri;
   pw::Result<pw::OpenedDatabase> db = pw::OpenDatabase({db_dir}, params, POSEWATCH_SKELETON_DIR);
   if (!db) return std::fprintf(stderr, "%s\n", db.error().message.c_str()), 1;
-  // One capture device per patient and one clinic viewer for all.
+  // One capture device per patient and one credential per viewer, as people have.
   pw::Credentials credentials;
-  std::vector<std::string> capture_tokens;
-  for (int p = 0; p < patients; ++p) {
+  std::vector<std::string> capture_tokens, viewer_tokens;
+  for (int i = 0; i < patients + viewers; ++i) {
+    const bool node = i < patients;
+    const std::string session = "p" + std::to_string(node ? i : (i - patients) % patients);
     pw::Result<std::string> t = credentials.Add(
-        "node " + std::to_string(p), pw::CredentialRole::kCapture, {"p" + std::to_string(p)});
+        (node ? "node " : "viewer ") + std::to_string(i),
+        node ? pw::CredentialRole::kCapture : pw::CredentialRole::kFamily, {session});
     if (!t) return std::fprintf(stderr, "%s\n", t.error().message.c_str()), 1;
-    capture_tokens.push_back(*t);
+    (node ? capture_tokens : viewer_tokens).push_back(*t);
   }
-  pw::Result<std::string> viewer_token =
-      credentials.Add("clinic desk", pw::CredentialRole::kClinic, {"*"});
-  if (!viewer_token) return std::fprintf(stderr, "%s\n", viewer_token.error().message.c_str()), 1;
   pw::Result<pw::Method> m = pw::ParseMethod(method);
   if (!m) return std::fprintf(stderr, "%s\n", m.error().message.c_str()), 1;
 
@@ -112,7 +112,7 @@ int main(int argc, char** argv) {
     std::vector<std::unique_ptr<pw::ViewerLink>> links;
     for (int v = 0; v < viewers; ++v) {
       pw::LinkOptions lo{
-          {"127.0.0.1", port}, "p" + std::to_string(v % patients), *viewer_token, client_tls};
+          {"127.0.0.1", port}, "p" + std::to_string(v % patients), viewer_tokens[v], client_tls};
       links.push_back(std::make_unique<pw::ViewerLink>(lo, nullptr));
       links.back()->Start();
     }

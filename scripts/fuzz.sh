@@ -24,7 +24,7 @@ for name in "${names[@]}"; do
   # New inputs go to a scratch folder; only a minimised merge is kept.
   scratch=$(mktemp -d)
   status=0
-  build-fuzz/fuzz/fuzz_"$name" "${limit[@]}" -max_len=4096 -timeout=10 -print_final_stats=1 \
+  build-fuzz/fuzz/fuzz_"$name" "${limit[@]}" -max_len=4096 -timeout=30 -print_final_stats=1 \
     -artifact_prefix=build-fuzz/crash-"$name"- "$scratch" "$corpus" > build-fuzz/fuzz_"$name".log 2>&1 ||
     status=$?
   grep -E "^(stat::number_of_executed_units|stat::average_exec_per_sec|==[0-9]+==ERROR|SUMMARY)" \

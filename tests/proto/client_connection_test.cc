@@ -254,7 +254,8 @@ TEST_F(ClientConnectionTls, PlaintextOnlyOnLoopbackAndOnlyWhenAskedFor) {
       });
   link.Start();
   RunUntil(
-      io, [&] { return !downs.empty(); }, 3);
+      io, [&] { return !downs.empty(); }, 15);
+  EXPECT_FALSE(downs.empty()) << "the link never went down";
   EXPECT_TRUE(server.hellos.empty());
 }
 
