@@ -112,5 +112,5 @@ foreach(fault cut blackhole delay disk)
   add_test(NAME e2e_fault_${fault}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_faults.sh ${fault} ${PROJECT_BINARY_DIR}
             ${POSEWATCH_MOCAP_DIR})
-  set_tests_properties(e2e_fault_${fault} PROPERTIES TIMEOUT 300)
+  set_tests_properties(e2e_fault_${fault} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()

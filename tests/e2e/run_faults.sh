@@ -18,7 +18,8 @@ say() { echo "$1" > control; echo "fault: $1"; }
 
 if [ "$fault" = disk ]; then
   mkdir data
-  mount -t tmpfs -o size=400k tmpfs data || { echo "needs root to mount a small tmpfs"; exit 1; }
+  # Skipped (77, see tests/CMakeLists.txt) where it cannot mount: not root.
+  mount -t tmpfs -o size=400k tmpfs data || { echo "skipped: needs root to mount a tmpfs"; exit 77; }
   trap 'kill $(jobs -p) 2>/dev/null || true; umount -l "$work/data"; rm -rf "$work"' EXIT
 fi
 start_server 0
