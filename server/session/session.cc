@@ -161,7 +161,7 @@ void Session::Resume() {
   std::sort(takes.begin(), takes.end());
   std::optional<SampleLog> last;
   std::vector<const wire::SensorSample*> valid;  // of the newest take, new to the positions
-  uint64_t skipped = 0;
+  uint64_t skipped = 0, skipped_in_newest = 0;
   std::string first_bad;
   for (const std::filesystem::path& take : takes) {
     Result<SampleLog> log = ReadSampleLog(take / "capture.pwlog");
@@ -188,6 +188,7 @@ void Session::Resume() {
         intake_.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
         if (!v) {
           if (skipped++ == 0) first_bad = v.error().message;
+          skipped_in_newest += carried_on;
         } else if (fresh && carried_on) {
           valid.push_back(&s);
         }
@@ -198,8 +199,12 @@ void Session::Resume() {
   if (skipped) {
     log_("session " + id_ + ": skipped " + std::to_string(skipped) +
          " invalid samples of the run's capture logs (first: " + first_bad + ")");
+  }
+  // Alerted for the take carried on only: older takes were reported when they were resumed.
+  if (skipped_in_newest) {
     Raise("recording_damaged", AlertSeverity::kWarning,
-          std::to_string(skipped) + " invalid samples in the resumed recording were skipped");
+          std::to_string(skipped_in_newest) +
+              " invalid samples in the resumed recording were skipped");
   }
   if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) return;  // nothing to carry on
   if (options_.history) {
