@@ -21,6 +21,7 @@ include(cmake/CompilerFlags.cmake)
 # and where the shared motion-capture collections are found by default.
 set(POSEWATCH_SKELETON_DIR "${CMAKE_CURRENT_SOURCE_DIR}/skeletons" CACHE PATH "Skeleton mapping files")
 set(POSEWATCH_MOCAP_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/mocap" CACHE PATH "Motion-capture collections")
+set(POSEWATCH_SISFALL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/sisfall" CACHE PATH "SisFall recordings")
 
 add_subdirectory(common)
 add_subdirectory(proto)

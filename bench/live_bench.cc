@@ -102,7 +102,8 @@ int main(int argc, char** argv) {
     so.session.reconstructor.method = *m;
     asio::io_context io;
     std::atomic<int> server_messages{0};
-    pw::ReconstructionServer server(io, db->db, credentials, so,
+    pw::DatabaseSets dbs(db->db);
+    pw::ReconstructionServer server(io, dbs, credentials, so,
                                     [&](const std::string&) { ++server_messages; });
     if (pw::Status s = server.Start(); !s)
       return std::fprintf(stderr, "%s\n", s.error().message.c_str()), 1;

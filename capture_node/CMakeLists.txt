@@ -6,6 +6,7 @@ add_library(posewatch_capture
   hid/scripted_transport.cc
   sources/replay_source.cc
   sources/simulated_source.cc
+  sources/sisfall_source.cc
   sources/wiimote_source.cc
   uplink/capture_loop.cc
   uplink/spool.cc

@@ -7,6 +7,7 @@ add_library(posewatch_common
   motion/pose_track.cc
   motion/prepared_take.cc
   sensors/orientation_filter.cc
+  sisfall/sisfall_file.cc
   sensors/sensor_sites.cc
   sensors/virtual_sensors.cc
   skeleton/forward_kinematics.cc

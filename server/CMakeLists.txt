@@ -2,6 +2,7 @@ add_library(posewatch_database
   database/action_labels.cc
   database/database_builder.cc
   database/database_cache.cc
+  database/database_sets.cc
   database/motion_database.cc
   features/features.cc
   search/feature_index.cc
@@ -27,11 +28,15 @@ target_link_libraries(posewatch_reconstruction PUBLIC posewatch_database Ceres::
 add_library(posewatch_surveillance
   surveillance/activity_timeline.cc
   surveillance/alert_rules.cc
+  surveillance/fall_detector.cc
+  surveillance/trunk_posture.cc
+  surveillance/trunk_tracker.cc
   surveillance/surveillance_monitor.cc
 )
-target_link_libraries(posewatch_surveillance PUBLIC posewatch_reconstruction)
+target_link_libraries(posewatch_surveillance PUBLIC posewatch_common)
 
-add_library(posewatch_eval_lib eval/evaluation.cc eval/fall_evaluation.cc eval/fall_simulation.cc)
+add_library(posewatch_eval_lib eval/evaluation.cc eval/fall_evaluation.cc eval/fall_simulation.cc
+  eval/sisfall_evaluation.cc)
 target_link_libraries(posewatch_eval_lib PUBLIC posewatch_reconstruction posewatch_surveillance)
 
 add_executable(posewatch-eval tools/posewatch_eval.cc)

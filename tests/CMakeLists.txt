@@ -4,6 +4,7 @@ add_library(posewatch_test_support STATIC support/test_paths.cc)
 target_link_libraries(posewatch_test_support PUBLIC posewatch_common GTest::gtest)
 target_compile_definitions(posewatch_test_support PUBLIC
   POSEWATCH_MOCAP_DIR="${POSEWATCH_MOCAP_DIR}"
+  POSEWATCH_SISFALL_DIR="${POSEWATCH_SISFALL_DIR}"
   POSEWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
 
@@ -18,6 +19,7 @@ posewatch_test(common_tests
   common/bvh_writer_test.cc
   common/forward_kinematics_test.cc
   common/rotation_test.cc
+  common/sisfall_file_test.cc
   common/skeleton_mapping_test.cc
   common/virtual_sensors_test.cc
 )
@@ -59,9 +61,12 @@ add_test(NAME posewatch_eval_unknown_sensor_set
 posewatch_test(surveillance_tests
   server/activity_timeline_test.cc
   server/alert_rules_test.cc
+  server/fall_detector_test.cc
   server/history_store_test.cc
+  server/sisfall_evaluation_test.cc
+  server/trunk_posture_test.cc
 )
-target_link_libraries(surveillance_tests PRIVATE posewatch_history)
+target_link_libraries(surveillance_tests PRIVATE posewatch_history posewatch_eval_lib)
 
 posewatch_test(live_tests
   server/credentials_test.cc

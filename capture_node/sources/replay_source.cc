@@ -11,6 +11,7 @@ class ReplaySource : public SampleSource {
   ReplaySource(std::vector<wire::SensorSample> samples, bool fast)
       : samples_(std::move(samples)), pacer_(fast) {
     if (!samples_.empty()) first_ = samples_.front().host_time_us();
+    for (const wire::SensorSample& s : samples_) sites_.set(s.site());
   }
 
   Result<bool> Poll(std::vector<wire::SensorSample>* out) override {
@@ -25,6 +26,7 @@ class ReplaySource : public SampleSource {
   double Idle() const override {
     return next_ < samples_.size() ? pacer_.Wait(Offset(next_)) : 0.0;
   }
+  SiteMask Sites() const override { return sites_; }
 
  private:
   double Offset(size_t i) const { return (samples_[i].host_time_us() - first_) * 1e-6; }
@@ -32,6 +34,7 @@ class ReplaySource : public SampleSource {
   Pacer pacer_;
   size_t next_ = 0;
   int64_t first_ = 0;
+  SiteMask sites_;  // validated: in range
 };
 
 }  // namespace

@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "common/sensors/sensor_input.h"
 #include "common/util/result.h"
 #include "proto/posewatch.pb.h"
 
@@ -18,6 +19,8 @@ class SampleSource {
   virtual Result<bool> Poll(std::vector<wire::SensorSample>* out) = 0;
   // Seconds until the next sample is due (how long the node may sleep).
   virtual double Idle() const = 0;
+  // The sites it has remotes at: what the node tells the server it wears.
+  virtual SiteMask Sites() const = 0;
 };
 
 }  // namespace posewatch

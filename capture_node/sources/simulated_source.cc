@@ -28,6 +28,11 @@ class SimulatedSource : public SampleSource {
     return next_ < track_.frame_count;
   }
   double Idle() const override { return pacer_.Wait(Offset(next_)); }
+  SiteMask Sites() const override {
+    SiteMask m;
+    for (SensorSite site : sites_) m.set(static_cast<int>(site));
+    return m;
+  }
 
  private:
   double Offset(int frame) const { return frame / track_.rate; }

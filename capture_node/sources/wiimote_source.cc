@@ -116,6 +116,11 @@ class WiimoteSource : public SampleSource {
   }
 
   double Idle() const override { return 0; }  // reads block for poll_timeout_ms
+  SiteMask Sites() const override {
+    SiteMask m;
+    for (const Slot& slot : slots_) m.set(static_cast<int>(slot.remote.site));
+    return m;
+  }
 
  private:
   // Reopens and restarts a lost remote, at most once per retry period.

@@ -3,7 +3,7 @@
 // server acknowledges them.
 //
 //   posewatch-capture --server HOST:PORT --session ID --token-file FILE --source SOURCE
-//   SOURCE: wiimote | simulate:TAKE.bvh | replay:LOG | hidlog:FILE
+//   SOURCE: wiimote | simulate:TAKE.bvh | replay:LOG | sisfall:PATH | hidlog:FILE
 //   posewatch-capture --source hidlog:FILE --dump     decoded samples as JSON lines
 
 #include <csignal>
@@ -19,7 +19,9 @@
 #include "capture_node/hid/scripted_transport.h"
 #include "capture_node/sources/replay_source.h"
 #include "capture_node/sources/simulated_source.h"
+#include "capture_node/sources/sisfall_source.h"
 #include "capture_node/sources/wiimote_source.h"
+#include "common/sensors/wiimote_constants.h"
 #include "capture_node/uplink/capture_loop.h"
 #include "proto/client_options.h"
 
@@ -145,9 +147,9 @@ int main(int argc, char** argv) {
   app.add_option("--session", session, "session (patient) id");
   ClientTlsOptions tls;
   AddClientOptions(app, &tls, &token_file);
-  app.add_option("--source", source, "wiimote | simulate:TAKE.bvh | replay:LOG | hidlog:FILE")
+  app.add_option("--source", source, "wiimote | simulate:TAKE.bvh | replay:LOG | sisfall:PATH | hidlog:FILE")
       ->required();
-  app.add_flag("--fast", fast, "simulate/replay: as fast as the link takes it");
+  app.add_flag("--fast", fast, "simulate/replay/sisfall: as fast as the link takes it");
   app.add_option("--spool", spool_dir, "spool folder (default ~/.cache/posewatch/spool/SESSION)");
   app.add_option("--record", record, "also write every sample to this capture log");
   app.add_option("--roles", roles_file, "wiimote: TOML [remotes] address = \"site\"");
@@ -180,7 +182,7 @@ int main(int argc, char** argv) {
   WiimoteSourceOptions wo;
   wo.body.rest_seconds = rest;
   Result<std::unique_ptr<SampleSource>> src =
-      Error{"unknown source '" + kind + "' (wiimote, simulate:, replay:, hidlog:)"};
+      Error{"unknown source '" + kind + "' (wiimote, simulate:, replay:, sisfall:, hidlog:)"};
   if (kind == "simulate") {
     SimulationOptions so;
     so.take = arg;
@@ -189,6 +191,8 @@ int main(int argc, char** argv) {
     src = CreateSimulatedSource(so);
   } else if (kind == "replay") {
     src = CreateReplaySource(arg, fast);
+  } else if (kind == "sisfall") {
+    src = CreateSisfallSource(arg, wiimote::kReportRateHz, fast);
   } else if (kind == "hidlog") {
     Result<ScriptedTransport> t = ScriptedTransport::Load(arg);
     if (!t) return Fail(t.error().message);
@@ -224,6 +228,7 @@ int main(int argc, char** argv) {
   uo.session = session;
   uo.token = *token;
   uo.tls = *context;
+  uo.sites = (*src)->Sites();
   Result<CaptureResult> run = RunCapture(src->get(), spool->get(), &recorder, uo, log, &g_stop);
   if (!run) return Fail(run.error().message);
   if (run->refused) return 2;

@@ -33,6 +33,9 @@ wire::Envelope Uplink::Hello() const {
   h->set_token(options_.token);
   h->set_client_name(options_.client_name);
   h->set_run_id(spool_->run_id());
+  for (int site = 0; site < kSensorSiteCount; ++site) {
+    if (options_.sites[site]) h->add_sites(static_cast<uint32_t>(site));
+  }
   return hello;
 }
 

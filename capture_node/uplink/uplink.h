@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "capture_node/uplink/spool.h"
+#include "common/sensors/sensor_input.h"
 #include "proto/client_connection.h"
 
 namespace posewatch {
@@ -19,6 +20,7 @@ struct UplinkOptions {
   std::string session;
   std::string token;
   std::string client_name = "posewatch-capture";
+  SiteMask sites;  // the remotes worn (none: the server's default set)
   size_t batch_samples = 50;
   // Samples sent and not yet acknowledged; the server acknowledges what it
   // has synced to disk, a few times a second.

@@ -1,5 +1,6 @@
 #include "common/sensors/sensor_sites.h"
 
+#include <algorithm>
 #include <string>
 
 namespace posewatch {
@@ -7,7 +8,7 @@ namespace {
 
 constexpr std::array<std::string_view, kSensorSiteCount> kSiteNames = {
     "left_wrist",     "right_wrist", "left_ankle", "right_ankle",  "chest",        "left_clavicle",
-    "right_clavicle", "left_hip",    "right_hip",  "left_forearm", "right_forearm"};
+    "right_clavicle", "left_hip",    "right_hip",  "left_forearm", "right_forearm", "waist"};
 
 using S = SensorSite;
 const std::vector<S> kLimbs = {S::kLeftWrist, S::kRightWrist, S::kLeftAnkle, S::kRightAnkle};
@@ -34,6 +35,22 @@ std::vector<std::string_view> SensorSetNames() {
   return {"2", "4", "5", "6u", "6l", "8", "10"};
 }
 
+SensorSet SensorSetForSites(std::vector<SensorSite> sites) {
+  std::sort(sites.begin(), sites.end());
+  for (std::string_view n : SensorSetNames()) {
+    SensorSet named = ParseSensorSet(n).value();
+    std::vector<SensorSite> sorted = named.sites;
+    std::sort(sorted.begin(), sorted.end());
+    if (sorted == sites) return named;
+  }
+  SensorSet out;
+  for (SensorSite s : sites) out.name += (out.name.empty() ? "" : "+") + std::string(SiteName(s));
+  out.sites = std::move(sites);
+  out.chest_orientation =
+      std::find(out.sites.begin(), out.sites.end(), S::kChest) != out.sites.end();
+  return out;
+}
+
 Result<SensorSet> ParseSensorSet(std::string_view name) {
   const std::vector<S> clavicles = {S::kLeftClavicle, S::kRightClavicle};
   const std::vector<S> hips = {S::kLeftHip, S::kRightHip};
@@ -46,6 +63,20 @@ Result<SensorSet> ParseSensorSet(std::string_view name) {
   if (name == "8") return SensorSet{"8", Concat(Concat(kLimbs, clavicles), hips)};
   if (name == "10") {
     return SensorSet{"10", Concat(Concat(Concat(kLimbs, clavicles), hips), forearms)};
+  }
+  if (name.find('+') != std::string_view::npos) {
+    std::vector<S> sites;
+    for (size_t at = 0; at <= name.size();) {
+      const size_t plus = std::min(name.find('+', at), name.size());
+      Result<S> site = ParseSiteName(name.substr(at, plus - at));
+      if (!site) return Error{"sensor set '" + std::string(name) + "': " + site.error().message};
+      if (std::find(sites.begin(), sites.end(), *site) != sites.end()) {
+        return Error{"sensor set '" + std::string(name) + "': a site twice"};
+      }
+      sites.push_back(*site);
+      at = plus + 1;
+    }
+    return SensorSetForSites(std::move(sites));
   }
   std::string known;
   for (std::string_view n : SensorSetNames()) known += (known.empty() ? "" : ", ") + std::string(n);

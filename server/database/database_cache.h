@@ -16,7 +16,8 @@
 
 namespace posewatch {
 
-inline constexpr uint32_t kDatabaseCacheVersion = 1;
+// 2: a twelfth site (waist) in the per-frame sensors.
+inline constexpr uint32_t kDatabaseCacheVersion = 2;
 
 struct SourceFile {
   std::string path;

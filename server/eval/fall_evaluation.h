@@ -2,7 +2,7 @@
 // How the fall alert does on falls made from real takes (fall_simulation.h):
 // every take x direction x duration, through the `wiimote` noise model, the
 // reconstruction and the live alert rules. A fall is detected when a fall
-// alert comes between the start of the fall and 2 s after the impact.
+// alert comes between the start of the fall and 3 s after the impact.
 
 #include "server/eval/evaluation.h"
 #include "server/eval/fall_simulation.h"
@@ -14,7 +14,7 @@ struct FallEvalOptions {
   std::vector<double> directions_deg = {0, 90, 180, 270};  // relative to the person's heading
   std::vector<double> durations_s = {0.5, 1.0, 1.5};
   double start_fraction = 0.5;  // the fall starts this far into the take
-  double detect_within_s = 2.0;
+  double detect_within_s = 3.0;  // the fall rule decides 2.5 s after the impact
   ReconstructorOptions reconstructor;
   AlertRuleOptions alert_rules;
   NoiseModel noise = NoiseModel::kWiimote;

@@ -48,6 +48,14 @@ const char* const kMigrations[] = {
          acknowledged_us INTEGER NOT NULL DEFAULT 0);
        CREATE INDEX segments_by_recording ON segments(recording);
        CREATE INDEX alerts_by_patient ON alerts(patient);)",
+    // 2: the trunk's posture over time, beside the activities.
+    R"(CREATE TABLE postures(
+         recording INTEGER NOT NULL REFERENCES recordings(id),
+         posture TEXT NOT NULL,
+         start_s REAL NOT NULL,
+         end_s REAL NOT NULL,
+         start_us INTEGER NOT NULL);
+       CREATE INDEX postures_by_recording ON postures(recording);)",
 };
 constexpr int kMigrationCount = sizeof(kMigrations) / sizeof(kMigrations[0]);
 static_assert(kMigrationCount == kHistorySchemaVersion);
@@ -289,6 +297,16 @@ Status HistoryStore::AddSegment(int64_t recording, const ActivitySegment& seg, i
   return Done(i, "adding a segment");
 }
 
+Status HistoryStore::AddPosture(int64_t recording, const PostureSegment& p, int64_t start_us) {
+  std::lock_guard lock(mutex_);
+  Statement i(db_,
+              "INSERT INTO postures(recording, posture, start_s, end_s, start_us) "
+              "VALUES(?, ?, ?, ?, ?)");
+  i.Bind(1, recording).Bind(2, std::string(PostureName(p.posture))).Bind(3, p.start);
+  i.Bind(4, p.end).Bind(5, start_us);
+  return Done(i, "adding a posture");
+}
+
 Result<int64_t> HistoryStore::AddAlert(int64_t recording, const std::string& patient,
                                        const AlertEvent& e, int64_t raised_us) {
   std::lock_guard lock(mutex_);
@@ -377,6 +395,14 @@ Result<std::vector<DailySummary>> HistoryStore::Days(const std::string& patient)
     }
     if (previous == "sit" && IsUprightActivity(label)) ++d.activity.sit_to_stand;
     previous = label;
+  }
+  Statement p(db_,
+              "SELECT s.posture, s.start_s, s.end_s, s.start_us FROM postures s JOIN "
+              "recordings r ON s.recording = r.id WHERE r.patient=?");
+  p.Bind(1, patient);
+  for (int rc; (rc = p.Step()) != SQLITE_DONE;) {
+    if (rc != SQLITE_ROW) return p.Failure("summarising postures");
+    days[Day(p.Int(3))].posture_seconds[p.Text(0)] += p.Real(2) - p.Real(1);
   }
   Result<std::vector<AlertRow>> alerts = Alerts(patient, false);
   if (!alerts) return alerts.error();

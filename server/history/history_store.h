@@ -9,6 +9,7 @@
 // entered, one cut short by a crash is marked interrupted.
 
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -18,12 +19,13 @@
 #include "common/util/result.h"
 #include "server/surveillance/activity_timeline.h"
 #include "server/surveillance/alert_event.h"
+#include "server/surveillance/trunk_posture.h"
 
 struct sqlite3;
 
 namespace posewatch {
 
-inline constexpr int kHistorySchemaVersion = 1;
+inline constexpr int kHistorySchemaVersion = 2;
 
 struct RecordingRow {
   int64_t id = 0;
@@ -49,6 +51,7 @@ struct AlertRow {
 struct DailySummary {
   std::string day;  // YYYY-MM-DD, UTC
   ActivitySummary activity;
+  std::map<std::string, double> posture_seconds;  // upright, sitting, lying
   int alerts = 0;
 };
 
@@ -72,6 +75,7 @@ class HistoryStore {
   Result<std::optional<RecordingRow>> FindRecording(const std::filesystem::path& folder);
 
   Status AddSegment(int64_t recording, const ActivitySegment& segment, int64_t start_us);
+  Status AddPosture(int64_t recording, const PostureSegment& posture, int64_t start_us);
   Result<int64_t> AddAlert(int64_t recording, const std::string& patient, const AlertEvent& event,
                            int64_t raised_us);
   // False when no such alert.

@@ -18,11 +18,12 @@ constexpr size_t kConnectionsPerCredential = 16, kReplaysPerSession = 4;
 
 }  // namespace
 
-ReconstructionServer::ReconstructionServer(asio::io_context& io, const MotionDatabase& db,
+ReconstructionServer::ReconstructionServer(asio::io_context& io, DatabaseSets& dbs,
                                            Credentials credentials, ServerOptions options,
                                            Logger log)
     : io_(io),
-      db_(db),
+      dbs_(dbs),
+      db_(dbs.default_db()),
       credentials_(std::move(credentials)),
       options_(std::move(options)),
       log_(std::move(log)),
@@ -151,6 +152,19 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     return Refuse(peer, wire::ERROR_MALFORMED,
                   "hello: client_name longer than " + std::to_string(kMaxClientName) + " bytes");
   }
+  SiteMask worn;
+  for (uint32_t site : h.sites()) {
+    if (site >= static_cast<uint32_t>(kSensorSiteCount)) {
+      return Refuse(peer, wire::ERROR_MALFORMED,
+                    "hello: site " + std::to_string(site) + " out of range (0-" +
+                        std::to_string(kSensorSiteCount - 1) + ")");
+    }
+    if (worn[site]) {
+      return Refuse(peer, wire::ERROR_MALFORMED,
+                    "hello: site " + std::string(SiteName(SensorSite(site))) + " listed twice");
+    }
+    worn.set(site);
+  }
   // Every way a credential can fail looks the same to the peer, so neither
   // sessions nor credentials can be probed; the log says which it was.
   Result<const Credential*> who = credentials_.Authenticate(h.token(), h.session_id(), h.role());
@@ -168,7 +182,7 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
   }
   std::unique_ptr<Session>& session = sessions_[h.session_id()];
   if (!session) {
-    session = std::make_unique<Session>(io_, h.session_id(), db_, options_.session, log_);
+    session = std::make_unique<Session>(io_, h.session_id(), dbs_, options_.session, log_);
   }
   if (h.role() == wire::ROLE_CAPTURE && session->CaptureBusy((*who)->id)) {
     return Refuse(peer, wire::ERROR_BUSY,
@@ -186,7 +200,7 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
                             ") for session " + h.session_id();
   if (h.role() == wire::ROLE_CAPTURE) {
     wire::Envelope w;
-    *w.mutable_welcome() = session->AttachCapture(peer->socket, h.run_id(), peer->credential);
+    *w.mutable_welcome() = session->AttachCapture(peer->socket, h.run_id(), peer->credential, worn);
     peer->socket->Send(w);
     log_(peer->socket->peer() + ": capture node " + named);
   } else {

@@ -35,7 +35,8 @@ struct ServerOptions {
 class ReconstructionServer {
  public:
   using Logger = std::function<void(const std::string&)>;
-  ReconstructionServer(asio::io_context& io, const MotionDatabase& db, Credentials credentials,
+  // DBS: the databases of the sets of remotes patients wear; it outlives the server.
+  ReconstructionServer(asio::io_context& io, DatabaseSets& dbs, Credentials credentials,
                        ServerOptions options, Logger log);
   ~ReconstructionServer();
 
@@ -73,7 +74,8 @@ class ReconstructionServer {
   void Replay(Peer* peer, const wire::ReplayRequest& request);
 
   asio::io_context& io_;
-  const MotionDatabase& db_;
+  DatabaseSets& dbs_;
+  const MotionDatabase& db_;  // the default set's
   Credentials credentials_;
   ServerOptions options_;
   Logger log_;

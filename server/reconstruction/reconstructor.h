@@ -66,10 +66,6 @@ struct ReconstructorOptions {
   int exclude_take = -1;
 };
 
-// One output pose: local joint rotations of the database skeleton (the
-// root's is its global rotation), the root in metres with the ground at 0.
-using PoseFrame = FilteredPose;
-
 class Reconstructor {
  public:
   // DB must outlive the reconstructor.

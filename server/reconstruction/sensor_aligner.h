@@ -9,20 +9,11 @@
 // stream that resumes after more than kRestartAfter seconds of silence
 // starts a new grid there (one step, not a frame per tick of the gap).
 
-#include <bitset>
 #include <cmath>
 
-#include "common/sensors/virtual_sensors.h"
+#include "common/sensors/sensor_input.h"
 
 namespace posewatch {
-
-using SiteMask = std::bitset<kSensorSiteCount>;
-
-struct SensorInput {
-  double time = 0;  // seconds
-  SensorFrame readings;
-  SiteMask present;  // sites that sent this sample
-};
 
 struct AlignedFrame {
   double time = 0;

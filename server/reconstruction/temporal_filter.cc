@@ -15,24 +15,24 @@ std::array<double, 7> NormalisedTaps() {
 }
 
 TemporalFilter::TemporalFilter(int joints, bool enabled) : enabled_(enabled) {
-  for (FilteredPose& p : ring_) p.rotations.resize(joints);
+  for (PoseFrame& p : ring_) p.rotations.resize(joints);
 }
 
 // Slot of the pose pushed as number I (clamped to what exists).
-void TemporalFilter::Emit(FilteredPose* out) const {
+void TemporalFilter::Emit(PoseFrame* out) const {
   const int center = emitted_;
   const auto slot = [&](int i) {
     i = std::clamp(i, 0, count_ - 1);
     return &ring_[i % 7];
   };
-  const FilteredPose& c = *slot(center);
+  const PoseFrame& c = *slot(center);
   out->time = c.time;
   out->label = c.label;
   out->confidence = c.confidence;
   out->missing_sites = c.missing_sites;
   out->root_position = glm::dvec3(0.0);
   static const std::array<double, 7> weights = NormalisedTaps();
-  std::array<const FilteredPose*, 7> taps;
+  std::array<const PoseFrame*, 7> taps;
   for (int k = 0; k < 7; ++k) {
     taps[k] = slot(center + k - 3);
     out->root_position += taps[k]->root_position * weights[k];
@@ -44,12 +44,12 @@ void TemporalFilter::Emit(FilteredPose* out) const {
   }
 }
 
-bool TemporalFilter::Push(const FilteredPose& in, FilteredPose* out) {
+bool TemporalFilter::Push(const PoseFrame& in, PoseFrame* out) {
   if (!enabled_) {
     *out = in;
     return true;
   }
-  FilteredPose& slot = ring_[head_];
+  PoseFrame& slot = ring_[head_];
   slot.time = in.time;
   slot.root_position = in.root_position;
   slot.label = in.label;
@@ -64,7 +64,7 @@ bool TemporalFilter::Push(const FilteredPose& in, FilteredPose* out) {
   return true;
 }
 
-bool TemporalFilter::Flush(FilteredPose* out) {
+bool TemporalFilter::Flush(PoseFrame* out) {
   if (!enabled_ || emitted_ >= count_) return false;
   Emit(out);
   ++emitted_;

@@ -11,6 +11,8 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 
+#include "common/motion/pose_frame.h"
+
 namespace posewatch {
 
 // The thesis' taps sum to 1.001; they are applied normalised to 1 so a
@@ -18,15 +20,6 @@ namespace posewatch {
 inline constexpr std::array<double, 7> kThesisTaps = {0.006, 0.061, 0.242, 0.383,
                                                       0.242, 0.061, 0.006};
 std::array<double, 7> NormalisedTaps();
-
-struct FilteredPose {
-  double time = 0;
-  glm::dvec3 root_position{0.0};
-  std::vector<glm::dquat> rotations;
-  int label = 0;
-  float confidence = 0;
-  uint32_t missing_sites = 0;
-};
 
 class TemporalFilter {
  public:
@@ -37,15 +30,15 @@ class TemporalFilter {
   int latency() const { return enabled_ ? LatencyFrames() : 0; }
 
   // Returns true and fills OUT when a filtered pose is ready.
-  bool Push(const FilteredPose& in, FilteredPose* out);
+  bool Push(const PoseFrame& in, PoseFrame* out);
   // After the last Push: the remaining poses, one per call, until false.
-  bool Flush(FilteredPose* out);
+  bool Flush(PoseFrame* out);
 
  private:
-  void Emit(FilteredPose* out) const;
+  void Emit(PoseFrame* out) const;
 
   bool enabled_;
-  std::array<FilteredPose, 7> ring_;
+  std::array<PoseFrame, 7> ring_;
   int count_ = 0;  // poses pushed
   int emitted_ = 0;
   int head_ = 0;  // next slot to write

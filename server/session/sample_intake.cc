@@ -19,6 +19,7 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
     uint64_t& last = next.last_[s.site()];
     const std::string where = "sample (" + std::string(SiteName(SensorSite(s.site()))) +
                               ", sequence " + std::to_string(s.sequence()) + "): ";
+    if (!worn_[s.site()]) return refuse(where + "no remote at that site was declared in the hello");
     if (s.sequence() <= last) {
       ++duplicates;  // resent after a reconnect: already here
       continue;

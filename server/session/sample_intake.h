@@ -12,7 +12,7 @@
 
 #include <array>
 
-#include "common/sensors/sensor_sites.h"
+#include "common/sensors/sensor_input.h"
 #include "common/util/result.h"
 #include "proto/posewatch.pb.h"
 
@@ -24,12 +24,17 @@ struct IntakeLimits {
 
 class SampleIntake {
  public:
-  explicit SampleIntake(IntakeLimits limits = {}) : limits_(limits) {}
+  // WORN: the sites samples may come from (the remotes the node declared).
+  explicit SampleIntake(IntakeLimits limits = {}, SiteMask worn = SiteMask().set())
+      : limits_(limits), worn_(worn) {}
 
   // Checks every sample of BATCH in order and appends the new ones to FRESH.
   // On the first bad sample it returns an error naming it and leaves the
   // intake as it was: a batch is admitted whole or not at all.
   Result<uint64_t> Admit(const wire::SampleBatch& batch, wire::SampleBatch* fresh);
+
+  // From now on samples may come from WORN (the positions stay).
+  void Wear(SiteMask worn) { worn_ = worn; }
 
   // The highest sequence admitted per site (0: none).
   uint64_t sequence(int site) const { return last_[site]; }
@@ -39,6 +44,7 @@ class SampleIntake {
 
  private:
   IntakeLimits limits_;
+  SiteMask worn_;
   std::array<uint64_t, kSensorSiteCount> last_{};
   int64_t newest_us_ = -1;  // -1: nothing admitted yet
 };

@@ -46,26 +46,27 @@ void AlertRowToWire(const AlertRow& a, wire::Alert* w) {
   w->set_acknowledged_time_us(a.acknowledged_us);
 }
 
-Session::Session(asio::io_context& io, std::string id, const MotionDatabase& db,
-                 SessionOptions options, Logger log)
+Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, SessionOptions options,
+                 Logger log)
     : io_(io),
       id_(std::move(id)),
-      db_(db),
+      dbs_(dbs),
+      db_(dbs.default_db()),
       options_(std::move(options)),
       log_(std::move(log)),
       intake_(options_.intake),
       durable_(options_.intake),
       sync_timer_(io) {
   SkeletonInfo info;
-  info.skeleton = db.skeleton;
-  info.metres_per_unit = db.mapping.metres_per_unit;
-  info.frame_rate = db.params.rate;
-  Result<std::unique_ptr<Reconstructor>> probe = Reconstructor::Create(db, options_.reconstructor);
+  info.skeleton = db_.skeleton;
+  info.metres_per_unit = db_.mapping.metres_per_unit;
+  info.frame_rate = db_.params.rate;
+  Result<std::unique_ptr<Reconstructor>> probe = Reconstructor::Create(db_, options_.reconstructor);
   if (probe) {
     info.action_labels = (*probe)->labels();
     info.filter_latency_frames = (*probe)->LatencyFrames();
   }
-  info.name = db.mapping.name;
+  info.name = db_.mapping.name;
   DescribeSkeleton(info, skeleton_.mutable_skeleton());
   // Alerts still open from before a restart are shown to viewers again.
   if (options_.history) {
@@ -106,20 +107,30 @@ bool Session::CaptureBusy(const std::string& credential) const {
 }
 
 wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
-                                     const std::string& credential) {
+                                     const std::string& credential, SiteMask worn) {
   if (capture_ && capture_.get() != socket.get()) capture_->Close("replaced by a new link");
   capture_ = std::move(socket);
   capture_credential_ = credential;
   capture_gone_us_ = 0;
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
+  if (worn.none()) {
+    for (SensorSite site : db_.layout.sensors.sites) worn.set(static_cast<int>(site));
+  }
   if (run_id != run_id_) {
     // Another run of the node: the take in progress is over (written by the
     // worker in its turn; the io thread does not wait for it).
     if (merger_) EndTake({}, {});
     run_id_ = run_id;
-    intake_ = durable_ = SampleIntake(options_.intake);
+    worn_ = worn;
+    intake_ = durable_ = SampleIntake(options_.intake, worn_);
     Resume();
+  } else if (worn != worn_) {
+    // The same run with other remotes: a take of the new set.
+    if (merger_) EndTake({}, {});
+    worn_ = worn;
+    intake_.Wear(worn_);
+    durable_.Wear(worn_);
   }
   // The welcome says what is stored, so what was written since the last sync is synced first.
   if (Status s = Sync(); !s) StorageFailed(s.error());
@@ -266,8 +277,14 @@ void Session::StartTake(std::filesystem::path dir) {
   start.kind = Item::kStart;
   start.take_dir = take_dir_;
   start.recording_id = recording_id_;
+  std::vector<SensorSite> sites;
+  for (int site = 0; site < kSensorSiteCount; ++site) {
+    if (worn_[site]) sites.push_back(static_cast<SensorSite>(site));
+  }
+  start.worn = SensorSetForSites(std::move(sites));
   Enqueue(std::move(start));
-  log_("session " + id_ + ": take started, recording in " + take_dir_.string());
+  log_("session " + id_ + ": take started with " + SiteList(worn_) + ", recording in " +
+       take_dir_.string());
 }
 
 void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
@@ -434,13 +451,17 @@ void Session::Enqueue(Item item) {
 }
 
 void Session::Work() {
-  std::unique_ptr<Reconstructor> rec;
+  // The reconstruction from the worn set's database once it is there; until
+  // then, or for good with one remote, the trunk's posture on the mean pose.
+  std::unique_ptr<Reconstructor> rec, trunk;
+  SensorSet worn;
+  bool reconstruct = false;  // the worn set can be reconstructed (and rec is not made yet)
   std::unique_ptr<PoseRecording> recording;
   std::unique_ptr<SurveillanceMonitor> monitor;
   std::filesystem::path bvh_path;
   int64_t recording_id = 0;
   int64_t take_start_us = 0;  // capture node clock at the take's first frame
-  PoseFrame pose;
+  PoseFrame pose, trunk_pose;
   uint64_t sequence = 0;
   std::vector<glm::dquat> rotations;
   glm::dvec3 root;
@@ -460,6 +481,13 @@ void Session::Work() {
     }
     asio::post(io_, [this, seg = *closed] { RememberSegment(seg); });
   };
+  auto store_posture = [&](const PostureSegment& p) {
+    if (!options_.history || !recording_id) return;
+    const int64_t start_us = take_start_us + static_cast<int64_t>(p.start * 1e6);
+    if (Status s = options_.history->AddPosture(recording_id, p, start_us); !s) {
+      log_(s.error().message);
+    }
+  };
   auto emit = [&](const PoseFrame& p, int64_t sent_us, bool live) {
     auto env = std::make_shared<wire::Envelope>();
     wire::PoseFrame* w = env->mutable_pose();
@@ -470,10 +498,10 @@ void Session::Work() {
     w->set_confidence(p.confidence);
     w->set_missing_sites(p.missing_sites);
     w->set_source_sent_time_us(sent_us);
+    w->set_trunk_only(rec == nullptr);
     // Recorded as the viewers receive it (through the wire's floats).
     PoseFromWire(*w, &root, &rotations);
     recording->Append(root, rotations);
-    segment(monitor->PushPose(p), live);
     if (!live) return;
     asio::post(io_, [this, env] {
       env->mutable_pose()->set_server_time_us(WallClockMicros());
@@ -496,26 +524,56 @@ void Session::Work() {
       bvh_path = item.take_dir / "poses.bvh";
       recording_id = item.recording_id;
       take_start_us = 0;
-      Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(db_, options_.reconstructor);
+      worn = item.worn;
+      rec.reset();
+      reconstruct = worn.sites.size() >= 2;
+      ReconstructorOptions mean = options_.reconstructor;
+      mean.method = Method::kMeanPose;
+      Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(db_, mean);
       if (!r) {
         log_("session " + id_ + ": " + r.error().message);
       } else {
-        rec = std::move(*r);
-        pose = rec->MakePose();
+        trunk = std::move(*r);
+        trunk_pose = trunk->MakePose();
         recording = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
                                                     1.0 / db_.params.rate);
         monitor = std::make_unique<SurveillanceMonitor>(options_.alert_rules, labels,
                                                         options_.min_segment_seconds);
       }
     } else if (item.kind == Item::kFrame) {
-      if (rec) {
+      if (reconstruct && monitor) {
+        if (const MotionDatabase* d = dbs_.Get(worn)) {
+          reconstruct = false;
+          Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(*d, options_.reconstructor);
+          if (!r) {
+            log_("session " + id_ + ": " + r.error().message + "; the trunk's posture only");
+          } else {
+            rec = std::move(*r);
+            pose = rec->MakePose();
+            log_("session " + id_ + ": reconstructing from " + worn.name);
+          }
+        }
+      }
+      if (monitor) {
         const MergedFrame& f = item.frame;
         if (take_start_us == 0)
           take_start_us = f.host_time_us - static_cast<int64_t>(f.input.time * 1e6);
-        rec->PushSample(f.input,
-                        [&](const PoseFrame& p) { emit(p, f.sent_time_us, item.broadcast); });
+        if (rec) {
+          rec->PushSample(f.input, [&](const PoseFrame& p) {
+            segment(monitor->PushPose(p), item.broadcast);
+            emit(p, f.sent_time_us, item.broadcast);
+          });
+        } else {
+          trunk->PushSample(f.input, [&](const PoseFrame& p) {
+            trunk_pose = p;
+            segment(monitor->PushTrunkPose(&trunk_pose), item.broadcast);
+            emit(trunk_pose, f.sent_time_us, item.broadcast);
+          });
+        }
         alerts.clear();
-        monitor->PushFrame(f.input, f.host_time_us, f.battery_low, &alerts);
+        const std::optional<PostureSegment> held =
+            monitor->PushFrame(f.input, f.host_time_us, f.battery_low, &alerts);
+        if (held && item.broadcast) store_posture(*held);
         if (item.broadcast) {
           for (const AlertEvent& e : alerts) asio::post(io_, [this, e] { Raise(e); });
         }
@@ -529,11 +587,28 @@ void Session::Work() {
           current_activity_.set_start(cur->start);
           current_activity_.set_end(f.input.time);
         }
+        posture_.Clear();
+        if (const auto& p = monitor->posture().open_segment()) {
+          posture_.set_posture(std::string(PostureName(p->posture)));
+          posture_.set_posture_since(p->start);
+        }
+        for (const auto& [p, seconds] : monitor->posture().Seconds()) {
+          (*posture_.mutable_posture_seconds())[std::string(PostureName(p))] = seconds;
+        }
       }
     } else {
-      if (rec) {
-        while (rec->Flush(&pose)) emit(pose, item.frame.sent_time_us, true);
+      if (monitor) {
+        PoseFrame& last = rec ? pose : trunk_pose;
+        while ((rec ? rec : trunk)->Flush(&last)) {
+          segment(rec ? monitor->PushPose(last) : monitor->PushTrunkPose(&last), true);
+          emit(last, item.frame.sent_time_us, true);
+        }
         segment(monitor->timeline().Finish(), true);
+        const size_t held = monitor->posture().segments().size();
+        monitor->posture().Finish();
+        if (monitor->posture().segments().size() > held) {
+          store_posture(monitor->posture().segments().back());
+        }
         if (Status s = recording->Write(bvh_path); !s) {
           log_("session " + id_ + ": " + s.error().message);
           // The capture log still holds every sample: the take can be rebuilt from it.
@@ -555,6 +630,7 @@ void Session::Work() {
         }
       }
       rec.reset();
+      trunk.reset();
       recording.reset();
       monitor.reset();
       asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
@@ -658,7 +734,10 @@ void Session::SendStatus(FramedSocket* only) {
   s->set_viewers(static_cast<int>(viewers_.size()));
   {
     std::lock_guard lock(mutex_);
-    if (merger_) *s->mutable_current_activity() = current_activity_;
+    if (merger_) {
+      *s->mutable_current_activity() = current_activity_;
+      s->MergeFrom(posture_);
+    }
     s->set_reconstruction_lag(lag_s_);
   }
   for (const wire::ActivitySegment& seg : recent_) *s->add_recent_activities() = seg;

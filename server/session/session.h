@@ -21,6 +21,7 @@
 #include "proto/framed_socket.h"
 #include "proto/sample_log.h"
 #include "proto/wire_convert.h"
+#include "server/database/database_sets.h"
 #include "server/history/history_store.h"
 #include "server/reconstruction/reconstructor.h"
 #include "server/session/sample_intake.h"
@@ -60,7 +61,8 @@ struct SessionCounters {
 class Session {
  public:
   using Logger = std::function<void(const std::string&)>;
-  Session(asio::io_context& io, std::string id, const MotionDatabase& db, SessionOptions options,
+  // DBS gives the database of the remotes the capture node wears; it outlives the session.
+  Session(asio::io_context& io, std::string id, DatabaseSets& dbs, SessionOptions options,
           Logger log);
   ~Session();
 
@@ -71,8 +73,10 @@ class Session {
   // session's capture link is open; the same device resuming is not.
   bool CaptureBusy(const std::string& credential) const;
   // A capture node said hello: it replaces any earlier link of its device.
+  // WORN: the sites it has remotes at (none: the default database's set); a
+  // take is of one set, so another set starts a new take.
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
-                              const std::string& credential);
+                              const std::string& credential, SiteMask worn);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch);
   void DetachCapture(FramedSocket* socket);
 
@@ -94,6 +98,7 @@ class Session {
     enum Kind { kStart, kFrame, kEnd } kind = kFrame;
     MergedFrame frame;
     std::filesystem::path take_dir;      // kStart
+    SensorSet worn;                      // kStart: the remotes of the take
     int64_t recording_id = 0;            // kStart: the history's row
     std::weak_ptr<FramedSocket> ack_to;  // kEnd: who gets ACK once the take is written
     wire::Ack ack;
@@ -130,7 +135,8 @@ class Session {
 
   asio::io_context& io_;
   const std::string id_;
-  const MotionDatabase& db_;
+  DatabaseSets& dbs_;
+  const MotionDatabase& db_;  // the default set's: the skeleton viewers are told of
   SessionOptions options_;
   Logger log_;
   wire::Envelope skeleton_;
@@ -139,6 +145,7 @@ class Session {
   std::shared_ptr<FramedSocket> capture_;
   uint64_t run_id_ = 0;
   std::string capture_credential_;  // the device of the capture link
+  SiteMask worn_;                   // its remotes
   SampleIntake intake_;             // what the capture log holds
   SampleIntake durable_;            // what of it is synced: what acknowledgements say
   std::unique_ptr<StreamMerger> merger_;
@@ -173,6 +180,7 @@ class Session {
   bool intake_paused_ = false;  // the capture link is not read: too many frames queued
   SessionCounters counters_;
   wire::ActivitySegment current_activity_;
+  wire::SessionStatus posture_;  // its posture fields only
   double lag_s_ = 0;
   std::thread worker_;
 };

@@ -1,11 +1,31 @@
 #include "server/surveillance/surveillance_monitor.h"
 
+#include <algorithm>
+
 namespace posewatch {
+namespace {
+
+// Root heights (fractions of standing) a viewer is shown per posture when
+// there is no reconstruction.
+double HeightFraction(Posture p) {
+  return p == Posture::kLying ? 0.2 : p == Posture::kSitting ? 0.55 : 1.0;
+}
+
+}  // namespace
 
 SurveillanceMonitor::SurveillanceMonitor(const AlertRuleOptions& options,
                                          std::vector<std::string> labels,
-                                         double min_segment_seconds)
-    : rules_(options), labels_(std::move(labels)), timeline_(min_segment_seconds) {}
+                                         double min_segment_seconds, const PostureOptions& posture)
+    : trunk_(options.reference_seconds),
+      posture_(posture),
+      rules_(options),
+      labels_(std::move(labels)),
+      timeline_(min_segment_seconds) {}
+
+int SurveillanceMonitor::LabelIndex(const std::string& label) const {
+  const auto it = std::find(labels_.begin(), labels_.end(), label);
+  return it == labels_.end() ? -1 : static_cast<int>(it - labels_.begin());
+}
 
 std::optional<ActivitySegment> SurveillanceMonitor::PushPose(const PoseFrame& pose) {
   const std::string& label = pose.label >= 0 && static_cast<size_t>(pose.label) < labels_.size()
@@ -16,18 +36,40 @@ std::optional<ActivitySegment> SurveillanceMonitor::PushPose(const PoseFrame& po
   return timeline_.Push(pose.time, label, pose.confidence);
 }
 
-void SurveillanceMonitor::PushFrame(const SensorInput& in, int64_t wall_us,
-                                    const SiteMask& battery_low, std::vector<AlertEvent>* alerts) {
+std::optional<ActivitySegment> SurveillanceMonitor::PushTrunkPose(PoseFrame* pose) {
+  const Posture p = posture_.current();
+  const TrunkState& t = trunk_.state();
+  if (t.valid && !pose->rotations.empty()) {
+    // The root turned from upright to the trunk's tilt, about the horizontal axis.
+    pose->rotations[0] = glm::dquat(glm::dvec3(0, 1, 0), glm::normalize(t.up)) * pose->rotations[0];
+  }
+  pose->root_position.y *= HeightFraction(p);
+  const std::string label = p == Posture::kLying ? "lie" : p == Posture::kSitting ? "sit" : "other";
+  pose->label = std::max(LabelIndex(label), 0);
+  pose->confidence = p == Posture::kUnknown ? 0.0f : 1.0f;
+  return timeline_.Push(pose->time, label, pose->confidence);
+}
+
+std::optional<PostureSegment> SurveillanceMonitor::PushFrame(const SensorInput& in, int64_t wall_us,
+                                                             const SiteMask& battery_low,
+                                                             std::vector<AlertEvent>* alerts) {
+  const TrunkState& trunk = trunk_.Push(in);
+  const size_t closed = posture_.segments().size();
+  posture_.Push(in.time, trunk);
   input_.time = in.time;
   input_.wall_time_us = wall_us;
   input_.readings = &in.readings;
   input_.present = in.present;
   input_.battery_low = battery_low;
+  input_.trunk = &trunk;
+  input_.posture = posture_.current();
   rules_.Push(input_, alerts);
   for (int ankle : {0, 1}) {
     const int site = static_cast<int>(ankle ? SensorSite::kRightAnkle : SensorSite::kLeftAnkle);
     if (in.present[site]) timeline_.PushAnkle(ankle, in.time, glm::length(in.readings[site].accel));
   }
+  if (posture_.segments().size() > closed) return posture_.segments().back();
+  return std::nullopt;
 }
 
 }  // namespace posewatch

@@ -1,34 +1,52 @@
 #pragma once
-// The surveillance of one person's stream: the alert rules over every
-// sensor frame, and the activity timeline over every reconstructed pose.
-// The live session and posewatch-eval both drive it, so alerting is measured
-// exactly as it runs.
+// The surveillance of one person's stream: the trunk (its tilt, posture and
+// transitions) and the alert rules over every sensor frame, and the activity
+// timeline over every pose. The live session, posewatch-eval and
+// posewatch-falls all drive it, so alerting is measured exactly as it runs.
 
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "server/reconstruction/reconstructor.h"
+#include "common/motion/pose_frame.h"
+#include "common/sensors/sensor_input.h"
 #include "server/surveillance/activity_timeline.h"
 #include "server/surveillance/alert_rules.h"
+#include "server/surveillance/trunk_posture.h"
+#include "server/surveillance/trunk_tracker.h"
 
 namespace posewatch {
 
 class SurveillanceMonitor {
  public:
+  // LABELS: the reconstruction's action labels (a pose's label indexes them).
   SurveillanceMonitor(const AlertRuleOptions& options, std::vector<std::string> labels,
-                      double min_segment_seconds = 2.0);
+                      double min_segment_seconds = 2.0, const PostureOptions& posture = {});
 
   // A reconstructed pose: its action and root height feed the rules, its
   // action the timeline. Returns a segment when one has just closed.
   std::optional<ActivitySegment> PushPose(const PoseFrame& pose);
-  // A sensor frame (WALL_US: when it was measured; 0 when unknown).
-  void PushFrame(const SensorInput& input, int64_t wall_us, const SiteMask& battery_low,
-                 std::vector<AlertEvent>* alerts);
+  // No reconstruction (the trunk remote alone): POSE, a standing pose, is
+  // tipped as the trunk is and lowered to its posture, and labelled by the
+  // posture (lie, sit; other when upright), which goes to the timeline.
+  std::optional<ActivitySegment> PushTrunkPose(PoseFrame* pose);
+  // A sensor frame (WALL_US: when it was measured; 0 when unknown). Alerts
+  // go to ALERTS; returns a posture segment when one has just closed.
+  std::optional<PostureSegment> PushFrame(const SensorInput& input, int64_t wall_us,
+                                          const SiteMask& battery_low,
+                                          std::vector<AlertEvent>* alerts);
 
   const ActivityTimeline& timeline() const { return timeline_; }
   ActivityTimeline& timeline() { return timeline_; }
+  const TrunkPosture& posture() const { return posture_; }
+  TrunkPosture& posture() { return posture_; }
+  const TrunkState& trunk() const { return trunk_.state(); }
 
  private:
+  int LabelIndex(const std::string& label) const;
+
+  TrunkTracker trunk_;
+  TrunkPosture posture_;
   AlertRules rules_;
   std::vector<std::string> labels_;
   ActivityTimeline timeline_;

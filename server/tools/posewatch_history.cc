@@ -77,6 +77,10 @@ int main(int argc, char** argv) {
       std::printf("%s: walking %.0f s, %d steps, %d sit-to-stand, %d alerts;", d.day.c_str(),
                   d.activity.walking_seconds, d.activity.steps, d.activity.sit_to_stand, d.alerts);
       for (const auto& [label, s] : d.activity.seconds) std::printf(" %s %.0f s", label.c_str(), s);
+      if (!d.posture_seconds.empty()) std::printf("; posture:");
+      for (const auto& [posture, s] : d.posture_seconds) {
+        std::printf(" %s %.0f s", posture.c_str(), s);
+      }
       std::printf("\n");
     }
   } else if (alerts->parsed()) {

@@ -172,7 +172,10 @@ int main(int argc, char** argv) {
   options.session.reconstructor.method = *m;
   options.session.data_dir = data;
   asio::io_context io;
-  pw::ReconstructionServer server(io, opened->db, std::move(*credentials), options,
+  // Nodes wearing another set of remotes get its database, made on first use.
+  pw::DatabaseSets dbs(opened->db, {folders, params, skeletons, cache},
+                       [](const std::string& s) { spdlog::info("{}", s); });
+  pw::ReconstructionServer server(io, dbs, std::move(*credentials), options,
                                   [](const std::string& s) { spdlog::info("{}", s); });
   if (pw::Status s = server.Start(); !s) return fail(s.error().message);
   spdlog::info("listening on {}:{} (capture nodes and viewers), recordings in {}", hp->host,

@@ -75,6 +75,7 @@ left_hip = "a"
 right_hip = "a"
 left_forearm = "a"
 right_forearm = "a"
+waist = "a"
 [heading]
 left_hip = "a"
 right_hip = "a"

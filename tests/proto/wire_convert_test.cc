@@ -27,7 +27,7 @@ TEST(WireConvert, SampleValidationNamesTheField) {
     EXPECT_NE(st.error().message.find(what), std::string::npos) << st.error().message;
   };
   wire::SensorSample s = GoodSample();
-  s.set_site(11);
+  s.set_site(12);
   expect(s, "site");
   s = GoodSample();
   s.set_sequence(0);

@@ -104,7 +104,7 @@ TEST(PoseBlend, CarryOnFollowsTheCandidatesMotionAndThenTheirBlend) {
 TEST(TemporalFilter, ImpulseResponseIsTheKernel) {
   TemporalFilter filter(1, true);
   EXPECT_EQ(filter.latency(), 3);
-  FilteredPose in, out;
+  PoseFrame in, out;
   in.rotations = {glm::dquat(1, 0, 0, 0)};
   out.rotations.resize(1);
   std::vector<double> response;
@@ -131,7 +131,7 @@ TEST(TemporalFilter, ImpulseResponseIsTheKernel) {
 
 TEST(TemporalFilter, DisabledPassesPosesStraightThrough) {
   TemporalFilter filter(1, false);
-  FilteredPose in, out;
+  PoseFrame in, out;
   in.rotations = {glm::dquat(1, 0, 0, 0)};
   in.root_position = glm::dvec3(3, 2, 1);
   ASSERT_TRUE(filter.Push(in, &out));

@@ -34,7 +34,10 @@ class ServerTest : public ::testing::Test {
   }
 
   void SetUp() override { StartServer(); }
-  void TearDown() override { StopServer(); }
+  void TearDown() override {
+    StopServer();
+    dbs_.reset();  // waits for a set being built, which logs to log_
+  }
 
   // Options a test may change before StartServer().
   ServerOptions DefaultOptions() const {
@@ -59,7 +62,16 @@ class ServerTest : public ::testing::Test {
     if (credentials_.all().empty()) MakeCredentials();
     // A fresh io_context for each server: nothing queued for the last one runs on.
     io_ = std::make_unique<asio::io_context>();
-    server_ = std::make_unique<ReconstructionServer>(*io_, db_->db, credentials_,
+    if (!dbs_) {
+      // Other sets of remotes get theirs built from the same takes, on first use.
+      dbs_ = std::make_unique<DatabaseSets>(
+          db_->db, DatabaseSource{{MocapDir() / "xia"}, db_->db.params, SkeletonDir(), "-"},
+          [this](const std::string& line) {
+            std::lock_guard lock(log_mutex_);
+            log_.push_back(line);
+          });
+    }
+    server_ = std::make_unique<ReconstructionServer>(*io_, *dbs_, credentials_,
                                                      options ? *options : DefaultOptions(),
                                                      [this](const std::string& line) {
                                                        std::lock_guard lock(log_mutex_);
@@ -237,6 +249,7 @@ class ServerTest : public ::testing::Test {
   ScratchDir scratch_;
   Credentials credentials_;
   std::string capture_token_, other_capture_token_, clinic_token_, family_token_;
+  std::unique_ptr<DatabaseSets> dbs_;
   std::unique_ptr<asio::io_context> io_;
   asio::io_context client_io_;
   std::unique_ptr<ReconstructionServer> server_;

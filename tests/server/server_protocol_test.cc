@@ -26,7 +26,8 @@ TEST_F(ServerProtocol, PlaintextListensOnLoopbackOnly) {
     ServerOptions o = DefaultOptions();
     o.listen = {host, "0"};
     asio::io_context io;
-    ReconstructionServer plain(io, db_->db, credentials_, o, [](const std::string&) {});
+    DatabaseSets dbs(db_->db);
+    ReconstructionServer plain(io, dbs, credentials_, o, [](const std::string&) {});
     Status s = plain.Start();
     ASSERT_FALSE(s.ok()) << host;
     EXPECT_NE(s.error().message.find("TLS"), std::string::npos) << s.error().message;

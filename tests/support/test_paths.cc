@@ -17,6 +17,12 @@ std::filesystem::path MocapDir() {
   return dir;
 }
 
+std::filesystem::path SisfallDir() {
+  const std::filesystem::path dir = POSEWATCH_SISFALL_DIR;
+  EXPECT_TRUE(std::filesystem::is_directory(dir)) << "SisFall is expected at " << dir;
+  return dir;
+}
+
 std::filesystem::path SkeletonDir() {
   return POSEWATCH_SKELETON_DIR;
 }

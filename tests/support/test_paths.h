@@ -8,6 +8,7 @@
 namespace posewatch::testing {
 
 std::filesystem::path MocapDir();     // ../shared/mocap; fails the test when absent
+std::filesystem::path SisfallDir();   // ../shared/sisfall; the same
 std::filesystem::path SkeletonDir();  // skeletons/ of this repository
 // A CA and a server certificate for 127.0.0.1 and localhost in DIR (ca.pem,
 // server.pem, server.key), made by scripts/make-certs.sh; returns the

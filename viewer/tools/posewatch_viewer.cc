@@ -148,8 +148,22 @@ void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* ou
     std::snprintf(buf, sizeof(buf), "action now: %s (%.0f%%)",
                   a < labels.size() ? labels[a].c_str() : "?", 100.0 * snap.pose->confidence());
     out->Add(buf, kWhite);
+    if (snap.pose->trunk_only()) {
+      out->Add("trunk remote only: the figure shows the trunk's tilt and posture", kGrey);
+    }
   }
   const wire::SessionStatus& st = snap.status;
+  if (!st.posture().empty()) {
+    std::string line = "posture: " + st.posture() + " since " + Clock(st.posture_since()) + " (";
+    bool first = true;
+    for (const char* p : {"upright", "sitting", "lying"}) {
+      const auto it = st.posture_seconds().find(p);
+      if (it == st.posture_seconds().end()) continue;
+      line += (first ? "" : ", ") + std::string(p) + " " + Clock(it->second);
+      first = false;
+    }
+    out->Add(line + ")", kWhite);
+  }
   if (st.has_current_activity() && !st.current_activity().label().empty()) {
     out->Add("activity: " + st.current_activity().label() + " since " +
                  Clock(st.current_activity().start()),

@@ -1,0 +1,58 @@
+#pragma once
+// The surveillance on real people: every SisFall trial under the given
+// folders, read with the capture node's own conversion (common/sisfall) at
+// the remotes' 100 Hz, through the live SurveillanceMonitor as a belt
+// remote alone. A fall trial (code F..) is detected when it raises a fall
+// alert; a daily-activity trial (D..) must raise none. A file that cannot
+// be read is reported as skipped, with the reason, and the rest go on.
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "server/surveillance/surveillance_monitor.h"
+
+namespace posewatch {
+
+struct SisfallEvalOptions {
+  std::vector<std::filesystem::path> folders;
+  AlertRuleOptions alert_rules;
+  PostureOptions posture;
+  double rate = 100;  // the remotes' report rate
+};
+
+struct SisfallAlert {
+  std::string kind;
+  double t = 0;  // seconds from the file's start
+};
+
+struct SisfallFile {
+  std::string file, code, subject, group;  // group: SA (young) or SE (elderly)
+  bool expected_fall = false;
+  std::string skipped;  // why it was not evaluated; empty when it was
+  std::vector<SisfallAlert> alerts;
+  std::vector<PostureSegment> postures;
+  double impact_t = 0;        // the largest acceleration
+  double alert_delay_s = -1;  // the first fall alert after the impact (falls detected)
+  bool fall_alerted() const;
+};
+
+struct SisfallScore {
+  int falls = 0, falls_detected = 0, adls = 0, adls_clean = 0;
+  double sensitivity() const { return falls ? double(falls_detected) / falls : 0; }
+  double specificity() const { return adls ? double(adls_clean) / adls : 0; }
+};
+
+struct SisfallReport {
+  std::vector<SisfallFile> files;
+  SisfallScore overall;
+  std::map<std::string, SisfallScore> by_group;  // SA, SE
+  std::map<std::string, int> misses_by_code, false_alarms_by_code;
+  double mean_delay_s = 0, p95_delay_s = 0, max_delay_s = 0;
+  int skipped = 0;
+};
+
+Result<SisfallReport> EvaluateSisfall(const SisfallEvalOptions& options);
+
+}  // namespace posewatch

@@ -1,0 +1,86 @@
+#pragma once
+// Posture from the trunk remote alone: upright, sitting (or reclined),
+// lying, and the transitions between them with their times (sit down, stand
+// up, lie down, get up). Sitting and lying are taken only while the body is
+// still (jogging swings the tracked tilt far), once they have held for a
+// while; a posture began when its run first appeared, so a bend or a
+// stumble is no transition. Thresholds measured on SisFall:
+// docs/surveillance.md.
+
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "server/surveillance/trunk_tracker.h"
+
+namespace posewatch {
+
+enum class Posture { kUnknown, kUpright, kSitting, kLying };
+std::string_view PostureName(Posture p);  // "unknown", "upright", "sitting", "lying"
+
+struct PostureSegment {
+  Posture posture = Posture::kUnknown;
+  double start = 0, end = 0;  // seconds
+};
+
+struct PostureTransition {
+  std::string kind;  // sit_down, stand_up, lie_down, get_up
+  double time = 0;   // when the new posture began
+};
+// The transition from A to B ("" when there is none to name, e.g. unknown to upright).
+std::string TransitionName(Posture from, Posture to);
+
+struct PostureOptions {
+  double rate = 100;            // frames per second
+  double lying_deg = 60;        // tilt at or above this, still: lying ...
+  double leave_lying_deg = 45;  // ... until the tilt is below this
+  double sitting_deg = 30;      // from this to lying, still: sitting or reclined
+  double upright_deg = 20;      // below this: upright
+  double lying_hold_s = 1.0, sitting_hold_s = 2.0, upright_hold_s = 1.0;
+  double still_sd_g = 0.10;  // still: over the last second the force varies less than this ...
+  double still_gyro = 0.6;   // ... and the mean angular speed is below this, rad/s
+};
+
+class TrunkPosture {
+ public:
+  explicit TrunkPosture(const PostureOptions& options = {});
+
+  // One frame's trunk. Returns the transition when a posture has just been taken.
+  std::optional<PostureTransition> Push(double time, const TrunkState& trunk);
+  // Closes the open segment (end of the stream).
+  void Finish();
+
+  Posture current() const { return current_ ? current_->posture : Posture::kUnknown; }
+  const std::optional<PostureSegment>& open_segment() const { return current_; }
+  const std::vector<PostureSegment>& segments() const { return closed_; }
+  // Seconds per posture, the open segment included.
+  std::vector<std::pair<Posture, double>> Seconds() const;
+
+ private:
+  // A run of frames meeting a posture's condition: how long, since when.
+  struct Run {
+    int frames = 0;
+    double since = 0;
+    void Step(bool holds, double time) {
+      if (!holds) frames = 0;
+      else if (frames++ == 0) since = time;
+    }
+  };
+  std::optional<PostureTransition> Take(Posture p, double since, double time);
+  void Close();
+
+  PostureOptions options_;
+  int window_;  // frames in the stillness window
+  std::array<std::pair<double, double>, 256> ring_{};  // force (g), angular speed
+  double force_sum_ = 0, force2_sum_ = 0, gyro_sum_ = 0;
+  long long frames_ = 0;
+  Run lying_, sitting_, upright_;
+  std::optional<PostureSegment> current_;
+  double last_time_ = 0;
+  std::vector<PostureSegment> closed_;
+  std::array<double, 4> closed_seconds_{};  // per Posture
+};
+
+}  // namespace posewatch
