@@ -73,6 +73,7 @@ posewatch_test(live_tests
   server/server_attacks_test.cc
   server/server_protocol_test.cc
   server/stream_merger_test.cc
+  server/worn_remotes_test.cc
 )
 target_link_libraries(live_tests PRIVATE posewatch_live)
 

@@ -39,12 +39,15 @@ FallCandidate FallDetector::Decide(long long t) const {
   c.impact_time = At(t).time;
   c.impact_g = At(t).force_g;
   const glm::dvec3 after = MeanUp(t + after_begin_, t + after_end_);
-  const glm::dvec3 before = t - before_end_ > 0 ? MeanUp(t - before_begin_, t - before_end_) : after;
+  // A stream that began less than a second before the impact: its first frame is "before".
+  const long long oldest = std::max(0LL, t - history_);
+  const glm::dvec3 before =
+      t - before_end_ > 0 ? MeanUp(t - before_begin_, t - before_end_) : At(oldest).up;
   c.tilt_after_deg = AngleDeg(after, glm::dvec3(0, 1, 0));
   c.change_deg = AngleDeg(before, after);
-  c.max_change_deg = c.change_deg;
+  c.max_change_deg = std::max(c.change_deg, AngleDeg(At(oldest).up, after));
   const long long step = std::max(1, peak_half_ / 2);
-  for (long long s = std::max(0LL, t - history_); s <= t - peak_half_; s += step) {
+  for (long long s = oldest; s <= t - peak_half_; s += step) {
     c.max_change_deg = std::max(c.max_change_deg, AngleDeg(MeanUp(s, s + peak_half_), after));
   }
   double sum = 0, sum2 = 0, gyro = 0;

@@ -75,6 +75,11 @@ TEST(FallDetector, AStrongImpactEndingReclinedIsAFall) {
   EXPECT_EQ(Falls(Detect({Topple(3, 0.5, 60), Spike(3.5, 2.2)}, 10)), 0);
 }
 
+TEST(FallDetector, AFallJustAfterTheStreamBeganIsStillAFall) {
+  // The trunk is known from 0 s; the fall starts at once, the impact at 0.3 s.
+  EXPECT_EQ(Falls(Detect({Topple(0, 0.3, 85), Spike(0.3, 3.5)}, 6)), 1);
+}
+
 TEST(FallDetector, OneFallOneAlertWithinTheRefractoryPeriod) {
   // Bouncing: three peaks, one fall.
   const Trace tr{Topple(3, 0.8, 85), [](double t) {

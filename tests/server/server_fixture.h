@@ -127,8 +127,10 @@ class ServerTest : public ::testing::Test {
   }
   static std::string Hello(uint32_t version, wire::Role role, const std::string& session,
                            const std::string& token, uint64_t run_id = 0,
-                           const std::string& client_name = "test") {
+                           const std::string& client_name = "test",
+                           const std::vector<uint32_t>& sites = {}) {
     wire::Envelope e;
+    for (uint32_t site : sites) e.mutable_hello()->add_sites(site);
     e.mutable_hello()->set_protocol_version(version);
     e.mutable_hello()->set_role(role);
     e.mutable_hello()->set_session_id(session);
@@ -139,20 +141,27 @@ class ServerTest : public ::testing::Test {
     EXPECT_TRUE(AppendFrame(e, &bytes).ok());
     return bytes;
   }
-  std::string CaptureHello(uint64_t run_id = 7) {
-    return Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", capture_token_, run_id);
+  // SITES: the remotes the node says it wears (none: the server's default set).
+  std::string CaptureHello(uint64_t run_id = 7, const std::vector<SensorSite>& sites = {}) {
+    std::vector<uint32_t> ids;
+    for (SensorSite site : sites) ids.push_back(static_cast<uint32_t>(site));
+    return Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", capture_token_, run_id, "test",
+                 ids);
   }
   std::string ViewerHello(const std::string& token = "") {
     return Hello(kProtocolVersion, wire::ROLE_VIEWER, "ward-3",
                  token.empty() ? clinic_token_ : token);
   }
-  // COUNT frames of the five remotes from sequence FIRST, 100 Hz from T0_US.
-  static wire::Envelope Batch(uint64_t first, int count, int64_t t0_us = 1'000'000) {
+  static std::vector<SensorSite> FiveRemotes() {
+    return {SensorSite::kLeftWrist, SensorSite::kRightWrist, SensorSite::kLeftAnkle,
+            SensorSite::kRightAnkle, SensorSite::kChest};
+  }
+  // COUNT frames of SITES (the five remotes) from sequence FIRST, 100 Hz from T0_US.
+  static wire::Envelope Batch(uint64_t first, int count, int64_t t0_us = 1'000'000,
+                              const std::vector<SensorSite>& sites = FiveRemotes()) {
     wire::Envelope e;
     for (int f = 0; f < count; ++f) {
-      for (SensorSite site :
-           {SensorSite::kLeftWrist, SensorSite::kRightWrist, SensorSite::kLeftAnkle,
-            SensorSite::kRightAnkle, SensorSite::kChest}) {
+      for (SensorSite site : sites) {
         wire::SensorSample* s = e.mutable_samples()->add_samples();
         s->set_site(static_cast<uint32_t>(site));
         s->set_sequence(first + f);

@@ -1,0 +1,116 @@
+// Patients wear what they wear: a capture node says which remotes it has,
+// and the session reconstructs from exactly those (a database of that set,
+// made on first use), or shows the trunk's posture alone; it never fails.
+
+#include <thread>
+
+#include "tests/server/server_fixture.h"
+
+namespace posewatch {
+namespace {
+
+constexpr SensorSite kWaist = SensorSite::kWaist;
+
+class WornRemotes : public testing::ServerTest {
+ protected:
+  // Sends SITES a second at a time (for up to SECONDS) until a pose passes PRED.
+  bool StreamUntilPose(asio::ip::tcp::socket& node, asio::ip::tcp::socket& viewer, FrameDecoder* d,
+                       const std::vector<SensorSite>& sites, int seconds,
+                       const std::function<bool(const wire::PoseFrame&)>& pred) {
+    for (int s = 0; s < seconds; ++s) {
+      Send(node, Batch(1 + 100 * s, 100, 1'000'000, sites));
+      // Until such a pose, or the next status (a second later, at most).
+      std::optional<wire::Envelope> e = ReadUntil(viewer, d, [&](const wire::Envelope& m) {
+        return (m.has_pose() && pred(m.pose())) || m.has_status();
+      });
+      if (!e) return false;
+      if (e->has_pose()) return true;
+    }
+    return false;
+  }
+};
+
+TEST_F(WornRemotes, ABeltRemoteAloneGetsItsPostureNeverAFailure) {
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder vd;
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7, {kWaist}));
+  ASSERT_TRUE(StreamUntilPose(node, viewer, &vd, {kWaist}, 5,
+                              [](const wire::PoseFrame& p) { return p.trunk_only(); }))
+      << "no trunk-only pose";
+  // The status says the posture (the belt remote stands upright: accel +y).
+  std::optional<wire::Envelope> st = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
+    return e.has_status() && e.status().posture() == "upright";
+  });
+  ASSERT_TRUE(st) << "no posture in the status";
+  EXPECT_GT(st->status().posture_seconds().at("upright"), 0.5);
+  EXPECT_EQ(st->status().present_sites(), 1u << static_cast<int>(kWaist));
+  EXPECT_EQ(Counters().refused, 0u);
+}
+
+TEST_F(WornRemotes, FourOfFiveAreReconstructedFromThoseFour) {
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder vd;
+  asio::ip::tcp::socket node = Connect();
+  const std::vector<SensorSite> four = {SensorSite::kRightWrist, SensorSite::kLeftAnkle,
+                                        SensorSite::kRightAnkle, SensorSite::kChest};
+  Write(node, CaptureHello(7, four));
+  // Trunk-only poses while the set's database is built, then reconstructed ones.
+  const bool reconstructed = StreamUntilPose(
+      node, viewer, &vd, four, 60, [](const wire::PoseFrame& p) { return !p.trunk_only(); });
+  ASSERT_TRUE(reconstructed) << "never reconstructed";
+  bool said = false;
+  for (const std::string& line : LogLines()) {
+    said |= line.find("reconstructing from right_wrist+left_ankle+right_ankle+chest") !=
+            std::string::npos;
+  }
+  EXPECT_TRUE(said);
+}
+
+TEST_F(WornRemotes, AHelloWithBadSitesOrASampleFromAnUndeclaredSiteIsRefused) {
+  EXPECT_NE(ExpectRefused(Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", capture_token_, 7,
+                                "test", {static_cast<uint32_t>(kSensorSiteCount)}),
+                          wire::ERROR_MALFORMED)
+                .find("out of range"),
+            std::string::npos);
+  EXPECT_NE(ExpectRefused(Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-3", capture_token_, 7,
+                                "test", {4, 4}),
+                          wire::ERROR_MALFORMED)
+                .find("chest listed twice"),
+            std::string::npos);
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7, {kWaist}));
+  Send(node, Batch(1, 3, 1'000'000, {SensorSite::kLeftWrist}));
+  EXPECT_NE(ExpectRefusedOn(node, wire::ERROR_MALFORMED).find("no remote at that site"),
+            std::string::npos);
+}
+
+TEST_F(WornRemotes, TheSameRunWithOtherRemotesStartsANewTake) {
+  {
+    asio::ip::tcp::socket node = Connect();
+    Write(node, CaptureHello(7, {kWaist}));
+    FrameDecoder d;
+    Send(node, Batch(1, 50, 1'000'000, {kWaist}));
+    ASSERT_TRUE(ReadUntil(node, &d, [](const wire::Envelope& e) {
+      return e.has_ack() && Positions(e.ack().received())[static_cast<uint32_t>(kWaist)] == 50;
+    }));
+  }
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7, {kWaist, SensorSite::kChest}));
+  FrameDecoder d;
+  std::optional<wire::Envelope> w = ReadUntil(node, &d, [](const wire::Envelope& e) { return e.has_welcome(); });
+  ASSERT_TRUE(w);
+  // The waist's position carries on; the chest starts.
+  EXPECT_EQ(Positions(w->welcome().received())[static_cast<uint32_t>(kWaist)], 50u);
+  Send(node, Batch(51, 20, 1'500'000, {kWaist}));
+  Send(node, Batch(1, 20, 1'500'000, {SensorSite::kChest}));
+  ASSERT_TRUE(AwaitAck(node, &d, 20));
+  int takes = 0;
+  for (const std::string& line : LogLines()) takes += line.find("take started") != std::string::npos;
+  EXPECT_EQ(takes, 2);
+}
+
+}  // namespace
+}  // namespace posewatch
