@@ -104,9 +104,12 @@ target_include_directories(check_recordings SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(check_recordings PRIVATE posewatch_proto CLI11::CLI11 ${STB_LIBRARY})
 add_test(NAME e2e_server_capture_two_viewers
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_e2e.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
+add_test(NAME e2e_sisfall_fall_live
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_sisfall.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR}
+          ${POSEWATCH_SISFALL_DIR})
 add_test(NAME e2e_server_killed_and_restarted
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_restart.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
-set_tests_properties(e2e_server_capture_two_viewers e2e_server_killed_and_restarted
+set_tests_properties(e2e_server_capture_two_viewers e2e_server_killed_and_restarted e2e_sisfall_fall_live
   PROPERTIES TIMEOUT 300 DEPENDS "")
 
 # Faults on the link and the disk mid-take (root: the disk test mounts a tmpfs).

@@ -19,6 +19,7 @@
 #include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <set>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -445,6 +446,7 @@ int main(int argc, char** argv) {
     });
 
     BodyPose body;
+    std::set<uint64_t> logged_alerts;
     uint64_t rendered_pose = 0;
     int rendered = 0;
     const auto started = std::chrono::steady_clock::now();
@@ -485,6 +487,11 @@ int main(int argc, char** argv) {
         if (snap.refused) {
           status = Fail(snap.problem);
           break;
+        }
+        // Alerts go to the log too (headless viewers, and a record of what was shown).
+        for (const wire::Alert& a : snap.alerts) {
+          if (!logged_alerts.insert(a.id()).second) continue;
+          spdlog::warn("alert #{} {} at {:.1f} s: {}", a.id(), a.kind(), a.time(), a.message());
         }
         fresh = snap.pose && snap.skeleton && snap.poses != rendered_pose;
         if (fresh) {
