@@ -97,6 +97,8 @@ target_compile_definitions(capture_tests PRIVATE
 
 add_test(NAME posewatch_server_credentials
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/credentials_cli.sh ${PROJECT_BINARY_DIR})
+add_test(NAME sisfall_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/sisfall_cli.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_SISFALL_DIR})
 
 # End to end, on loopback, as users run the programs.
 add_executable(check_recordings e2e/check_recordings.cc)
