@@ -7,8 +7,10 @@
 namespace posewatch {
 namespace {
 
-constexpr double kStepPeak = 1.25 * wiimote::kStandardGravity;  // heel strike at the ankle
-constexpr double kStepRefractory = 0.35;                        // s, per foot
+// A heel strike at the ankle, or at the trunk (SisFall's belt: 1.6-2.2 steps
+// a second while walking, docs/surveillance.md).
+constexpr double kStepPeak = 1.25 * wiimote::kStandardGravity;
+constexpr double kStepRefractory = 0.35;  // s, per sensor
 
 }  // namespace
 
@@ -68,13 +70,13 @@ std::optional<ActivitySegment> ActivityTimeline::Finish() {
   return closed_.back();
 }
 
-void ActivityTimeline::PushAnkle(int ankle, double time, double a) {
+void ActivityTimeline::PushStep(StepSensor sensor, double time, double a) {
   const bool above = a > kStepPeak;
-  if (above && !above_[ankle] && time - last_step_[ankle] > kStepRefractory) {
-    last_step_[ankle] = time;
+  if (above && !above_[sensor] && time - last_step_[sensor] > kStepRefractory) {
+    last_step_[sensor] = time;
     step_times_.push_back(time);
   }
-  above_[ankle] = above;
+  above_[sensor] = above;
 }
 
 ActivitySummary ActivityTimeline::Summarize() const {

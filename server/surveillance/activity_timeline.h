@@ -3,8 +3,8 @@
 // a new label must hold for MIN_SEGMENT seconds before it starts a segment
 // (from when it first appeared), so one mislabelled frame never splits one.
 // Also counts what a clinician asks for: time per activity, sit-to-stand
-// transitions, walking time, and steps (peaks of the ankle accelerations
-// while walking).
+// transitions, walking time, and steps (peaks of the ankle accelerations,
+// or of the trunk's when no ankle remote is worn, while walking).
 
 #include <array>
 #include <map>
@@ -34,8 +34,10 @@ class ActivityTimeline {
 
   // One labelled frame. Returns a segment when one has just closed.
   std::optional<ActivitySegment> Push(double time, const std::string& label, double confidence);
-  // One ankle accelerometer magnitude (m/s^2) for the step count.
-  void PushAnkle(int ankle, double time, double accel_magnitude);
+  // Where steps are counted from: each foot, or the trunk (every step).
+  enum StepSensor { kLeftAnkle, kRightAnkle, kTrunk, kStepSensors };
+  // One accelerometer magnitude (m/s^2) for the step count.
+  void PushStep(StepSensor sensor, double time, double accel_magnitude);
   // Closes the open segment (end of the session).
   std::optional<ActivitySegment> Finish();
 
@@ -55,9 +57,9 @@ class ActivityTimeline {
   int candidate_frames_ = 0;
   double last_time_ = 0;
   std::vector<ActivitySegment> closed_;
-  // Steps: a peak above the threshold, at most one per refractory period per ankle.
-  std::array<double, 2> last_step_{-1e9, -1e9};
-  std::array<bool, 2> above_{false, false};
+  // Steps: a peak above the threshold, at most one per refractory period per sensor.
+  std::array<double, kStepSensors> last_step_{-1e9, -1e9, -1e9};
+  std::array<bool, kStepSensors> above_{};
   std::vector<double> step_times_;
 };
 

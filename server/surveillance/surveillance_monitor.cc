@@ -5,6 +5,10 @@
 namespace posewatch {
 namespace {
 
+// The trunk's force over the last second varies this much (standard
+// deviation, g) while walking, and running; SisFall: docs/surveillance.md.
+constexpr double kWalkingSd = 0.10, kRunningSd = 0.5;
+
 // Root heights (fractions of standing) a viewer is shown per posture when
 // there is no reconstruction.
 double HeightFraction(Posture p) {
@@ -21,6 +25,12 @@ SurveillanceMonitor::SurveillanceMonitor(const AlertRuleOptions& options,
       rules_(options),
       labels_(std::move(labels)),
       timeline_(min_segment_seconds) {}
+
+SurveillanceMonitor::Gait SurveillanceMonitor::CurrentGait() const {
+  if (posture_.current() != Posture::kUpright) return Gait::kNone;
+  const double sd = posture_.force_sd_g();
+  return sd >= kRunningSd ? Gait::kRunning : sd >= kWalkingSd ? Gait::kWalking : Gait::kNone;
+}
 
 int SurveillanceMonitor::LabelIndex(const std::string& label) const {
   const auto it = std::find(labels_.begin(), labels_.end(), label);
@@ -44,7 +54,12 @@ std::optional<ActivitySegment> SurveillanceMonitor::PushTrunkPose(PoseFrame* pos
     pose->rotations[0] = glm::dquat(glm::dvec3(0, 1, 0), glm::normalize(t.up)) * pose->rotations[0];
   }
   pose->root_position.y *= HeightFraction(p);
-  const std::string label = p == Posture::kLying ? "lie" : p == Posture::kSitting ? "sit" : "other";
+  const Gait gait = CurrentGait();
+  const std::string label = p == Posture::kLying    ? "lie"
+                            : p == Posture::kSitting ? "sit"
+                            : gait == Gait::kRunning ? "run"
+                            : gait == Gait::kWalking ? "walk"
+                                                     : "other";
   pose->label = std::max(LabelIndex(label), 0);
   pose->confidence = p == Posture::kUnknown ? 0.0f : 1.0f;
   return timeline_.Push(pose->time, label, pose->confidence);
@@ -64,9 +79,17 @@ std::optional<PostureSegment> SurveillanceMonitor::PushFrame(const SensorInput& 
   input_.trunk = &trunk;
   input_.posture = posture_.current();
   rules_.Push(input_, alerts);
-  for (int ankle : {0, 1}) {
-    const int site = static_cast<int>(ankle ? SensorSite::kRightAnkle : SensorSite::kLeftAnkle);
-    if (in.present[site]) timeline_.PushAnkle(ankle, in.time, glm::length(in.readings[site].accel));
+  const int left = static_cast<int>(SensorSite::kLeftAnkle);
+  const int right = static_cast<int>(SensorSite::kRightAnkle);
+  if (in.present[left]) {
+    timeline_.PushStep(ActivityTimeline::kLeftAnkle, in.time, glm::length(in.readings[left].accel));
+  }
+  if (in.present[right]) {
+    timeline_.PushStep(ActivityTimeline::kRightAnkle, in.time,
+                       glm::length(in.readings[right].accel));
+  }
+  if (!in.present[left] && !in.present[right] && trunk.valid && CurrentGait() == Gait::kWalking) {
+    timeline_.PushStep(ActivityTimeline::kTrunk, in.time, glm::length(trunk.accel));
   }
   if (posture_.segments().size() > closed) return posture_.segments().back();
   return std::nullopt;

@@ -28,7 +28,8 @@ class SurveillanceMonitor {
   std::optional<ActivitySegment> PushPose(const PoseFrame& pose);
   // No reconstruction (the trunk remote alone): POSE, a standing pose, is
   // tipped as the trunk is and lowered to its posture, and labelled by the
-  // posture (lie, sit; other when upright), which goes to the timeline.
+  // posture (lie, sit) or, upright, the trunk's gait (walk, run; other when
+  // neither), which goes to the timeline.
   std::optional<ActivitySegment> PushTrunkPose(PoseFrame* pose);
   // A sensor frame (WALL_US: when it was measured; 0 when unknown). Alerts
   // go to ALERTS; returns a posture segment when one has just closed.
@@ -43,6 +44,9 @@ class SurveillanceMonitor {
   const TrunkState& trunk() const { return trunk_.state(); }
 
  private:
+  enum class Gait { kNone, kWalking, kRunning };
+  // From the trunk alone: how the upright body moves.
+  Gait CurrentGait() const;
   int LabelIndex(const std::string& label) const;
 
   TrunkTracker trunk_;

@@ -56,8 +56,8 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   slot = {trunk.accel_g, trunk.gyro};
   const double n = static_cast<double>(std::min<long long>(frames_, window_));
   const double mean = force_sum_ / n;
-  const bool still = std::sqrt(std::max(0.0, force2_sum_ / n - mean * mean)) < options_.still_sd_g &&
-                     gyro_sum_ / n < options_.still_gyro;
+  force_sd_g_ = std::sqrt(std::max(0.0, force2_sum_ / n - mean * mean));
+  const bool still = force_sd_g_ < options_.still_sd_g && gyro_sum_ / n < options_.still_gyro;
 
   const PostureOptions& o = options_;
   const double tilt = trunk.tilt_deg;
