@@ -13,6 +13,19 @@ bool SisfallFile::fall_alerted() const {
                      [](const SisfallAlert& a) { return a.kind == "fall"; });
 }
 
+bool TwoLineFallRule::Push(double time, const TrunkState& trunk) {
+  if (!trunk.valid) return false;
+  if (trunk.accel_g > 2.0) last_impact_ = time;
+  if (trunk.tilt_deg <= 60) {
+    lying_since_ = -1;
+    return false;
+  }
+  if (lying_since_ < 0) lying_since_ = time;
+  if (time - lying_since_ < 1.0 || time - last_impact_ > 2.0 || time - last_alert_ < 10) return false;
+  last_alert_ = time;
+  return true;
+}
+
 namespace {
 
 void Evaluate(const SisfallTrial& trial, const SisfallEvalOptions& o, SisfallFile* out) {
@@ -22,12 +35,17 @@ void Evaluate(const SisfallTrial& trial, const SisfallEvalOptions& o, SisfallFil
   SensorInput in;
   in.present.set(waist);
   std::vector<AlertEvent> alerts;
+  TwoLineFallRule anchor;
   double peak = -1;
   for (size_t i = 0; i < readings.size(); ++i) {
     in.time = static_cast<double>(i) / o.rate;
     in.readings[waist] = readings[i];
     alerts.clear();
     (void)monitor.PushFrame(in, 0, {}, &alerts);
+    if (o.two_line_rule) {
+      alerts.clear();
+      if (anchor.Push(in.time, monitor.trunk())) alerts.push_back({"fall", {}, in.time, "", {}});
+    }
     for (const AlertEvent& a : alerts) out->alerts.push_back({a.kind, a.time});
     const double a = glm::length(readings[i].accel);
     if (a > peak) {
@@ -80,6 +98,14 @@ Result<SisfallReport> EvaluateSisfall(const SisfallEvalOptions& o) {
           ++s->adls;
           s->adls_clean += !f.fall_alerted();
         }
+      }
+      PostureCounts& pc = r.postures_by_code[f.code];
+      ++pc.trials;
+      for (Posture p : {Posture::kUpright, Posture::kSitting, Posture::kLying}) {
+        const bool found = std::any_of(f.postures.begin(), f.postures.end(),
+                                       [&](const PostureSegment& s) { return s.posture == p; });
+        (p == Posture::kUpright ? pc.upright : p == Posture::kSitting ? pc.sitting : pc.lying) +=
+            found;
       }
       if (f.expected_fall && !f.fall_alerted()) ++r.misses_by_code[f.code];
       if (!f.expected_fall && f.fall_alerted()) ++r.false_alarms_by_code[f.code];

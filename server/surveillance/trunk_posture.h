@@ -38,6 +38,7 @@ struct PostureOptions {
   double leave_lying_deg = 45;  // ... until the tilt is below this
   double sitting_deg = 30;      // from this to lying, still: sitting or reclined
   double upright_deg = 20;      // below this: upright
+  double walking_sd_g = 0.10;   // or below leave_lying_deg, moving like this (the force's deviation)
   double lying_hold_s = 1.0, sitting_hold_s = 2.0, upright_hold_s = 1.0;
   double still_sd_g = 0.10;  // still: over the last second the force varies less than this ...
   double still_gyro = 0.6;   // ... and the mean angular speed is below this, rad/s

@@ -2,7 +2,7 @@
 // real people's falls and daily activities.
 //
 //   posewatch-falls --db DIR --test PATH [--test PATH ...] [--json FILE]
-//   posewatch-falls --sisfall DIR [DIR ...] [--json FILE]
+//   posewatch-falls --sisfall DIR [DIR ...] [--json FILE] [--two-line-rule]
 //
 // Simulated: each take topples (from half-way through) in 4 directions at 3
 // speeds, its five remotes go through the `wiimote` noise model, the
@@ -32,17 +32,30 @@ int Fail(const std::string& m) {
   return 1;
 }
 
+// A share of no trials is no number (elderly participants did not fall).
+nlohmann::ordered_json Share(int of, double value) {
+  return of ? nlohmann::ordered_json(value) : nlohmann::ordered_json();
+}
+std::string Percent(int of, double value) {
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "%.1f%%", 100 * value);
+  return of ? buf : "-";
+}
+
 nlohmann::ordered_json Score(const pw::SisfallScore& s) {
   return {{"falls", s.falls},
           {"falls_detected", s.falls_detected},
           {"adls", s.adls},
           {"adls_without_fall_alert", s.adls_clean},
-          {"sensitivity", s.sensitivity()},
-          {"specificity", s.specificity()}};
+          {"sensitivity", Share(s.falls, s.sensitivity())},
+          {"specificity", Share(s.adls, s.specificity())},
+          {"accuracy", Share(s.falls + s.adls, s.accuracy())}};
 }
 
-int RunSisfall(const std::vector<std::string>& folders, const std::string& json_path) {
+int RunSisfall(const std::vector<std::string>& folders, const std::string& json_path,
+               bool two_line_rule) {
   pw::SisfallEvalOptions o;
+  o.two_line_rule = two_line_rule;
   o.folders.assign(folders.begin(), folders.end());
   pw::Result<pw::SisfallReport> r = pw::EvaluateSisfall(o);
   if (!r) return Fail(r.error().message);
@@ -67,18 +80,24 @@ int RunSisfall(const std::vector<std::string>& folders, const std::string& json_
                                            : (alerted ? "FALSE-ALARM" : "MISSED"),
                 f.expected_fall && alerted ? f.alert_delay_s : 0.0, postures.c_str());
   }
-  std::printf("\n%-8s %6s %9s %6s %9s %12s %12s\n", "group", "falls", "detected", "adls",
-              "clean", "sensitivity", "specificity");
+  std::printf("\n%-8s %6s %9s %6s %9s %12s %12s %9s\n", "group", "falls", "detected", "adls",
+              "clean", "sensitivity", "specificity", "accuracy");
   auto row = [](const std::string& name, const pw::SisfallScore& s) {
-    std::printf("%-8s %6d %9d %6d %9d %11.1f%% %11.1f%%\n", name.c_str(), s.falls,
-                s.falls_detected, s.adls, s.adls_clean, 100 * s.sensitivity(),
-                100 * s.specificity());
+    std::printf("%-8s %6d %9d %6d %9d %12s %12s %9s\n", name.c_str(), s.falls, s.falls_detected,
+                s.adls, s.adls_clean, Percent(s.falls, s.sensitivity()).c_str(),
+                Percent(s.adls, s.specificity()).c_str(),
+                Percent(s.falls + s.adls, s.accuracy()).c_str());
   };
   for (const auto& [group, s] : r->by_group) row(group, s);
   row("all", r->overall);
   for (const auto& [code, n] : r->misses_by_code) std::printf("missed %s: %d\n", code.c_str(), n);
   for (const auto& [code, n] : r->false_alarms_by_code) {
     std::printf("false alarms %s: %d\n", code.c_str(), n);
+  }
+  std::printf("\ntrials in which each posture was found, by activity:\n%-5s %6s %8s %8s %6s\n",
+              "code", "trials", "upright", "sitting", "lying");
+  for (const auto& [code, p] : r->postures_by_code) {
+    std::printf("%-5s %6d %8d %8d %6d\n", code.c_str(), p.trials, p.upright, p.sitting, p.lying);
   }
   std::printf("impact to alert: mean %.2f s, p95 %.2f s, max %.2f s; %d files skipped\n",
               r->mean_delay_s, r->p95_delay_s, r->max_delay_s, r->skipped);
@@ -91,6 +110,10 @@ int RunSisfall(const std::vector<std::string>& folders, const std::string& json_
     j["summary"]["impact_to_alert_s"] = {
         {"mean", r->mean_delay_s}, {"p95", r->p95_delay_s}, {"max", r->max_delay_s}};
     j["summary"]["skipped"] = r->skipped;
+    for (const auto& [code, p] : r->postures_by_code) {
+      j["summary"]["postures_by_code"][code] = {
+          {"trials", p.trials}, {"upright", p.upright}, {"sitting", p.sitting}, {"lying", p.lying}};
+    }
     j["files"] = nlohmann::json::array();
     for (const pw::SisfallFile& f : r->files) {
       nlohmann::ordered_json e{{"file", f.file},
@@ -128,6 +151,9 @@ int main(int argc, char** argv) {
   app.add_option("--db", db_dirs, "Database takes");
   app.add_option("--test", tests, "Takes to make falls from (files or folders)");
   app.add_option("--sisfall", sisfall, "SisFall trials (files or folders), instead of --db/--test");
+  bool two_line_rule = false;
+  app.add_flag("--two-line-rule", two_line_rule,
+               "SisFall: the anchor's rule (2 g impact, then lying 1 s within 2 s) instead");
   app.add_option("--directions", o.directions_deg, "Fall directions, degrees from facing")
       ->capture_default_str();
   app.add_option("--durations", o.durations_s, "Seconds from upright to the floor")
@@ -140,7 +166,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (!sisfall.empty()) {
     if (!db_dirs.empty() || !tests.empty()) return Fail("--sisfall goes without --db and --test");
-    return RunSisfall(sisfall, json_path);
+    return RunSisfall(sisfall, json_path, two_line_rule);
   }
   if (db_dirs.empty() || tests.empty()) return Fail("give --db and --test, or --sisfall");
   pw::Result<pw::Method> m = pw::ParseMethod(method);
