@@ -21,8 +21,8 @@
 #include "capture_node/sources/simulated_source.h"
 #include "capture_node/sources/sisfall_source.h"
 #include "capture_node/sources/wiimote_source.h"
-#include "common/sensors/wiimote_constants.h"
 #include "capture_node/uplink/capture_loop.h"
+#include "common/sensors/wiimote_constants.h"
 #include "proto/client_options.h"
 
 namespace {
@@ -147,7 +147,8 @@ int main(int argc, char** argv) {
   app.add_option("--session", session, "session (patient) id");
   ClientTlsOptions tls;
   AddClientOptions(app, &tls, &token_file);
-  app.add_option("--source", source, "wiimote | simulate:TAKE.bvh | replay:LOG | sisfall:PATH | hidlog:FILE")
+  app.add_option("--source", source,
+                 "wiimote | simulate:TAKE.bvh | replay:LOG | sisfall:PATH | hidlog:FILE")
       ->required();
   app.add_flag("--fast", fast, "simulate/replay/sisfall: as fast as the link takes it");
   app.add_option("--spool", spool_dir, "spool folder (default ~/.cache/posewatch/spool/SESSION)");

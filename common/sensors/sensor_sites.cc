@@ -7,7 +7,7 @@ namespace posewatch {
 namespace {
 
 constexpr std::array<std::string_view, kSensorSiteCount> kSiteNames = {
-    "left_wrist",     "right_wrist", "left_ankle", "right_ankle",  "chest",        "left_clavicle",
+    "left_wrist",     "right_wrist", "left_ankle", "right_ankle",  "chest",         "left_clavicle",
     "right_clavicle", "left_hip",    "right_hip",  "left_forearm", "right_forearm", "waist"};
 
 using S = SensorSite;

@@ -14,7 +14,7 @@ namespace posewatch {
 namespace {
 
 // value = (2 * range / 2^bits) * raw (the authors' Readme).
-constexpr double kAccelPerCount = 2.0 * 16.0 / 8192.0 * wiimote::kStandardGravity;  // m/s^2
+constexpr double kAccelPerCount = 2.0 * 16.0 / 8192.0 * wiimote::kStandardGravity;    // m/s^2
 constexpr double kGyroPerCount = 2.0 * 2000.0 / 65536.0 * glm::pi<double>() / 180.0;  // rad/s
 
 bool Blank(std::string_view s) {
@@ -22,7 +22,9 @@ bool Blank(std::string_view s) {
 }
 
 // The device's frame to the pelvis': half a turn about x.
-glm::dvec3 ToPelvis(const glm::dvec3& v) { return {v.x, -v.y, -v.z}; }
+glm::dvec3 ToPelvis(const glm::dvec3& v) {
+  return {v.x, -v.y, -v.z};
+}
 
 }  // namespace
 

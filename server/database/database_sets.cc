@@ -28,7 +28,8 @@ const MotionDatabase* DatabaseSets::Get(const SensorSet& set) {
   params.sensors = set.name;
   std::filesystem::path cache = source_->cache;
   if (!cache.empty() && cache != "-") {
-    cache = cache.parent_path() / (cache.stem().string() + "." + set.name + cache.extension().string());
+    cache =
+        cache.parent_path() / (cache.stem().string() + "." + set.name + cache.extension().string());
   }
   builders_.emplace_back([this, name = set.name, params, cache] {
     Result<OpenedDatabase> opened =
@@ -38,8 +39,8 @@ const MotionDatabase* DatabaseSets::Get(const SensorSet& set) {
       log_("sensor set " + name + ": no database: " + opened.error().message);
       return;
     }
-    log_("sensor set " + name + ": database " + (opened->from_cache ? "loaded" : "built") +
-         " in " + std::to_string(opened->seconds).substr(0, 5) + " s");
+    log_("sensor set " + name + ": database " + (opened->from_cache ? "loaded" : "built") + " in " +
+         std::to_string(opened->seconds).substr(0, 5) + " s");
     sets_[name] = std::make_unique<MotionDatabase>(std::move(opened->db));
   });
   return nullptr;

@@ -6,7 +6,7 @@ namespace posewatch {
 
 std::string DatabaseParams::Key() const {
   const FeatureLayout layout;  // the feature scales are part of what is built
-  char buf[1024];  // room for a set named by all its sites
+  char buf[1024];              // room for a set named by all its sites
   std::snprintf(buf, sizeof(buf),
                 "rate=%.6g redundant_cm=%.6g clip=%d sensors=%s features=%s window=%d "
                 "scales=%g,%g,%g search_dims=%d exact=%d trees=%d",

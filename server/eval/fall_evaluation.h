@@ -13,7 +13,7 @@ struct FallEvalOptions {
   std::vector<std::filesystem::path> tests;
   std::vector<double> directions_deg = {0, 90, 180, 270};  // relative to the person's heading
   std::vector<double> durations_s = {0.5, 1.0, 1.5};
-  double start_fraction = 0.5;  // the fall starts this far into the take
+  double start_fraction = 0.5;   // the fall starts this far into the take
   double detect_within_s = 3.0;  // the fall rule decides 2.5 s after the impact
   ReconstructorOptions reconstructor;
   AlertRuleOptions alert_rules;

@@ -21,7 +21,8 @@ bool TwoLineFallRule::Push(double time, const TrunkState& trunk) {
     return false;
   }
   if (lying_since_ < 0) lying_since_ = time;
-  if (time - lying_since_ < 1.0 || time - last_impact_ > 2.0 || time - last_alert_ < 10) return false;
+  if (time - lying_since_ < 1.0 || time - last_impact_ > 2.0 || time - last_alert_ < 10)
+    return false;
   last_alert_ = time;
   return true;
 }
@@ -75,7 +76,8 @@ Result<SisfallReport> EvaluateSisfall(const SisfallEvalOptions& o) {
       SisfallFile f;
       f.file = path.string();
       Result<SisfallName> name = ParseSisfallName(path);
-      Result<SisfallTrial> trial = name ? ReadSisfallTrial(path) : Result<SisfallTrial>(name.error());
+      Result<SisfallTrial> trial =
+          name ? ReadSisfallTrial(path) : Result<SisfallTrial>(name.error());
       if (name) {
         f.code = name->code;
         f.subject = name->subject;
@@ -104,8 +106,9 @@ Result<SisfallReport> EvaluateSisfall(const SisfallEvalOptions& o) {
       for (Posture p : {Posture::kUpright, Posture::kSitting, Posture::kLying}) {
         const bool found = std::any_of(f.postures.begin(), f.postures.end(),
                                        [&](const PostureSegment& s) { return s.posture == p; });
-        (p == Posture::kUpright ? pc.upright : p == Posture::kSitting ? pc.sitting : pc.lying) +=
-            found;
+        (p == Posture::kUpright   ? pc.upright
+         : p == Posture::kSitting ? pc.sitting
+                                  : pc.lying) += found;
       }
       if (f.expected_fall && !f.fall_alerted()) ++r.misses_by_code[f.code];
       if (!f.expected_fall && f.fall_alerted()) ++r.false_alarms_by_code[f.code];

@@ -544,7 +544,8 @@ void Session::Work() {
       if (reconstruct && monitor) {
         if (const MotionDatabase* d = dbs_.Get(worn)) {
           reconstruct = false;
-          Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(*d, options_.reconstructor);
+          Result<std::unique_ptr<Reconstructor>> r =
+              Reconstructor::Create(*d, options_.reconstructor);
           if (!r) {
             log_("session " + id_ + ": " + r.error().message + "; the trunk's posture only");
           } else {

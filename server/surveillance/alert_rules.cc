@@ -55,7 +55,8 @@ void AlertRules::Fall(const RuleInput& in, std::vector<AlertEvent>* out) {
     const int site = static_cast<int>(k ? SensorSite::kRightAnkle : SensorSite::kLeftAnkle);
     const double n = glm::length(ankle_sum_[k]), r = glm::length(standing_gravity_[k]);
     if (!in.present[site] || n < 1e-9 || r < 0.5) continue;
-    const double cosine = glm::clamp(glm::dot(ankle_sum_[k] / n, standing_gravity_[k] / r), -1.0, 1.0);
+    const double cosine =
+        glm::clamp(glm::dot(ankle_sum_[k] / n, standing_gravity_[k] / r), -1.0, 1.0);
     shank = std::max(shank, std::acos(cosine) * 180.0 / glm::pi<double>());
   }
   if (shank >= 0 && shank < options_.lying_shank_deg) return;  // the legs still stand: bending over

@@ -15,7 +15,9 @@ double AngleDeg(const glm::dvec3& a, const glm::dvec3& b) {
 }  // namespace
 
 FallDetector::FallDetector(const FallDetectorOptions& o) : options_(o) {
-  const auto frames = [&](double seconds) { return static_cast<int>(std::lround(seconds * o.rate)); };
+  const auto frames = [&](double seconds) {
+    return static_cast<int>(std::lround(seconds * o.rate));
+  };
   peak_half_ = frames(0.5);
   after_begin_ = frames(1.5);
   after_end_ = frames(2.5);

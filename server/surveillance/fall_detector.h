@@ -22,24 +22,24 @@
 namespace posewatch {
 
 struct FallDetectorOptions {
-  double rate = 100;                // frames per second
-  double candidate_g = 1.9;         // an impact peak at least this
-  double strong_g = 2.8;            // a strong impact
-  double lying_tilt_deg = 65;       // ends near lying: tilt after at least this ...
-  double lying_change_deg = 42.5;   // ... having turned at least this from any moment before
-  double strong_change_deg = 48;    // strong impact: turned at least this from 1-2 s before ...
-  double strong_tilt_deg = 30;      // ... and not upright after
-  double still_sd_g = 0.20;         // after: the force varies at most this (standard deviation)
-  double still_gyro = 1.0;          // after: mean angular speed at most this, rad/s
-  double refractory_seconds = 10;   // after an alert, candidates are ignored this long
+  double rate = 100;               // frames per second
+  double candidate_g = 1.9;        // an impact peak at least this
+  double strong_g = 2.8;           // a strong impact
+  double lying_tilt_deg = 65;      // ends near lying: tilt after at least this ...
+  double lying_change_deg = 42.5;  // ... having turned at least this from any moment before
+  double strong_change_deg = 48;   // strong impact: turned at least this from 1-2 s before ...
+  double strong_tilt_deg = 30;     // ... and not upright after
+  double still_sd_g = 0.20;        // after: the force varies at most this (standard deviation)
+  double still_gyro = 1.0;         // after: mean angular speed at most this, rad/s
+  double refractory_seconds = 10;  // after an alert, candidates are ignored this long
 };
 
 // A candidate impact, decided.
 struct FallCandidate {
   double impact_time = 0, impact_g = 0;
-  double tilt_after_deg = 0;   // the trunk's tilt 1.5-2.5 s after
-  double change_deg = 0;       // its turn from 1-2 s before
-  double max_change_deg = 0;   // its largest turn from any half second of the 4 s before
+  double tilt_after_deg = 0;  // the trunk's tilt 1.5-2.5 s after
+  double change_deg = 0;      // its turn from 1-2 s before
+  double max_change_deg = 0;  // its largest turn from any half second of the 4 s before
   double after_sd_g = 0, after_gyro = 0;
   bool fall = false;
 };

@@ -55,7 +55,7 @@ std::optional<ActivitySegment> SurveillanceMonitor::PushTrunkPose(PoseFrame* pos
   }
   pose->root_position.y *= HeightFraction(p);
   const Gait gait = CurrentGait();
-  const std::string label = p == Posture::kLying    ? "lie"
+  const std::string label = p == Posture::kLying     ? "lie"
                             : p == Posture::kSitting ? "sit"
                             : gait == Gait::kRunning ? "run"
                             : gait == Gait::kWalking ? "walk"

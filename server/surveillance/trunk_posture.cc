@@ -64,7 +64,8 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   lying_.Step(tilt >= o.lying_deg && still, time);
   sitting_.Step(tilt >= o.sitting_deg && tilt < o.lying_deg && still, time);
   // Walking is upright, however the remote sits on the belt.
-  upright_.Step(tilt < o.upright_deg || (tilt < o.leave_lying_deg && force_sd_g_ >= o.walking_sd_g), time);
+  upright_.Step(tilt < o.upright_deg || (tilt < o.leave_lying_deg && force_sd_g_ >= o.walking_sd_g),
+                time);
   const auto held = [&](const Run& r, double seconds) { return r.frames >= seconds * o.rate; };
   const Posture now = current();
   if (now != Posture::kLying && held(lying_, o.lying_hold_s)) {

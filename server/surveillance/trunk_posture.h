@@ -38,7 +38,7 @@ struct PostureOptions {
   double leave_lying_deg = 45;  // ... until the tilt is below this
   double sitting_deg = 30;      // from this to lying, still: sitting or reclined
   double upright_deg = 20;      // below this: upright
-  double walking_sd_g = 0.10;   // or below leave_lying_deg, moving like this (the force's deviation)
+  double walking_sd_g = 0.10;  // or below leave_lying_deg, moving like this (the force's deviation)
   double lying_hold_s = 1.0, sitting_hold_s = 2.0, upright_hold_s = 1.0;
   double still_sd_g = 0.10;  // still: over the last second the force varies less than this ...
   double still_gyro = 0.6;   // ... and the mean angular speed is below this, rad/s
@@ -67,15 +67,17 @@ class TrunkPosture {
     int frames = 0;
     double since = 0;
     void Step(bool holds, double time) {
-      if (!holds) frames = 0;
-      else if (frames++ == 0) since = time;
+      if (!holds)
+        frames = 0;
+      else if (frames++ == 0)
+        since = time;
     }
   };
   std::optional<PostureTransition> Take(Posture p, double since, double time);
   void Close();
 
   PostureOptions options_;
-  int window_;  // frames in the stillness window
+  int window_;                                         // frames in the stillness window
   std::array<std::pair<double, double>, 256> ring_{};  // force (g), angular speed
   double force_sum_ = 0, force2_sum_ = 0, gyro_sum_ = 0, force_sd_g_ = 0;
   long long frames_ = 0;

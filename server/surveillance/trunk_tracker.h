@@ -22,11 +22,11 @@ namespace posewatch {
 struct TrunkState {
   bool valid = false;  // a trunk remote sent, and (chest) its up is learned
   SensorSite site = SensorSite::kChest;
-  double tilt_deg = 0;          // the trunk's up from the world's
-  glm::dvec3 up{0, 1, 0};       // the trunk's up, world frame
-  glm::dvec3 accel{0.0};        // specific force, remote frame (m/s^2)
-  double accel_g = 0;           // its magnitude, in g
-  double gyro = 0;              // angular speed, rad/s
+  double tilt_deg = 0;     // the trunk's up from the world's
+  glm::dvec3 up{0, 1, 0};  // the trunk's up, world frame
+  glm::dvec3 accel{0.0};   // specific force, remote frame (m/s^2)
+  double accel_g = 0;      // its magnitude, in g
+  double gyro = 0;         // angular speed, rad/s
 };
 
 // The tilt from vertical (degrees) of the axis AXIS (in the segment's frame)

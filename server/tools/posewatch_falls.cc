@@ -125,7 +125,8 @@ int RunSisfall(const std::vector<std::string>& folders, const std::string& json_
       } else {
         e["impact_t"] = f.impact_t;
         e["alerts"] = nlohmann::json::array();
-        for (const pw::SisfallAlert& a : f.alerts) e["alerts"].push_back({{"kind", a.kind}, {"t", a.t}});
+        for (const pw::SisfallAlert& a : f.alerts)
+          e["alerts"].push_back({{"kind", a.kind}, {"t", a.t}});
         e["postures"] = nlohmann::json::array();
         for (const pw::PostureSegment& p : f.postures) {
           e["postures"].push_back(

@@ -57,7 +57,8 @@ TEST(SisfallFile, NamesSayCodeSubjectAndTrial) {
 TEST(SisfallFile, BadInputIsAnErrorNamingFileAndLine) {
   ScratchDir dir;
   const std::string good = "  -9,-257, -25,  84, 247,  27,-120,-987,  63;\r\n";
-  EXPECT_EQ(ErrorOf(Write(dir, "empty.txt", "")), (dir.path() / "empty.txt").string() + ":1: no samples");
+  EXPECT_EQ(ErrorOf(Write(dir, "empty.txt", "")),
+            (dir.path() / "empty.txt").string() + ":1: no samples");
   EXPECT_NE(ErrorOf(Write(dir, "eight.txt", good + "1,2,3,4,5,6,7,8;\r\n"))
                 .find("eight.txt:2: expected 9 values, found 8"),
             std::string::npos);

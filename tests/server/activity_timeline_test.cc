@@ -53,7 +53,8 @@ TEST(ActivityTimeline, SummaryCountsTimeTransitionsAndSteps) {
     const bool walking = (s > 10.1 && s < 15.9) || (s > 21.1 && s < 24.9);
     for (int ankle : {0, 1}) {
       const int phase = (i + 25 * ankle) % 50;
-      t.PushStep(static_cast<ActivityTimeline::StepSensor>(ankle), s, walking && phase < 3 ? 15.0 : 9.8);
+      t.PushStep(static_cast<ActivityTimeline::StepSensor>(ankle), s,
+                 walking && phase < 3 ? 15.0 : 9.8);
     }
   }
   // (The steps arrive first here; live they are interleaved with the labels.)

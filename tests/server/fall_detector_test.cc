@@ -12,7 +12,7 @@ namespace {
 constexpr double kRate = 100;
 
 struct Trace {
-  std::function<double(double)> tilt;                         // degrees, forward
+  std::function<double(double)> tilt;                                // degrees, forward
   std::function<double(double)> force = [](double) { return 1.0; };  // g
   std::function<double(double)> gyro = [](double) { return 0.0; };   // rad/s
 };
@@ -34,7 +34,9 @@ std::vector<FallCandidate> Detect(const Trace& tr, double seconds, FallDetectorO
 }
 
 std::function<double(double)> Topple(double start, double duration, double to) {
-  return [=](double t) { return t < start ? 3.0 : 3.0 + (to - 3.0) * std::min(1.0, (t - start) / duration); };
+  return [=](double t) {
+    return t < start ? 3.0 : 3.0 + (to - 3.0) * std::min(1.0, (t - start) / duration);
+  };
 }
 std::function<double(double)> Spike(double at, double g) {
   return [=](double t) { return std::abs(t - at) < 0.015 ? g : 1.0; };
@@ -61,9 +63,10 @@ TEST(FallDetector, ASoftLieDownAStumbleOrAFallThatEndsMovingIsNot) {
   // A stumble: a hard jolt, the trunk stays upright.
   EXPECT_EQ(Falls(Detect({[](double) { return 5.0; }, Spike(4, 4.0)}, 10)), 0);
   // Down, but rolling on (the trunk keeps rotating).
-  EXPECT_EQ(Falls(Detect({Topple(3, 0.8, 85), Spike(3.8, 3.5), [](double t) { return t > 4 ? 2.0 : 0.0; }},
-                      10)),
-            0);
+  EXPECT_EQ(
+      Falls(Detect(
+          {Topple(3, 0.8, 85), Spike(3.8, 3.5), [](double t) { return t > 4 ? 2.0 : 0.0; }}, 10)),
+      0);
   // A hard sit into a chair: a strong impact, but it ends upright.
   EXPECT_EQ(Falls(Detect({Topple(3, 0.6, 25), Spike(3.6, 3.0)}, 10)), 0);
 }

@@ -54,7 +54,8 @@ TEST(SisfallEvaluation, RealFallsAlertAndDailyActivitiesDoNot) {
 
 TEST(SisfallEvaluation, ABadFileIsSkippedWithItsReasonAndTheRestGoOn) {
   ScratchDir dir;
-  std::filesystem::copy_file(SisfallDir() / "SA01/F01_SA01_R01.txt", dir.path() / "F01_SA01_R01.txt");
+  std::filesystem::copy_file(SisfallDir() / "SA01/F01_SA01_R01.txt",
+                             dir.path() / "F01_SA01_R01.txt");
   std::ofstream(dir.path() / "D01_SA01_R01.txt") << "1,2,3,4,5,6,7,8;\r\n";
   std::ofstream(dir.path() / "D02_SA01_R01.txt") << "";
   SisfallEvalOptions o;

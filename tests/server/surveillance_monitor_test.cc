@@ -42,7 +42,9 @@ void Belt(SurveillanceMonitor* m, double from, double to, double tilt, bool walk
   EXPECT_TRUE(alerts.empty());
 }
 
-const std::string& Label(const PoseFrame& p) { return ActionLabels()[p.label]; }
+const std::string& Label(const PoseFrame& p) {
+  return ActionLabels()[p.label];
+}
 
 TEST(SurveillanceMonitor, TheBeltAloneWalksCountsStepsAndLiesDown) {
   SurveillanceMonitor m({}, ActionLabels());

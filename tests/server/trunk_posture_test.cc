@@ -10,11 +10,9 @@ namespace {
 constexpr double kRate = 100;
 
 // A trunk whose tilt follows TILT(t), still unless MOVING(t).
-std::vector<PostureTransition> Feed(const std::function<double(double)>& tilt, double seconds,
-                                   TrunkPosture* posture,
-                                   const std::function<bool(double)>& moving = [](double) {
-                                     return false;
-                                   }) {
+std::vector<PostureTransition> Feed(
+    const std::function<double(double)>& tilt, double seconds, TrunkPosture* posture,
+    const std::function<bool(double)>& moving = [](double) { return false; }) {
   std::vector<PostureTransition> out;
   for (int f = 0; f < static_cast<int>(seconds * kRate); ++f) {
     const double t = f / kRate;
@@ -66,13 +64,16 @@ TEST(TrunkPosture, LyingDownAndGettingUpAreTransitions) {
 TEST(TrunkPosture, LyingFromSittingThenSittingUpAgain) {
   // D12: sit, lie back, sit up again.
   TrunkPosture p;
-  const std::vector<PostureTransition> tr = Feed(
-      [](double t) { return t < 1 ? 5.0 : t < 4 ? 40.0 : t < 8 ? 85.0 : 40.0; }, 12, &p);
+  const std::vector<PostureTransition> tr =
+      Feed([](double t) { return t < 1   ? 5.0
+                                 : t < 4 ? 40.0
+                                 : t < 8 ? 85.0
+                                         : 40.0; }, 12, &p);
   ASSERT_EQ(tr.size(), 3u);
   EXPECT_EQ(tr[0].kind, "sit_down");
   EXPECT_EQ(tr[1].kind, "lie_down");
   EXPECT_NEAR(tr[1].time, 4, 0.02);
-  EXPECT_EQ(tr[2].kind, "get_up");  // lying to sitting
+  EXPECT_EQ(tr[2].kind, "get_up");            // lying to sitting
   EXPECT_EQ(p.current(), Posture::kUnknown);  // finished
   EXPECT_EQ(p.segments().back().posture, Posture::kSitting);
 }
@@ -82,9 +83,9 @@ TEST(TrunkPosture, ABendOrASwingingTrunkIsNoTransition) {
   EXPECT_TRUE(Feed(Hold(3, 3.6, 80), 8, &bend).empty()) << "a 0.6 s bend";
   // Jogging: the tracked tilt swings far, but the trunk is never still.
   TrunkPosture jog;
-  EXPECT_TRUE(Feed([](double t) { return t < 1 ? 5.0 : 70.0; }, 10, &jog,
-                  [](double t) { return t >= 1; })
-                  .empty());
+  EXPECT_TRUE(
+      Feed([](double t) { return t < 1 ? 5.0 : 70.0; }, 10, &jog, [](double t) { return t >= 1; })
+          .empty());
   ASSERT_EQ(jog.segments().size(), 1u);
   EXPECT_EQ(jog.segments()[0].posture, Posture::kUpright);
 }

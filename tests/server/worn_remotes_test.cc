@@ -36,9 +36,9 @@ TEST_F(WornRemotes, ABeltRemoteAloneGetsItsPostureNeverAFailure) {
   FrameDecoder vd;
   asio::ip::tcp::socket node = Connect();
   Write(node, CaptureHello(7, {kWaist}));
-  ASSERT_TRUE(StreamUntilPose(node, viewer, &vd, {kWaist}, 5,
-                              [](const wire::PoseFrame& p) { return p.trunk_only(); }))
-      << "no trunk-only pose";
+  ASSERT_TRUE(StreamUntilPose(node, viewer, &vd, {kWaist}, 5, [](const wire::PoseFrame& p) {
+    return p.trunk_only();
+  })) << "no trunk-only pose";
   // The status says the posture (the belt remote stands upright: accel +y).
   std::optional<wire::Envelope> st = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
     return e.has_status() && e.status().posture() == "upright";
@@ -100,7 +100,8 @@ TEST_F(WornRemotes, TheSameRunWithOtherRemotesStartsANewTake) {
   asio::ip::tcp::socket node = Connect();
   Write(node, CaptureHello(7, {kWaist, SensorSite::kChest}));
   FrameDecoder d;
-  std::optional<wire::Envelope> w = ReadUntil(node, &d, [](const wire::Envelope& e) { return e.has_welcome(); });
+  std::optional<wire::Envelope> w =
+      ReadUntil(node, &d, [](const wire::Envelope& e) { return e.has_welcome(); });
   ASSERT_TRUE(w);
   // The waist's position carries on; the chest starts.
   EXPECT_EQ(Positions(w->welcome().received())[static_cast<uint32_t>(kWaist)], 50u);
@@ -108,7 +109,8 @@ TEST_F(WornRemotes, TheSameRunWithOtherRemotesStartsANewTake) {
   Send(node, Batch(1, 20, 1'500'000, {SensorSite::kChest}));
   ASSERT_TRUE(AwaitAck(node, &d, 20));
   int takes = 0;
-  for (const std::string& line : LogLines()) takes += line.find("take started") != std::string::npos;
+  for (const std::string& line : LogLines())
+    takes += line.find("take started") != std::string::npos;
   EXPECT_EQ(takes, 2);
 }
 
