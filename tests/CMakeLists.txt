@@ -27,6 +27,7 @@ posewatch_test(common_tests
 posewatch_test(database_tests
   server/action_labels_test.cc
   server/database_cache_test.cc
+  server/database_sets_test.cc
   server/feature_index_test.cc
   server/motion_database_test.cc
 )
@@ -49,7 +50,7 @@ add_test(NAME posewatch_db_unknown_sensor_set
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "unknown sensor set '7'"
           $<TARGET_FILE:posewatch-db> info ${POSEWATCH_MOCAP_DIR}/xia --sensors 7 --cache -)
 add_test(NAME posewatch_eval_json
-  COMMAND sh -c "$<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test ${POSEWATCH_MOCAP_DIR}/xia/old_13_000.bvh --cache - --json out.json && grep -q '\"mean_joint_error_cm\"' out.json && grep -q '\"takes\"' out.json"
+  COMMAND sh -c "$<TARGET_FILE:posewatch-eval> --db ${POSEWATCH_MOCAP_DIR}/xia --test ${POSEWATCH_MOCAP_DIR}/xia/old_13_000.bvh --cache - --json out.json --per-joint > table.txt && grep -q '^LeftFoot ' table.txt && grep -q '\"mean_joint_error_cm\"' out.json && grep -q '\"takes\"' out.json && grep -q '\"per_joint_cm\": {' out.json && grep -q '\"LeftFoot\":' out.json"
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 add_test(NAME posewatch_eval_missing_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_failure.sh "nothere.bvh: no such file or folder"

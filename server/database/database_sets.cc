@@ -4,8 +4,9 @@
 
 namespace posewatch {
 
-DatabaseSets::DatabaseSets(const MotionDatabase& default_db, DatabaseSource source, Logger log)
-    : default_(default_db), source_(std::move(source)), log_(std::move(log)) {}
+DatabaseSets::DatabaseSets(const MotionDatabase& default_db, DatabaseSource source, Logger log,
+                           size_t max_sets)
+    : default_(default_db), source_(std::move(source)), log_(std::move(log)), max_sets_(max_sets) {}
 
 DatabaseSets::~DatabaseSets() {
   {
@@ -18,12 +19,21 @@ DatabaseSets::~DatabaseSets() {
 const MotionDatabase* DatabaseSets::Get(const SensorSet& set) {
   if (set.name == default_.layout.sensors.name) return &default_;
   std::lock_guard lock(mutex_);
-  auto [it, fresh] = sets_.try_emplace(set.name);
-  if (!fresh || stopping_) return it->second.get();
-  if (!source_) {
-    if (log_) log_("sensor set " + set.name + ": no database for it (only the default set)");
+  if (auto it = sets_.find(set.name); it != sets_.end()) return it->second.get();
+  // A capture node chooses its set, and each set holds a whole database in
+  // memory: one is made at a time, and only so many.
+  if (stopping_ || building_) return nullptr;
+  if (!source_ || sets_.size() >= max_sets_) {
+    if (refused_.insert(set.name).second && log_) {
+      log_("sensor set " + set.name + ": no database for it (" +
+           (source_ ? std::to_string(max_sets_) + " other sets are held already"
+                    : std::string("only the default set")) +
+           "); the trunk's posture only");
+    }
     return nullptr;
   }
+  sets_.try_emplace(set.name);
+  building_ = true;
   DatabaseParams params = source_->params;
   params.sensors = set.name;
   std::filesystem::path cache = source_->cache;
@@ -35,6 +45,7 @@ const MotionDatabase* DatabaseSets::Get(const SensorSet& set) {
     Result<OpenedDatabase> opened =
         OpenDatabase(source_->folders, params, source_->mapping_dir, cache);
     std::lock_guard lock(mutex_);
+    building_ = false;
     if (!opened) {
       log_("sensor set " + name + ": no database: " + opened.error().message);
       return;

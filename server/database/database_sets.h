@@ -12,6 +12,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 #include <vector>
 
@@ -34,14 +35,17 @@ class DatabaseSets {
   // Only DEFAULT_DB: other sets cannot be built (their sessions run without
   // a reconstruction).
   explicit DatabaseSets(const MotionDatabase& default_db) : default_(default_db) {}
-  DatabaseSets(const MotionDatabase& default_db, DatabaseSource source, Logger log);
+  // At most MAX_SETS other sets are made (each is a whole database in memory).
+  DatabaseSets(const MotionDatabase& default_db, DatabaseSource source, Logger log,
+               size_t max_sets = 4);
   ~DatabaseSets();
   DatabaseSets(const DatabaseSets&) = delete;
   DatabaseSets& operator=(const DatabaseSets&) = delete;
 
   const MotionDatabase& default_db() const { return default_; }
   // The database of SET; null while it is being made, or when it cannot be
-  // (the reason is logged once). Asking starts making it. Thread-safe.
+  // (the reason is logged once). Asking starts making it, when no other set
+  // is being made. Thread-safe.
   const MotionDatabase* Get(const SensorSet& set);
 
  private:
@@ -51,8 +55,10 @@ class DatabaseSets {
   std::mutex mutex_;
   // By set name; null until made (for good, when it could not be). Never removed.
   std::map<std::string, std::unique_ptr<MotionDatabase>> sets_;
+  std::set<std::string> refused_;  // logged once
+  size_t max_sets_ = 0;
   std::vector<std::thread> builders_;
-  bool stopping_ = false;
+  bool building_ = false, stopping_ = false;
 };
 
 }  // namespace posewatch

@@ -77,6 +77,7 @@ Metrics ScoreTake(const MotionDatabase& db, const PreparedTake& truth,
   double angle_sum = 0, height_sum = 0;
   int angle_n = 0, correct = 0;
   std::vector<double> errors;
+  m.per_joint_cm.assign(jg.evaluation_joints.size(), 0.0);
   for (int f = first; f < n; ++f) {
     const glm::dquat hg =
         glm::inverse(HeadingOf(gt.Position(f, jg.left_hip), gt.Position(f, jg.right_hip), up));
@@ -88,6 +89,7 @@ Metrics ScoreTake(const MotionDatabase& db, const PreparedTake& truth,
       const glm::dvec3 a = hg * (gt.Position(f, jg.evaluation_joints[e]) - rg) * ug;
       const glm::dvec3 b = hr * (rec.Position(f, jr.evaluation_joints[e]) - rr) * ur;
       err += glm::length(a - b);
+      m.per_joint_cm[e] += 100.0 * glm::length(a - b);
     }
     errors.push_back(100.0 * err / jg.evaluation_joints.size());
     for (size_t a = 0; a < jg.angle_joints.size(); ++a) {
@@ -104,6 +106,7 @@ Metrics ScoreTake(const MotionDatabase& db, const PreparedTake& truth,
   for (double e : errors) sum += e;
   m.mean_joint_error_cm = sum / m.frames;
   m.p90_joint_error_cm = Percentile(errors, 0.9);
+  for (double& e : m.per_joint_cm) e /= m.frames;
   m.mean_angle_error_deg = angle_n > 0 ? angle_sum / angle_n : 0;
   m.root_height_error_cm = 100.0 * height_sum / m.frames;
   m.jitter = Jitter(rec, jr.evaluation_joints, ur, db.params.rate, first);
@@ -224,10 +227,16 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
 
   // Totals over all scored frames of all takes.
   Metrics& t = result.total;
+  for (int j : db.joints.evaluation_joints)
+    result.joint_names.push_back(db.skeleton.joints[j].name);
+  t.per_joint_cm.assign(result.joint_names.size(), 0.0);
   double scored = 0;
   for (const TakeResult& r : result.takes) {
     const double w = r.metrics.frames;
     scored += w;
+    for (size_t e = 0; e < r.metrics.per_joint_cm.size() && e < t.per_joint_cm.size(); ++e) {
+      t.per_joint_cm[e] += w * r.metrics.per_joint_cm[e];
+    }
     t.mean_angle_error_deg += w * r.metrics.mean_angle_error_deg;
     t.root_height_error_cm += w * r.metrics.root_height_error_cm;
     t.jitter += w * r.metrics.jitter;
@@ -240,6 +249,7 @@ Result<EvalResult> Evaluate(const MotionDatabase& db, const EvalOptions& options
                       &t.action_accuracy}) {
       *x /= scored;
     }
+    for (double& e : t.per_joint_cm) e /= scored;
     double sum = 0;
     for (double e : all_errors) sum += e;
     t.mean_joint_error_cm = sum / all_errors.size();

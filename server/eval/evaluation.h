@@ -40,6 +40,8 @@ struct Metrics {
   double jitter = 0;
   double jitter_gt = 0;
   double action_accuracy = 0;
+  // Mean error of each evaluation joint (the database mapping's order), cm.
+  std::vector<double> per_joint_cm;
 };
 
 struct TakeResult {
@@ -54,6 +56,7 @@ struct TakeResult {
 };
 
 struct EvalResult {
+  std::vector<std::string> joint_names;  // the evaluation joints, as per_joint_cm orders them
   std::vector<TakeResult> takes;
   Metrics total;
   double frames_per_second = 0;

@@ -348,6 +348,7 @@ wire::Envelope ReconstructionServer::History(const std::string& patient) {
     w->set_walking_seconds(d.activity.walking_seconds);
     w->set_steps(d.activity.steps);
     w->set_alerts(d.alerts);
+    for (const auto& [posture, s] : d.posture_seconds) (*w->mutable_posture_seconds())[posture] = s;
   }
   h->set_older_days(older);
   for (const AlertRow& a : newest(*alerts, kHistoryAlerts, &older)) {

@@ -21,7 +21,7 @@ int Fail(const std::string& message) {
   return 1;
 }
 
-void PutMetrics(const pw::Metrics& m, ordered_json* j) {
+void PutMetrics(const pw::Metrics& m, const std::vector<std::string>& joints, ordered_json* j) {
   (*j)["mean_joint_error_cm"] = m.mean_joint_error_cm;
   (*j)["p90_joint_error_cm"] = m.p90_joint_error_cm;
   (*j)["mean_angle_error_deg"] = m.mean_angle_error_deg;
@@ -29,6 +29,9 @@ void PutMetrics(const pw::Metrics& m, ordered_json* j) {
   (*j)["jitter"] = m.jitter;
   (*j)["jitter_gt"] = m.jitter_gt;
   (*j)["action_accuracy"] = m.action_accuracy;
+  for (size_t e = 0; e < m.per_joint_cm.size() && e < joints.size(); ++e) {
+    (*j)["per_joint_cm"][joints[e]] = m.per_joint_cm[e];
+  }
 }
 
 }  // namespace
@@ -58,6 +61,8 @@ int main(int argc, char** argv) {
   app.add_option("--k", ro.k, "Nearest neighbours per frame")->capture_default_str();
   app.add_option("--candidates", ro.candidates, "Candidates blended")->capture_default_str();
   app.add_flag("--no-filter", no_filter, "Without the temporal filter");
+  bool per_joint = false;
+  app.add_flag("--per-joint", per_joint, "Also print the mean error of each evaluation joint");
   app.add_option("--w-control", ro.energy.control, "Energy weight: control term")
       ->capture_default_str();
   app.add_option("--w-prior", ro.energy.prior, "Energy weight: prior terms")->capture_default_str();
@@ -147,6 +152,12 @@ int main(int argc, char** argv) {
                   a.message.c_str());
     }
   }
+  if (per_joint) {
+    std::printf("\n%-20s %8s\n", "joint", "err_cm");
+    for (size_t e = 0; e < r->joint_names.size(); ++e) {
+      std::printf("%-20s %8.2f\n", r->joint_names[e].c_str(), r->total.per_joint_cm[e]);
+    }
+  }
   std::printf(
       "%.0f frames/s on one core, per frame p50 %.3f ms, p99 %.3f ms; filter latency %d frames "
       "(%.0f ms)\n",
@@ -163,7 +174,7 @@ int main(int argc, char** argv) {
     j["seed"] = seed;
     j["db_frames"] = db.frame_count;
     j["test_frames"] = r->test_frames;
-    PutMetrics(r->total, &j);
+    PutMetrics(r->total, r->joint_names, &j);
     j["frames_per_second"] = r->frames_per_second;
     j["index_build_s"] = opened->from_cache ? opened->seconds : opened->timings.index_s;
     j["p50_frame_ms"] = r->p50_frame_ms;
@@ -177,7 +188,7 @@ int main(int argc, char** argv) {
       tj["file"] = t.file;
       tj["frames"] = t.frames;
       tj["label"] = t.label;
-      PutMetrics(t.metrics, &tj);
+      PutMetrics(t.metrics, r->joint_names, &tj);
       tj["frames_per_second"] = t.frames_per_second;
       tj["left_out"] = t.left_out;
       ordered_json alerts = ordered_json::array();

@@ -30,6 +30,8 @@ alert=$(grep -m 1 "alert #[0-9]* fall" viewer.log) \
 grep -q "take started with waist" server.log || { cat server.log; echo "not a waist-only take"; exit 1; }
 "$build"/server/posewatch-history --data data alerts ward-3 | tee history.txt
 grep -q " fall critical" history.txt || { echo "the history holds no fall alert"; exit 1; }
+"$build"/server/posewatch-history --data data days ward-3 | tee days.txt
+grep -q "posture:.* lying [0-9]" days.txt || { echo "the daily summary has no lying time"; exit 1; }
 
 # From the impact (the trial's largest acceleration, as posewatch-falls finds
 # it) to the alert at the viewer.

@@ -26,6 +26,8 @@ TEST(HistoryStore, KeepsRecordingsSegmentsAndAlertsAcrossReopening) {
     ASSERT_TRUE((*h)->AddSegment(*rec, {"walk", 600, 660, 0.8, 90}, kNoon + 600000000).ok());
     ASSERT_TRUE((*h)->AddSegment(*rec, {"sit", 660, 700, 0.7, 0}, kNoon + 660000000).ok());
     ASSERT_TRUE((*h)->AddSegment(*rec, {"walk", 700, 730, 0.8, 40}, kNoon + kDay).ok());
+    ASSERT_TRUE((*h)->AddPosture(*rec, {Posture::kSitting, 0, 600}, kNoon).ok());
+    ASSERT_TRUE((*h)->AddPosture(*rec, {Posture::kLying, 650, 700}, kNoon + 650000000).ok());
     Result<int64_t> a = (*h)->AddAlert(
         *rec, "ward-3",
         {"fall", AlertSeverity::kCritical, 650, "a fall, \"hard\"", {{"impact_g", 3.5}}},
@@ -60,6 +62,8 @@ TEST(HistoryStore, KeepsRecordingsSegmentsAndAlertsAcrossReopening) {
   EXPECT_EQ((*days)[0].activity.sit_to_stand, 1);
   EXPECT_EQ((*days)[0].activity.steps, 90);
   EXPECT_EQ((*days)[0].alerts, 1);
+  EXPECT_NEAR((*days)[0].posture_seconds.at("sitting"), 600, 1e-9);
+  EXPECT_NEAR((*days)[0].posture_seconds.at("lying"), 50, 1e-9);
   EXPECT_EQ((*days)[1].activity.sit_to_stand, 1);  // across midnight: the sit was the day before
 
   Result<std::string> timeline = (*h)->TimelineCsv("ward-3");
@@ -92,6 +96,47 @@ TEST(HistoryStore, AfterACrashNothingOnDiskIsUnknown) {
   EXPECT_EQ((*recs)[0].state, "interrupted");
   EXPECT_EQ((*recs)[1].state, "complete");
   EXPECT_EQ((*recs)[1].run_id, 42u);
+}
+
+TEST(HistoryStore, AVersionOneHistoryIsMigratedKeepingItsRows) {
+  testing::ScratchDir dir;
+  {
+    // What a server of schema 1 left: its tables and a recording, no postures.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir.path() / "history.sqlite").c_str(), &db), SQLITE_OK);
+    const char* v1 =
+        "CREATE TABLE patients(id TEXT PRIMARY KEY);"
+        "CREATE TABLE recordings(id INTEGER PRIMARY KEY AUTOINCREMENT, patient TEXT NOT NULL, "
+        "run_id INTEGER NOT NULL, started_us INTEGER NOT NULL, ended_us INTEGER NOT NULL DEFAULT "
+        "0, "
+        "folder TEXT NOT NULL UNIQUE, state TEXT NOT NULL DEFAULT 'recording', samples INTEGER NOT "
+        "NULL DEFAULT 0, poses INTEGER NOT NULL DEFAULT 0);"
+        "CREATE TABLE segments(recording INTEGER NOT NULL, label TEXT NOT NULL, start_s REAL NOT "
+        "NULL, end_s REAL NOT NULL, start_us INTEGER NOT NULL, confidence REAL NOT NULL, steps "
+        "INTEGER NOT NULL);"
+        "CREATE TABLE alerts(id INTEGER PRIMARY KEY AUTOINCREMENT, recording INTEGER NOT NULL "
+        "DEFAULT 0, patient TEXT NOT NULL, kind TEXT NOT NULL, severity INTEGER NOT NULL, t_s REAL "
+        "NOT NULL, message TEXT NOT NULL, evidence TEXT NOT NULL, raised_us INTEGER NOT NULL, "
+        "state "
+        "TEXT NOT NULL DEFAULT 'open', acknowledged_by TEXT NOT NULL DEFAULT '', acknowledged_us "
+        "INTEGER NOT NULL DEFAULT 0);"
+        "INSERT INTO patients VALUES('ward-3');"
+        "INSERT INTO recordings(patient, run_id, started_us, folder, state) "
+        "VALUES('ward-3', 7, 1, '/gone', 'complete');"
+        "INSERT INTO segments VALUES(1, 'walk', 0, 60, 1765800000000000, 0.9, 80);"
+        "PRAGMA user_version=1;";
+    ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
+  ASSERT_TRUE(h.ok()) << h.error().message;
+  EXPECT_EQ((*h)->schema_version(), 2);
+  Result<std::vector<DailySummary>> days = (*h)->Days("ward-3");
+  ASSERT_TRUE(days.ok()) << days.error().message;
+  ASSERT_EQ(days->size(), 1u);
+  EXPECT_EQ((*days)[0].activity.steps, 80);
+  EXPECT_TRUE((*days)[0].posture_seconds.empty());
+  ASSERT_TRUE((*h)->AddPosture(1, {Posture::kUpright, 0, 60}, 1765800000000000).ok());
 }
 
 TEST(HistoryStore, ANewerSchemaIsRefusedNotTouched) {

@@ -47,6 +47,24 @@ TEST(Reconstructor, OwnNoiselessSensorsReconstructTheTake) {
   EXPECT_GT(ciolng.total.action_accuracy, 0.9);  // 007_02 is a walk
 }
 
+// Per-joint errors: one per evaluation joint, named, averaging to the mean
+// error, and the trunk nearer than the feet (the remotes ride the limbs' ends).
+TEST(Reconstructor, PerJointErrorsAverageToTheMeanError) {
+  const EvalResult r = Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100);
+  ASSERT_EQ(r.total.per_joint_cm.size(), r.joint_names.size());
+  ASSERT_EQ(r.joint_names.size(), Cmu().joints.evaluation_joints.size());
+  double sum = 0;
+  for (double e : r.total.per_joint_cm) sum += e;
+  EXPECT_NEAR(sum / r.total.per_joint_cm.size(), r.total.mean_joint_error_cm, 1e-6);
+  EXPECT_EQ(r.takes[0].metrics.per_joint_cm, r.total.per_joint_cm);  // one take
+  const auto at = [&](const std::string& name) {
+    const auto it = std::find(r.joint_names.begin(), r.joint_names.end(), name);
+    EXPECT_NE(it, r.joint_names.end()) << name;
+    return it == r.joint_names.end() ? 0.0 : r.total.per_joint_cm[it - r.joint_names.begin()];
+  };
+  EXPECT_LT(at(r.joint_names[0]), at(r.joint_names.back()));
+}
+
 TEST(Reconstructor, IsDeterministic) {
   const EvalResult a = Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100);
   const EvalResult b = Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100);

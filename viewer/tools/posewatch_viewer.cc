@@ -227,6 +227,11 @@ int PrintHistory(ViewerLink* link, double timeout) {
                     d.walking_seconds(), d.steps(), d.sit_to_stand(), d.alerts());
         std::map<std::string, double> sorted(d.seconds().begin(), d.seconds().end());
         for (const auto& [label, sec] : sorted) std::printf(" %s %.0f s", label.c_str(), sec);
+        if (!d.posture_seconds().empty()) std::printf("; posture:");
+        for (const char* p : {"upright", "sitting", "lying"}) {
+          const auto it = d.posture_seconds().find(p);
+          if (it != d.posture_seconds().end()) std::printf(" %s %.0f s", p, it->second);
+        }
         std::printf("\n");
       }
       std::printf("alerts:\n");
