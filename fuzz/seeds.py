@@ -118,3 +118,9 @@ hash = "blake2b:''' + b"01" * 16 + b":" + b"23" * 32 + b'''"
 created = "2026-12-15T19:00:00Z"
 revoked = true
 ''')
+
+# SisFall: two good lines in the dataset's format (CRLF, ';'), a blank line,
+# and one cut short.
+good = b"  -9,-257, -25,  84, 247,  27,-120,-987,  63;\r\n"
+put("sisfall", "two_lines.txt", good + b"  -3,-263, -23,  99, 258,  35,-110,-1016,  68;\r\n \r\n")
+put("sisfall", "cut.txt", good * 3 + b"  -1,-270, -2")

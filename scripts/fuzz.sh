@@ -14,7 +14,7 @@ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEWATCH_
 cmake --build build-fuzz --target posewatch_fuzzers -j"$(nproc)"
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=(frame_decoder envelope bvh_reader sample_log hidlog wiimote_reports
-  skeleton_mapping credentials)
+  skeleton_mapping credentials sisfall)
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 for name in "${names[@]}"; do
   corpus=fuzz/corpus/$name

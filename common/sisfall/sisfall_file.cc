@@ -53,9 +53,13 @@ Result<SisfallName> ParseSisfallName(const std::filesystem::path& path) {
 Result<SisfallTrial> ReadSisfallTrial(const std::filesystem::path& path) {
   Result<std::string> text = ReadFile(path);
   if (!text) return text.error();
+  return ParseSisfallTrial(*text, path);
+}
+
+Result<SisfallTrial> ParseSisfallTrial(std::string_view text, const std::filesystem::path& path) {
   SisfallTrial t;
   t.path = path;
-  std::string_view rest = *text;
+  std::string_view rest = text;
   for (int line = 1; !rest.empty(); ++line) {
     const size_t eol = rest.find('\n');
     std::string_view s = rest.substr(0, eol);

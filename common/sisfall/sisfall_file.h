@@ -44,6 +44,8 @@ Result<SisfallName> ParseSisfallName(const std::filesystem::path& path);
 // Reads and converts a trial. A malformed or truncated line, or a file with
 // no samples, is an error naming FILE:LINE.
 Result<SisfallTrial> ReadSisfallTrial(const std::filesystem::path& path);
+// The same for TEXT, the contents of PATH.
+Result<SisfallTrial> ParseSisfallTrial(std::string_view text, const std::filesystem::path& path);
 
 // TRIAL at RATE (box-averaged) as the waist remote measures it, in the
 // pelvis' frame, with its orientation tracked from the rates and gravity
