@@ -57,6 +57,9 @@ Result<std::unique_ptr<SampleSource>> CreateSisfallSource(const std::filesystem:
     Result<SisfallTrial> t = ReadSisfallTrial(f);
     if (!t) return t.error();
     trials.push_back(WaistReadings(*t, rate));
+    if (trials.back().empty()) {
+      return Error{f.string() + ": too short for one sample at " + std::to_string(rate) + " Hz"};
+    }
   }
   return std::unique_ptr<SampleSource>(
       std::make_unique<SisfallSource>(std::move(trials), rate, fast));

@@ -33,8 +33,16 @@ wire::Envelope Uplink::Hello() const {
   h->set_token(options_.token);
   h->set_client_name(options_.client_name);
   h->set_run_id(spool_->run_id());
+  // The remotes worn, and any site whose samples still wait in the spool (a
+  // node restarted with a remote fewer must still deliver them).
+  SiteMask sites = options_.sites;
+  if (sites.any()) {
+    for (const wire::SensorSample& s : spool_->pending()) {
+      if (s.site() < static_cast<uint32_t>(kSensorSiteCount)) sites.set(s.site());
+    }
+  }
   for (int site = 0; site < kSensorSiteCount; ++site) {
-    if (options_.sites[site]) h->add_sites(static_cast<uint32_t>(site));
+    if (sites[site]) h->add_sites(static_cast<uint32_t>(site));
   }
   return hello;
 }

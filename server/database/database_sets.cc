@@ -16,14 +16,20 @@ DatabaseSets::~DatabaseSets() {
   for (std::thread& t : builders_) t.join();
 }
 
-const MotionDatabase* DatabaseSets::Get(const SensorSet& set) {
+const MotionDatabase* DatabaseSets::Get(const SensorSet& set, bool* never) {
+  if (never) *never = false;
   if (set.name == default_.layout.sensors.name) return &default_;
   std::lock_guard lock(mutex_);
   if (auto it = sets_.find(set.name); it != sets_.end()) return it->second.get();
+  if (refused_.count(set.name)) {
+    if (never) *never = true;
+    return nullptr;
+  }
   // A capture node chooses its set, and each set holds a whole database in
   // memory: one is made at a time, and only so many.
   if (stopping_ || building_) return nullptr;
   if (!source_ || sets_.size() >= max_sets_) {
+    if (never) *never = true;
     if (refused_.insert(set.name).second && log_) {
       log_("sensor set " + set.name + ": no database for it (" +
            (source_ ? std::to_string(max_sets_) + " other sets are held already"
@@ -47,6 +53,9 @@ const MotionDatabase* DatabaseSets::Get(const SensorSet& set) {
     std::lock_guard lock(mutex_);
     building_ = false;
     if (!opened) {
+      // Not tried again, and it holds no place among the sets made.
+      sets_.erase(name);
+      refused_.insert(name);
       log_("sensor set " + name + ": no database: " + opened.error().message);
       return;
     }

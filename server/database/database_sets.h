@@ -44,9 +44,9 @@ class DatabaseSets {
 
   const MotionDatabase& default_db() const { return default_; }
   // The database of SET; null while it is being made, or when it cannot be
-  // (the reason is logged once). Asking starts making it, when no other set
-  // is being made. Thread-safe.
-  const MotionDatabase* Get(const SensorSet& set);
+  // (then NEVER is set; the reason is logged once). Asking starts making it,
+  // when no other set is being made. Thread-safe.
+  const MotionDatabase* Get(const SensorSet& set, bool* never = nullptr);
 
  private:
   const MotionDatabase& default_;
@@ -55,10 +55,11 @@ class DatabaseSets {
   std::mutex mutex_;
   // By set name; null until made (for good, when it could not be). Never removed.
   std::map<std::string, std::unique_ptr<MotionDatabase>> sets_;
-  std::set<std::string> refused_;  // logged once
+  std::set<std::string> refused_;  // beyond the limit, or could not be made: never asked again
   size_t max_sets_ = 0;
   std::vector<std::thread> builders_;
-  bool building_ = false, stopping_ = false;
+  bool building_ = false;
+  bool stopping_ = false;  // no new set is started (one being made is waited for)
 };
 
 }  // namespace posewatch

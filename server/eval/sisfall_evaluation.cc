@@ -31,7 +31,10 @@ namespace {
 
 void Evaluate(const SisfallTrial& trial, const SisfallEvalOptions& o, SisfallFile* out) {
   const std::vector<SensorReading> readings = WaistReadings(trial, o.rate);
-  SurveillanceMonitor monitor(o.alert_rules, ActionLabels(), 2.0, o.posture);
+  AlertRuleOptions rules = o.alert_rules;
+  PostureOptions posture = o.posture;
+  rules.fall.rate = posture.rate = o.rate;
+  SurveillanceMonitor monitor(rules, ActionLabels(), 2.0, posture);
   const int waist = static_cast<int>(SensorSite::kWaist);
   SensorInput in;
   in.present.set(waist);

@@ -45,8 +45,10 @@ struct SisfallFile {
   std::string skipped;  // why it was not evaluated; empty when it was
   std::vector<SisfallAlert> alerts;
   std::vector<PostureSegment> postures;
-  double impact_t = 0;        // the largest acceleration
-  double alert_delay_s = -1;  // the first fall alert after the impact (falls detected)
+  double impact_t = 0;  // the largest acceleration
+  // The first fall alert's time from impact_t (falls detected; negative when
+  // it came first: the largest peak need not be the fall's).
+  double alert_delay_s = -1;
   bool fall_alerted() const;
 };
 

@@ -19,11 +19,11 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
     uint64_t& last = next.last_[s.site()];
     const std::string where = "sample (" + std::string(SiteName(SensorSite(s.site()))) +
                               ", sequence " + std::to_string(s.sequence()) + "): ";
-    if (!worn_[s.site()]) return refuse(where + "no remote at that site was declared in the hello");
     if (s.sequence() <= last) {
       ++duplicates;  // resent after a reconnect: already here
       continue;
     }
+    if (!worn_[s.site()]) return refuse(where + "no remote at that site was declared in the hello");
     if (s.sequence() != last + 1) {
       return refuse(where + "sequence jumps from " + std::to_string(last) + " (expected " +
                     std::to_string(last + 1) + ")");

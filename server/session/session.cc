@@ -114,6 +114,9 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
   capture_gone_us_ = 0;
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
+  // A node from before Hello.sites says nothing: any site is taken from it,
+  // and it is reconstructed as the default set.
+  const SiteMask admitted = worn.any() ? worn : SiteMask().set();
   if (worn.none()) {
     for (SensorSite site : db_.layout.sensors.sites) worn.set(static_cast<int>(site));
   }
@@ -123,14 +126,14 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
     if (merger_) EndTake({}, {});
     run_id_ = run_id;
     worn_ = worn;
-    intake_ = durable_ = SampleIntake(options_.intake, worn_);
+    intake_ = durable_ = SampleIntake(options_.intake, admitted);
     Resume();
   } else if (worn != worn_) {
     // The same run with other remotes: a take of the new set.
     if (merger_) EndTake({}, {});
     worn_ = worn;
-    intake_.Wear(worn_);
-    durable_.Wear(worn_);
+    intake_.Wear(admitted);
+    durable_.Wear(admitted);
   }
   // The welcome says what is stored, so what was written since the last sync is synced first.
   if (Status s = Sync(); !s) StorageFailed(s.error());
@@ -542,7 +545,10 @@ void Session::Work() {
       }
     } else if (item.kind == Item::kFrame) {
       if (reconstruct && monitor) {
-        if (const MotionDatabase* d = dbs_.Get(worn)) {
+        bool never = false;
+        const MotionDatabase* d = dbs_.Get(worn, &never);
+        reconstruct = !never;
+        if (d) {
           reconstruct = false;
           Result<std::unique_ptr<Reconstructor>> r =
               Reconstructor::Create(*d, options_.reconstructor);
@@ -559,21 +565,27 @@ void Session::Work() {
         const MergedFrame& f = item.frame;
         if (take_start_us == 0)
           take_start_us = f.host_time_us - static_cast<int64_t>(f.input.time * 1e6);
+        // The rules see the reconstruction's pose of this frame; a trunk-only
+        // pose shows the trunk as this frame left it.
+        alerts.clear();
+        std::optional<PostureSegment> held;
+        const auto surveil = [&] {
+          held = monitor->PushFrame(f.input, f.host_time_us, f.battery_low, &alerts);
+        };
         if (rec) {
           rec->PushSample(f.input, [&](const PoseFrame& p) {
             segment(monitor->PushPose(p), item.broadcast);
             emit(p, f.sent_time_us, item.broadcast);
           });
+          surveil();
         } else {
+          surveil();
           trunk->PushSample(f.input, [&](const PoseFrame& p) {
             trunk_pose = p;
             segment(monitor->PushTrunkPose(&trunk_pose), item.broadcast);
             emit(trunk_pose, f.sent_time_us, item.broadcast);
           });
         }
-        alerts.clear();
-        const std::optional<PostureSegment> held =
-            monitor->PushFrame(f.input, f.host_time_us, f.battery_low, &alerts);
         if (held && item.broadcast) store_posture(*held);
         if (item.broadcast) {
           for (const AlertEvent& e : alerts) asio::post(io_, [this, e] { Raise(e); });
@@ -634,6 +646,10 @@ void Session::Work() {
       trunk.reset();
       recording.reset();
       monitor.reset();
+      {
+        std::lock_guard lock(mutex_);
+        posture_.Clear();  // the next take shows its own
+      }
       asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
         take_ended_ = !merger_;  // unless another take has begun meanwhile
         SendStatus(nullptr);

@@ -73,8 +73,9 @@ class Session {
   // session's capture link is open; the same device resuming is not.
   bool CaptureBusy(const std::string& credential) const;
   // A capture node said hello: it replaces any earlier link of its device.
-  // WORN: the sites it has remotes at (none: the default database's set); a
-  // take is of one set, so another set starts a new take.
+  // WORN: the sites it has remotes at (none: a node from before the hello
+  // said them, which may send any site and is reconstructed as the default
+  // set); a take is of one set, so another set starts a new take.
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                               const std::string& credential, SiteMask worn);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch);

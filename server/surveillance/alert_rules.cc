@@ -35,7 +35,7 @@ void AlertRules::Fall(const RuleInput& in, std::vector<AlertEvent>* out) {
   // The ankles: gravity in each remote while the trunk is upright (what "legs
   // vertical" reads, whatever way the remote is strapped on), and their
   // force over the last second (what the legs read now).
-  const size_t slot = static_cast<size_t>(ankle_frames_++) % ankle_window_;
+  const size_t slot = static_cast<size_t>(ankle_frames_++) % ankle_ring_.size();
   for (int k = 0; k < 2; ++k) {
     const int site = static_cast<int>(k ? SensorSite::kRightAnkle : SensorSite::kLeftAnkle);
     const glm::dvec3 a = in.present[site] ? (*in.readings)[site].accel : glm::dvec3(0.0);
@@ -45,7 +45,8 @@ void AlertRules::Fall(const RuleInput& in, std::vector<AlertEvent>* out) {
     ankle_ring_[slot][k] = a;
   }
   const std::optional<FallCandidate> c = fall_.Push(in.time, trunk);
-  if (!c || !c->fall) return;
+  // One fall, one alert: its bounces and the lying after it are candidates too.
+  if (!c || !c->fall || in.time - last_fall_ < options_.fall_refractory_seconds) return;
   // Still, an accelerometer reads gravity: how far it turned from where it
   // pointed while standing is how far the leg tilted. The more tilted leg
   // counts (one may have been mid-stride when the fall began); without
@@ -60,6 +61,7 @@ void AlertRules::Fall(const RuleInput& in, std::vector<AlertEvent>* out) {
     shank = std::max(shank, std::acos(cosine) * 180.0 / glm::pi<double>());
   }
   if (shank >= 0 && shank < options_.lying_shank_deg) return;  // the legs still stand: bending over
+  last_fall_ = in.time;
   AlertEvent e;
   e.kind = "fall";
   e.severity = AlertSeverity::kCritical;

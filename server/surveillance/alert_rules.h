@@ -13,8 +13,9 @@
 // The trunk (its tilt, from the chest or the belt remote) and the posture
 // come from trunk_tracker.h and trunk_posture.h: no reconstruction needed.
 
-#include <algorithm>
 #include <array>
+#include <cmath>
+#include <vector>
 
 #include "common/sensors/sensor_input.h"
 #include "server/surveillance/alert_event.h"
@@ -24,10 +25,11 @@
 namespace posewatch {
 
 struct AlertRuleOptions {
-  FallDetectorOptions fall;         // the trunk's part of the fall rule
-  double upright_deg = 35;          // trunk tilt below this is upright (the ankles' reference)
-  double lying_shank_deg = 45;      // ankle remotes: a leg at least this far from standing
-  double fallen_root_height = 0.6;  // m: the reconstruction agrees below this
+  FallDetectorOptions fall;             // the trunk's part of the fall rule
+  double fall_refractory_seconds = 10;  // after a fall alert, candidates are ignored this long
+  double upright_deg = 35;              // trunk tilt below this is upright (the ankles' reference)
+  double lying_shank_deg = 45;          // ankle remotes: a leg at least this far from standing
+  double fallen_root_height = 0.6;      // m: the reconstruction agrees below this
   double long_lying_seconds = 1800;
   int rest_start_hour = 21, rest_end_hour = 8;  // local time: lying is expected
   double inactivity_seconds = 900;
@@ -54,7 +56,7 @@ class AlertRules {
   explicit AlertRules(const AlertRuleOptions& options)
       : options_(options),
         fall_(options.fall),
-        ankle_window_(static_cast<size_t>(std::clamp(options.fall.rate, 1.0, 256.0))) {}
+        ankle_ring_(static_cast<size_t>(std::max(1.0, std::round(options.fall.rate)))) {}
 
   // Appends the alerts INPUT raises to OUT.
   void Push(const RuleInput& input, std::vector<AlertEvent>* out);
@@ -65,12 +67,12 @@ class AlertRules {
 
   AlertRuleOptions options_;
   FallDetector fall_;
+  double last_fall_ = -1e9;
   // Gravity in each ankle remote while the trunk was upright, and each
-  // one's force over the last second (a ring of ankle_window_ frames).
+  // one's force over the last second (a ring of a second's frames).
   std::array<glm::dvec3, 2> standing_gravity_{};
-  size_t ankle_window_;
   long long ankle_frames_ = 0;
-  std::array<std::array<glm::dvec3, 2>, 256> ankle_ring_{};
+  std::vector<std::array<glm::dvec3, 2>> ankle_ring_;
   std::array<glm::dvec3, 2> ankle_sum_{};
   double lying_since_ = -1;
   bool long_lying_reported_ = false;

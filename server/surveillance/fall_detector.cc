@@ -24,11 +24,11 @@ FallDetector::FallDetector(const FallDetectorOptions& o) : options_(o) {
   before_begin_ = frames(2.0);
   before_end_ = frames(1.0);
   history_ = frames(4.0);
-  refractory_ = frames(o.refractory_seconds);
+  ring_.resize(static_cast<size_t>(history_ + after_end_ + 1));
 }
 
 glm::dvec3 FallDetector::MeanUp(long long a, long long b) const {
-  a = std::max(a, std::max(0LL, count_ - kRing));
+  a = std::max(a, Oldest());
   glm::dvec3 sum(0.0);
   for (long long i = a; i < b; ++i) sum += At(i).up;
   const double n = glm::length(sum);
@@ -42,7 +42,7 @@ FallCandidate FallDetector::Decide(long long t) const {
   c.impact_g = At(t).force_g;
   const glm::dvec3 after = MeanUp(t + after_begin_, t + after_end_);
   // A stream that began less than a second before the impact: its first frame is "before".
-  const long long oldest = std::max(0LL, t - history_);
+  const long long oldest = std::max(t - history_, Oldest());
   const glm::dvec3 before =
       t - before_end_ > 0 ? MeanUp(t - before_begin_, t - before_end_) : At(oldest).up;
   c.tilt_after_deg = AngleDeg(after, glm::dvec3(0, 1, 0));
@@ -72,27 +72,19 @@ FallCandidate FallDetector::Decide(long long t) const {
 
 std::optional<FallCandidate> FallDetector::Push(double time, const TrunkState& trunk) {
   if (!trunk.valid) return std::nullopt;
-  ring_[static_cast<size_t>(count_) % kRing] = {time, trunk.accel_g, trunk.up, trunk.gyro};
+  ring_[static_cast<size_t>(count_) % ring_.size()] = {time, trunk.accel_g, trunk.up, trunk.gyro};
   const long long n = count_++;
   const long long t = n - after_end_;
   if (t < 0 || At(t).force_g <= options_.candidate_g) return std::nullopt;
   // A peak: above everything in the half second before it, and not below anything after.
   const double v = At(t).force_g;
-  for (long long j = std::max(0LL, t - peak_half_); j < t; ++j) {
+  for (long long j = std::max(t - peak_half_, Oldest()); j < t; ++j) {
     if (At(j).force_g >= v) return std::nullopt;
   }
   for (long long j = t + 1; j <= t + peak_half_; ++j) {
     if (At(j).force_g > v) return std::nullopt;
   }
-  FallCandidate c = Decide(t);
-  if (c.fall) {
-    if (n - last_alert_ < refractory_) {
-      c.fall = false;
-    } else {
-      last_alert_ = n;
-    }
-  }
-  return c;
+  return Decide(t);
 }
 
 }  // namespace posewatch

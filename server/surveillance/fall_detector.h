@@ -11,11 +11,12 @@
 //     before, and it does not end upright (a fall that ends reclined).
 // Lying down on a bed is slower and softer than the impact; a sit into a
 // chair ends upright; a stumble or a jump leaves the trunk where it was.
-// Causal: an alert comes 2.5 s after the impact. Frames at `rate`; it
-// allocates nothing.
+// Causal: a candidate is decided 2.5 s after its impact. Frames at `rate`;
+// it allocates nothing after construction.
 
-#include <array>
+#include <algorithm>
 #include <optional>
+#include <vector>
 
 #include "server/surveillance/trunk_tracker.h"
 
@@ -58,17 +59,17 @@ class FallDetector {
     glm::dvec3 up{0, 1, 0};
     double gyro = 0;
   };
-  static constexpr int kRing = 1024;  // more than the 6.5 s a decision looks at, at 100 Hz
-  const Sample& At(long long i) const { return ring_[static_cast<size_t>(i) % kRing]; }
-  // The mean trunk direction over frames [A, B), clamped to the stream's start.
+  const Sample& At(long long i) const { return ring_[static_cast<size_t>(i) % ring_.size()]; }
+  // The first frame still held.
+  long long Oldest() const { return std::max(0LL, count_ - static_cast<long long>(ring_.size())); }
+  // The mean trunk direction over frames [A, B), clamped to the oldest held.
   glm::dvec3 MeanUp(long long a, long long b) const;
   FallCandidate Decide(long long t) const;
 
   FallDetectorOptions options_;
-  int peak_half_, after_begin_, after_end_, before_begin_, before_end_, history_, refractory_;
-  std::array<Sample, kRing> ring_{};
+  int peak_half_, after_begin_, after_end_, before_begin_, before_end_, history_;
+  std::vector<Sample> ring_;  // the frames a decision looks at: the 4 s before to 2.5 s after
   long long count_ = 0;
-  long long last_alert_ = -1'000'000'000;
 };
 
 }  // namespace posewatch

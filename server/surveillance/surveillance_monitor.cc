@@ -6,8 +6,9 @@ namespace posewatch {
 namespace {
 
 // The trunk's force over the last second varies this much (standard
-// deviation, g) while walking, and running; SisFall: docs/surveillance.md.
-constexpr double kWalkingSd = 0.10, kRunningSd = 0.5;
+// deviation, g) while running (walking: PostureOptions); SisFall:
+// docs/surveillance.md.
+constexpr double kRunningSd = 0.5;
 
 // Root heights (fractions of standing) a viewer is shown per posture when
 // there is no reconstruction.
@@ -29,7 +30,9 @@ SurveillanceMonitor::SurveillanceMonitor(const AlertRuleOptions& options,
 SurveillanceMonitor::Gait SurveillanceMonitor::CurrentGait() const {
   if (posture_.current() != Posture::kUpright) return Gait::kNone;
   const double sd = posture_.force_sd_g();
-  return sd >= kRunningSd ? Gait::kRunning : sd >= kWalkingSd ? Gait::kWalking : Gait::kNone;
+  return sd >= kRunningSd                        ? Gait::kRunning
+         : sd >= posture_.options().walking_sd_g ? Gait::kWalking
+                                                 : Gait::kNone;
 }
 
 int SurveillanceMonitor::LabelIndex(const std::string& label) const {

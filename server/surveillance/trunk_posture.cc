@@ -29,7 +29,7 @@ std::string TransitionName(Posture from, Posture to) {
 }
 
 TrunkPosture::TrunkPosture(const PostureOptions& options)
-    : options_(options), window_(static_cast<int>(std::clamp(options.rate, 1.0, 256.0))) {}
+    : options_(options), ring_(static_cast<size_t>(std::max(1.0, std::round(options.rate)))) {}
 
 std::optional<PostureTransition> TrunkPosture::Take(Posture p, double since, double time) {
   const Posture from = current();
@@ -49,12 +49,12 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   last_time_ = time;
   if (current_) current_->end = time;
   // Stillness over the last second.
-  auto& slot = ring_[static_cast<size_t>(frames_++ % window_)];
+  auto& slot = ring_[static_cast<size_t>(frames_++) % ring_.size()];
   force_sum_ += trunk.accel_g - slot.first;
   force2_sum_ += trunk.accel_g * trunk.accel_g - slot.first * slot.first;
   gyro_sum_ += trunk.gyro - slot.second;
   slot = {trunk.accel_g, trunk.gyro};
-  const double n = static_cast<double>(std::min<long long>(frames_, window_));
+  const double n = static_cast<double>(std::min(static_cast<size_t>(frames_), ring_.size()));
   const double mean = force_sum_ / n;
   force_sd_g_ = std::sqrt(std::max(0.0, force2_sum_ / n - mean * mean));
   const bool still = force_sd_g_ < options_.still_sd_g && gyro_sum_ / n < options_.still_gyro;

@@ -56,6 +56,7 @@ class TrunkPosture {
   Posture current() const { return current_ ? current_->posture : Posture::kUnknown; }
   const std::optional<PostureSegment>& open_segment() const { return current_; }
   const std::vector<PostureSegment>& segments() const { return closed_; }
+  const PostureOptions& options() const { return options_; }
   // How much the trunk's force varied over the last second (standard deviation, g).
   double force_sd_g() const { return force_sd_g_; }
   // Seconds per posture, the open segment included.
@@ -77,8 +78,7 @@ class TrunkPosture {
   void Close();
 
   PostureOptions options_;
-  int window_;                                         // frames in the stillness window
-  std::array<std::pair<double, double>, 256> ring_{};  // force (g), angular speed
+  std::vector<std::pair<double, double>> ring_;  // the last second: force (g), angular speed
   double force_sum_ = 0, force2_sum_ = 0, gyro_sum_ = 0, force_sd_g_ = 0;
   long long frames_ = 0;
   Run lying_, sitting_, upright_;

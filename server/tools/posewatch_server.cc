@@ -90,6 +90,10 @@ int main(int argc, char** argv) {
   app.add_option("--sensors", sensors, "Sensor set the capture nodes wear")->capture_default_str();
   app.add_option("--features", features, "acc, acc+gyro or acc+ori")->capture_default_str();
   app.add_option("--cache", cache, "Database cache file ('-' for none)");
+  size_t max_other_sets = 4;
+  app.add_option("--max-other-sets", max_other_sets,
+                 "Databases made for capture nodes wearing another set than --sensors")
+      ->capture_default_str();
   app.add_option("--skeletons", skeletons, "Folder of skeleton mapping files")
       ->capture_default_str();
   app.add_option("--port-file", port_file, "Write the port listened on to this file");
@@ -173,8 +177,9 @@ int main(int argc, char** argv) {
   options.session.data_dir = data;
   asio::io_context io;
   // Nodes wearing another set of remotes get its database, made on first use.
-  pw::DatabaseSets dbs(opened->db, {folders, params, skeletons, cache},
-                       [](const std::string& s) { spdlog::info("{}", s); });
+  pw::DatabaseSets dbs(
+      opened->db, {folders, params, skeletons, cache},
+      [](const std::string& s) { spdlog::info("{}", s); }, max_other_sets);
   pw::ReconstructionServer server(io, dbs, std::move(*credentials), options,
                                   [](const std::string& s) { spdlog::info("{}", s); });
   if (pw::Status s = server.Start(); !s) return fail(s.error().message);

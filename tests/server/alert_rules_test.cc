@@ -112,6 +112,28 @@ TEST(AlertRules, AFallFollowedByGettingUpIsStillReported) {
   EXPECT_EQ(Count(Simulate(m, 10), "fall"), 1);
 }
 
+TEST(AlertRules, OneFallOneAlertThoughItBounces) {
+  const auto bounces = [](double t) {
+    for (double at : {3.8, 4.3, 6.5})
+      if (std::abs(t - at) < 0.015) return 3.0;
+    return 0.0;
+  };
+  Motion m{Topple(3, 0.8, 85), Topple(3, 0.8, 85), bounces, ""};
+  EXPECT_EQ(Count(Simulate(m, 12), "fall"), 1);
+}
+
+TEST(AlertRules, AFallVetoedByTheLegsDoesNotHideAFallSoonAfter) {
+  // Bending over with a jolt (the legs stay up), then a real fall 3 s later.
+  Motion m{
+      [](double t) { return t < 6 ? Topple(2, 0.8, 85)(t) : Topple(6, 0.8, 85)(t); },
+      [](double t) { return t < 6 ? 2.0 : Topple(6, 0.8, 85)(t); },
+      [](double t) { return std::abs(t - 2.8) < 0.015 || std::abs(t - 6.8) < 0.015 ? 3.5 : 0.0; },
+      ""};
+  const std::vector<AlertEvent> alerts = Simulate(m, 12);
+  ASSERT_EQ(Count(alerts, "fall"), 1);
+  EXPECT_GT(alerts[0].time, 6.8);
+}
+
 TEST(AlertRules, AFastSitDownIsNotAFall) {
   Motion sit{Topple(3, 0.4, 30), Upright(), Spike(3.4, 2.8), "sit"};
   EXPECT_EQ(Count(Simulate(sit, 8), "fall"), 0);

@@ -83,14 +83,19 @@ TEST(FallDetector, AFallJustAfterTheStreamBeganIsStillAFall) {
   EXPECT_EQ(Falls(Detect({Topple(0, 0.3, 85), Spike(0.3, 3.5)}, 6)), 1);
 }
 
-TEST(FallDetector, OneFallOneAlertWithinTheRefractoryPeriod) {
-  // Bouncing: three peaks, one fall.
+TEST(FallDetector, EachPeakIsACandidateOfItsOwn) {
+  // Bouncing: the second peak is no peak (the first is as high, before it);
+  // the third, lying already, is a fall again (AlertRules makes it one alert).
   const Trace tr{Topple(3, 0.8, 85), [](double t) {
                    for (double at : {3.8, 4.3, 6.5})
                      if (std::abs(t - at) < 0.015) return 3.0;
                    return 1.0;
                  }};
-  EXPECT_EQ(Falls(Detect(tr, 12)), 1);
+  const std::vector<FallCandidate> c = Detect(tr, 12);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_NEAR(c[0].impact_time, 3.8, 0.011);
+  EXPECT_NEAR(c[1].impact_time, 6.5, 0.011);
+  EXPECT_EQ(Falls(c), 2);
 }
 
 }  // namespace

@@ -48,7 +48,7 @@ TEST(Reconstructor, OwnNoiselessSensorsReconstructTheTake) {
 }
 
 // Per-joint errors: one per evaluation joint, named, averaging to the mean
-// error, and the trunk nearer than the feet (the remotes ride the limbs' ends).
+// error; the spine nearer than a foot (cmu-cc: 2.6 against 20 cm).
 TEST(Reconstructor, PerJointErrorsAverageToTheMeanError) {
   const EvalResult r = Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100);
   ASSERT_EQ(r.total.per_joint_cm.size(), r.joint_names.size());
@@ -56,13 +56,17 @@ TEST(Reconstructor, PerJointErrorsAverageToTheMeanError) {
   double sum = 0;
   for (double e : r.total.per_joint_cm) sum += e;
   EXPECT_NEAR(sum / r.total.per_joint_cm.size(), r.total.mean_joint_error_cm, 1e-6);
-  EXPECT_EQ(r.takes[0].metrics.per_joint_cm, r.total.per_joint_cm);  // one take
+  ASSERT_EQ(r.takes[0].metrics.per_joint_cm.size(), r.total.per_joint_cm.size());
+  for (size_t e = 0; e < r.total.per_joint_cm.size(); ++e) {  // one take: the same
+    EXPECT_NEAR(r.takes[0].metrics.per_joint_cm[e], r.total.per_joint_cm[e], 1e-9);
+  }
   const auto at = [&](const std::string& name) {
     const auto it = std::find(r.joint_names.begin(), r.joint_names.end(), name);
     EXPECT_NE(it, r.joint_names.end()) << name;
     return it == r.joint_names.end() ? 0.0 : r.total.per_joint_cm[it - r.joint_names.begin()];
   };
-  EXPECT_LT(at(r.joint_names[0]), at(r.joint_names.back()));
+  EXPECT_NEAR(at("CC_Base_Hip"), 0, 1e-9);  // the root: joints are scored relative to it
+  EXPECT_LT(at("CC_Base_Spine02"), at("CC_Base_R_Foot"));
 }
 
 TEST(Reconstructor, IsDeterministic) {

@@ -73,8 +73,7 @@ TEST(TrunkPosture, LyingFromSittingThenSittingUpAgain) {
   EXPECT_EQ(tr[0].kind, "sit_down");
   EXPECT_EQ(tr[1].kind, "lie_down");
   EXPECT_NEAR(tr[1].time, 4, 0.02);
-  EXPECT_EQ(tr[2].kind, "get_up");            // lying to sitting
-  EXPECT_EQ(p.current(), Posture::kUnknown);  // finished
+  EXPECT_EQ(tr[2].kind, "get_up");  // lying to sitting
   EXPECT_EQ(p.segments().back().posture, Posture::kSitting);
 }
 

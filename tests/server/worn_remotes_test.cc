@@ -114,5 +114,27 @@ TEST_F(WornRemotes, TheSameRunWithOtherRemotesStartsANewTake) {
   EXPECT_EQ(takes, 2);
 }
 
+TEST_F(WornRemotes, AResendFromARemoteNoLongerWornIsADuplicateNotARefusal) {
+  const std::vector<SensorSite> two = {kWaist, SensorSite::kChest};
+  {
+    asio::ip::tcp::socket node = Connect();
+    Write(node, CaptureHello(7, two));
+    FrameDecoder d;
+    Send(node, Batch(1, 30, 1'000'000, two));
+    ASSERT_TRUE(AwaitAck(node, &d, 30));
+  }
+  // Restarted with the chest remote gone: the spool resends what it held.
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7, {kWaist}));
+  FrameDecoder d;
+  Send(node, Batch(1, 30, 1'000'000, two));
+  Send(node, Batch(31, 10, 1'000'000, {kWaist}));
+  ASSERT_TRUE(ReadUntil(node, &d, [](const wire::Envelope& e) {
+    return e.has_ack() && Positions(e.ack().received())[static_cast<uint32_t>(kWaist)] == 40;
+  })) << "refused";
+  EXPECT_EQ(Counters().duplicates, 60u);
+  EXPECT_EQ(Counters().refused, 0u);
+}
+
 }  // namespace
 }  // namespace posewatch
