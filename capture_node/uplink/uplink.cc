@@ -24,6 +24,15 @@ void Uplink::Start() {
   link_.Start();
 }
 
+SiteMask HelloSites(const SiteMask& worn, const std::deque<wire::SensorSample>& pending) {
+  SiteMask sites = worn;
+  if (sites.none()) return sites;
+  for (const wire::SensorSample& s : pending) {
+    if (s.site() < static_cast<uint32_t>(kSensorSiteCount)) sites.set(s.site());
+  }
+  return sites;
+}
+
 wire::Envelope Uplink::Hello() const {
   wire::Envelope hello;
   wire::Hello* h = hello.mutable_hello();
@@ -33,14 +42,7 @@ wire::Envelope Uplink::Hello() const {
   h->set_token(options_.token);
   h->set_client_name(options_.client_name);
   h->set_run_id(spool_->run_id());
-  // The remotes worn, and any site whose samples still wait in the spool (a
-  // node restarted with a remote fewer must still deliver them).
-  SiteMask sites = options_.sites;
-  if (sites.any()) {
-    for (const wire::SensorSample& s : spool_->pending()) {
-      if (s.site() < static_cast<uint32_t>(kSensorSiteCount)) sites.set(s.site());
-    }
-  }
+  const SiteMask sites = HelloSites(options_.sites, spool_->pending());
   for (int site = 0; site < kSensorSiteCount; ++site) {
     if (sites[site]) h->add_sites(static_cast<uint32_t>(site));
   }

@@ -30,6 +30,11 @@ struct UplinkOptions {
   double max_backoff_seconds = 4.0;
 };
 
+// The sites a hello declares: the remotes WORN, and any site whose samples
+// still wait in the spool (a node restarted with a remote fewer must still
+// deliver them). None when WORN is none (the server's default set).
+SiteMask HelloSites(const SiteMask& worn, const std::deque<wire::SensorSample>& pending);
+
 class Uplink {
  public:
   using Logger = std::function<void(const std::string&)>;

@@ -1,4 +1,5 @@
 #include "capture_node/uplink/spool.h"
+#include "capture_node/uplink/uplink.h"
 
 #include <gtest/gtest.h>
 
@@ -85,6 +86,16 @@ TEST(Spool, UnreadableStateNamesTheLine) {
   Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
   ASSERT_FALSE(spool.ok());
   EXPECT_NE(spool.error().message.find("state:2"), std::string::npos) << spool.error().message;
+}
+
+TEST(Spool, AHelloDeclaresTheSitesStillWaitingInTheSpool) {
+  std::deque<wire::SensorSample> pending;
+  for (wire::SensorSample& s : Samples({4, 11})) pending.push_back(s);
+  const SiteMask waist = SiteMask().set(11);
+  // Restarted with the chest remote gone, its samples still spooled.
+  EXPECT_EQ(HelloSites(waist, pending), SiteMask().set(11).set(4));
+  EXPECT_EQ(HelloSites(waist, {}), waist);
+  EXPECT_TRUE(HelloSites(SiteMask(), pending).none()) << "the server's default set";
 }
 
 }  // namespace
