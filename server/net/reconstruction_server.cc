@@ -36,6 +36,13 @@ ReconstructionServer::~ReconstructionServer() {
 }
 
 Status ReconstructionServer::Start() {
+  // Every session reconstructs with these: refused now, not found out per
+  // session while samples are acknowledged and no pose comes.
+  if (Result<std::unique_ptr<Reconstructor>> probe =
+          Reconstructor::Create(db_, options_.session.reconstructor);
+      !probe) {
+    return Error{"reconstruction options: " + probe.error().message};
+  }
   if (!options_.tls && !IsLoopback(options_.listen.host)) {
     return Error{"plaintext is for loopback only: " + options_.listen.host +
                  " needs a TLS certificate and key"};

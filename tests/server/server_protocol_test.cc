@@ -34,6 +34,18 @@ TEST_F(ServerProtocol, PlaintextListensOnLoopbackOnly) {
   }
 }
 
+TEST_F(ServerProtocol, BadReconstructionOptionsAreRefusedAtStart) {
+  ServerOptions o = DefaultOptions();
+  o.session.reconstructor.candidates = o.session.reconstructor.k + 1;
+  asio::io_context io;
+  DatabaseSets dbs(db_->db);
+  ReconstructionServer server(io, dbs, credentials_, o, [](const std::string&) {});
+  Status s = server.Start();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("reconstruction options: need k >= 1"), std::string::npos)
+      << s.error().message;
+}
+
 TEST_F(ServerProtocol, GarbageAndOversizedFramesAreRefused) {
   ExpectRefused(std::string("\x00\x00\x00\x05\xff\xff\xff\xff\xff", 9), wire::ERROR_MALFORMED);
   ExpectRefused(std::string("\x7f\xff\xff\xff", 4), wire::ERROR_MALFORMED);
