@@ -157,6 +157,7 @@ StreamRun RunStream(Reconstructor* rec, const SensorTrack& sensors, Surveillance
     run.poses.push_back(pose);
     if (monitor) monitor->PushPose(pose);
   }
+  if (monitor) monitor->Finish(&run.alerts);  // as a live session does at the end of a take
   return run;
 }
 

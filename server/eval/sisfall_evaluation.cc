@@ -57,6 +57,9 @@ void Evaluate(const SisfallTrial& trial, const SisfallEvalOptions& o, SisfallFil
       out->impact_t = in.time;
     }
   }
+  alerts.clear();
+  if (!o.two_line_rule) monitor.Finish(&alerts);
+  for (const AlertEvent& a : alerts) out->alerts.push_back({a.kind, a.time});
   monitor.posture().Finish();
   out->postures = monitor.posture().segments();
   for (const SisfallAlert& a : out->alerts) {

@@ -616,6 +616,9 @@ void Session::Work() {
           segment(rec ? monitor->PushPose(last) : monitor->PushTrunkPose(&last), true);
           emit(last, item.frame.sent_time_us, true);
         }
+        alerts.clear();
+        monitor->Finish(&alerts);
+        for (const AlertEvent& e : alerts) asio::post(io_, [this, e] { Raise(e); });
         segment(monitor->timeline().Finish(), true);
         const size_t held = monitor->posture().segments().size();
         monitor->posture().Finish();

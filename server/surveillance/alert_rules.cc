@@ -44,9 +44,19 @@ void AlertRules::Fall(const RuleInput& in, std::vector<AlertEvent>* out) {
     ankle_sum_[k] += a - ankle_ring_[slot][k];
     ankle_ring_[slot][k] = a;
   }
-  const std::optional<FallCandidate> c = fall_.Push(in.time, trunk);
+  if (const std::optional<FallCandidate> c = fall_.Push(in.time, trunk)) RaiseFall(*c, in, out);
+}
+
+void AlertRules::Finish(const RuleInput& last, std::vector<AlertEvent>* out) {
+  std::vector<FallCandidate> pending;
+  fall_.Finish(&pending);
+  for (const FallCandidate& c : pending) RaiseFall(c, last, out);
+}
+
+void AlertRules::RaiseFall(const FallCandidate& c, const RuleInput& in,
+                           std::vector<AlertEvent>* out) {
   // One fall, one alert: its bounces and the lying after it are candidates too.
-  if (!c || !c->fall || in.time - last_fall_ < options_.fall_refractory_seconds) return;
+  if (!c.fall || in.time - last_fall_ < options_.fall_refractory_seconds) return;
   // Still, an accelerometer reads gravity: how far it turned from where it
   // pointed while standing is how far the leg tilted. The more tilted leg
   // counts (one may have been mid-stride when the fall began); without
@@ -67,19 +77,19 @@ void AlertRules::Fall(const RuleInput& in, std::vector<AlertEvent>* out) {
   e.severity = AlertSeverity::kCritical;
   e.time = in.time;
   const bool confirmed = in.root_height >= 0 && in.root_height < options_.fallen_root_height;
-  e.message = "impact of " + std::to_string(c->impact_g).substr(0, 4) + " g, then the trunk " +
-              std::to_string(static_cast<int>(c->tilt_after_deg)) + " degrees from upright, " +
-              "turned " + std::to_string(static_cast<int>(c->max_change_deg)) + " degrees, still" +
+  e.message = "impact of " + std::to_string(c.impact_g).substr(0, 4) + " g, then the trunk " +
+              std::to_string(static_cast<int>(c.tilt_after_deg)) + " degrees from upright, " +
+              "turned " + std::to_string(static_cast<int>(c.max_change_deg)) + " degrees, still" +
               (in.root_height < 0 ? ""
                : confirmed        ? "; the reconstruction shows the body on the floor"
                                   : "; the reconstruction does not show the body on the floor");
-  e.evidence = {{"impact_g", c->impact_g},
-                {"impact_t", c->impact_time},
-                {"tilt_deg", c->tilt_after_deg},
-                {"trunk_turn_deg", c->max_change_deg},
-                {"trunk_turn_from_before_deg", c->change_deg},
-                {"after_force_sd_g", c->after_sd_g},
-                {"after_rotation_rad_s", c->after_gyro},
+  e.evidence = {{"impact_g", c.impact_g},
+                {"impact_t", c.impact_time},
+                {"tilt_deg", c.tilt_after_deg},
+                {"trunk_turn_deg", c.max_change_deg},
+                {"trunk_turn_from_before_deg", c.change_deg},
+                {"after_force_sd_g", c.after_sd_g},
+                {"after_rotation_rad_s", c.after_gyro},
                 {"root_height_m", in.root_height},
                 {"shank_tilt_deg", shank},
                 {"confirmed_by_pose", confirmed ? 1.0 : 0.0}};

@@ -60,9 +60,13 @@ class AlertRules {
 
   // Appends the alerts INPUT raises to OUT.
   void Push(const RuleInput& input, std::vector<AlertEvent>* out);
+  // The stream has ended (LAST: its last frame; its readings are not read):
+  // falls whose impact came in its last seconds are decided now.
+  void Finish(const RuleInput& last, std::vector<AlertEvent>* out);
 
  private:
   void Fall(const RuleInput& in, std::vector<AlertEvent>* out);
+  void RaiseFall(const FallCandidate& c, const RuleInput& in, std::vector<AlertEvent>* out);
   bool InRestWindow(int64_t wall_time_us) const;
 
   AlertRuleOptions options_;

@@ -35,12 +35,25 @@ glm::dvec3 FallDetector::MeanUp(long long a, long long b) const {
   return n > 1e-12 ? sum / n : glm::dvec3(0, 1, 0);
 }
 
-FallCandidate FallDetector::Decide(long long t) const {
+bool FallDetector::IsPeak(long long t) const {
+  const double v = At(t).force_g;
+  if (v <= options_.candidate_g) return false;
+  // Above everything in the half second before it, and not below anything after.
+  for (long long j = std::max(t - peak_half_, Oldest()); j < t; ++j) {
+    if (At(j).force_g >= v) return false;
+  }
+  for (long long j = t + 1; j <= t + peak_half_ && j < count_; ++j) {
+    if (At(j).force_g > v) return false;
+  }
+  return true;
+}
+
+FallCandidate FallDetector::Decide(long long t, long long after_begin, long long after_end) const {
   const FallDetectorOptions& o = options_;
   FallCandidate c;
   c.impact_time = At(t).time;
   c.impact_g = At(t).force_g;
-  const glm::dvec3 after = MeanUp(t + after_begin_, t + after_end_);
+  const glm::dvec3 after = MeanUp(after_begin, after_end);
   // A stream that began less than a second before the impact: its first frame is "before".
   const long long oldest = std::max(t - history_, Oldest());
   const glm::dvec3 before =
@@ -53,8 +66,8 @@ FallCandidate FallDetector::Decide(long long t) const {
     c.max_change_deg = std::max(c.max_change_deg, AngleDeg(MeanUp(s, s + peak_half_), after));
   }
   double sum = 0, sum2 = 0, gyro = 0;
-  const int n = after_end_ - after_begin_;
-  for (long long i = t + after_begin_; i < t + after_end_; ++i) {
+  const double n = static_cast<double>(after_end - after_begin);
+  for (long long i = after_begin; i < after_end; ++i) {
     sum += At(i).force_g;
     sum2 += At(i).force_g * At(i).force_g;
     gyro += At(i).gyro;
@@ -75,16 +88,17 @@ std::optional<FallCandidate> FallDetector::Push(double time, const TrunkState& t
   ring_[static_cast<size_t>(count_) % ring_.size()] = {time, trunk.accel_g, trunk.up, trunk.gyro};
   const long long n = count_++;
   const long long t = n - after_end_;
-  if (t < 0 || At(t).force_g <= options_.candidate_g) return std::nullopt;
-  // A peak: above everything in the half second before it, and not below anything after.
-  const double v = At(t).force_g;
-  for (long long j = std::max(t - peak_half_, Oldest()); j < t; ++j) {
-    if (At(j).force_g >= v) return std::nullopt;
+  if (t < 0 || !IsPeak(t)) return std::nullopt;
+  return Decide(t, t + after_begin_, t + after_end_);
+}
+
+void FallDetector::Finish(std::vector<FallCandidate>* out) const {
+  // Impacts whose "after" began (1.5 s) and has at least half a second:
+  // decided on that part of it. A later one is not known to have settled.
+  const long long least = after_begin_ + peak_half_;
+  for (long long t = std::max(Oldest(), count_ - after_end_); t <= count_ - least; ++t) {
+    if (IsPeak(t)) out->push_back(Decide(t, t + after_begin_, count_));
   }
-  for (long long j = t + 1; j <= t + peak_half_; ++j) {
-    if (At(j).force_g > v) return std::nullopt;
-  }
-  return Decide(t);
 }
 
 }  // namespace posewatch

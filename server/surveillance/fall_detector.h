@@ -51,6 +51,8 @@ class FallDetector {
 
   // One frame of the trunk. Returns the candidate whose impact was 2.5 s ago, if any.
   std::optional<FallCandidate> Push(double time, const TrunkState& trunk);
+  // The stream has ended: the candidates still waiting, decided on what came after them.
+  void Finish(std::vector<FallCandidate>* out) const;
 
  private:
   struct Sample {
@@ -64,7 +66,9 @@ class FallDetector {
   long long Oldest() const { return std::max(0LL, count_ - static_cast<long long>(ring_.size())); }
   // The mean trunk direction over frames [A, B), clamped to the oldest held.
   glm::dvec3 MeanUp(long long a, long long b) const;
-  FallCandidate Decide(long long t) const;
+  bool IsPeak(long long t) const;
+  // Candidate T on its "after" frames [AFTER_BEGIN, AFTER_END).
+  FallCandidate Decide(long long t, long long after_begin, long long after_end) const;
 
   FallDetectorOptions options_;
   int peak_half_, after_begin_, after_end_, before_begin_, before_end_, history_;

@@ -68,6 +68,11 @@ std::optional<ActivitySegment> SurveillanceMonitor::PushTrunkPose(PoseFrame* pos
   return timeline_.Push(pose->time, label, pose->confidence);
 }
 
+void SurveillanceMonitor::Finish(std::vector<AlertEvent>* alerts) {
+  input_.readings = nullptr;  // the last frame's are gone
+  rules_.Finish(input_, alerts);
+}
+
 std::optional<PostureSegment> SurveillanceMonitor::PushFrame(const SensorInput& in, int64_t wall_us,
                                                              const SiteMask& battery_low,
                                                              std::vector<AlertEvent>* alerts) {

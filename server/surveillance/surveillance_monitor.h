@@ -37,6 +37,10 @@ class SurveillanceMonitor {
                                           const SiteMask& battery_low,
                                           std::vector<AlertEvent>* alerts);
 
+  // The stream has ended: alerts still waiting for what would come after
+  // (a fall in its last seconds) are decided on what came.
+  void Finish(std::vector<AlertEvent>* alerts);
+
   const ActivityTimeline& timeline() const { return timeline_; }
   ActivityTimeline& timeline() { return timeline_; }
   const TrunkPosture& posture() const { return posture_; }

@@ -83,6 +83,28 @@ TEST(FallDetector, AFallJustAfterTheStreamBeganIsStillAFall) {
   EXPECT_EQ(Falls(Detect({Topple(0, 0.3, 85), Spike(0.3, 3.5)}, 6)), 1);
 }
 
+TEST(FallDetector, AFallJustBeforeTheStreamEndsIsDecidedWhenItEnds) {
+  // A fall, the impact at 3.8 s, and the stream ends FRAMES in.
+  const auto decided = [](int frames) {
+    FallDetector d;
+    std::vector<FallCandidate> out;
+    for (int f = 0; f < frames; ++f) {
+      const double t = f / kRate;
+      TrunkState s;
+      s.valid = true;
+      s.tilt_deg = Topple(3, 0.8, 85)(t);
+      s.up = glm::angleAxis(glm::radians(s.tilt_deg), glm::dvec3(1, 0, 0)) * glm::dvec3(0, 1, 0);
+      s.accel_g = Spike(3.8, 3.5)(t);
+      if (auto c = d.Push(t, s)) out.push_back(*c);
+    }
+    EXPECT_TRUE(out.empty()) << "not 2.5 s after the impact yet";
+    d.Finish(&out);
+    return Falls(out);
+  };
+  EXPECT_EQ(decided(600), 1) << "2.2 s after the impact";
+  EXPECT_EQ(decided(480), 0) << "1 s after: not known to have settled";
+}
+
 TEST(FallDetector, EachPeakIsACandidateOfItsOwn) {
   // Bouncing: the second peak is no peak (the first is as high, before it);
   // the third, lying already, is a fall again (AlertRules makes it one alert).
