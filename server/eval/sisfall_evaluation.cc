@@ -29,8 +29,8 @@ bool TwoLineFallRule::Push(double time, const TrunkState& trunk) {
 
 namespace {
 
-void Evaluate(const SisfallTrial& trial, const SisfallEvalOptions& o, SisfallFile* out) {
-  const std::vector<SensorReading> readings = WaistReadings(trial, o.rate);
+void Evaluate(const std::vector<SensorReading>& readings, const SisfallEvalOptions& o,
+              SisfallFile* out) {
   AlertRuleOptions rules = o.alert_rules;
   PostureOptions posture = o.posture;
   rules.fall.rate = posture.rate = o.rate;
@@ -90,13 +90,17 @@ Result<SisfallReport> EvaluateSisfall(const SisfallEvalOptions& o) {
         f.group = name->group();
         f.expected_fall = name->fall();
       }
-      if (!trial) {
-        f.skipped = trial.error().message;
+      const std::vector<SensorReading> readings =
+          trial ? WaistReadings(*trial, o.rate) : std::vector<SensorReading>();
+      if (!trial || readings.empty()) {
+        f.skipped = trial ? path.string() + ": too short for one sample at " +
+                                std::to_string(o.rate) + " Hz"
+                          : trial.error().message;
         ++r.skipped;
         r.files.push_back(std::move(f));
         continue;
       }
-      Evaluate(*trial, o, &f);
+      Evaluate(readings, o, &f);
       SisfallScore& g = r.by_group[f.group];
       for (SisfallScore* s : {&r.overall, &g}) {
         if (f.expected_fall) {

@@ -58,16 +58,18 @@ TEST(SisfallEvaluation, ABadFileIsSkippedWithItsReasonAndTheRestGoOn) {
                              dir.path() / "F01_SA01_R01.txt");
   std::ofstream(dir.path() / "D01_SA01_R01.txt") << "1,2,3,4,5,6,7,8;\r\n";
   std::ofstream(dir.path() / "D02_SA01_R01.txt") << "";
+  std::ofstream(dir.path() / "D03_SA01_R01.txt") << "1,2,3,4,5,6,7,8,9;\r\n";  // half a sample
   SisfallEvalOptions o;
   o.folders = {dir.path()};
   Result<SisfallReport> r = EvaluateSisfall(o);
   ASSERT_TRUE(r.ok()) << r.error().message;
-  ASSERT_EQ(r->files.size(), 3u);
-  EXPECT_EQ(r->skipped, 2);
+  ASSERT_EQ(r->files.size(), 4u);
+  EXPECT_EQ(r->skipped, 3);
   EXPECT_NE(r->files[0].skipped.find("D01_SA01_R01.txt:1: expected 9 values, found 8"),
             std::string::npos);
   EXPECT_NE(r->files[1].skipped.find("D02_SA01_R01.txt:1: no samples"), std::string::npos);
-  EXPECT_TRUE(r->files[2].skipped.empty());
+  EXPECT_NE(r->files[2].skipped.find("D03_SA01_R01.txt: too short"), std::string::npos);
+  EXPECT_TRUE(r->files[3].skipped.empty());
   EXPECT_EQ(r->overall.falls_detected, 1);
   EXPECT_EQ(r->overall.adls, 0);  // the skipped ones are not counted
 }
