@@ -64,7 +64,7 @@ Result<SensorSet> ParseSensorSet(std::string_view name) {
   if (name == "10") {
     return SensorSet{"10", Concat(Concat(Concat(kLimbs, clavicles), hips), forearms)};
   }
-  if (name.find('+') != std::string_view::npos) {
+  if (name.find('+') != std::string_view::npos || ParseSiteName(name)) {
     std::vector<S> sites;
     for (size_t at = 0; at <= name.size();) {
       const size_t plus = std::min(name.find('+', at), name.size());

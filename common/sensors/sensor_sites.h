@@ -37,7 +37,7 @@ struct SensorSet {
   bool chest_orientation = false;
 };
 
-// NAME is one of SensorSetNames() or sites joined by '+' ("chest+left_ankle").
+// NAME is one of SensorSetNames(), a site, or sites joined by '+' ("chest+left_ankle").
 Result<SensorSet> ParseSensorSet(std::string_view name);
 std::vector<std::string_view> SensorSetNames();
 

@@ -103,6 +103,7 @@ Result<SisfallTrial> ParseSisfallTrial(std::string_view text, const std::filesys
 
 std::vector<SensorReading> WaistReadings(const SisfallTrial& trial, double rate) {
   std::vector<SensorReading> out;
+  if (trial.accel.empty() || trial.gyro.size() != trial.accel.size()) return out;
   const glm::dvec3 up(0, 1, 0);
   OrientationFilter filter(wiimote::kOrientationTiltGain, up);
   const glm::dvec3 first = ToPelvis(trial.accel.front());

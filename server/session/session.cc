@@ -600,14 +600,9 @@ void Session::Work() {
           current_activity_.set_start(cur->start);
           current_activity_.set_end(f.input.time);
         }
-        posture_.Clear();
-        if (const auto& p = monitor->posture().open_segment()) {
-          posture_.set_posture(std::string(PostureName(p->posture)));
-          posture_.set_posture_since(p->start);
-        }
-        for (const auto& [p, seconds] : monitor->posture().Seconds()) {
-          (*posture_.mutable_posture_seconds())[std::string(PostureName(p))] = seconds;
-        }
+        const std::optional<PostureSegment>& open = monitor->posture().open_segment();
+        posture_ = open ? *open : PostureSegment{};
+        posture_seconds_ = monitor->posture().Seconds();
       }
     } else {
       if (monitor) {
@@ -651,7 +646,8 @@ void Session::Work() {
       monitor.reset();
       {
         std::lock_guard lock(mutex_);
-        posture_.Clear();  // the next take shows its own
+        posture_ = {};  // the next take shows its own
+        posture_seconds_ = {};
       }
       asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
         take_ended_ = !merger_;  // unless another take has begun meanwhile
@@ -756,7 +752,14 @@ void Session::SendStatus(FramedSocket* only) {
     std::lock_guard lock(mutex_);
     if (merger_) {
       *s->mutable_current_activity() = current_activity_;
-      s->MergeFrom(posture_);
+      if (posture_.posture != Posture::kUnknown) {
+        s->set_posture(std::string(PostureName(posture_.posture)));
+        s->set_posture_since(posture_.start);
+      }
+      for (Posture p : {Posture::kUpright, Posture::kSitting, Posture::kLying}) {
+        const double seconds = posture_seconds_[static_cast<int>(p)];
+        if (seconds > 0) (*s->mutable_posture_seconds())[std::string(PostureName(p))] = seconds;
+      }
     }
     s->set_reconstruction_lag(lag_s_);
   }

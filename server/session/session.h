@@ -181,7 +181,8 @@ class Session {
   bool intake_paused_ = false;  // the capture link is not read: too many frames queued
   SessionCounters counters_;
   wire::ActivitySegment current_activity_;
-  wire::SessionStatus posture_;  // its posture fields only
+  PostureSegment posture_;                   // the one in progress
+  std::array<double, 4> posture_seconds_{};  // this take's, by Posture
   double lag_s_ = 0;
   std::thread worker_;
 };

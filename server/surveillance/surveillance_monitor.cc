@@ -25,7 +25,12 @@ SurveillanceMonitor::SurveillanceMonitor(const AlertRuleOptions& options,
       posture_(posture),
       rules_(options),
       labels_(std::move(labels)),
-      timeline_(min_segment_seconds) {}
+      timeline_(min_segment_seconds) {
+  for (int l = 0; l < kTrunkLabels; ++l) {
+    const auto it = std::find(labels_.begin(), labels_.end(), kTrunkLabelNames[l]);
+    trunk_labels_[l] = it == labels_.end() ? -1 : static_cast<int>(it - labels_.begin());
+  }
+}
 
 SurveillanceMonitor::Gait SurveillanceMonitor::CurrentGait() const {
   if (posture_.current() != Posture::kUpright) return Gait::kNone;
@@ -33,11 +38,6 @@ SurveillanceMonitor::Gait SurveillanceMonitor::CurrentGait() const {
   return sd >= kRunningSd                        ? Gait::kRunning
          : sd >= posture_.options().walking_sd_g ? Gait::kWalking
                                                  : Gait::kNone;
-}
-
-int SurveillanceMonitor::LabelIndex(const std::string& label) const {
-  const auto it = std::find(labels_.begin(), labels_.end(), label);
-  return it == labels_.end() ? -1 : static_cast<int>(it - labels_.begin());
 }
 
 std::optional<ActivitySegment> SurveillanceMonitor::PushPose(const PoseFrame& pose) {
@@ -58,14 +58,14 @@ std::optional<ActivitySegment> SurveillanceMonitor::PushTrunkPose(PoseFrame* pos
   }
   pose->root_position.y *= HeightFraction(p);
   const Gait gait = CurrentGait();
-  const std::string label = p == Posture::kLying     ? "lie"
-                            : p == Posture::kSitting ? "sit"
-                            : gait == Gait::kRunning ? "run"
-                            : gait == Gait::kWalking ? "walk"
-                                                     : "other";
-  pose->label = std::max(LabelIndex(label), 0);
+  const TrunkLabel label = p == Posture::kLying     ? kLie
+                           : p == Posture::kSitting ? kSit
+                           : gait == Gait::kRunning ? kRun
+                           : gait == Gait::kWalking ? kWalk
+                                                    : kOther;
+  pose->label = std::max(trunk_labels_[label], 0);
   pose->confidence = p == Posture::kUnknown ? 0.0f : 1.0f;
-  return timeline_.Push(pose->time, label, pose->confidence);
+  return timeline_.Push(pose->time, kTrunkLabelNames[label], pose->confidence);
 }
 
 void SurveillanceMonitor::Finish(std::vector<AlertEvent>* alerts) {

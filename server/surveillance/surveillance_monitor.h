@@ -4,6 +4,7 @@
 // timeline over every pose. The live session, posewatch-eval and
 // posewatch-falls all drive it, so alerting is measured exactly as it runs.
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -51,7 +52,11 @@ class SurveillanceMonitor {
   enum class Gait { kNone, kWalking, kRunning };
   // From the trunk alone: how the upright body moves.
   Gait CurrentGait() const;
-  int LabelIndex(const std::string& label) const;
+  // The activities a trunk alone tells, and their indices in the labels (-1: none).
+  enum TrunkLabel { kLie, kSit, kRun, kWalk, kOther, kTrunkLabels };
+  static constexpr std::array<const char*, kTrunkLabels> kTrunkLabelNames = {"lie", "sit", "run",
+                                                                             "walk", "other"};
+  std::array<int, kTrunkLabels> trunk_labels_{};
 
   TrunkTracker trunk_;
   TrunkPosture posture_;

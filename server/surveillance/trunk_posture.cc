@@ -93,14 +93,10 @@ void TrunkPosture::Finish() {
   current_.reset();
 }
 
-std::vector<std::pair<Posture, double>> TrunkPosture::Seconds() const {
+std::array<double, 4> TrunkPosture::Seconds() const {
   std::array<double, 4> total = closed_seconds_;
   if (current_) total[static_cast<int>(current_->posture)] += current_->end - current_->start;
-  std::vector<std::pair<Posture, double>> out;
-  for (int p = 1; p < 4; ++p) {
-    if (total[p] > 0) out.emplace_back(static_cast<Posture>(p), total[p]);
-  }
-  return out;
+  return total;
 }
 
 void TrunkPosture::Close() {

@@ -59,8 +59,8 @@ class TrunkPosture {
   const PostureOptions& options() const { return options_; }
   // How much the trunk's force varied over the last second (standard deviation, g).
   double force_sd_g() const { return force_sd_g_; }
-  // Seconds per posture, the open segment included.
-  std::vector<std::pair<Posture, double>> Seconds() const;
+  // Seconds per posture (indexed by Posture), the open segment included.
+  std::array<double, 4> Seconds() const;
 
  private:
   // A run of frames meeting a posture's condition: how long, since when.

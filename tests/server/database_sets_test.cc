@@ -64,6 +64,8 @@ TEST(DatabaseSets, SetsAreNamedByTheirSites) {
   EXPECT_EQ(s.name, "left_wrist+waist");
   EXPECT_FALSE(s.chest_orientation);
   EXPECT_EQ(ParseSensorSet("waist+left_wrist")->name, "left_wrist+waist");
+  EXPECT_EQ(ParseSensorSet("waist")->sites, std::vector<SensorSite>{SensorSite::kWaist});
+  EXPECT_EQ(SensorSetForSites({SensorSite::kWaist}).name, "waist");
   EXPECT_FALSE(ParseSensorSet("waist+waist").ok());
   EXPECT_FALSE(ParseSensorSet("waist+elbow").ok());
 }

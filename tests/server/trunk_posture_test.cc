@@ -54,11 +54,7 @@ TEST(TrunkPosture, LyingDownAndGettingUpAreTransitions) {
   EXPECT_NEAR(tr[0].time, 2, 0.02);
   EXPECT_EQ(tr[1].kind, "get_up");
   EXPECT_NEAR(tr[1].time, 7, 0.02);
-  double lying = 0;
-  for (const auto& [posture, seconds] : p.Seconds()) {
-    if (posture == Posture::kLying) lying = seconds;
-  }
-  EXPECT_NEAR(lying, 5, 0.02);
+  EXPECT_NEAR(p.Seconds()[static_cast<int>(Posture::kLying)], 5, 0.02);
 }
 
 TEST(TrunkPosture, LyingFromSittingThenSittingUpAgain) {
