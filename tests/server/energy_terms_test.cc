@@ -40,17 +40,17 @@ void ExpectGradientsMatch(const ceres::CostFunction& cost, std::vector<double*> 
 }
 
 TEST(PoseTerm, ValueAndGradient) {
-  const double targets[6] = {0.1, -0.2, 0.3, 0.0, 0.5, 0.0};
-  const double weights[2] = {4.0, 1.0};
-  std::unique_ptr<ceres::CostFunction> cost(PoseTerm::Create(2, targets, weights));
+  const double target[3] = {0.1, -0.2, 0.3};
+  const double weight = 4.0;
+  std::unique_ptr<ceres::CostFunction> cost(PoseTerm::Create(target, &weight));
   double delta[3] = {0.2, 0.0, -0.1};
   double* blocks[] = {delta};
-  double r[6];
+  double r[3];
   ASSERT_TRUE(cost->Evaluate(blocks, r, nullptr));
   // sqrt(u) (delta - target)
   EXPECT_DOUBLE_EQ(r[0], 2.0 * (0.2 - 0.1));
+  EXPECT_DOUBLE_EQ(r[1], 2.0 * (0.0 + 0.2));
   EXPECT_DOUBLE_EQ(r[2], 2.0 * (-0.1 - 0.3));
-  EXPECT_DOUBLE_EQ(r[4], 1.0 * (0.0 - 0.5));
   ExpectGradientsMatch(*cost, {delta});
 }
 
@@ -78,13 +78,58 @@ TEST(PositionTerm, ValueIsForwardKinematicsAndGradientMatches) {
   const double weight = 9.0;
   std::vector<double*> blocks;
   std::unique_ptr<ceres::CostFunction> cost(
-      PositionTerm::Create(arm.chain, 1, offset, targets, &weight, arm.joint_blocks, &blocks));
+      PositionTerm::Create(arm.chain, offset, targets, &weight, arm.joint_blocks, &blocks));
   ASSERT_EQ(blocks.size(), 2u);
   double r[3];
   ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
   const glm::dvec3 hand = arm.Hand();
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(r[k], 3.0 * (hand[k] + offset[k] - targets[k]), 1e-12);
   ExpectGradientsMatch(*cost, blocks);
+}
+
+// J^T J and J^T r of COST at its blocks, added to JTJ (n x n) and JTR (n).
+void AddNormalEquations(const ceres::CostFunction& cost, const std::vector<double*>& blocks,
+                        std::vector<double>* jtj, std::vector<double>* jtr) {
+  const int m = cost.num_residuals();
+  const size_t n = 3 * blocks.size();
+  std::vector<std::vector<double>> jac(blocks.size(), std::vector<double>(3 * m));
+  std::vector<double*> jac_ptr;
+  for (auto& j : jac) jac_ptr.push_back(j.data());
+  std::vector<double> r(m);
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac_ptr.data()));
+  const auto J = [&](int row, size_t col) { return jac[col / 3][row * 3 + col % 3]; };
+  for (int row = 0; row < m; ++row) {
+    for (size_t a = 0; a < n; ++a) {
+      (*jtr)[a] += J(row, a) * r[row];
+      for (size_t b = 0; b < n; ++b) (*jtj)[a * n + b] += J(row, a) * J(row, b);
+    }
+  }
+}
+
+TEST(PooledTargets, OneTermGivesTheNormalEquationsOfOneTermPerCandidate) {
+  Arm arm;
+  const double offset[3] = {0.01, -0.02, 0.0};
+  const double targets[3][3] = {{0.4, 0.1, -0.2}, {0.5, 0.0, -0.1}, {0.3, 0.3, 0.0}};
+  const double weights[3] = {2.0, 0.5, 7.0};
+  PooledTargets pooled(2);  // the term is the second
+  pooled.Clear();
+  std::vector<double> jtj_each(36, 0.0), jtr_each(6, 0.0);
+  std::vector<double*> blocks;
+  for (int i = 0; i < 3; ++i) {
+    pooled.Add(1, weights[i], targets[i]);
+    std::unique_ptr<ceres::CostFunction> each(PositionTerm::Create(
+        arm.chain, offset, targets[i], &weights[i], arm.joint_blocks, &blocks));
+    AddNormalEquations(*each, blocks, &jtj_each, &jtr_each);
+  }
+  pooled.Finish();
+  EXPECT_DOUBLE_EQ(*pooled.weight(1), 9.5);
+  EXPECT_DOUBLE_EQ(*pooled.weight(0), 0.0);
+  std::unique_ptr<ceres::CostFunction> one(PositionTerm::Create(
+      arm.chain, offset, pooled.target(1), pooled.weight(1), arm.joint_blocks, &blocks));
+  std::vector<double> jtj(36, 0.0), jtr(6, 0.0);
+  AddNormalEquations(*one, blocks, &jtj, &jtr);
+  for (size_t k = 0; k < jtj.size(); ++k) EXPECT_NEAR(jtj[k], jtj_each[k], 1e-12) << k;
+  for (size_t k = 0; k < jtr.size(); ++k) EXPECT_NEAR(jtr[k], jtr_each[k], 1e-12) << k;
 }
 
 TEST(OrientationTerm, ZeroWhenMeasuredMatchesAndGradientMatches) {

@@ -21,6 +21,24 @@ Chain BindChain(const Chain& chain, const std::vector<double*>& joint_blocks,
   return out;
 }
 
+void PooledTargets::Clear() {
+  std::fill(target_.begin(), target_.end(), 0.0);
+  std::fill(weight_.begin(), weight_.end(), 0.0);
+}
+
+void PooledTargets::Add(size_t term, double weight, const double* target) {
+  for (int k = 0; k < 3; ++k) target_[3 * term + k] += weight * target[k];
+  weight_[term] += weight;
+}
+
+void PooledTargets::Finish() {
+  for (size_t t = 0; t < weight_.size(); ++t) {
+    // No weight: the term is zero wherever its target is.
+    const double inv = weight_[t] > 0 ? 1.0 / weight_[t] : 0.0;
+    for (int k = 0; k < 3; ++k) target_[3 * t + k] *= inv;
+  }
+}
+
 double KernelWeight(double w, double length, double floor) {
   const double x = std::max(length, floor);
   return w / (4.0 * x * std::sqrt(x));
@@ -38,19 +56,17 @@ ceres::CostFunction* Dynamic(Functor* f, size_t blocks, int residuals) {
 
 }  // namespace
 
-ceres::CostFunction* PoseTerm::Create(int candidates, const double* targets,
-                                      const double* weights) {
-  return Dynamic(new PoseTerm{candidates, targets, weights}, 1, 3 * candidates);
+ceres::CostFunction* PoseTerm::Create(const double* target, const double* weight) {
+  return Dynamic(new PoseTerm{target, weight}, 1, 3);
 }
 
-ceres::CostFunction* PositionTerm::Create(const Chain& chain, int candidates, const double* offset,
-                                          const double* targets, const double* weights,
+ceres::CostFunction* PositionTerm::Create(const Chain& chain, const double* offset,
+                                          const double* target, const double* weight,
                                           const std::vector<double*>& joint_blocks,
                                           std::vector<double*>* blocks) {
   blocks->clear();
   Chain bound = BindChain(chain, joint_blocks, blocks);
-  return Dynamic(new PositionTerm{std::move(bound), candidates, offset, targets, weights},
-                 blocks->size(), 3 * candidates);
+  return Dynamic(new PositionTerm{std::move(bound), offset, target, weight}, blocks->size(), 3);
 }
 
 ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain& site,

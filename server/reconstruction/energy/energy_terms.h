@@ -1,13 +1,16 @@
 #pragma once
 // The energy of thesis eqs. (2)-(10), one Ceres cost functor per term, plus
-// a control term on the remotes' orientations (with acc+ori). A term covers
-// every candidate i at once (the kinematics of its chain is computed once):
-// residuals r_i = sqrt(u_i) d_i. The thesis' kernel w_i sqrt(|d_i|) is
-// concave, which Gauss-Newton steps cannot follow (every step is rejected),
-// so it is minimised by reweighting: u_i = w_i / (4 |d_i0|^(3/2)), d_i0 the
-// term at the starting pose, gives the kernel's value and gradient there
-// (see KernelWeight). Targets and weights live outside the functors and
-// change every frame; the problem is built once.
+// a control term on the remotes' orientations (with acc+ori). A term sums
+// over the candidates i: u_i |x - t_i|^2. The thesis' kernel w_i sqrt(|d_i|)
+// is concave, which Gauss-Newton steps cannot follow (every step is
+// rejected), so it is minimised by reweighting: u_i = w_i / (4 |d_i0|^(3/2)),
+// d_i0 the term at the starting pose, gives the kernel's value and gradient
+// there (see KernelWeight). The u_i are fixed during a solve, so the sum is
+// U |x - t|^2 plus a constant, with U the sum of the u_i and t their
+// weighted mean of the targets (PooledTargets): one residual of 3 per term
+// instead of 3 per candidate, the same Gauss-Newton step. Targets and
+// weights live outside the functors and change every frame; the problem is
+// built once.
 
 #include <vector>
 
@@ -22,32 +25,46 @@ namespace posewatch {
 // without bound).
 double KernelWeight(double w, double length, double floor);
 
+// The candidates' targets of N terms pooled, term by term: Add every
+// candidate, then Finish. Sized once; the terms point into it.
+class PooledTargets {
+ public:
+  PooledTargets() = default;
+  explicit PooledTargets(size_t terms) : target_(3 * terms, 0.0), weight_(terms, 0.0) {}
+  void Clear();
+  void Add(size_t term, double weight, const double* target);
+  void Finish();  // targets become the weighted means
+  const double* target(size_t term) const { return &target_[3 * term]; }
+  const double* weight(size_t term) const { return &weight_[term]; }
+
+ private:
+  std::vector<double> target_, weight_;
+};
+
 template <typename T>
 void Weighted(const T* d, double weight, T* r) {
   const T s(std::sqrt(weight));
   for (int k = 0; k < 3; ++k) r[k] = s * d[k];
 }
 
-// Eq. (5): a joint's rotation against each candidate's, in the tangent space
-// of the pose being refined: d_i = delta - Log(rest^-1 q_i).
+// Eq. (5): a joint's rotation against the candidates', in the tangent space
+// of the pose being refined: d = delta - target, the target pooled from the
+// candidates' Log(rest^-1 q_i).
 struct PoseTerm {
-  int candidates;
-  const double* targets;  // 3 per candidate: Log(rest^-1 q_i)
-  const double* weights;  // 1 per candidate
+  const double* target;  // 3
+  const double* weight;
   template <typename T>
   bool operator()(T const* const* params, T* r) const {
-    for (int i = 0; i < candidates; ++i) {
-      const T d[3] = {params[0][0] - T(targets[3 * i]), params[0][1] - T(targets[3 * i + 1]),
-                      params[0][2] - T(targets[3 * i + 2])};
-      Weighted(d, weights[i], r + 3 * i);
-    }
+    const T d[3] = {params[0][0] - T(target[0]), params[0][1] - T(target[1]),
+                    params[0][2] - T(target[2])};
+    Weighted(d, *weight, r);
     return true;
   }
-  static ceres::CostFunction* Create(int candidates, const double* targets, const double* weights);
+  static ceres::CostFunction* Create(const double* target, const double* weight);
 };
 
 // Eqs. (7), (8) and (10): a joint's root-frame position x (metres), as
-// d_i = x + offset - target_i.
+// d = x + offset - target, the target pooled from the candidates':
 //   motion prior (7):  offset 0, target x^t + v_i dt + a_i dt^2 / 2
 //   smoothness (8):    offset -2 x^t + x^(t-1), target a_i dt^2 (time in
 //                      frames, as OLNG counts it; in seconds the 1/dt^2 gain
@@ -55,27 +72,23 @@ struct PoseTerm {
 //                      poses that diverges with the thesis weights)
 //   control (10):      offset 0, target x^t + v_i dt + a_hat dt^2 / 2
 struct PositionTerm {
-  Chain chain;  // bound to the term's blocks
-  int candidates;
-  const double* offset;   // 3
-  const double* targets;  // 3 per candidate
-  const double* weights;  // 1 per candidate
+  Chain chain;           // bound to the term's blocks
+  const double* offset;  // 3
+  const double* target;  // 3
+  const double* weight;
   template <typename T>
   bool operator()(T const* const* params, T* r) const {
     T rot[4], x[3];
     ChainEnd(chain, params, rot, x);
-    for (int i = 0; i < candidates; ++i) {
-      T d[3];
-      for (int k = 0; k < 3; ++k) d[k] = x[k] + T(offset[k]) - T(targets[3 * i + k]);
-      Weighted(d, weights[i], r + 3 * i);
-    }
+    T d[3];
+    for (int k = 0; k < 3; ++k) d[k] = x[k] + T(offset[k]) - T(target[k]);
+    Weighted(d, *weight, r);
     return true;
   }
   // JOINT_BLOCKS: the parameter block of each optimised joint, by joint
   // index; BLOCKS gets the blocks the term depends on, for AddResidualBlock.
-  static ceres::CostFunction* Create(const Chain& chain, int candidates, const double* offset,
-                                     const double* targets, const double* weights,
-                                     const std::vector<double*>& joint_blocks,
+  static ceres::CostFunction* Create(const Chain& chain, const double* offset, const double* target,
+                                     const double* weight, const std::vector<double*>& joint_blocks,
                                      std::vector<double*>* blocks);
 };
 

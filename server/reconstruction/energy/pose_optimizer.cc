@@ -74,16 +74,11 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
   }
 
   const size_t A = active_.size(), E = db.joints.evaluation_joints.size(), S = sites.size();
-  const size_t I = static_cast<size_t>(candidates_);
-  pose_target_.assign(I * A * 3, 0.0);
-  pose_weight_.assign(I * A, 0.0);
-  motion_target_.assign(I * E * 3, 0.0);
-  motion_weight_.assign(I * E, 0.0);
-  smooth_target_.assign(I * E * 3, 0.0);
+  pose_ = PooledTargets(A);
+  motion_ = PooledTargets(E);
+  smooth_ = PooledTargets(E);
   smooth_offset_.assign(E * 3, 0.0);
-  smooth_weight_.assign(I * E, 0.0);
-  control_target_.assign(I * S * 3, 0.0);
-  control_weight_.assign(I * S, 0.0);
+  control_ = PooledTargets(S);
   orient_measured_.assign(S * 4, 0.0);
   orient_weight_.assign(S, 0.0);
   for (size_t k = 0; k < S; ++k) {
@@ -107,30 +102,27 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
 
   problem_ = std::make_unique<ceres::Problem>();
   for (size_t a = 0; a < A; ++a) problem_->AddParameterBlock(&delta_[3 * a], 3);
-  const int In = static_cast<int>(I);
   std::vector<double*> blocks;
   for (size_t a = 0; a < A; ++a) {
-    problem_->AddResidualBlock(PoseTerm::Create(In, &pose_target_[a * I * 3], &pose_weight_[a * I]),
-                               nullptr, &delta_[3 * a]);
+    problem_->AddResidualBlock(PoseTerm::Create(pose_.target(a), pose_.weight(a)), nullptr,
+                               &delta_[3 * a]);
   }
   for (size_t e = 0; e < E; ++e) {
     if (chains_[e].empty()) continue;  // the root: always at the origin
+    problem_->AddResidualBlock(PositionTerm::Create(chains_[e], zero_.data(), motion_.target(e),
+                                                    motion_.weight(e), joint_blocks_, &blocks),
+                               nullptr, blocks);
     problem_->AddResidualBlock(
-        PositionTerm::Create(chains_[e], In, zero_.data(), &motion_target_[e * I * 3],
-                             &motion_weight_[e * I], joint_blocks_, &blocks),
-        nullptr, blocks);
-    problem_->AddResidualBlock(
-        PositionTerm::Create(chains_[e], In, &smooth_offset_[e * 3], &smooth_target_[e * I * 3],
-                             &smooth_weight_[e * I], joint_blocks_, &blocks),
+        PositionTerm::Create(chains_[e], &smooth_offset_[e * 3], smooth_.target(e),
+                             smooth_.weight(e), joint_blocks_, &blocks),
         nullptr, blocks);
   }
   for (size_t k = 0; k < S; ++k) {
     const int t = site_target_[k];
     if (target_eval_[t] < 0 || chains_[t].empty()) continue;  // no database velocity
-    problem_->AddResidualBlock(
-        PositionTerm::Create(chains_[t], In, zero_.data(), &control_target_[k * I * 3],
-                             &control_weight_[k * I], joint_blocks_, &blocks),
-        nullptr, blocks);
+    problem_->AddResidualBlock(PositionTerm::Create(chains_[t], zero_.data(), control_.target(k),
+                                                    control_.weight(k), joint_blocks_, &blocks),
+                               nullptr, blocks);
   }
   if (orientation_) {
     for (size_t k = 0; k < S; ++k) {
@@ -176,33 +168,31 @@ void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double
     const glm::dvec3 o = -2.0 * x1_[e] + x2_[e];
     for (int k = 0; k < 3; ++k) smooth_offset_[e * 3 + k] = o[k];
   }
-  const auto put = [](std::vector<double>* v, size_t at, const glm::dvec3& x) {
-    for (int k = 0; k < 3; ++k) (*v)[at * 3 + k] = x[k];
-  };
-  for (size_t i = 0; i < I; ++i) {
-    const double w = i < n ? weights[i] : 0.0;
-    const int f = i < n ? frames[i] : frames[0];
+  pose_.Clear();
+  motion_.Clear();
+  smooth_.Clear();
+  control_.Clear();
+  for (size_t i = 0; i < n; ++i) {
+    const double w = weights[i];
+    const int f = frames[i];
     for (size_t a = 0; a < A; ++a) {
       const int j = active_[a];
       glm::dquat q = db_.LocalRotation(f, j);
       if (j == 0) q = glm::inverse(db_.Quat(db_.root_heading, f)) * q;
       const glm::dvec3 d = LogMap(glm::inverse(rest_[j]) * q);
-      put(&pose_target_, a * I + i, d);
-      pose_weight_[a * I + i] = KernelWeight(w_.prior * w_.pose * w, glm::length(d), kAngleFloor);
+      pose_.Add(a, KernelWeight(w_.prior * w_.pose * w, glm::length(d), kAngleFloor), &d[0]);
     }
     for (size_t e = 0; e < E; ++e) {
       const glm::dvec3 v = db_.Vec(db_.joint_velocities, f * E + e);
       const glm::dvec3 acc = db_.Vec(db_.joint_accelerations, f * E + e);
       const glm::dvec3 x = x1_[e] + v * dt + 0.5 * acc * dt * dt;  // eq. (6)
-      put(&motion_target_, e * I + i, x);
-      put(&smooth_target_, e * I + i, acc * dt * dt);
+      const glm::dvec3 a2 = acc * dt * dt;
       const double wm = history_ >= 1 ? w_.prior * w_.motion * w : 0.0;
       const double ws = history_ >= 2 ? w_.prior * w_.smooth * w : 0.0;
       const glm::dvec3 o(smooth_offset_[e * 3], smooth_offset_[e * 3 + 1],
                          smooth_offset_[e * 3 + 2]);
-      motion_weight_[e * I + i] = KernelWeight(wm, glm::length(x0_[e] - x), kPositionFloor);
-      smooth_weight_[e * I + i] =
-          KernelWeight(ws, glm::length(x0_[e] + o - acc * dt * dt), kAccelFloor);
+      motion_.Add(e, KernelWeight(wm, glm::length(x0_[e] - x), kPositionFloor), &x[0]);
+      smooth_.Add(e, KernelWeight(ws, glm::length(x0_[e] + o - a2), kAccelFloor), &a2[0]);
     }
     for (size_t s = 0; s < S; ++s) {
       const int t = site_target_[s];
@@ -212,11 +202,14 @@ void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double
       const glm::dvec3 a_hat = site_rot_[s] * sensors[static_cast<int>(sites[s])].accel + gravity;
       const glm::dvec3 v = db_.Vec(db_.joint_velocities, f * E + target_eval_[t]);
       const glm::dvec3 x = x1_[t] + v * dt + 0.5 * a_hat * dt * dt;
-      put(&control_target_, s * I + i, x);
       const double wc = history_ >= 1 ? w_.control * w : 0.0;
-      control_weight_[s * I + i] = KernelWeight(wc, glm::length(x0_[t] - x), kPositionFloor);
+      control_.Add(s, KernelWeight(wc, glm::length(x0_[t] - x), kPositionFloor), &x[0]);
     }
   }
+  pose_.Finish();
+  motion_.Finish();
+  smooth_.Finish();
+  control_.Finish();
   if (orientation_) {
     const glm::dquat inv_ref =
         glm::inverse(sensors[static_cast<int>(sites[reference_site_])].orientation);

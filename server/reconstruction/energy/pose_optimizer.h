@@ -62,10 +62,8 @@ class PoseOptimizer {
   int reference_site_ = -1;         // index into the worn sites
 
   // Per-frame data the terms read.
-  std::vector<double> pose_target_, pose_weight_;
-  std::vector<double> motion_target_, motion_weight_;
-  std::vector<double> smooth_target_, smooth_offset_, smooth_weight_;
-  std::vector<double> control_target_, control_weight_;
+  PooledTargets pose_, motion_, smooth_, control_;  // per active joint, target, target, site
+  std::vector<double> smooth_offset_;
   std::vector<double> orient_measured_, orient_weight_;
   std::vector<int> tilt_sites_;  // worn sites whose tilt counts
   std::vector<double> up_, tilt_measured_, tilt_weight_;
