@@ -71,19 +71,24 @@ struct Arm {
   }
 };
 
-TEST(PositionTerm, ValueIsForwardKinematicsAndGradientMatches) {
+TEST(PositionTerm, ValueIsForwardKinematicsForEveryPartAndGradientMatches) {
   Arm arm;
-  const double offset[3] = {0.01, 0.02, 0.03};
-  const double targets[3] = {0.4, 0.1, -0.2};
-  const double weight = 9.0;
+  const double offset[3] = {0.01, 0.02, 0.03}, zero[3] = {0, 0, 0};
+  const double targets[2][3] = {{0.4, 0.1, -0.2}, {-0.1, 0.0, 0.3}};
+  const double weights[2] = {9.0, 0.25};
   std::vector<double*> blocks;
-  std::unique_ptr<ceres::CostFunction> cost(
-      PositionTerm::Create(arm.chain, offset, targets, &weight, arm.joint_blocks, &blocks));
+  std::unique_ptr<ceres::CostFunction> cost(PositionTerm::Create(
+      arm.chain, {{offset, targets[0], &weights[0]}, {zero, targets[1], &weights[1]}},
+      arm.joint_blocks, &blocks));
   ASSERT_EQ(blocks.size(), 2u);
-  double r[3];
+  ASSERT_EQ(cost->num_residuals(), 6);
+  double r[6];
   ASSERT_TRUE(cost->Evaluate(blocks.data(), r, nullptr));
   const glm::dvec3 hand = arm.Hand();
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(r[k], 3.0 * (hand[k] + offset[k] - targets[k]), 1e-12);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(r[k], 3.0 * (hand[k] + offset[k] - targets[0][k]), 1e-12);
+    EXPECT_NEAR(r[3 + k], 0.5 * (hand[k] - targets[1][k]), 1e-12);
+  }
   ExpectGradientsMatch(*cost, blocks);
 }
 
@@ -118,14 +123,14 @@ TEST(PooledTargets, OneTermGivesTheNormalEquationsOfOneTermPerCandidate) {
   for (int i = 0; i < 3; ++i) {
     pooled.Add(1, weights[i], targets[i]);
     std::unique_ptr<ceres::CostFunction> each(PositionTerm::Create(
-        arm.chain, offset, targets[i], &weights[i], arm.joint_blocks, &blocks));
+        arm.chain, {{offset, targets[i], &weights[i]}}, arm.joint_blocks, &blocks));
     AddNormalEquations(*each, blocks, &jtj_each, &jtr_each);
   }
   pooled.Finish();
   EXPECT_DOUBLE_EQ(*pooled.weight(1), 9.5);
   EXPECT_DOUBLE_EQ(*pooled.weight(0), 0.0);
   std::unique_ptr<ceres::CostFunction> one(PositionTerm::Create(
-      arm.chain, offset, pooled.target(1), pooled.weight(1), arm.joint_blocks, &blocks));
+      arm.chain, {{offset, pooled.target(1), pooled.weight(1)}}, arm.joint_blocks, &blocks));
   std::vector<double> jtj(36, 0.0), jtr(6, 0.0);
   AddNormalEquations(*one, blocks, &jtj, &jtr);
   for (size_t k = 0; k < jtj.size(); ++k) EXPECT_NEAR(jtj[k], jtj_each[k], 1e-12) << k;

@@ -60,13 +60,13 @@ ceres::CostFunction* PoseTerm::Create(const double* target, const double* weight
   return Dynamic(new PoseTerm{target, weight}, 1, 3);
 }
 
-ceres::CostFunction* PositionTerm::Create(const Chain& chain, const double* offset,
-                                          const double* target, const double* weight,
+ceres::CostFunction* PositionTerm::Create(const Chain& chain, std::vector<Part> parts,
                                           const std::vector<double*>& joint_blocks,
                                           std::vector<double*>* blocks) {
   blocks->clear();
   Chain bound = BindChain(chain, joint_blocks, blocks);
-  return Dynamic(new PositionTerm{std::move(bound), offset, target, weight}, blocks->size(), 3);
+  const int residuals = 3 * static_cast<int>(parts.size());
+  return Dynamic(new PositionTerm{std::move(bound), std::move(parts)}, blocks->size(), residuals);
 }
 
 ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain& site,

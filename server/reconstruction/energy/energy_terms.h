@@ -71,24 +71,32 @@ struct PoseTerm {
 //                      turns the term into a feedback loop on the last two
 //                      poses that diverges with the thesis weights)
 //   control (10):      offset 0, target x^t + v_i dt + a_hat dt^2 / 2
+// One term holds every part on its joint (3 residuals each), so the chain's
+// kinematics, most of the cost, is differentiated once for all of them.
 struct PositionTerm {
-  Chain chain;           // bound to the term's blocks
-  const double* offset;  // 3
-  const double* target;  // 3
-  const double* weight;
+  struct Part {
+    const double* offset;  // 3
+    const double* target;  // 3
+    const double* weight;
+  };
+  Chain chain;  // bound to the term's blocks
+  std::vector<Part> parts;
   template <typename T>
   bool operator()(T const* const* params, T* r) const {
     T rot[4], x[3];
     ChainEnd(chain, params, rot, x);
-    T d[3];
-    for (int k = 0; k < 3; ++k) d[k] = x[k] + T(offset[k]) - T(target[k]);
-    Weighted(d, *weight, r);
+    for (const Part& p : parts) {
+      T d[3];
+      for (int k = 0; k < 3; ++k) d[k] = x[k] + T(p.offset[k]) - T(p.target[k]);
+      Weighted(d, *p.weight, r);
+      r += 3;
+    }
     return true;
   }
   // JOINT_BLOCKS: the parameter block of each optimised joint, by joint
   // index; BLOCKS gets the blocks the term depends on, for AddResidualBlock.
-  static ceres::CostFunction* Create(const Chain& chain, const double* offset, const double* target,
-                                     const double* weight, const std::vector<double*>& joint_blocks,
+  static ceres::CostFunction* Create(const Chain& chain, std::vector<Part> parts,
+                                     const std::vector<double*>& joint_blocks,
                                      std::vector<double*>* blocks);
 };
 

@@ -107,22 +107,24 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
     problem_->AddResidualBlock(PoseTerm::Create(pose_.target(a), pose_.weight(a)), nullptr,
                                &delta_[3 * a]);
   }
-  for (size_t e = 0; e < E; ++e) {
-    if (chains_[e].empty()) continue;  // the root: always at the origin
-    problem_->AddResidualBlock(PositionTerm::Create(chains_[e], zero_.data(), motion_.target(e),
-                                                    motion_.weight(e), joint_blocks_, &blocks),
-                               nullptr, blocks);
+  // Per target: the motion and smoothness priors of an evaluation joint, the
+  // control term of a remote's with a database velocity.
+  for (size_t t = 0; t < targets_.size(); ++t) {
+    if (chains_[t].empty()) continue;  // the root: always at the origin
+    std::vector<PositionTerm::Part> parts;
+    if (const int e = target_eval_[t]; e >= 0) {
+      parts.push_back({zero_.data(), motion_.target(e), motion_.weight(e)});
+      parts.push_back({&smooth_offset_[e * 3], smooth_.target(e), smooth_.weight(e)});
+      for (size_t k = 0; k < S; ++k) {
+        if (site_target_[k] == static_cast<int>(t)) {
+          parts.push_back({zero_.data(), control_.target(k), control_.weight(k)});
+        }
+      }
+    }
+    if (parts.empty()) continue;
     problem_->AddResidualBlock(
-        PositionTerm::Create(chains_[e], &smooth_offset_[e * 3], smooth_.target(e),
-                             smooth_.weight(e), joint_blocks_, &blocks),
-        nullptr, blocks);
-  }
-  for (size_t k = 0; k < S; ++k) {
-    const int t = site_target_[k];
-    if (target_eval_[t] < 0 || chains_[t].empty()) continue;  // no database velocity
-    problem_->AddResidualBlock(PositionTerm::Create(chains_[t], zero_.data(), control_.target(k),
-                                                    control_.weight(k), joint_blocks_, &blocks),
-                               nullptr, blocks);
+        PositionTerm::Create(chains_[t], std::move(parts), joint_blocks_, &blocks), nullptr,
+        blocks);
   }
   if (orientation_) {
     for (size_t k = 0; k < S; ++k) {
