@@ -72,32 +72,30 @@ struct PoseTerm {
 //                      poses that diverges with the thesis weights)
 //   control (10):      offset 0, target x^t + v_i dt + a_hat dt^2 / 2
 // One term holds every part on its joint (3 residuals each), so the chain's
-// kinematics, most of the cost, is differentiated once for all of them.
-struct PositionTerm {
+// kinematics is computed once for all of them. Its Jacobian is analytic
+// (the terms are most of the solve, and a jet per parameter block repeats
+// the whole chain): moving link m's block by d turns the rest of the chain
+// about the link's joint P_m, dx = (R_m Jr(delta_m) d) x (x - P_m), with R_m
+// the link's global rotation and Jr the right Jacobian of the rotation
+// vector's exponential.
+class PositionTerm : public ceres::CostFunction {
+ public:
   struct Part {
     const double* offset;  // 3
     const double* target;  // 3
     const double* weight;
   };
-  Chain chain;  // bound to the term's blocks
-  std::vector<Part> parts;
-  template <typename T>
-  bool operator()(T const* const* params, T* r) const {
-    T rot[4], x[3];
-    ChainEnd(chain, params, rot, x);
-    for (const Part& p : parts) {
-      T d[3];
-      for (int k = 0; k < 3; ++k) d[k] = x[k] + T(p.offset[k]) - T(p.target[k]);
-      Weighted(d, *p.weight, r);
-      r += 3;
-    }
-    return true;
-  }
   // JOINT_BLOCKS: the parameter block of each optimised joint, by joint
   // index; BLOCKS gets the blocks the term depends on, for AddResidualBlock.
   static ceres::CostFunction* Create(const Chain& chain, std::vector<Part> parts,
                                      const std::vector<double*>& joint_blocks,
                                      std::vector<double*>* blocks);
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override;
+
+ private:
+  PositionTerm(Chain chain, std::vector<Part> parts, int blocks);
+  Chain chain_;  // bound to the term's blocks
+  std::vector<Part> parts_;
 };
 
 // A remote's orientation relative to the reference remote (the chest) as
