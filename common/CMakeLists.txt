@@ -15,6 +15,7 @@ add_library(posewatch_common
   skeleton/skeleton_mapping.cc
   util/config_file.cc
   util/install_paths.cc
+  util/latency_histogram.cc
   util/file_io.cc
   util/log_text.cc
 )

@@ -1,5 +1,7 @@
 #include "proto/framed_socket.h"
 
+#include <chrono>
+
 namespace posewatch {
 
 FramedSocket::FramedSocket(std::unique_ptr<ByteStream> stream, size_t max_queued)
@@ -38,11 +40,13 @@ void FramedSocket::Read() {
 }
 
 void FramedSocket::Deliver() {
-  wire::Envelope message;
   // Nothing is handed on once the connection is being closed (CloseWith):
   // a refused peer's buffered messages are not acted upon.
   while (!paused_ && !closed_ && !close_after_write_) {
-    Result<bool> next = decoder_.Next(&message);
+    const auto start = std::chrono::steady_clock::now();
+    Result<bool> next = decoder_.Next(&message_);
+    decode_seconds_ +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!next) {
       wire::Envelope error;
       error.mutable_error()->set_code(wire::ERROR_MALFORMED);
@@ -54,7 +58,7 @@ void FramedSocket::Deliver() {
       Read();
       return;
     }
-    on_message_(message);
+    on_message_(message_);
   }
 }
 

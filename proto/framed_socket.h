@@ -53,6 +53,8 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   bool open() const { return !closed_; }
   size_t queued() const { return queue_.size(); }
   uint64_t dropped() const { return dropped_; }
+  // Seconds spent decoding received messages (the steady clock's).
+  double decode_seconds() const { return decode_seconds_; }
   std::string peer() const { return peer_; }
 
  private:
@@ -70,6 +72,8 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   std::string peer_;
   FrameDecoder decoder_;
   std::array<uint8_t, 16384> read_buffer_;
+  wire::Envelope message_;  // reused: decoding allocates only while messages grow
+  double decode_seconds_ = 0;
   std::deque<Pending> queue_;
   bool ready_ = false;  // the handshake is done
   bool writing_ = false;

@@ -70,7 +70,8 @@ target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_s
   posewatch_history posewatch_net posewatch_credentials posewatch_intake)
 
 add_executable(posewatch-server tools/posewatch_server.cc)
-target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog
+  nlohmann_json::nlohmann_json)
 
 add_executable(posewatch-falls tools/posewatch_falls.cc)
 target_link_libraries(posewatch-falls PRIVATE posewatch_eval_lib CLI11::CLI11 nlohmann_json::nlohmann_json)

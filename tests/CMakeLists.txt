@@ -18,6 +18,7 @@ posewatch_test(common_tests
   common/bvh_reader_test.cc
   common/bvh_writer_test.cc
   common/forward_kinematics_test.cc
+  common/latency_histogram_test.cc
   common/rotation_test.cc
   common/sisfall_file_test.cc
   common/skeleton_mapping_test.cc

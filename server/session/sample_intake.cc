@@ -17,21 +17,24 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
   for (const wire::SensorSample& s : batch.samples()) {
     if (Status v = ValidateSample(s); !v) return refuse(v.error().message);
     uint64_t& last = next.last_[s.site()];
-    const std::string where = "sample (" + std::string(SiteName(SensorSite(s.site()))) +
-                              ", sequence " + std::to_string(s.sequence()) + "): ";
+    // Named only for an error: the intake allocates nothing per sample.
+    const auto where = [&s] {
+      return "sample (" + std::string(SiteName(SensorSite(s.site()))) + ", sequence " +
+             std::to_string(s.sequence()) + "): ";
+    };
     if (s.sequence() <= last) {
       ++duplicates;  // resent after a reconnect: already here
       continue;
     }
-    if (!worn_[s.site()]) return refuse(where + "no remote at that site was declared in the hello");
+    if (!worn_[s.site()]) return refuse(where() + "no remote at that site was declared in the hello");
     if (s.sequence() != last + 1) {
-      return refuse(where + "sequence jumps from " + std::to_string(last) + " (expected " +
+      return refuse(where() + "sequence jumps from " + std::to_string(last) + " (expected " +
                     std::to_string(last + 1) + ")");
     }
     if (next.newest_us_ >= 0) {
       const double ahead = (s.host_time_us() - next.newest_us_) * 1e-6;
       if (ahead > limits_.max_ahead_seconds) {
-        return refuse(where + "host_time_us " + std::to_string(s.host_time_us()) + " is " +
+        return refuse(where() + "host_time_us " + std::to_string(s.host_time_us()) + " is " +
                       std::to_string(ahead) + " s ahead of the take's newest sample");
       }
     }

@@ -1,6 +1,11 @@
 #include "server/session/session.h"
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 
 #include "common/util/file_io.h"
@@ -18,6 +23,11 @@ std::string UtcStamp() {
   char buf[32];
   std::strftime(buf, sizeof(buf), "%Y%m%dT%H%M%SZ", &tm);
   return buf;
+}
+
+// The stage counters' clock.
+double SteadySeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 std::string SiteList(const SiteMask& m) {
@@ -148,6 +158,7 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
 
 void Session::DetachCapture(FramedSocket* socket) {
   if (capture_.get() != socket) return;
+  decoded_before_ += socket->decode_seconds();
   capture_.reset();
   {
     // A new link starts unpaused: its reads are throttled afresh.
@@ -292,14 +303,16 @@ void Session::StartTake(std::filesystem::path dir) {
 
 void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
   if (from != capture_.get()) return;
+  const double arrived = SteadySeconds();
   if (batch.sent_time_us() < 0 || batch.sent_time_us() > kMaxTimestampUs) {
     return RefuseCapture(
         wire::ERROR_MALFORMED,
         "batch: sent_time_us " + std::to_string(batch.sent_time_us()) + " out of range");
   }
   SampleIntake next = intake_;
-  wire::SampleBatch fresh;
-  Result<uint64_t> duplicates = next.Admit(batch, &fresh);
+  fresh_.Clear();
+  Result<uint64_t> duplicates = next.Admit(batch, &fresh_);
+  const double admitted = SteadySeconds();
   if (!duplicates) {
     {
       std::lock_guard lock(mutex_);
@@ -307,23 +320,32 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
     }
     return RefuseCapture(wire::ERROR_MALFORMED, duplicates.error().message);
   }
-  if (fresh.samples_size() > 0) {
+  double stored = admitted, merged = admitted;
+  if (fresh_.samples_size() > 0) {
     if (!merger_) StartTake({});
-    fresh.set_sent_time_us(batch.sent_time_us());
+    fresh_.set_sent_time_us(batch.sent_time_us());
     // Stored before anything else sees it; acknowledged once synced.
-    if (Status s = Store(fresh); !s) return StorageFailed(s.error());
+    if (Status s = Store(fresh_); !s) return StorageFailed(s.error());
     intake_ = next;
     ScheduleSync();
-    for (const wire::SensorSample& s : fresh.samples()) {
+    stored = SteadySeconds();
+    const int64_t received_us = static_cast<int64_t>(arrived * 1e6);
+    for (const wire::SensorSample& s : fresh_.samples()) {
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
-                   batch.sent_time_us(), HealthFromWire(s));
+                   batch.sent_time_us(), HealthFromWire(s), received_us);
     }
     merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f); });
+    merged = SteadySeconds();
   }
   {
     std::lock_guard lock(mutex_);
-    counters_.samples += fresh.samples_size();
+    counters_.samples += fresh_.samples_size();
     counters_.duplicates += *duplicates;
+    ++counters_.batches;
+    counters_.stages.decode = decoded_before_ + from->decode_seconds();
+    counters_.stages.intake += admitted - arrived;
+    counters_.stages.store += stored - admitted;
+    counters_.stages.merge += merged - stored;
   }
   if (batch.end_of_take()) {
     if (Status s = Sync(); !s) return StorageFailed(s.error());
@@ -337,7 +359,7 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
       return;
     }
     capture_->Send(ack);
-  } else if (fresh.samples_size() == 0 && !sync_pending_) {
+  } else if (fresh_.samples_size() == 0 && !sync_pending_) {
     // Only resends: what they repeat is stored and synced already.
     wire::Envelope ack;
     *ack.mutable_ack() = Positions();
@@ -364,7 +386,13 @@ Status Session::Store(const wire::SampleBatch& fresh) {
 
 Status Session::Sync() {
   sync_pending_ = false;
-  if (Status s = capture_log_.Sync(); !s) {
+  const double start = SteadySeconds();
+  Status synced = capture_log_.Sync();
+  {
+    std::lock_guard lock(mutex_);
+    counters_.stages.sync += SteadySeconds() - start;
+  }
+  if (Status s = synced; !s) {
     // What was written since the last sync may not be on disk: forget it,
     // so the node (which still holds it) sends it again.
     capture_log_.Close();
@@ -491,7 +519,9 @@ void Session::Work() {
       log_(s.error().message);
     }
   };
-  auto emit = [&](const PoseFrame& p, int64_t sent_us, bool live) {
+  // FROM: the frame that completed the pose (sent and received times).
+  auto emit = [&](const PoseFrame& p, const MergedFrame& from, bool live) {
+    const int64_t sent_us = from.sent_time_us, received_us = from.received_us;
     auto env = std::make_shared<wire::Envelope>();
     wire::PoseFrame* w = env->mutable_pose();
     w->set_sequence(++sequence);
@@ -506,9 +536,15 @@ void Session::Work() {
     PoseFromWire(*w, &root, &rotations);
     recording->Append(root, rotations);
     if (!live) return;
-    asio::post(io_, [this, env] {
+    asio::post(io_, [this, env, received_us] {
+      const double start = SteadySeconds();
       env->mutable_pose()->set_server_time_us(WallClockMicros());
       Broadcast(*env, true);
+      const double end = SteadySeconds();
+      std::lock_guard lock(mutex_);
+      counters_.stages.broadcast += end - start;
+      // Poses flushed at the end of a take complete no received frame.
+      if (received_us) counters_.pose_latency.Add(end - received_us * 1e-6);
     });
     std::lock_guard lock(mutex_);
     ++counters_.poses;
@@ -569,13 +605,17 @@ void Session::Work() {
         // pose shows the trunk as this frame left it.
         alerts.clear();
         std::optional<PostureSegment> held;
+        double surveillance = 0;
         const auto surveil = [&] {
+          const double start = SteadySeconds();
           held = monitor->PushFrame(f.input, f.host_time_us, f.health, &alerts);
+          surveillance = SteadySeconds() - start;
         };
+        const double start = SteadySeconds();
         if (rec) {
           rec->PushSample(f.input, [&](const PoseFrame& p) {
             segment(monitor->PushPose(p), item.broadcast);
-            emit(p, f.sent_time_us, item.broadcast);
+            emit(p, f, item.broadcast);
           });
           surveil();
         } else {
@@ -583,9 +623,10 @@ void Session::Work() {
           trunk->PushSample(f.input, [&](const PoseFrame& p) {
             trunk_pose = p;
             segment(monitor->PushTrunkPose(&trunk_pose), item.broadcast);
-            emit(trunk_pose, f.sent_time_us, item.broadcast);
+            emit(trunk_pose, f, item.broadcast);
           });
         }
+        const double reconstruction = SteadySeconds() - start - surveillance;
         if (held && item.broadcast) store_posture(*held);
         if (item.broadcast) {
           for (const AlertEvent& e : alerts) asio::post(io_, [this, e] { Raise(e); });
@@ -593,6 +634,8 @@ void Session::Work() {
         const double lag = item.broadcast ? (WallClockMicros() - f.sent_time_us) * 1e-6 : 0;
         std::lock_guard lock(mutex_);
         ++counters_.frames;
+        counters_.stages.reconstruction += reconstruction;
+        counters_.stages.surveillance += surveillance;
         counters_.worst_lag_s = std::max(counters_.worst_lag_s, lag);
         lag_s_ = lag;
         if (const auto& cur = monitor->timeline().current()) {
@@ -609,7 +652,7 @@ void Session::Work() {
         PoseFrame& last = rec ? pose : trunk_pose;
         while ((rec ? rec : trunk)->Flush(&last)) {
           segment(rec ? monitor->PushPose(last) : monitor->PushTrunkPose(&last), true);
-          emit(last, item.frame.sent_time_us, true);
+          emit(last, item.frame, true);
         }
         alerts.clear();
         monitor->Finish(&alerts);
@@ -689,6 +732,7 @@ void Session::RememberSegment(const ActivitySegment& seg) {
 }
 
 void Session::Broadcast(const wire::Envelope& message, bool droppable) {
+  if (viewers_.empty()) return;  // nobody to encode it for
   auto frame = std::make_shared<std::string>();
   if (Status s = AppendFrame(message, frame.get()); !s) return;
   uint64_t dropped = 0;
@@ -737,6 +781,7 @@ void Session::RemoveViewer(FramedSocket* socket) {
 }
 
 void Session::SendStatus(FramedSocket* only) {
+  const double start = SteadySeconds();
   wire::Envelope e;
   wire::SessionStatus* s = e.mutable_status();
   s->set_capture_connected(capture_ != nullptr);
@@ -762,6 +807,10 @@ void Session::SendStatus(FramedSocket* only) {
       }
     }
     s->set_reconstruction_lag(lag_s_);
+    counters_.stages.ForEach(
+        [&](const char* name, double seconds) { (*s->mutable_stage_seconds())[name] = seconds; });
+    s->set_pose_latency_p50_ms(counters_.pose_latency.Percentile(0.5) * 1e3);
+    s->set_pose_latency_p99_ms(counters_.pose_latency.Percentile(0.99) * 1e3);
   }
   for (const wire::ActivitySegment& seg : recent_) *s->add_recent_activities() = seg;
   if (only) {
@@ -769,6 +818,9 @@ void Session::SendStatus(FramedSocket* only) {
   } else {
     Broadcast(e, false);
   }
+  const double end = SteadySeconds();
+  std::lock_guard lock(mutex_);
+  counters_.stages.status += end - start;
 }
 
 void Session::Raise(const AlertEvent& event) {

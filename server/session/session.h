@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "common/motion/pose_recording.h"
+#include "common/util/latency_histogram.h"
 #include "proto/framed_socket.h"
 #include "proto/sample_log.h"
 #include "proto/wire_convert.h"
@@ -52,10 +53,32 @@ struct SessionOptions {
 // A stored alert as viewers receive it.
 void AlertRowToWire(const AlertRow& row, wire::Alert* out);
 
+// Where a session's time goes: seconds of work by stage since it began
+// (steady clock, on the thread doing it). The io thread decodes, admits,
+// stores, syncs, merges, broadcasts poses and sends status; the session's
+// worker reconstructs (recording each pose) and runs the surveillance.
+struct StageSeconds {
+  double decode = 0, intake = 0, store = 0, sync = 0, merge = 0;
+  double reconstruction = 0, surveillance = 0;
+  double broadcast = 0, status = 0;
+  // Calls F(name, seconds) for every stage, in the order of the data.
+  template <class F>
+  void ForEach(F&& f) const {
+    f("decode", decode), f("intake", intake), f("store", store), f("sync", sync);
+    f("merge", merge), f("reconstruction", reconstruction), f("surveillance", surveillance);
+    f("broadcast", broadcast), f("status", status);
+  }
+};
+
 struct SessionCounters {
   uint64_t samples = 0, duplicates = 0, refused = 0, frames = 0, poses = 0, dropped_poses = 0;
+  uint64_t batches = 0;
   size_t peak_queue = 0;   // frames that waited for the reconstruction at once
   double worst_lag_s = 0;  // how far the reconstruction fell behind the stream
+  StageSeconds stages;
+  // From the arrival of the batch that completed a pose's frame to the pose
+  // going out to viewers: the server's own part of the latency.
+  LatencyHistogram pose_latency;
 };
 
 class Session {
@@ -149,6 +172,8 @@ class Session {
   SiteMask worn_;                   // its remotes
   SampleIntake intake_;             // what the capture log holds
   SampleIntake durable_;            // what of it is synced: what acknowledgements say
+  wire::SampleBatch fresh_;         // reused for each batch's new samples
+  double decoded_before_ = 0;       // decode seconds of earlier capture links
   std::unique_ptr<StreamMerger> merger_;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;

@@ -6,13 +6,13 @@
 namespace posewatch {
 
 void StreamMerger::Add(int site, int64_t host_time_us, const SensorReading& reading,
-                       int64_t sent_time_us, const SampleHealth& health) {
+                       int64_t sent_time_us, const SampleHealth& health, int64_t received_us) {
   if (!started_) {
     started_ = true;
     start_us_ = newest_us_ = host_time_us;
   }
   // Late samples (behind an emitted tick) still update the reading.
-  queues_[site].push_back({host_time_us, reading, sent_time_us, health});
+  queues_[site].push_back({host_time_us, reading, sent_time_us, health, received_us});
   site_newest_[site] = std::max(site_newest_[site], host_time_us);
   newest_us_ = std::max(newest_us_, host_time_us);
   seen_.set(site);
@@ -66,6 +66,7 @@ const MergedFrame& StreamMerger::Tick() {
     while (!q.empty() && q.front().time_us <= window_end) {
       out_.input.readings[s] = q.front().reading;
       out_.sent_time_us = std::max(out_.sent_time_us, q.front().sent_us);
+      out_.received_us = std::max(out_.received_us, q.front().received_us);
       out_.input.present.set(s);
       out_.health.Set(s, q.front().health);
       q.pop_front();

@@ -24,6 +24,7 @@ struct MergerOptions {
 struct MergedFrame {
   SensorInput input;         // time: seconds since the stream's first sample
   int64_t sent_time_us = 0;  // newest batch send time of the samples in it
+  int64_t received_us = 0;   // when the newest of them reached the server (its steady clock)
   int64_t host_time_us = 0;  // the tick on the capture node's clock
   RemoteHealth health;       // from each remote's latest sample
 };
@@ -33,7 +34,7 @@ class StreamMerger {
   explicit StreamMerger(const MergerOptions& options) : options_(options) {}
 
   void Add(int site, int64_t host_time_us, const SensorReading& reading, int64_t sent_time_us,
-           const SampleHealth& health = {});
+           const SampleHealth& health = {}, int64_t received_us = 0);
   // Calls EMIT(const MergedFrame&) for every tick that is ready.
   template <class Emit>
   void Drain(Emit&& emit) {
@@ -55,6 +56,7 @@ class StreamMerger {
     SensorReading reading;
     int64_t sent_us;
     SampleHealth health;
+    int64_t received_us;
   };
   int64_t TickTime() const {
     return start_us_ + static_cast<int64_t>(ticks_ * 1e6 / options_.rate);

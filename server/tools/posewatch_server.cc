@@ -14,8 +14,11 @@
 #include <functional>
 #include <iostream>
 
+#include <sys/resource.h>
+
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "common/util/config_file.h"
 #include "common/util/install_paths.h"
@@ -73,6 +76,57 @@ int Credentials(CLI::App* add, CLI::App* list, CLI::App* revoke, const std::stri
   return 0;
 }
 
+// Every session's counters, for `--stats`: monitoring reads it, and so
+// does posewatch-bench-capacity.
+std::string StatsJson(const std::vector<std::pair<std::string, pw::SessionCounters>>& counters) {
+  nlohmann::ordered_json j;
+  j["time_us"] = pw::WallClockMicros();
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  j["cpu_seconds"] = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+                     (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec) * 1e-6;
+  const auto latency = [](const pw::LatencyHistogram& h) {
+    return nlohmann::ordered_json{{"count", h.count()},
+                                  {"p50", h.Percentile(0.5) * 1e3},
+                                  {"p99", h.Percentile(0.99) * 1e3},
+                                  {"max", h.max() * 1e3}};
+  };
+  pw::LatencyHistogram all;  // every session's poses together
+  for (const auto& [id, c] : counters) all.Merge(c.pose_latency);
+  j["pose_latency_ms"] = latency(all);
+  nlohmann::ordered_json& sessions = j["sessions"];
+  sessions = nlohmann::ordered_json::object();
+  for (const auto& [id, c] : counters) {
+    nlohmann::ordered_json& s = sessions[id];
+    s["samples"] = c.samples;
+    s["batches"] = c.batches;
+    s["duplicates"] = c.duplicates;
+    s["refused"] = c.refused;
+    s["frames"] = c.frames;
+    s["poses"] = c.poses;
+    s["dropped_poses"] = c.dropped_poses;
+    s["peak_queue"] = c.peak_queue;
+    s["worst_lag_s"] = c.worst_lag_s;
+    s["pose_latency_ms"] = latency(c.pose_latency);
+    c.stages.ForEach([&](const char* name, double seconds) { s["stage_seconds"][name] = seconds; });
+  }
+  return j.dump(1) + "\n";
+}
+
+// Written beside and renamed over PATH, so a reader never sees half of it;
+// not synced: it is a view of the moment, remade every second.
+void WriteStats(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text;
+    if (!out.flush()) return spdlog::warn("--stats {}: cannot write", tmp);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) spdlog::warn("--stats {}: {}", path, ec.message());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -99,6 +153,10 @@ int main(int argc, char** argv) {
   app.add_option("--skeletons", skeletons, "Folder of skeleton mapping files")
       ->capture_default_str();
   app.add_option("--port-file", port_file, "Write the port listened on to this file");
+  std::string stats_file;
+  app.add_option("--stats", stats_file,
+                 "Write every session's counters (samples, latency, seconds per stage) to this "
+                 "JSON file once a second");
   std::string tls_cert, tls_key;
   bool insecure_loopback = false;
   app.add_option("--tls-cert", tls_cert, "PEM certificate chain the server presents");
@@ -213,6 +271,16 @@ int main(int argc, char** argv) {
                server.port(), data);
   if (!port_file.empty()) std::ofstream(port_file) << server.port() << "\n";
 
+  asio::steady_timer stats_timer(io);
+  std::function<void()> write_stats = [&] {
+    WriteStats(stats_file, StatsJson(server.counters()));
+    stats_timer.expires_after(std::chrono::seconds(1));
+    stats_timer.async_wait([&](std::error_code ec) {
+      if (!ec) write_stats();
+    });
+  };
+  if (!stats_file.empty()) write_stats();
+
   asio::signal_set reload(io, SIGHUP);
   std::function<void()> await_reload = [&] {
     reload.async_wait([&](std::error_code ec, int) {
@@ -234,16 +302,25 @@ int main(int argc, char** argv) {
     spdlog::info("signal {}: writing the takes in progress and stopping", sig);
     server.Stop();
     reload.cancel();
+    stats_timer.cancel();
     // Let the last messages go out, then end.
     auto timer = std::make_shared<asio::steady_timer>(io, std::chrono::milliseconds(500));
     timer->async_wait([&io, timer](std::error_code) { io.stop(); });
   });
   io.run();
-  for (const auto& [id, c] : server.counters()) {
+  const auto counters = server.counters();
+  for (const auto& [id, c] : counters) {
+    std::string stages;
+    c.stages.ForEach([&](const char* name, double seconds) {
+      stages += fmt::format("{}{} {:.3f}", stages.empty() ? "" : ", ", name, seconds);
+    });
     spdlog::info(
         "session {}: {} samples ({} duplicates, {} refused), {} frames, {} poses, {} dropped "
-        "for slow viewers, worst lag {:.3f} s",
-        id, c.samples, c.duplicates, c.refused, c.frames, c.poses, c.dropped_poses, c.worst_lag_s);
+        "for slow viewers, worst lag {:.3f} s, pose latency p50 {:.2f} ms p99 {:.2f} ms; seconds "
+        "by stage: {}",
+        id, c.samples, c.duplicates, c.refused, c.frames, c.poses, c.dropped_poses, c.worst_lag_s,
+        c.pose_latency.Percentile(0.5) * 1e3, c.pose_latency.Percentile(0.99) * 1e3, stages);
   }
+  if (!stats_file.empty()) WriteStats(stats_file, StatsJson(counters));
   return 0;
 }

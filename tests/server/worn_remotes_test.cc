@@ -47,6 +47,18 @@ TEST_F(WornRemotes, ABeltRemoteAloneGetsItsPostureNeverAFailure) {
   EXPECT_GT(st->status().posture_seconds().at("upright"), 0.5);
   EXPECT_EQ(st->status().present_sites(), 1u << static_cast<int>(kWaist));
   EXPECT_EQ(Counters().refused, 0u);
+  // Where the time went, and how long poses took, is in the status too.
+  const auto& stages = st->status().stage_seconds();
+  for (const char* stage :
+       {"decode", "intake", "store", "merge", "reconstruction", "surveillance"}) {
+    ASSERT_TRUE(stages.contains(stage)) << stage;
+    EXPECT_GT(stages.at(stage), 0) << stage;
+  }
+  EXPECT_GT(st->status().pose_latency_p99_ms(), 0);
+  EXPECT_GE(st->status().pose_latency_p99_ms(), st->status().pose_latency_p50_ms());
+  const SessionCounters c = Counters();
+  EXPECT_GT(c.batches, 0u);
+  EXPECT_GT(c.pose_latency.count(), 0u);
 }
 
 TEST_F(WornRemotes, FourOfFiveAreReconstructedFromThoseFour) {
