@@ -25,6 +25,22 @@ if(POSEWATCH_BUILD_TESTS)
             --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
 endif()
 
+# The server in its own process on one core, the load on another.
+add_executable(posewatch-bench-capacity capacity_bench.cc)
+target_link_libraries(posewatch-bench-capacity PRIVATE posewatch_capture posewatch_credentials
+  posewatch_viewer_link CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_include_directories(posewatch-bench-capacity PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(posewatch-bench-capacity PRIVATE
+  POSEWATCH_SERVER_BIN="$<TARGET_FILE:posewatch-server>"
+  POSEWATCH_MOCAP_DIR="${POSEWATCH_MOCAP_DIR}"
+  POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
+add_dependencies(posewatch-bench-capacity posewatch-server)
+if(POSEWATCH_BUILD_TESTS)
+  add_test(NAME bench_capacity_smoke
+    COMMAND posewatch-bench-capacity --patients 2 --viewers-per-patient 1
+            --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
+endif()
+
 add_executable(posewatch-bench-hid hid_timing_bench.cc)
 target_link_libraries(posewatch-bench-hid PRIVATE posewatch_capture CLI11::CLI11
   nlohmann_json::nlohmann_json)

@@ -20,6 +20,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "bench/percentile.h"
 #include "capture_node/sources/simulated_source.h"
 #include "capture_node/uplink/capture_loop.h"
 #include "proto/tls_config.h"
@@ -28,16 +29,6 @@
 #include "viewer/link/viewer_link.h"
 
 namespace pw = posewatch;
-
-namespace {
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"live benchmark: patients x viewers on one server"};
@@ -192,8 +183,8 @@ int main(int argc, char** argv) {
     std::printf(
         "latency sample -> viewer: p50 %.2f ms, p99 %.2f ms, max %.2f ms over %zu poses; worst "
         "reconstruction lag %.3f s\n",
-        Percentile(latencies, 0.5), Percentile(latencies, 0.99), Percentile(latencies, 1.0),
-        latencies.size(), worst_lag);
+        pw::Percentile(latencies, 0.5), pw::Percentile(latencies, 0.99),
+        pw::Percentile(latencies, 1.0), latencies.size(), worst_lag);
     {
       nlohmann::ordered_json& j = report[tls ? "tls" : "plaintext"];
       j["patients"] = patients;
@@ -207,8 +198,8 @@ int main(int argc, char** argv) {
       j["poses"] = poses;
       j["poses_received"] = received;
       j["dropped"] = dropped;
-      j["latency_p50_ms"] = Percentile(latencies, 0.5);
-      j["latency_p99_ms"] = Percentile(latencies, 0.99);
+      j["latency_p50_ms"] = pw::Percentile(latencies, 0.5);
+      j["latency_p99_ms"] = pw::Percentile(latencies, 0.99);
       j["worst_lag_s"] = worst_lag;
     }
     return failures.load() == 0 && sent == arrived ? 0 : 1;

@@ -1,0 +1,398 @@
+// posewatch-bench-capacity: how many patients one server core holds. The
+// server runs as its own process (posewatch-server, pinned to one core), the
+// load in this one (pinned to another): N simulated capture nodes streaming
+// in real time, and optionally V viewers per patient. N rises level by level
+// until a level is not held:
+//   - every sample acknowledged,
+//   - the reconstruction never more than 0.2 s behind the stream,
+//   - p99 of the server's pose latency (batch arrival to pose out) < 10 ms.
+// Per level it reports those, the server's CPU, its memory per patient, and
+// where the core's time went by stage (the sessions' own counters, read
+// from the server's --stats file).
+//
+//   posewatch-bench-capacity [--patients 10,20,...] [--viewers-per-patient V]
+//                            [--server-cpu 0] [--load-cpu 1] [--take T.bvh] [--json OUT]
+
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "bench/percentile.h"
+#include "capture_node/sources/simulated_source.h"
+#include "capture_node/uplink/capture_loop.h"
+#include "common/util/file_io.h"
+#include "server/net/credentials.h"
+#include "viewer/link/viewer_link.h"
+
+namespace pw = posewatch;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kMaxLagSeconds = 0.2;
+constexpr double kMaxP99Ms = 10;
+
+bool PinTo(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  return sched_setaffinity(0, sizeof(set), &set) == 0;
+}
+
+// Resident memory of PID in bytes (0 if it is gone).
+double ResidentBytes(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/statm");
+  long pages = 0, resident = 0;
+  if (!(in >> pages >> resident)) return 0;
+  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE));
+}
+
+// CPU seconds PID has used (user and system), from /proc.
+double ProcessCpuSeconds(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Fields after the command name (which may hold spaces): state is the 3rd, utime the 14th.
+  std::istringstream rest(text.substr(std::min(text.size(), text.rfind(')') + 2)));
+  std::string field;
+  double ticks = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i >= 14) ticks += std::strtod(field.c_str(), nullptr);
+  }
+  return ticks / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+double CpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
+struct Server {
+  pid_t pid = -1;
+  std::string port;
+};
+
+// posewatch-server on CPU, plaintext on loopback, its log in WORK/server.log.
+pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::path& work,
+                               const std::string& db, const std::string& cache) {
+  const fs::path port_file = work / "port";
+  std::vector<std::string> args = {binary,
+                                   "--listen",
+                                   "127.0.0.1:0",
+                                   "--port-file",
+                                   port_file.string(),
+                                   "--db",
+                                   db,
+                                   "--cache",
+                                   cache,
+                                   "--data",
+                                   (work / "data").string(),
+                                   "--credentials",
+                                   (work / "credentials").string(),
+                                   "--stats",
+                                   (work / "stats.json").string(),
+                                   "--insecure-loopback"};
+  std::fflush(nullptr);  // the child must not print this process's buffered output again
+  const pid_t pid = fork();
+  if (pid < 0) return pw::Error{std::string("fork: ") + std::strerror(errno)};
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const std::string log = (work / "server.log").string();
+    std::freopen(log.c_str(), "w", stdout);
+    std::freopen(log.c_str(), "a", stderr);
+    setenv("POSEWATCH_DEFAULT_CONFIG", "", 1);  // no /etc/posewatch/server.toml
+    if (!PinTo(cpu)) _exit(126);
+    execv(binary.c_str(), argv.data());
+    _exit(127);
+  }
+  for (int i = 0; i < 600; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    pw::Result<std::string> port = pw::ReadFile(port_file);
+    if (port && !port->empty() && port->back() == '\n') {
+      return Server{pid, port->substr(0, port->size() - 1)};
+    }
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) {
+      return pw::Error{"posewatch-server exited (status " + std::to_string(status) + "); see " +
+                       (work / "server.log").string()};
+    }
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return pw::Error{"posewatch-server did not start within 60 s"};
+}
+
+struct Level {
+  int patients = 0, viewers = 0;
+  bool held = false;
+  std::string why;  // what was not held
+  double take_s = 0, wall_s = 0;
+  uint64_t sent = 0, stored = 0, batches = 0;
+  int unfinished = 0;  // nodes whose samples were not all acknowledged
+  double worst_lag_s = 0, p99_ms = 0, p50_ms = 0, viewer_p99_ms = 0;
+  double server_cpu = 0, load_cpu = 0;  // cores busy
+  double memory_per_patient_mb = 0;
+  uint64_t poses = 0, poses_received = 0, dropped = 0;
+  std::map<std::string, double> stage_share;  // cores busy, by stage
+};
+
+pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int patients,
+                           int viewers_per, const fs::path& work, const std::string& db,
+                           const std::string& cache, const std::string& take) {
+  std::error_code ec;
+  fs::remove_all(work, ec);
+  fs::create_directories(work);
+  pw::Credentials credentials;
+  std::vector<std::string> node_tokens, viewer_tokens;
+  for (int p = 0; p < patients; ++p) {
+    const std::string session = "p" + std::to_string(p);
+    pw::Result<std::string> t =
+        credentials.Add("node " + session, pw::CredentialRole::kCapture, {session});
+    if (!t) return t.error();
+    node_tokens.push_back(*t);
+    for (int v = 0; v < viewers_per; ++v) {
+      pw::Result<std::string> f =
+          credentials.Add("family " + session, pw::CredentialRole::kFamily, {session});
+      if (!f) return f.error();
+      viewer_tokens.push_back(*f);
+    }
+  }
+  if (pw::Status s = credentials.Save(work / "credentials"); !s) return s.error();
+
+  // The sources are simulated before anything starts, so no node waits for another's.
+  std::vector<std::unique_ptr<pw::SampleSource>> sources;
+  std::vector<std::unique_ptr<pw::Spool>> spools;
+  for (int p = 0; p < patients; ++p) {
+    pw::SimulationOptions sim;
+    sim.take = take;
+    sim.skeleton_dir = POSEWATCH_SKELETON_DIR;
+    sim.seed = static_cast<uint64_t>(p + 1);
+    pw::Result<std::unique_ptr<pw::SampleSource>> src = pw::CreateSimulatedSource(sim);
+    if (!src) return src.error();
+    pw::Result<std::unique_ptr<pw::Spool>> spool =
+        pw::Spool::Open(work / ("spool" + std::to_string(p)));
+    if (!spool) return spool.error();
+    sources.push_back(std::move(*src));
+    spools.push_back(std::move(*spool));
+  }
+
+  pw::Result<Server> server = StartServer(server_bin, server_cpu, work, db, cache);
+  if (!server) return server.error();
+  const double idle_rss = ResidentBytes(server->pid);
+
+  std::vector<std::unique_ptr<pw::ViewerLink>> links;
+  for (size_t v = 0; v < viewer_tokens.size(); ++v) {
+    pw::LinkOptions lo{{"127.0.0.1", server->port},
+                       "p" + std::to_string(v / static_cast<size_t>(viewers_per)),
+                       viewer_tokens[v],
+                       nullptr};
+    links.push_back(std::make_unique<pw::ViewerLink>(lo, nullptr));
+    links.back()->Start();
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+
+  Level level;
+  level.patients = patients;
+  level.viewers = viewers_per;
+  std::vector<pw::CaptureResult> results(patients);
+  std::vector<std::string> failures(patients);
+  volatile std::sig_atomic_t never = 0;
+  const double cpu0 = CpuSeconds(), server_cpu0 = ProcessCpuSeconds(server->pid);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::atomic<int> running{patients};
+  std::vector<std::thread> nodes;
+  for (int p = 0; p < patients; ++p) {
+    nodes.emplace_back([&, p] {
+      // Patients do not start in step: spread over one second, the nodes'
+      // batches do not all land at the same instant (as they never would).
+      std::this_thread::sleep_for(std::chrono::microseconds(1'000'000LL * p / patients));
+      pw::UplinkOptions uo;
+      uo.server = {"127.0.0.1", server->port};
+      uo.session = "p" + std::to_string(p);
+      uo.token = node_tokens[p];
+      pw::Result<pw::CaptureResult> r = pw::RunCapture(
+          sources[p].get(), spools[p].get(), nullptr, uo, [](const std::string&) {}, &never);
+      if (!r) {
+        failures[p] = r.error().message;
+      } else {
+        results[p] = *r;
+      }
+      --running;
+    });
+  }
+  double peak_rss = idle_rss;
+  while (running > 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    peak_rss = std::max(peak_rss, ResidentBytes(server->pid));
+  }
+  for (auto& t : nodes) t.join();
+  level.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  level.load_cpu = (CpuSeconds() - cpu0) / level.wall_s;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the last poses reach viewers
+
+  std::vector<double> latencies;
+  for (auto& l : links) {
+    const std::vector<double> lat = l->Latencies();
+    latencies.insert(latencies.end(), lat.begin(), lat.end());
+    level.poses_received += l->Snapshot().poses;
+    l->Stop();
+  }
+  level.viewer_p99_ms = pw::Percentile(latencies, 0.99);
+  level.server_cpu = (ProcessCpuSeconds(server->pid) - server_cpu0) / level.wall_s;
+  // The server writes its counters as it stops.
+  kill(server->pid, SIGTERM);
+  int status = 0;
+  waitpid(server->pid, &status, 0);
+  pw::Result<std::string> text = pw::ReadFile(work / "stats.json");
+  if (!text) return text.error();
+  const nlohmann::json stats = nlohmann::json::parse(*text, nullptr, false);
+  if (stats.is_discarded() || !stats.contains("sessions")) {
+    return pw::Error{(work / "stats.json").string() + ": not the server's stats"};
+  }
+
+  for (int p = 0; p < patients; ++p) {
+    level.sent += results[p].produced;
+    if (!failures[p].empty() || !results[p].finished) ++level.unfinished;
+  }
+  level.take_s = static_cast<double>(level.sent) / 500.0 / std::max(patients, 1);
+  double staged = 0;
+  for (const auto& [id, s] : stats["sessions"].items()) {
+    level.stored += s["samples"].get<uint64_t>();
+    level.batches += s["batches"].get<uint64_t>();
+    level.poses += s["poses"].get<uint64_t>();
+    level.dropped += s["dropped_poses"].get<uint64_t>();
+    level.worst_lag_s = std::max(level.worst_lag_s, s["worst_lag_s"].get<double>());
+    for (const auto& [stage, seconds] : s["stage_seconds"].items()) {
+      level.stage_share[stage] += seconds.get<double>() / level.wall_s;
+      staged += seconds.get<double>() / level.wall_s;
+    }
+  }
+  level.p50_ms = stats["pose_latency_ms"]["p50"].get<double>();
+  level.p99_ms = stats["pose_latency_ms"]["p99"].get<double>();
+  // What no stage counts: the event loop, the sockets, timers, the kernel.
+  level.stage_share["other"] = std::max(0.0, level.server_cpu - staged);
+  level.memory_per_patient_mb = (peak_rss - idle_rss) / patients / 1e6;
+
+  std::ostringstream why;
+  if (level.unfinished) why << level.unfinished << " nodes not fully acknowledged; ";
+  if (level.stored != level.sent) why << level.sent - level.stored << " samples not stored; ";
+  if (level.worst_lag_s >= kMaxLagSeconds) why << "lag " << level.worst_lag_s << " s; ";
+  if (level.p99_ms >= kMaxP99Ms) why << "p99 " << level.p99_ms << " ms; ";
+  level.why = why.str();
+  level.held = level.why.empty();
+  fs::remove_all(work, ec);
+  return level;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"capacity benchmark: patients one server core holds in real time"};
+  std::vector<int> levels = {10, 20, 30, 40, 50, 60, 70, 80};
+  int viewers_per = 0, server_cpu = 0, load_cpu = 1;
+  std::string db = std::string(POSEWATCH_MOCAP_DIR) + "/cmu-cc";
+  std::string take = std::string(POSEWATCH_MOCAP_DIR) + "/cmu-cc/001_01.bvh";
+  std::string server_bin = POSEWATCH_SERVER_BIN, json_path;
+  bool keep_going = false;
+  app.add_option("--patients", levels, "the levels of N tried, in order")->delimiter(',');
+  app.add_option("--viewers-per-patient", viewers_per)->capture_default_str();
+  app.add_option("--server-cpu", server_cpu, "the core the server is pinned to")
+      ->capture_default_str();
+  app.add_option("--load-cpu", load_cpu, "the core the capture nodes and viewers run on")
+      ->capture_default_str();
+  app.add_option("--db", db)->capture_default_str();
+  app.add_option("--take", take, "the take every patient simulates")->capture_default_str();
+  app.add_option("--server", server_bin, "the posewatch-server binary")->capture_default_str();
+  app.add_option("--json", json_path);
+  app.add_flag("--keep-going", keep_going, "run every level, not only up to the first not held");
+  CLI11_PARSE(app, argc, argv);
+  const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+  if (server_cpu == load_cpu || server_cpu >= cpus || load_cpu >= cpus) {
+    std::fprintf(stderr, "--server-cpu and --load-cpu must be two of this machine's %ld cores\n",
+                 cpus);
+    return 1;
+  }
+  if (!PinTo(load_cpu)) return std::fprintf(stderr, "cannot pin to core %d\n", load_cpu), 1;
+
+  const fs::path base =
+      fs::temp_directory_path() / ("posewatch-bench-capacity-" + std::to_string(::getpid()));
+  const std::string cache = (base / "db.cache").string();
+  fs::create_directories(base);
+  nlohmann::ordered_json report = nlohmann::ordered_json::array();
+  int held = 0, rc = 0;
+  std::printf("%-8s %-7s %-5s %8s %8s %8s %8s %9s %9s %8s %8s  %s\n", "patients", "viewers", "held",
+              "lag_s", "p50_ms", "p99_ms", "view_p99", "srv_cores", "load_core", "MB/pat",
+              "batch/s", "seconds of the server core per second, by stage");
+  for (int n : levels) {
+    pw::Result<Level> r =
+        RunLevel(server_bin, server_cpu, n, viewers_per, base / "run", db, cache, take);
+    if (!r) {
+      std::fprintf(stderr, "N = %d: %s\n", n, r.error().message.c_str());
+      rc = 1;
+      break;
+    }
+    std::string stages;
+    for (const auto& [stage, share] : r->stage_share) {
+      char buf[64];
+      std::snprintf(buf, sizeof(buf), "%s%s %.3f", stages.empty() ? "" : ", ", stage.c_str(),
+                    share);
+      stages += buf;
+    }
+    std::printf("%-8d %-7d %-5s %8.3f %8.2f %8.2f %8.2f %9.2f %9.2f %8.2f %8.1f  %s\n", n,
+                viewers_per, r->held ? "yes" : "no", r->worst_lag_s, r->p50_ms, r->p99_ms,
+                r->viewer_p99_ms, r->server_cpu, r->load_cpu, r->memory_per_patient_mb,
+                r->batches / r->wall_s / n, stages.c_str());
+    if (!r->held) std::printf("         not held: %s\n", r->why.c_str());
+    if (r->load_cpu > 0.9) {
+      std::printf("         the load core was %.0f%% busy: the load, not the server, may limit\n",
+                  r->load_cpu * 100);
+    }
+    std::fflush(stdout);
+    nlohmann::ordered_json j;
+    j["patients"] = n;
+    j["viewers_per_patient"] = viewers_per;
+    j["held"] = r->held;
+    j["not_held"] = r->why;
+    j["take_s"] = r->take_s;
+    j["wall_s"] = r->wall_s;
+    j["samples_sent"] = r->sent;
+    j["samples_stored"] = r->stored;
+    j["batches_per_patient_s"] = r->batches / r->wall_s / n;
+    j["unfinished_nodes"] = r->unfinished;
+    j["worst_lag_s"] = r->worst_lag_s;
+    j["pose_latency_p50_ms"] = r->p50_ms;
+    j["pose_latency_p99_ms"] = r->p99_ms;
+    j["viewer_latency_p99_ms"] = r->viewer_p99_ms;
+    j["poses"] = r->poses;
+    j["poses_received"] = r->poses_received;
+    j["dropped_poses"] = r->dropped;
+    j["server_cores"] = r->server_cpu;
+    j["load_core"] = r->load_cpu;
+    j["memory_per_patient_mb"] = r->memory_per_patient_mb;
+    j["stage_cores"] = r->stage_share;
+    report.push_back(j);
+    if (r->held) held = std::max(held, n);
+    if (!r->held && !keep_going) break;
+  }
+  std::printf("largest N held: %d patients on one server core (%d viewers each)\n", held,
+              viewers_per);
+  if (!json_path.empty()) std::ofstream(json_path) << report.dump(2) << "\n";
+  std::error_code ec;
+  fs::remove_all(base, ec);
+  return rc;
+}
