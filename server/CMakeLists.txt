@@ -63,6 +63,7 @@ target_link_libraries(posewatch_credentials PUBLIC posewatch_proto
 add_library(posewatch_live
   net/reconstruction_server.cc
   net/replay_stream.cc
+  session/reconstruction_pool.cc
   session/session.cc
   session/stream_merger.cc
 )

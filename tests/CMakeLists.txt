@@ -74,6 +74,7 @@ target_link_libraries(surveillance_tests PRIVATE posewatch_history posewatch_eva
 posewatch_test(live_tests
   server/credentials_test.cc
   server/server_attacks_test.cc
+  server/reconstruction_pool_test.cc
   server/server_protocol_test.cc
   server/stream_merger_test.cc
   server/worn_remotes_test.cc

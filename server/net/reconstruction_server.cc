@@ -29,7 +29,10 @@ ReconstructionServer::ReconstructionServer(asio::io_context& io, DatabaseSets& d
       log_(std::move(log)),
       acceptor_(io),
       timer_(io),
-      accept_backoff_(io) {}
+      accept_backoff_(io),
+      pool_(options_.reconstruction_threads) {
+  options_.session.pool = &pool_;
+}
 
 ReconstructionServer::~ReconstructionServer() {
   Stop();

@@ -30,6 +30,7 @@ struct ServerOptions {
   size_t max_unauthenticated_per_address = 16;
   size_t hello_max_bytes = 4096;
   double accept_backoff_seconds = 0.1;  // after a failed accept (out of file descriptors)
+  int reconstruction_threads = 0;       // every session's; 0: one per usable core
 };
 
 class ReconstructionServer {
@@ -85,6 +86,7 @@ class ReconstructionServer {
   size_t unauthenticated_ = 0;
   std::map<std::string, size_t> unauthenticated_by_address_;
   std::map<FramedSocket*, std::unique_ptr<Peer>> peers_;
+  ReconstructionPool pool_;  // outlives the sessions
   std::map<std::string, std::unique_ptr<Session>> sessions_;
   bool stopped_ = false;
 };

@@ -26,7 +26,8 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
       ++duplicates;  // resent after a reconnect: already here
       continue;
     }
-    if (!worn_[s.site()]) return refuse(where() + "no remote at that site was declared in the hello");
+    if (!worn_[s.site()])
+      return refuse(where() + "no remote at that site was declared in the hello");
     if (s.sequence() != last + 1) {
       return refuse(where() + "sequence jumps from " + std::to_string(last) + " (expected " +
                     std::to_string(last + 1) + ")");

@@ -1,8 +1,5 @@
 #include "server/session/session.h"
 
-#include <pthread.h>
-#include <sched.h>
-
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -88,17 +85,23 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
       alerts_[e.alert().id()] = e;
     }
   }
-  worker_ = std::thread([this] { Work(); });
+  worker_ = std::make_unique<Worker>();
+  worker_->labels.assign(skeleton_.skeleton().action_labels().begin(),
+                         skeleton_.skeleton().action_labels().end());
+  if (!options_.pool) {
+    own_pool_ = std::make_unique<ReconstructionPool>(1);
+    options_.pool = own_pool_.get();
+  }
 }
 
 Session::~Session() {
   Close();
   {
-    std::lock_guard lock(mutex_);
-    stopping_ = true;
+    // What is queued still runs: a take that ended is written.
+    std::unique_lock lock(mutex_);
+    wake_.wait(lock, [&] { return queue_.empty(); });
   }
-  wake_.notify_all();
-  worker_.join();
+  options_.pool->Forget(this);
 }
 
 wire::Ack Session::Positions() const {
@@ -360,10 +363,7 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
     }
     capture_->Send(ack);
   } else if (fresh_.samples_size() == 0 && !sync_pending_) {
-    // Only resends: what they repeat is stored and synced already.
-    wire::Envelope ack;
-    *ack.mutable_ack() = Positions();
-    capture_->Send(ack);
+    SendAck();  // only resends: what they repeat is stored and synced already
   }
 }
 
@@ -413,12 +413,15 @@ void Session::ScheduleSync() {
   sync_timer_.async_wait([this](std::error_code ec) {
     if (ec || !sync_pending_) return;
     if (Status s = Sync(); !s) return StorageFailed(s.error());
-    if (capture_) {
-      wire::Envelope ack;
-      *ack.mutable_ack() = Positions();
-      capture_->Send(ack);
-    }
+    SendAck();
   });
+}
+
+void Session::SendAck() {
+  if (!capture_) return;
+  wire::Envelope ack;
+  *ack.mutable_ack() = Positions();
+  capture_->Send(ack);
 }
 
 void Session::StorageFailed(const Error& error) {
@@ -458,7 +461,7 @@ void Session::Close() {
   EndTake({}, {});
   // Wait for the worker to write the take (shutdown must not lose it).
   std::unique_lock lock(mutex_);
-  wake_.wait(lock, [&] { return queue_.empty() || stopping_; });
+  wake_.wait(lock, [&] { return queue_.empty(); });
 }
 
 void Session::EnqueueFrame(const MergedFrame& frame, bool broadcast) {
@@ -478,230 +481,27 @@ void Session::Enqueue(Item item) {
       pause = intake_paused_ = true;
   }
   if (pause && capture_) capture_->PauseReading();
-  wake_.notify_all();
+  options_.pool->Schedule(this);
 }
 
-void Session::Work() {
-  // The reconstruction from the worn set's database once it is there; until
-  // then, or for good with one remote, the trunk's posture on the mean pose.
-  std::unique_ptr<Reconstructor> rec, trunk;
-  SensorSet worn;
-  bool reconstruct = false;  // the worn set can be reconstructed (and rec is not made yet)
-  std::unique_ptr<PoseRecording> recording;
-  std::unique_ptr<SurveillanceMonitor> monitor;
-  std::filesystem::path bvh_path;
-  int64_t recording_id = 0;
-  int64_t take_start_us = 0;  // capture node clock at the take's first frame
-  PoseFrame pose, trunk_pose;
-  uint64_t sequence = 0;
-  std::vector<glm::dquat> rotations;
-  glm::dvec3 root;
-  std::vector<AlertEvent> alerts;
-  const std::vector<std::string> labels(skeleton_.skeleton().action_labels().begin(),
-                                        skeleton_.skeleton().action_labels().end());
+bool Session::HasWork() const {
+  std::lock_guard lock(mutex_);
+  return !queue_.empty();
+}
 
-  // Live frames report what they find; frames rebuilt from a recording only
-  // restore the state (their alerts and segments were reported before).
-  auto segment = [&](const std::optional<ActivitySegment>& closed, bool live) {
-    if (!closed || !live) return;
-    const int64_t start_us = take_start_us + static_cast<int64_t>(closed->start * 1e6);
-    if (options_.history && recording_id) {
-      if (Status s = options_.history->AddSegment(recording_id, *closed, start_us); !s) {
-        log_(s.error().message);
-      }
-    }
-    asio::post(io_, [this, seg = *closed] { RememberSegment(seg); });
-  };
-  auto store_posture = [&](const PostureSegment& p) {
-    if (!options_.history || !recording_id) return;
-    const int64_t start_us = take_start_us + static_cast<int64_t>(p.start * 1e6);
-    if (Status s = options_.history->AddPosture(recording_id, p, start_us); !s) {
-      log_(s.error().message);
-    }
-  };
-  // FROM: the frame that completed the pose (sent and received times).
-  auto emit = [&](const PoseFrame& p, const MergedFrame& from, bool live) {
-    const int64_t sent_us = from.sent_time_us, received_us = from.received_us;
-    auto env = std::make_shared<wire::Envelope>();
-    wire::PoseFrame* w = env->mutable_pose();
-    w->set_sequence(++sequence);
-    w->set_time(p.time);
-    PoseToWire(p.root_position, p.rotations, w);
-    w->set_action(static_cast<uint32_t>(p.label));
-    w->set_confidence(p.confidence);
-    w->set_missing_sites(p.missing_sites);
-    w->set_source_sent_time_us(sent_us);
-    w->set_trunk_only(rec == nullptr);
-    // Recorded as the viewers receive it (through the wire's floats).
-    PoseFromWire(*w, &root, &rotations);
-    recording->Append(root, rotations);
-    if (!live) return;
-    asio::post(io_, [this, env, received_us] {
-      const double start = SteadySeconds();
-      env->mutable_pose()->set_server_time_us(WallClockMicros());
-      Broadcast(*env, true);
-      const double end = SteadySeconds();
-      std::lock_guard lock(mutex_);
-      counters_.stages.broadcast += end - start;
-      // Poses flushed at the end of a take complete no received frame.
-      if (received_us) counters_.pose_latency.Add(end - received_us * 1e-6);
-    });
-    std::lock_guard lock(mutex_);
-    ++counters_.poses;
-  };
-
-  for (;;) {
+void Session::RunOne() {
+  // A turn takes what a batch brings (about 10 frames at 100 Hz), not a
+  // burst: so a batch's pose is not held back behind every other session's
+  // frames, and a burst waits its turns.
+  constexpr int kFramesPerTurn = 16;
+  for (int n = 0; n < kFramesPerTurn; ++n) {
     Item item;
     {
-      std::unique_lock lock(mutex_);
-      wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      std::lock_guard lock(mutex_);
       if (queue_.empty()) return;
       item = std::move(queue_.front());
     }
-    if (item.kind == Item::kStart) {
-      // Made before the first frame arrives, so it does not delay that frame.
-      bvh_path = item.take_dir / "poses.bvh";
-      recording_id = item.recording_id;
-      take_start_us = 0;
-      worn = item.worn;
-      rec.reset();
-      reconstruct = worn.sites.size() >= 2;
-      ReconstructorOptions mean = options_.reconstructor;
-      mean.method = Method::kMeanPose;
-      Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(db_, mean);
-      if (!r) {
-        log_("session " + id_ + ": " + r.error().message);
-      } else {
-        trunk = std::move(*r);
-        trunk_pose = trunk->MakePose();
-        recording = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
-                                                    1.0 / db_.params.rate);
-        monitor = std::make_unique<SurveillanceMonitor>(options_.alert_rules, labels,
-                                                        options_.min_segment_seconds);
-      }
-    } else if (item.kind == Item::kFrame) {
-      if (reconstruct && monitor) {
-        bool never = false;
-        const MotionDatabase* d = dbs_.Get(worn, &never);
-        reconstruct = !never;
-        if (d) {
-          reconstruct = false;
-          Result<std::unique_ptr<Reconstructor>> r =
-              Reconstructor::Create(*d, options_.reconstructor);
-          if (!r) {
-            log_("session " + id_ + ": " + r.error().message + "; the trunk's posture only");
-          } else {
-            rec = std::move(*r);
-            pose = rec->MakePose();
-            log_("session " + id_ + ": reconstructing from " + worn.name);
-          }
-        }
-      }
-      if (monitor) {
-        const MergedFrame& f = item.frame;
-        if (take_start_us == 0)
-          take_start_us = f.host_time_us - static_cast<int64_t>(f.input.time * 1e6);
-        // The rules see the reconstruction's pose of this frame; a trunk-only
-        // pose shows the trunk as this frame left it.
-        alerts.clear();
-        std::optional<PostureSegment> held;
-        double surveillance = 0;
-        const auto surveil = [&] {
-          const double start = SteadySeconds();
-          held = monitor->PushFrame(f.input, f.host_time_us, f.health, &alerts);
-          surveillance = SteadySeconds() - start;
-        };
-        const double start = SteadySeconds();
-        if (rec) {
-          rec->PushSample(f.input, [&](const PoseFrame& p) {
-            segment(monitor->PushPose(p), item.broadcast);
-            emit(p, f, item.broadcast);
-          });
-          surveil();
-        } else {
-          surveil();
-          trunk->PushSample(f.input, [&](const PoseFrame& p) {
-            trunk_pose = p;
-            segment(monitor->PushTrunkPose(&trunk_pose), item.broadcast);
-            emit(trunk_pose, f, item.broadcast);
-          });
-        }
-        const double reconstruction = SteadySeconds() - start - surveillance;
-        if (held && item.broadcast) store_posture(*held);
-        if (item.broadcast) {
-          for (const AlertEvent& e : alerts) asio::post(io_, [this, e] { Raise(e); });
-        }
-        const double lag = item.broadcast ? (WallClockMicros() - f.sent_time_us) * 1e-6 : 0;
-        std::lock_guard lock(mutex_);
-        ++counters_.frames;
-        counters_.stages.reconstruction += reconstruction;
-        counters_.stages.surveillance += surveillance;
-        counters_.worst_lag_s = std::max(counters_.worst_lag_s, lag);
-        lag_s_ = lag;
-        if (const auto& cur = monitor->timeline().current()) {
-          current_activity_.set_label(cur->label);
-          current_activity_.set_start(cur->start);
-          current_activity_.set_end(f.input.time);
-        }
-        const std::optional<PostureSegment>& open = monitor->posture().open_segment();
-        posture_ = open ? *open : PostureSegment{};
-        posture_seconds_ = monitor->posture().Seconds();
-      }
-    } else {
-      if (monitor) {
-        PoseFrame& last = rec ? pose : trunk_pose;
-        while ((rec ? rec : trunk)->Flush(&last)) {
-          segment(rec ? monitor->PushPose(last) : monitor->PushTrunkPose(&last), true);
-          emit(last, item.frame, true);
-        }
-        alerts.clear();
-        monitor->Finish(&alerts);
-        for (const AlertEvent& e : alerts) asio::post(io_, [this, e] { Raise(e); });
-        segment(monitor->timeline().Finish(), true);
-        const size_t held = monitor->posture().segments().size();
-        monitor->posture().Finish();
-        if (monitor->posture().segments().size() > held) {
-          store_posture(monitor->posture().segments().back());
-        }
-        if (Status s = recording->Write(bvh_path); !s) {
-          log_("session " + id_ + ": " + s.error().message);
-          // The capture log still holds every sample: the take can be rebuilt from it.
-          asio::post(io_, [this, why = s.error().message] {
-            Raise("recording_failed", AlertSeverity::kCritical,
-                  "the reconstructed take could not be written (" + why +
-                      "); its capture log is kept");
-          });
-        } else {
-          log_("session " + id_ + ": take recorded, " + std::to_string(recording->frames()) +
-               " poses in " + bvh_path.string());
-          if (options_.history && recording_id) {
-            if (Status h = options_.history->EndRecording(recording_id, WallClockMicros(),
-                                                          item.samples, recording->frames());
-                !h) {
-              log_(h.error().message);
-            }
-          }
-        }
-      }
-      rec.reset();
-      trunk.reset();
-      recording.reset();
-      monitor.reset();
-      {
-        std::lock_guard lock(mutex_);
-        posture_ = {};  // the next take shows its own
-        posture_seconds_ = {};
-      }
-      asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
-        take_ended_ = !merger_;  // unless another take has begun meanwhile
-        SendStatus(nullptr);
-        if (auto s = to.lock()) {
-          wire::Envelope e;
-          *e.mutable_ack() = ack;
-          s->Send(e);
-        }
-      });
-    }
+    Process(item);
     bool resume = false;
     {
       std::lock_guard lock(mutex_);
@@ -717,6 +517,204 @@ void Session::Work() {
       });
     }
     wake_.notify_all();
+  }
+}
+
+void Session::Process(const Item& item) {
+  Worker& ws = *worker_;
+  // Live frames report what they find; frames rebuilt from a recording only
+  // restore the state (their alerts and segments were reported before).
+  auto segment = [&](const std::optional<ActivitySegment>& closed, bool live) {
+    if (!closed || !live) return;
+    const int64_t start_us = ws.take_start_us + static_cast<int64_t>(closed->start * 1e6);
+    if (options_.history && ws.recording_id) {
+      if (Status s = options_.history->AddSegment(ws.recording_id, *closed, start_us); !s) {
+        log_(s.error().message);
+      }
+    }
+    asio::post(io_, [this, seg = *closed] { RememberSegment(seg); });
+  };
+  auto store_posture = [&](const PostureSegment& p) {
+    if (!options_.history || !ws.recording_id) return;
+    const int64_t start_us = ws.take_start_us + static_cast<int64_t>(p.start * 1e6);
+    if (Status s = options_.history->AddPosture(ws.recording_id, p, start_us); !s) {
+      log_(s.error().message);
+    }
+  };
+  // FROM: the frame that completed the pose (sent and received times).
+  auto emit = [&](const PoseFrame& p, const MergedFrame& from, bool live) {
+    const int64_t sent_us = from.sent_time_us, received_us = from.received_us;
+    auto env = std::make_shared<wire::Envelope>();
+    wire::PoseFrame* w = env->mutable_pose();
+    w->set_sequence(++ws.sequence);
+    w->set_time(p.time);
+    PoseToWire(p.root_position, p.rotations, w);
+    w->set_action(static_cast<uint32_t>(p.label));
+    w->set_confidence(p.confidence);
+    w->set_missing_sites(p.missing_sites);
+    w->set_source_sent_time_us(sent_us);
+    w->set_trunk_only(ws.rec == nullptr);
+    // Recorded as the viewers receive it (through the wire's floats).
+    PoseFromWire(*w, &ws.root, &ws.rotations);
+    ws.recording->Append(ws.root, ws.rotations);
+    if (!live) return;
+    asio::post(io_, [this, env, received_us] {
+      const double start = SteadySeconds();
+      env->mutable_pose()->set_server_time_us(WallClockMicros());
+      Broadcast(*env, true);
+      const double end = SteadySeconds();
+      std::lock_guard lock(mutex_);
+      counters_.stages.broadcast += end - start;
+      // Poses flushed at the end of a take complete no received frame.
+      if (received_us) counters_.pose_latency.Add(end - received_us * 1e-6);
+    });
+    std::lock_guard lock(mutex_);
+    ++counters_.poses;
+  };
+
+  if (item.kind == Item::kStart) {
+    // Made before the first frame arrives, so it does not delay that frame.
+    ws.bvh_path = item.take_dir / "poses.bvh";
+    ws.recording_id = item.recording_id;
+    ws.take_start_us = 0;
+    ws.worn = item.worn;
+    ws.rec.reset();
+    ws.reconstruct = ws.worn.sites.size() >= 2;
+    ReconstructorOptions mean = options_.reconstructor;
+    mean.method = Method::kMeanPose;
+    Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(db_, mean);
+    if (!r) {
+      log_("session " + id_ + ": " + r.error().message);
+    } else {
+      ws.trunk = std::move(*r);
+      ws.trunk_pose = ws.trunk->MakePose();
+      ws.recording = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
+                                                     1.0 / db_.params.rate);
+      ws.monitor = std::make_unique<SurveillanceMonitor>(options_.alert_rules, ws.labels,
+                                                         options_.min_segment_seconds);
+    }
+  } else if (item.kind == Item::kFrame) {
+    if (ws.reconstruct && ws.monitor) {
+      bool never = false;
+      const MotionDatabase* d = dbs_.Get(ws.worn, &never);
+      ws.reconstruct = !never;
+      if (d) {
+        ws.reconstruct = false;
+        Result<std::unique_ptr<Reconstructor>> r =
+            Reconstructor::Create(*d, options_.reconstructor);
+        if (!r) {
+          log_("session " + id_ + ": " + r.error().message + "; the ws.trunk's posture only");
+        } else {
+          ws.rec = std::move(*r);
+          ws.pose = ws.rec->MakePose();
+          log_("session " + id_ + ": reconstructing from " + ws.worn.name);
+        }
+      }
+    }
+    if (ws.monitor) {
+      const MergedFrame& f = item.frame;
+      if (ws.take_start_us == 0)
+        ws.take_start_us = f.host_time_us - static_cast<int64_t>(f.input.time * 1e6);
+      // The rules see the reconstruction's ws.pose of this frame; a ws.trunk-only
+      // ws.pose shows the ws.trunk as this frame left it.
+      ws.alerts.clear();
+      std::optional<PostureSegment> held;
+      double surveillance = 0;
+      const auto surveil = [&] {
+        const double start = SteadySeconds();
+        held = ws.monitor->PushFrame(f.input, f.host_time_us, f.health, &ws.alerts);
+        surveillance = SteadySeconds() - start;
+      };
+      const double start = SteadySeconds();
+      if (ws.rec) {
+        ws.rec->PushSample(f.input, [&](const PoseFrame& p) {
+          segment(ws.monitor->PushPose(p), item.broadcast);
+          emit(p, f, item.broadcast);
+        });
+        surveil();
+      } else {
+        surveil();
+        ws.trunk->PushSample(f.input, [&](const PoseFrame& p) {
+          ws.trunk_pose = p;
+          segment(ws.monitor->PushTrunkPose(&ws.trunk_pose), item.broadcast);
+          emit(ws.trunk_pose, f, item.broadcast);
+        });
+      }
+      const double reconstruction = SteadySeconds() - start - surveillance;
+      if (held && item.broadcast) store_posture(*held);
+      if (item.broadcast) {
+        for (const AlertEvent& e : ws.alerts) asio::post(io_, [this, e] { Raise(e); });
+      }
+      const double lag = item.broadcast ? (WallClockMicros() - f.sent_time_us) * 1e-6 : 0;
+      std::lock_guard lock(mutex_);
+      ++counters_.frames;
+      counters_.stages.reconstruction += reconstruction;
+      counters_.stages.surveillance += surveillance;
+      counters_.worst_lag_s = std::max(counters_.worst_lag_s, lag);
+      lag_s_ = lag;
+      if (const auto& cur = ws.monitor->timeline().current()) {
+        current_activity_.set_label(cur->label);
+        current_activity_.set_start(cur->start);
+        current_activity_.set_end(f.input.time);
+      }
+      const std::optional<PostureSegment>& open = ws.monitor->posture().open_segment();
+      posture_ = open ? *open : PostureSegment{};
+      posture_seconds_ = ws.monitor->posture().Seconds();
+    }
+  } else {
+    if (ws.monitor) {
+      PoseFrame& last = ws.rec ? ws.pose : ws.trunk_pose;
+      while ((ws.rec ? ws.rec : ws.trunk)->Flush(&last)) {
+        segment(ws.rec ? ws.monitor->PushPose(last) : ws.monitor->PushTrunkPose(&last), true);
+        emit(last, item.frame, true);
+      }
+      ws.alerts.clear();
+      ws.monitor->Finish(&ws.alerts);
+      for (const AlertEvent& e : ws.alerts) asio::post(io_, [this, e] { Raise(e); });
+      segment(ws.monitor->timeline().Finish(), true);
+      const size_t held = ws.monitor->posture().segments().size();
+      ws.monitor->posture().Finish();
+      if (ws.monitor->posture().segments().size() > held) {
+        store_posture(ws.monitor->posture().segments().back());
+      }
+      if (Status s = ws.recording->Write(ws.bvh_path); !s) {
+        log_("session " + id_ + ": " + s.error().message);
+        // The capture log still holds every sample: the take can be rebuilt from it.
+        asio::post(io_, [this, why = s.error().message] {
+          Raise(
+              "recording_failed", AlertSeverity::kCritical,
+              "the reconstructed take could not be written (" + why + "); its capture log is kept");
+        });
+      } else {
+        log_("session " + id_ + ": take recorded, " + std::to_string(ws.recording->frames()) +
+             " poses in " + ws.bvh_path.string());
+        if (options_.history && ws.recording_id) {
+          if (Status h = options_.history->EndRecording(ws.recording_id, WallClockMicros(),
+                                                        item.samples, ws.recording->frames());
+              !h) {
+            log_(h.error().message);
+          }
+        }
+      }
+    }
+    ws.rec.reset();
+    ws.trunk.reset();
+    ws.recording.reset();
+    ws.monitor.reset();
+    {
+      std::lock_guard lock(mutex_);
+      posture_ = {};  // the next take shows its own
+      posture_seconds_ = {};
+    }
+    asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
+      take_ended_ = !merger_;  // unless another take has begun meanwhile
+      SendStatus(nullptr);
+      if (auto s = to.lock()) {
+        wire::Envelope e;
+        *e.mutable_ack() = ack;
+        s->Send(e);
+      }
+    });
   }
 }
 

@@ -1,11 +1,12 @@
 #pragma once
 // One patient's live session: the capture node's streams in (deduplicated
 // by sequence, logged, acknowledged, merged into sensor frames), the
-// reconstruction on its own thread, poses and status out to every
+// reconstruction on the pool's threads, poses and status out to every
 // subscribed viewer through bounded queues, and a recording per take
 // (capture log + reconstructed BVH) in the data folder:
 //   DATA/SESSION/YYYYMMDDTHHMMSSZ-RUN/capture.pwlog, poses.bvh
-// Everything but the reconstruction thread runs on the io_context's thread.
+// Everything but the reconstruction (on the server's ReconstructionPool)
+// runs on the io_context's thread.
 
 #include <condition_variable>
 #include <deque>
@@ -15,7 +16,6 @@
 #include <memory>
 #include <mutex>
 #include <set>
-#include <thread>
 
 #include "common/motion/pose_recording.h"
 #include "common/util/latency_histogram.h"
@@ -25,6 +25,7 @@
 #include "server/database/database_sets.h"
 #include "server/history/history_store.h"
 #include "server/reconstruction/reconstructor.h"
+#include "server/session/reconstruction_pool.h"
 #include "server/session/sample_intake.h"
 #include "server/session/stream_merger.h"
 #include "server/surveillance/surveillance_monitor.h"
@@ -48,6 +49,9 @@ struct SessionOptions {
   // link stops being read until half of them are done (the node is sent
   // heartbeats meanwhile, so it does not take the pause for a dead server).
   size_t max_queued_frames = 4096;
+  // The threads that reconstruct (shared by the server's sessions; none: the
+  // session runs a pool of one of its own). Outlives the session.
+  ReconstructionPool* pool = nullptr;
 };
 
 // A stored alert as viewers receive it.
@@ -81,7 +85,7 @@ struct SessionCounters {
   LatencyHistogram pose_latency;
 };
 
-class Session {
+class Session : private ReconstructionPool::Task {
  public:
   using Logger = std::function<void(const std::string&)>;
   // DBS gives the database of the remotes the capture node wears; it outlives the session.
@@ -140,12 +144,16 @@ class Session {
   // Makes what is stored durable; then it may be acknowledged.
   Status Sync();
   void ScheduleSync();
+  void SendAck();  // what is durable, to the capture node
   // Storage failed: alert, acknowledge nothing more, tell the node why.
   void StorageFailed(const Error& error);
   void RefuseCapture(wire::ErrorCode code, const std::string& why);
   void Enqueue(Item item);
   void EnqueueFrame(const MergedFrame& frame, bool broadcast = true);
-  void Work();
+  // The pool's step: the next queued item, on one of its threads.
+  void RunOne() override;
+  bool HasWork() const override;
+  void Process(const Item& item);
   void Broadcast(const wire::Envelope& message, bool droppable);
   void SendStatus(FramedSocket* only);
   void Raise(const AlertEvent& event);
@@ -198,18 +206,38 @@ class Session {
   uint64_t poses_at_last_tick_ = 0;
   double pose_rate_ = 0;
 
-  // shared with the worker
+  // The reconstruction's state, used by one pool thread at a time: the
+  // reconstruction from the worn set's database once it is there; until
+  // then, or for good with one remote, the trunk's posture on the mean pose.
+  struct Worker {
+    std::unique_ptr<Reconstructor> rec, trunk;
+    SensorSet worn;
+    bool reconstruct = false;  // the worn set can be reconstructed (and rec is not made yet)
+    std::unique_ptr<PoseRecording> recording;
+    std::unique_ptr<SurveillanceMonitor> monitor;
+    std::filesystem::path bvh_path;
+    int64_t recording_id = 0;
+    int64_t take_start_us = 0;  // capture node clock at the take's first frame
+    PoseFrame pose, trunk_pose;
+    uint64_t sequence = 0;
+    std::vector<glm::dquat> rotations;
+    glm::dvec3 root{0.0};
+    std::vector<AlertEvent> alerts;
+    std::vector<std::string> labels;
+  };
+  std::unique_ptr<Worker> worker_;
+  std::unique_ptr<ReconstructionPool> own_pool_;  // when the options give none
+
+  // shared with the pool's threads
   mutable std::mutex mutex_;
-  std::condition_variable wake_;
+  std::condition_variable wake_;  // an item is done
   std::deque<Item> queue_;
-  bool stopping_ = false;
   bool intake_paused_ = false;  // the capture link is not read: too many frames queued
   SessionCounters counters_;
   wire::ActivitySegment current_activity_;
   PostureSegment posture_;                   // the one in progress
   std::array<double, 4> posture_seconds_{};  // this take's, by Posture
   double lag_s_ = 0;
-  std::thread worker_;
 };
 
 }  // namespace posewatch

@@ -181,6 +181,11 @@ int main(int argc, char** argv) {
         3600.0);
   limit("--viewer-queue", &options.viewer_queue,
         "poses a slow viewer may fall behind before it is dropped", size_t{1}, size_t{100000});
+  app.add_option("--reconstruction-threads", options.reconstruction_threads,
+                 "threads reconstructing every session's frames in turn (0: one per core the "
+                 "server may use)")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
   CLI::App* creds = app.add_subcommand("credentials", "add, list or revoke credentials");
   creds->require_subcommand(1);
   std::string cred_file, cred_name, cred_role, cred_id;
