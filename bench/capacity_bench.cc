@@ -152,8 +152,9 @@ struct Level {
 };
 
 pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int patients,
-                           int viewers_per, const fs::path& work, const std::string& db,
-                           const std::string& cache, const std::string& take) {
+                           int viewers_per, double ramp, const fs::path& work,
+                           const std::string& db, const std::string& cache,
+                           const std::string& take) {
   std::error_code ec;
   fs::remove_all(work, ec);
   fs::create_directories(work);
@@ -218,9 +219,9 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   std::vector<std::thread> nodes;
   for (int p = 0; p < patients; ++p) {
     nodes.emplace_back([&, p] {
-      // Patients do not start in step: spread over one second, the nodes'
+      // Patients do not start in step: spread over RAMP seconds, the nodes'
       // batches do not all land at the same instant (as they never would).
-      std::this_thread::sleep_for(std::chrono::microseconds(1'000'000LL * p / patients));
+      std::this_thread::sleep_for(std::chrono::duration<double>(ramp * p / patients));
       pw::UplinkOptions uo;
       uo.server = {"127.0.0.1", server->port};
       uo.session = "p" + std::to_string(p);
@@ -309,6 +310,7 @@ int main(int argc, char** argv) {
   std::string take = std::string(POSEWATCH_MOCAP_DIR) + "/cmu-cc/001_01.bvh";
   std::string server_bin = POSEWATCH_SERVER_BIN, json_path;
   bool keep_going = false;
+  double ramp = 1;
   app.add_option("--patients", levels, "the levels of N tried, in order")->delimiter(',');
   app.add_option("--viewers-per-patient", viewers_per)->capture_default_str();
   app.add_option("--server-cpu", server_cpu, "the core the server is pinned to")
@@ -319,6 +321,9 @@ int main(int argc, char** argv) {
   app.add_option("--take", take, "the take every patient simulates")->capture_default_str();
   app.add_option("--server", server_bin, "the posewatch-server binary")->capture_default_str();
   app.add_option("--json", json_path);
+  app.add_option("--ramp", ramp, "seconds over which the nodes start, one after another")
+      ->check(CLI::Range(0.0, 60.0))
+      ->capture_default_str();
   app.add_flag("--keep-going", keep_going, "run every level, not only up to the first not held");
   CLI11_PARSE(app, argc, argv);
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
@@ -340,7 +345,7 @@ int main(int argc, char** argv) {
               "batch/s", "seconds of the server core per second, by stage");
   for (int n : levels) {
     pw::Result<Level> r =
-        RunLevel(server_bin, server_cpu, n, viewers_per, base / "run", db, cache, take);
+        RunLevel(server_bin, server_cpu, n, viewers_per, ramp, base / "run", db, cache, take);
     if (!r) {
       std::fprintf(stderr, "N = %d: %s\n", n, r.error().message.c_str());
       rc = 1;

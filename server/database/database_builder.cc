@@ -256,6 +256,7 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
     db.features = std::move(projected);
   }
   if (Status s = BuildIndex(&db); !s) return s.error();
+  ComputeMeanPose(&db);
   local.index_s = Seconds(t_index);
   if (timings != nullptr) *timings = local;
   return db;
@@ -286,6 +287,23 @@ Status BuildClipIndex(MotionDatabase* db) {
   IndexParams exact;
   exact.exact = true;
   return db->clip_index.Build(db->clip_features.data(), db->clip_start.size(), dim, exact);
+}
+
+void ComputeMeanPose(MotionDatabase* db) {
+  const int J = db->joint_count();
+  db->mean_pose.assign(J, glm::dquat(0, 0, 0, 0));
+  db->mean_height = 0;
+  for (int f = 0; f < db->frame_count; ++f) {
+    for (int j = 0; j < J; ++j) {
+      glm::dquat q = db->LocalRotation(f, j);
+      if (j == 0) q = glm::inverse(db->Quat(db->root_heading, f)) * q;
+      if (glm::dot(q, db->mean_pose[j]) < 0) q = -q;
+      db->mean_pose[j] += q;
+    }
+    db->mean_height += db->root_height[f];
+  }
+  for (glm::dquat& q : db->mean_pose) q = glm::normalize(q);
+  if (db->frame_count > 0) db->mean_height /= db->frame_count;
 }
 
 }  // namespace posewatch

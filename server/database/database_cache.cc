@@ -263,6 +263,7 @@ Result<MotionDatabase> LoadDatabaseCache(const std::filesystem::path& path,
     return Error{where + s.error().message};
   }
   if (Status s = BuildClipIndex(&db); !s) return Error{where + s.error().message};
+  ComputeMeanPose(&db);
   return db;
 }
 

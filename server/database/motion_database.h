@@ -85,6 +85,12 @@ struct MotionDatabase {
   std::vector<float> clip_features;  // clips x search_dim()
   FeatureIndex clip_index;
   std::vector<int32_t> row_of_frame;  // frame -> feature row, -1 when not indexed
+  // Made when the database is built or loaded (not kept in the cache): every
+  // joint's local rotation averaged over the frames (the root's relative to
+  // its heading), and the root's mean height. Every reconstruction starts
+  // from them; made once, not once per patient.
+  std::vector<glm::dquat> mean_pose;
+  double mean_height = 0;
 
   int joint_count() const { return static_cast<int>(skeleton.joints.size()); }
   int search_dim() const { return projection.output_dim; }

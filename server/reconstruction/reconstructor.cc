@@ -52,6 +52,9 @@ Result<std::unique_ptr<Reconstructor>> Reconstructor::Create(const MotionDatabas
   if (db.frame_count == 0 || !db.index.built() || !db.clip_index.built()) {
     return Error{"the database has no search index"};
   }
+  if (db.mean_pose.size() != static_cast<size_t>(db.joint_count())) {
+    return Error{"the database has no mean pose (ComputeMeanPose)"};
+  }
   return std::unique_ptr<Reconstructor>(new Reconstructor(db, o));
 }
 
@@ -97,20 +100,6 @@ Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOption
         db, o.candidates, db.params.features == FeatureSet::kAccOri, o.energy, o.energy_iterations);
   }
   for (int j = 0; j < db.joint_count(); ++j) translations_[j] = db.skeleton.joints[j].offset;
-  // The mean pose: every joint's rotations averaged over the database.
-  const int J = db.joint_count();
-  mean_pose_.assign(J, glm::dquat(0, 0, 0, 0));
-  for (int f = 0; f < db.frame_count; ++f) {
-    for (int j = 0; j < J; ++j) {
-      glm::dquat q = db.LocalRotation(f, j);
-      if (j == 0) q = glm::inverse(db.Quat(db.root_heading, f)) * q;
-      if (glm::dot(q, mean_pose_[j]) < 0) q = -q;
-      mean_pose_[j] += q;
-    }
-    mean_height_ += db.root_height[f];
-  }
-  for (glm::dquat& q : mean_pose_) q = glm::normalize(q);
-  mean_height_ /= db.frame_count;
 }
 
 PoseFrame Reconstructor::MakePose() const {
@@ -249,7 +238,7 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
   const bool follow = options_.method == Method::kOlng || options_.method == Method::kCiolng;
 
   if (options_.method == Method::kMeanPose) {
-    std::copy(mean_pose_.begin(), mean_pose_.end(), pose_.rotations.begin());
+    std::copy(db_.mean_pose.begin(), db_.mean_pose.end(), pose_.rotations.begin());
   } else {
     for (int c = 0; c < n; ++c) {
       glm::dquat* rot = &cand_rot_[static_cast<size_t>(c) * J];
@@ -299,7 +288,7 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
 
   // Root: horizontal motion integrated from the candidates' velocities,
   // height above the ground blended.
-  double height = mean_height_;
+  double height = db_.mean_height;
   glm::dvec3 velocity(0.0);
   if (options_.method != Method::kMeanPose) {
     height = 0;

@@ -144,11 +144,9 @@ class Reconstructor {
   std::vector<glm::dvec3> fk_pos_;
   std::vector<glm::dquat> fk_rot_;
   std::vector<glm::dvec3> translations_;
-  std::vector<glm::dquat> mean_pose_;
   std::vector<glm::dquat> previous_;  // the last pose, root relative to the heading
   int frames_composed_ = 0;
   std::unique_ptr<PoseOptimizer> optimizer_;
-  double mean_height_ = 0;
 };
 
 }  // namespace posewatch

@@ -62,6 +62,11 @@ TEST_F(DatabaseCacheTest, SecondOpenLoadsTheSameDatabase) {
   EXPECT_EQ(a.sensors, b.sensors);
   EXPECT_EQ(a.features, b.features);
   EXPECT_EQ(a.clip_start, b.clip_start);
+  // Made on load, not kept: the same mean pose either way.
+  ASSERT_EQ(a.mean_pose.size(), static_cast<size_t>(a.joint_count()));
+  EXPECT_EQ(a.mean_pose, b.mean_pose);
+  EXPECT_EQ(a.mean_height, b.mean_height);
+  EXPECT_GT(a.mean_height, 0.5);  // a standing person's hips, mostly
   ASSERT_EQ(a.takes.size(), b.takes.size());
   EXPECT_EQ(a.takes[3].label, b.takes[3].label);
   EXPECT_EQ(a.takes[3].ground_height, b.takes[3].ground_height);
