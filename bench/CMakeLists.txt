@@ -39,6 +39,7 @@ if(POSEWATCH_BUILD_TESTS)
   add_test(NAME bench_capacity_smoke
     COMMAND posewatch-bench-capacity --patients 2 --viewers-per-patient 1
             --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
+  set_tests_properties(bench_capacity_smoke PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
 add_executable(posewatch-bench-hid hid_timing_bench.cc)

@@ -13,6 +13,7 @@
 //   posewatch-bench-capacity [--patients 10,20,...] [--viewers-per-patient V]
 //                            [--server-cpu 0] [--load-cpu 1] [--take T.bvh] [--json OUT]
 
+#include <fcntl.h>
 #include <sched.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -113,8 +114,8 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
     for (std::string& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
     const std::string log = (work / "server.log").string();
-    std::freopen(log.c_str(), "w", stdout);
-    std::freopen(log.c_str(), "a", stderr);
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd < 0 || dup2(fd, STDOUT_FILENO) < 0 || dup2(fd, STDERR_FILENO) < 0) _exit(125);
     setenv("POSEWATCH_DEFAULT_CONFIG", "", 1);  // no /etc/posewatch/server.toml
     if (!PinTo(cpu)) _exit(126);
     execv(binary.c_str(), argv.data());
@@ -259,6 +260,10 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   kill(server->pid, SIGTERM);
   int status = 0;
   waitpid(server->pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    return pw::Error{"posewatch-server did not stop cleanly (status " + std::to_string(status) +
+                     "); see " + (work / "server.log").string()};
+  }
   pw::Result<std::string> text = pw::ReadFile(work / "stats.json");
   if (!text) return text.error();
   const nlohmann::json stats = nlohmann::json::parse(*text, nullptr, false);
@@ -270,6 +275,7 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
     level.sent += results[p].produced;
     if (!failures[p].empty() || !results[p].finished) ++level.unfinished;
   }
+  // The simulated set: 5 remotes at 100 Hz.
   level.take_s = static_cast<double>(level.sent) / 500.0 / std::max(patients, 1);
   double staged = 0;
   for (const auto& [id, s] : stats["sessions"].items()) {
@@ -327,6 +333,10 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-going", keep_going, "run every level, not only up to the first not held");
   CLI11_PARSE(app, argc, argv);
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+  if (cpus < 2) {
+    std::fprintf(stderr, "the server and the load need a core each; this machine has %ld\n", cpus);
+    return 77;  // skipped (ctest's SKIP_RETURN_CODE)
+  }
   if (server_cpu == load_cpu || server_cpu >= cpus || load_cpu >= cpus) {
     std::fprintf(stderr, "--server-cpu and --load-cpu must be two of this machine's %ld cores\n",
                  cpus);

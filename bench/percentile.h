@@ -1,5 +1,5 @@
 #pragma once
-// The benchmarks' percentile: the nearest-rank value of V at Q (0..1).
+// The benchmarks' percentile: the value of V at the rounded position Q (0..1) of the sorted list.
 
 #include <algorithm>
 #include <vector>

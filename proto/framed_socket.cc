@@ -40,11 +40,12 @@ void FramedSocket::Read() {
 }
 
 void FramedSocket::Deliver() {
+  wire::Envelope message;
   // Nothing is handed on once the connection is being closed (CloseWith):
   // a refused peer's buffered messages are not acted upon.
   while (!paused_ && !closed_ && !close_after_write_) {
     const auto start = std::chrono::steady_clock::now();
-    Result<bool> next = decoder_.Next(&message_);
+    Result<bool> next = decoder_.Next(&message);
     decode_seconds_ +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!next) {
@@ -58,7 +59,7 @@ void FramedSocket::Deliver() {
       Read();
       return;
     }
-    on_message_(message_);
+    on_message_(message);
   }
 }
 

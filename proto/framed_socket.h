@@ -72,7 +72,6 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   std::string peer_;
   FrameDecoder decoder_;
   std::array<uint8_t, 16384> read_buffer_;
-  wire::Envelope message_;  // reused: decoding allocates only while messages grow
   double decode_seconds_ = 0;
   std::deque<Pending> queue_;
   bool ready_ = false;  // the handshake is done

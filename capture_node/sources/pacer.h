@@ -30,7 +30,7 @@ class Pacer {
   }
   double Elapsed() const { return (WallClockMicros() - Start()) * 1e-6; }
   bool fast_;
-  mutable int64_t start_ = -1;  // set on first use
+  mutable int64_t start_ = -1;  // set on first use (a source is used by one thread)
 };
 
 }  // namespace posewatch

@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cstdlib>
-#include <cstring>
 #include <ctime>
 
 #include "common/util/file_io.h"
@@ -121,7 +120,10 @@ bool Session::CaptureBusy(const std::string& credential) const {
 
 wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                                      const std::string& credential, SiteMask worn) {
-  if (capture_ && capture_.get() != socket.get()) capture_->Close("replaced by a new link");
+  if (capture_ && capture_.get() != socket.get()) {
+    decoded_before_ += capture_->decode_seconds();  // its DetachCapture will not count it
+    capture_->Close("replaced by a new link");
+  }
   capture_ = std::move(socket);
   capture_credential_ = credential;
   capture_gone_us_ = 0;
@@ -459,7 +461,7 @@ void Session::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Ack& ack) 
 void Session::Close() {
   if (!merger_) return;
   EndTake({}, {});
-  // Wait for the worker to write the take (shutdown must not lose it).
+  // Wait for the pool to write the take (shutdown must not lose it).
   std::unique_lock lock(mutex_);
   wake_.wait(lock, [&] { return queue_.empty(); });
 }
@@ -603,7 +605,7 @@ void Session::Process(const Item& item) {
         Result<std::unique_ptr<Reconstructor>> r =
             Reconstructor::Create(*d, options_.reconstructor);
         if (!r) {
-          log_("session " + id_ + ": " + r.error().message + "; the ws.trunk's posture only");
+          log_("session " + id_ + ": " + r.error().message + "; the trunk's posture only");
         } else {
           ws.rec = std::move(*r);
           ws.pose = ws.rec->MakePose();
@@ -615,8 +617,8 @@ void Session::Process(const Item& item) {
       const MergedFrame& f = item.frame;
       if (ws.take_start_us == 0)
         ws.take_start_us = f.host_time_us - static_cast<int64_t>(f.input.time * 1e6);
-      // The rules see the reconstruction's ws.pose of this frame; a ws.trunk-only
-      // ws.pose shows the ws.trunk as this frame left it.
+      // The rules see the reconstruction's pose of this frame; a trunk-only
+      // pose shows the trunk as this frame left it.
       ws.alerts.clear();
       std::optional<PostureSegment> held;
       double surveillance = 0;

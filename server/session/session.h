@@ -58,9 +58,11 @@ struct SessionOptions {
 void AlertRowToWire(const AlertRow& row, wire::Alert* out);
 
 // Where a session's time goes: seconds of work by stage since it began
-// (steady clock, on the thread doing it). The io thread decodes, admits,
-// stores, syncs, merges, broadcasts poses and sends status; the session's
-// worker reconstructs (recording each pose) and runs the surveillance.
+// (steady clock, on the thread doing it, so a thread that is preempted
+// counts the wait too). The io thread decodes, admits, stores, syncs,
+// merges, broadcasts poses and sends status; a pool thread reconstructs
+// (with making, recording and posting each pose, and the history's
+// segment rows) and runs the surveillance.
 struct StageSeconds {
   double decode = 0, intake = 0, store = 0, sync = 0, merge = 0;
   double reconstruction = 0, surveillance = 0;
@@ -68,9 +70,17 @@ struct StageSeconds {
   // Calls F(name, seconds) for every stage, in the order of the data.
   template <class F>
   void ForEach(F&& f) const {
-    f("decode", decode), f("intake", intake), f("store", store), f("sync", sync);
-    f("merge", merge), f("reconstruction", reconstruction), f("surveillance", surveillance);
-    f("broadcast", broadcast), f("status", status);
+    for (const auto& [name, seconds] : {std::pair{"decode", decode},
+                                        {"intake", intake},
+                                        {"store", store},
+                                        {"sync", sync},
+                                        {"merge", merge},
+                                        {"reconstruction", reconstruction},
+                                        {"surveillance", surveillance},
+                                        {"broadcast", broadcast},
+                                        {"status", status}}) {
+      f(name, seconds);
+    }
   }
 };
 

@@ -90,6 +90,9 @@ TEST(PositionTerm, ValueIsForwardKinematicsForEveryPartAndGradientMatches) {
     EXPECT_NEAR(r[3 + k], 0.5 * (hand[k] - targets[1][k]), 1e-12);
   }
   ExpectGradientsMatch(*cost, blocks);
+  // At zero, where every solve starts (the series branch of the Jacobian).
+  for (double* b : arm.joint_blocks) b[0] = b[1] = b[2] = 0;
+  ExpectGradientsMatch(*cost, blocks);
 }
 
 // J^T J and J^T r of COST at its blocks, added to JTJ (n x n) and JTR (n).

@@ -1,5 +1,5 @@
 #pragma once
-// The energy of thesis eqs. (2)-(10), one Ceres cost functor per term, plus
+// The energy of thesis eqs. (2)-(10), one Ceres cost function per term, plus
 // a control term on the remotes' orientations (with acc+ori). A term sums
 // over the candidates i: u_i |x - t_i|^2. The thesis' kernel w_i sqrt(|d_i|)
 // is concave, which Gauss-Newton steps cannot follow (every step is
@@ -8,7 +8,9 @@
 // there (see KernelWeight). The u_i are fixed during a solve, so the sum is
 // U |x - t|^2 plus a constant, with U the sum of the u_i and t their
 // weighted mean of the targets (PooledTargets): one residual of 3 per term
-// instead of 3 per candidate, the same Gauss-Newton step. Targets and
+// instead of 3 per candidate, the same Gauss-Newton step. (Without the
+// constant the cost is smaller, so with more than one iteration Ceres'
+// relative function tolerance may stop at another iteration.) Targets and
 // weights live outside the functors and change every frame; the problem is
 // built once.
 
