@@ -106,19 +106,30 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
                                    "--stats",
                                    (work / "stats.json").string(),
                                    "--insecure-loopback"};
+  // Made before the fork: the child only calls what is safe after it. The
+  // server reads no /etc/posewatch/server.toml (POSEWATCH_DEFAULT_CONFIG empty).
+  std::vector<std::string> env_text = {"POSEWATCH_DEFAULT_CONFIG="};
+  for (char** e = environ; *e; ++e) {
+    if (std::string_view(*e).rfind("POSEWATCH_DEFAULT_CONFIG=", 0) != 0) env_text.push_back(*e);
+  }
+  std::vector<char*> env;
+  for (std::string& e : env_text) env.push_back(e.data());
+  env.push_back(nullptr);
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const std::string log = (work / "server.log").string();
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
   std::fflush(nullptr);  // the child must not print this process's buffered output again
   const pid_t pid = fork();
   if (pid < 0) return pw::Error{std::string("fork: ") + std::strerror(errno)};
   if (pid == 0) {
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const std::string log = (work / "server.log").string();
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd < 0 || dup2(fd, STDOUT_FILENO) < 0 || dup2(fd, STDERR_FILENO) < 0) _exit(125);
-    setenv("POSEWATCH_DEFAULT_CONFIG", "", 1);  // no /etc/posewatch/server.toml
-    if (!PinTo(cpu)) _exit(126);
-    execv(binary.c_str(), argv.data());
+    if (sched_setaffinity(0, sizeof(set), &set) != 0) _exit(126);
+    execve(binary.c_str(), argv.data(), env.data());
     _exit(127);
   }
   for (int i = 0; i < 600; ++i) {
