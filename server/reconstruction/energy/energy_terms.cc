@@ -63,6 +63,74 @@ ceres::CostFunction* PoseTerm::Create(const double* target, const double* weight
   return Dynamic(new PoseTerm{target, weight}, 1, 3);
 }
 
+namespace {
+
+// A chain at given blocks: each link's global rotation and the position of
+// its joint, and where the chain ends (a chain is a handful of links; the
+// arrays stay on the stack).
+constexpr size_t kMaxLinks = 64;
+struct ChainPose {
+  std::array<glm::dquat, kMaxLinks> rotation;
+  std::array<glm::dvec3, kMaxLinks> joint;
+  glm::dquat end_rotation{1, 0, 0, 0};
+  glm::dvec3 end{0.0};
+};
+
+bool Forward(const Chain& chain, double const* const* params, ChainPose* out) {
+  if (chain.size() > kMaxLinks) return false;
+  glm::dquat r(1, 0, 0, 0);
+  glm::dvec3 x(0.0);
+  for (size_t k = 0; k < chain.size(); ++k) {
+    const ChainLink& link = chain[k];
+    glm::dquat q = *link.rest;
+    if (link.param >= 0) {
+      const double* d = params[link.param];
+      q = q * ExpMap(glm::dvec3(d[0], d[1], d[2]));
+    }
+    r = r * q;
+    out->rotation[k] = r;
+    out->joint[k] = x;
+    x += r * link.offset;
+  }
+  out->end_rotation = r;
+  out->end = x;
+  return true;
+}
+
+void ClearJacobians(const ceres::CostFunction& cost, double** jacobians) {
+  const int rows = cost.num_residuals();
+  for (size_t b = 0; b < cost.parameter_block_sizes().size(); ++b) {
+    if (jacobians[b]) std::fill(jacobians[b], jacobians[b] + rows * 3, 0.0);
+  }
+}
+
+// For every optimised link of CHAIN whose Jacobian is wanted and every
+// component c of its block: F(link, c, axis, jacobian), AXIS the world
+// rotation vector that a unit step of the component turns the rest of the
+// chain by, R_k Jr(delta_k) e_c (Jr: the right Jacobian of Exp).
+template <class F>
+void ForEachAxis(const Chain& chain, const ChainPose& pose, double const* const* params,
+                 double** jacobians, F&& f) {
+  for (size_t k = 0; k < chain.size(); ++k) {
+    const ChainLink& link = chain[k];
+    if (link.param < 0 || !jacobians[link.param]) continue;
+    const double* d = params[link.param];
+    const glm::dvec3 phi(d[0], d[1], d[2]);
+    const double t2 = glm::dot(phi, phi), t = std::sqrt(t2);
+    // Jr(phi) e = e - a phi x e + b phi x (phi x e); series near zero.
+    const double a = t < 1e-4 ? 0.5 - t2 / 24 : (1 - std::cos(t)) / t2;
+    const double b = t < 1e-4 ? 1.0 / 6 - t2 / 120 : (t - std::sin(t)) / (t2 * t);
+    for (int c = 0; c < 3; ++c) {
+      glm::dvec3 e(0.0);
+      e[c] = 1;
+      const glm::dvec3 pe = glm::cross(phi, e);
+      f(k, c, pose.rotation[k] * (e - a * pe + b * glm::cross(phi, pe)), jacobians[link.param]);
+    }
+  }
+}
+
+}  // namespace
+
 PositionTerm::PositionTerm(Chain chain, std::vector<Part> parts, int blocks)
     : chain_(std::move(chain)), parts_(std::move(parts)) {
   for (int b = 0; b < blocks; ++b) mutable_parameter_block_sizes()->push_back(3);
@@ -79,58 +147,25 @@ ceres::CostFunction* PositionTerm::Create(const Chain& chain, std::vector<Part> 
 
 bool PositionTerm::Evaluate(double const* const* params, double* residuals,
                             double** jacobians) const {
-  // Forward: each link's global rotation and joint position (a chain is a
-  // handful of links; the arrays stay on the stack).
-  constexpr size_t kMaxLinks = 64;
-  if (chain_.size() > kMaxLinks) return false;
-  std::array<glm::dquat, kMaxLinks> rotation;
-  std::array<glm::dvec3, kMaxLinks> joint;
-  glm::dquat r(1, 0, 0, 0);
-  glm::dvec3 x(0.0);
-  for (size_t k = 0; k < chain_.size(); ++k) {
-    const ChainLink& link = chain_[k];
-    glm::dquat q = *link.rest;
-    if (link.param >= 0) {
-      const double* d = params[link.param];
-      q = q * ExpMap(glm::dvec3(d[0], d[1], d[2]));
-    }
-    r = r * q;
-    rotation[k] = r;
-    joint[k] = x;
-    x += r * link.offset;
-  }
+  ChainPose pose;
+  if (!Forward(chain_, params, &pose)) return false;
   for (size_t i = 0; i < parts_.size(); ++i) {
     const Part& p = parts_[i];
     const double s = std::sqrt(*p.weight);
-    for (int c = 0; c < 3; ++c) residuals[3 * i + c] = s * (x[c] + p.offset[c] - p.target[c]);
+    for (int c = 0; c < 3; ++c)
+      residuals[3 * i + c] = s * (pose.end[c] + p.offset[c] - p.target[c]);
   }
   if (!jacobians) return true;
-  const int rows = num_residuals();
-  for (size_t b = 0; b < parameter_block_sizes().size(); ++b) {
-    if (jacobians[b]) std::fill(jacobians[b], jacobians[b] + rows * 3, 0.0);
-  }
-  for (size_t k = 0; k < chain_.size(); ++k) {
-    const ChainLink& link = chain_[k];
-    if (link.param < 0 || !jacobians[link.param]) continue;
-    const double* d = params[link.param];
-    const glm::dvec3 phi(d[0], d[1], d[2]);
-    const double t2 = glm::dot(phi, phi), t = std::sqrt(t2);
-    // Jr(phi) e = e - a phi x e + b phi x (phi x e); series near zero.
-    const double a = t < 1e-4 ? 0.5 - t2 / 24 : (1 - std::cos(t)) / t2;
-    const double b2 = t < 1e-4 ? 1.0 / 6 - t2 / 120 : (t - std::sin(t)) / (t2 * t);
-    const glm::dvec3 arm = x - joint[k];
-    double* jac = jacobians[link.param];
-    for (int c = 0; c < 3; ++c) {
-      glm::dvec3 e(0.0);
-      e[c] = 1;
-      const glm::dvec3 pe = glm::cross(phi, e);
-      const glm::dvec3 dx = glm::cross(rotation[k] * (e - a * pe + b2 * glm::cross(phi, pe)), arm);
-      for (size_t i = 0; i < parts_.size(); ++i) {
-        const double s = std::sqrt(*parts_[i].weight);
-        for (int row = 0; row < 3; ++row) jac[(3 * i + row) * 3 + c] = s * dx[row];
-      }
-    }
-  }
+  ClearJacobians(*this, jacobians);
+  // The rest of the chain turns about the link's joint.
+  ForEachAxis(chain_, pose, params, jacobians,
+              [&](size_t k, int c, const glm::dvec3& axis, double* jac) {
+                const glm::dvec3 dx = glm::cross(axis, pose.end - pose.joint[k]);
+                for (size_t i = 0; i < parts_.size(); ++i) {
+                  const double s = std::sqrt(*parts_[i].weight);
+                  for (int row = 0; row < 3; ++row) jac[(3 * i + row) * 3 + c] = s * dx[row];
+                }
+              });
   return true;
 }
 
@@ -145,13 +180,39 @@ ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain
                  blocks->size(), 3);
 }
 
+TiltTerm::TiltTerm(Chain site, const double* up, const double* measured, const double* weight,
+                   int blocks)
+    : site_(std::move(site)), up_(up), measured_(measured), weight_(weight) {
+  for (int b = 0; b < blocks; ++b) mutable_parameter_block_sizes()->push_back(3);
+  set_num_residuals(3);
+}
+
 ceres::CostFunction* TiltTerm::Create(const Chain& site, const double* up, const double* measured,
                                       const double* weight,
                                       const std::vector<double*>& joint_blocks,
                                       std::vector<double*>* blocks) {
   blocks->clear();
   Chain s = BindChain(site, joint_blocks, blocks);
-  return Dynamic(new TiltTerm{std::move(s), up, measured, weight}, blocks->size(), 3);
+  return new TiltTerm(std::move(s), up, measured, weight, static_cast<int>(blocks->size()));
+}
+
+bool TiltTerm::Evaluate(double const* const* params, double* residuals, double** jacobians) const {
+  ChainPose pose;
+  if (!Forward(site_, params, &pose)) return false;
+  const glm::dvec3 up(up_[0], up_[1], up_[2]);
+  const glm::dquat inv = glm::inverse(pose.end_rotation);
+  const glm::dvec3 local = inv * up;
+  const double s = std::sqrt(*weight_);
+  for (int c = 0; c < 3; ++c) residuals[c] = s * (local[c] - measured_[c]);
+  if (!jacobians) return true;
+  ClearJacobians(*this, jacobians);
+  // The site turned by w sees up turned by -w: d(R^-1 up) = R^-1 (up x w).
+  ForEachAxis(site_, pose, params, jacobians,
+              [&](size_t, int c, const glm::dvec3& axis, double* jac) {
+                const glm::dvec3 dd = inv * glm::cross(up, axis);
+                for (int row = 0; row < 3; ++row) jac[row * 3 + c] = s * dd[row];
+              });
+  return true;
 }
 
 }  // namespace posewatch

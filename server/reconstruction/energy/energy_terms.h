@@ -134,28 +134,22 @@ struct OrientationTerm {
 // orientation filter keeps it on gravity, so it does not drift) against the
 // pose's: d = R_site^-1 up - measured. Up is the same in the world and the
 // heading frame, so the term needs no heading and holds the trunk's lean,
-// which the relative orientations cannot see.
-struct TiltTerm {
-  Chain site;              // root .. site, bound
-  const double* up;        // 3: world up
-  const double* measured;  // 3: up in the remote's frame
-  const double* weight;
-  template <typename T>
-  bool operator()(T const* const* params, T* r) const {
-    T rs[4], pos[3];
-    ChainEnd(site, params, rs, pos);
-    const T inv[4] = {rs[0], -rs[1], -rs[2], -rs[3]};
-    const T u[3] = {T(up[0]), T(up[1]), T(up[2])};
-    T local[3];
-    ceres::UnitQuaternionRotatePoint(inv, u, local);
-    T d[3];
-    for (int k = 0; k < 3; ++k) d[k] = local[k] - T(measured[k]);
-    Weighted(d, *weight, r);
-    return true;
-  }
+// which the relative orientations cannot see. Analytic Jacobian, like the
+// position terms': a link's step w turns the site, so up in its frame by -w.
+class TiltTerm : public ceres::CostFunction {
+ public:
+  // SITE: root .. site; UP: world up (3); MEASURED: up in the remote's frame (3).
   static ceres::CostFunction* Create(const Chain& site, const double* up, const double* measured,
                                      const double* weight, const std::vector<double*>& joint_blocks,
                                      std::vector<double*>* blocks);
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override;
+
+ private:
+  TiltTerm(Chain site, const double* up, const double* measured, const double* weight, int blocks);
+  Chain site_;  // bound
+  const double* up_;
+  const double* measured_;
+  const double* weight_;
 };
 
 }  // namespace posewatch
