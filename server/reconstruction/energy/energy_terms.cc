@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 
+#include <ceres/rotation.h>
+
 #include "common/math/rotation.h"
 
 namespace posewatch {
@@ -169,6 +171,16 @@ bool PositionTerm::Evaluate(double const* const* params, double* residuals,
   return true;
 }
 
+OrientationTerm::OrientationTerm(Chain reference, Chain site, const double* measured,
+                                 const double* weight, int blocks)
+    : reference_(std::move(reference)),
+      site_(std::move(site)),
+      measured_(measured),
+      weight_(weight) {
+  for (int b = 0; b < blocks; ++b) mutable_parameter_block_sizes()->push_back(3);
+  set_num_residuals(3);
+}
+
 ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain& site,
                                              const double* measured, const double* weight,
                                              const std::vector<double*>& joint_blocks,
@@ -176,8 +188,41 @@ ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain
   blocks->clear();
   Chain ref = BindChain(reference, joint_blocks, blocks);
   Chain s = BindChain(site, joint_blocks, blocks);
-  return Dynamic(new OrientationTerm{std::move(ref), std::move(s), measured, weight},
-                 blocks->size(), 3);
+  return new OrientationTerm(std::move(ref), std::move(s), measured, weight,
+                             static_cast<int>(blocks->size()));
+}
+
+bool OrientationTerm::Evaluate(double const* const* params, double* residuals,
+                               double** jacobians) const {
+  ChainPose ref, site;
+  if (!Forward(reference_, params, &ref) || !Forward(site_, params, &site)) return false;
+  const glm::dquat measured(measured_[0], measured_[1], measured_[2], measured_[3]);
+  glm::dquat err = glm::inverse(measured) * glm::inverse(ref.end_rotation) * site.end_rotation;
+  if (err.w < 0) err = -err;
+  const double q[4] = {err.w, err.x, err.y, err.z};
+  double d[3];
+  ceres::QuaternionToAngleAxis(q, d);
+  const double s = std::sqrt(*weight_);
+  for (int c = 0; c < 3; ++c) residuals[c] = s * d[c];
+  if (!jacobians) return true;
+  ClearJacobians(*this, jacobians);
+  // Jr^-1(phi) u = u + phi x u / 2 + g phi x (phi x u); series near zero.
+  const glm::dvec3 phi(d[0], d[1], d[2]);
+  const double t2 = glm::dot(phi, phi), t = std::sqrt(t2);
+  // (1 + cos t) / sin t written as cot(t / 2): finite up to t = pi.
+  const double g = t < 1e-4 ? 1.0 / 12 + t2 / 720 : 1 / t2 - 1 / (2 * t * std::tan(t / 2));
+  const glm::dquat inv_site = glm::inverse(site.end_rotation);
+  const auto add = [&](double sign) {
+    return [&, sign](size_t, int c, const glm::dvec3& axis, double* jac) {
+      const glm::dvec3 u = sign * (inv_site * axis);
+      const glm::dvec3 pu = glm::cross(phi, u);
+      const glm::dvec3 dd = u + 0.5 * pu + g * glm::cross(phi, pu);
+      for (int row = 0; row < 3; ++row) jac[row * 3 + c] += s * dd[row];
+    };
+  };
+  ForEachAxis(site_, site, params, jacobians, add(1.0));
+  ForEachAxis(reference_, ref, params, jacobians, add(-1.0));
+  return true;
 }
 
 TiltTerm::TiltTerm(Chain site, const double* up, const double* measured, const double* weight,

@@ -102,32 +102,24 @@ class PositionTerm : public ceres::CostFunction {
 
 // A remote's orientation relative to the reference remote (the chest) as
 // measured, against the pose's: d = Log(measured^-1 (R_ref^-1 R_site)).
-struct OrientationTerm {
-  Chain reference, site;   // bound to one list of blocks
-  const double* measured;  // 4 (w, x, y, z)
-  const double* weight;
-  template <typename T>
-  bool operator()(T const* const* params, T* r) const {
-    T rr[4], rs[4], pos[3];
-    ChainEnd(reference, params, rr, pos);
-    ChainEnd(site, params, rs, pos);
-    const T inv_ref[4] = {rr[0], -rr[1], -rr[2], -rr[3]};
-    T rel[4], err[4];
-    ceres::QuaternionProduct(inv_ref, rs, rel);
-    const T inv_meas[4] = {T(measured[0]), T(-measured[1]), T(-measured[2]), T(-measured[3])};
-    ceres::QuaternionProduct(inv_meas, rel, err);
-    if (err[0] < T(0)) {
-      for (T& x : err) x = -x;
-    }
-    T d[3];
-    ceres::QuaternionToAngleAxis(err, d);
-    Weighted(d, *weight, r);
-    return true;
-  }
+// Analytic Jacobian: a link's step w turns the site's frame, or the
+// reference's (the opposite way), so err by Exp(+-R_site^-1 w) on the right;
+// links the two chains share cancel. d moves by Jr^-1(d) times that.
+class OrientationTerm : public ceres::CostFunction {
+ public:
+  // MEASURED: 4 (w, x, y, z).
   static ceres::CostFunction* Create(const Chain& reference, const Chain& site,
                                      const double* measured, const double* weight,
                                      const std::vector<double*>& joint_blocks,
                                      std::vector<double*>* blocks);
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override;
+
+ private:
+  OrientationTerm(Chain reference, Chain site, const double* measured, const double* weight,
+                  int blocks);
+  Chain reference_, site_;  // bound to one list of blocks
+  const double* measured_;
+  const double* weight_;
 };
 
 // A remote's tilt: the up direction in its own frame as measured (the
