@@ -267,7 +267,8 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   }
   level.viewer_p99_ms = pw::Percentile(latencies, 0.99);
   level.server_cpu = (ProcessCpuSeconds(server->pid) - server_cpu0) / level.wall_s;
-  // The server writes its counters as it stops.
+  // The server writes its counters as it stops (read with at(): a missing
+  // field is an error, not a default).
   kill(server->pid, SIGTERM);
   int status = 0;
   waitpid(server->pid, &status, 0);
@@ -289,26 +290,32 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   // The simulated set: 5 remotes at 100 Hz.
   level.take_s = static_cast<double>(level.sent) / 500.0 / std::max(patients, 1);
   double staged = 0;
-  for (const auto& [id, s] : stats["sessions"].items()) {
-    level.stored += s["samples"].get<uint64_t>();
-    level.batches += s["batches"].get<uint64_t>();
-    level.poses += s["poses"].get<uint64_t>();
-    level.dropped += s["dropped_poses"].get<uint64_t>();
-    level.worst_lag_s = std::max(level.worst_lag_s, s["worst_lag_s"].get<double>());
-    for (const auto& [stage, seconds] : s["stage_seconds"].items()) {
-      level.stage_share[stage] += seconds.get<double>() / level.wall_s;
-      staged += seconds.get<double>() / level.wall_s;
+  try {
+    for (const auto& [id, s] : stats.at("sessions").items()) {
+      level.stored += s.at("samples").get<uint64_t>();
+      level.batches += s.at("batches").get<uint64_t>();
+      level.poses += s.at("poses").get<uint64_t>();
+      level.dropped += s.at("dropped_poses").get<uint64_t>();
+      level.worst_lag_s = std::max(level.worst_lag_s, s.at("worst_lag_s").get<double>());
+      for (const auto& [stage, seconds] : s.at("stage_seconds").items()) {
+        level.stage_share[stage] += seconds.get<double>() / level.wall_s;
+        staged += seconds.get<double>() / level.wall_s;
+      }
     }
+    level.p50_ms = stats.at("pose_latency_ms").at("p50").get<double>();
+    level.p99_ms = stats.at("pose_latency_ms").at("p99").get<double>();
+  } catch (const nlohmann::json::exception& e) {
+    return pw::Error{(work / "stats.json").string() + ": " + e.what()};
   }
-  level.p50_ms = stats["pose_latency_ms"]["p50"].get<double>();
-  level.p99_ms = stats["pose_latency_ms"]["p99"].get<double>();
   // What no stage counts: the event loop, the sockets, timers, the kernel.
   level.stage_share["other"] = std::max(0.0, level.server_cpu - staged);
   level.memory_per_patient_mb = (peak_rss - idle_rss) / patients / 1e6;
 
   std::ostringstream why;
   if (level.unfinished) why << level.unfinished << " nodes not fully acknowledged; ";
-  if (level.stored != level.sent) why << level.sent - level.stored << " samples not stored; ";
+  if (level.stored != level.sent) {
+    why << level.sent << " samples sent, " << level.stored << " stored; ";
+  }
   if (level.worst_lag_s >= kMaxLagSeconds) why << "lag " << level.worst_lag_s << " s; ";
   if (level.p99_ms >= kMaxP99Ms) why << "p99 " << level.p99_ms << " ms; ";
   level.why = why.str();

@@ -1,5 +1,6 @@
 #include "server/reconstruction/energy/energy_terms.h"
 
+#include <array>
 #include <cmath>
 #include <memory>
 
@@ -92,6 +93,24 @@ TEST(PositionTerm, ValueIsForwardKinematicsForEveryPartAndGradientMatches) {
   ExpectGradientsMatch(*cost, blocks);
   // At zero, where every solve starts (the series branch of the Jacobian).
   for (double* b : arm.joint_blocks) b[0] = b[1] = b[2] = 0;
+  ExpectGradientsMatch(*cost, blocks);
+}
+
+TEST(PositionTerm, AChainOfAnyDepthIsEvaluated) {
+  // 100 links of 1 cm, every other one optimised: a deep skeleton is not refused.
+  std::vector<glm::dquat> rest(100, glm::angleAxis(0.05, glm::dvec3(0, 0, 1)));
+  std::vector<std::array<double, 3>> deltas(100, {0.01, -0.02, 0.03});
+  std::vector<double*> joint_blocks(100, nullptr);
+  Chain chain;
+  for (int j = 0; j < 100; ++j) {
+    if (j % 2 == 0) joint_blocks[j] = deltas[j].data();
+    chain.push_back({j, &rest[j], {0.01, 0, 0}, -1});
+  }
+  const double zero[3] = {0, 0, 0}, target[3] = {0.5, 0.2, 0}, weight = 1;
+  std::vector<double*> blocks;
+  std::unique_ptr<ceres::CostFunction> cost(
+      PositionTerm::Create(chain, {{zero, target, &weight}}, joint_blocks, &blocks));
+  ASSERT_EQ(blocks.size(), 50u);
   ExpectGradientsMatch(*cost, blocks);
 }
 

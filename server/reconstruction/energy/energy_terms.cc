@@ -68,18 +68,25 @@ ceres::CostFunction* PoseTerm::Create(const double* target, const double* weight
 namespace {
 
 // A chain at given blocks: each link's global rotation and the position of
-// its joint, and where the chain ends (a chain is a handful of links; the
-// arrays stay on the stack).
-constexpr size_t kMaxLinks = 64;
+// its joint, and where the chain ends.
 struct ChainPose {
-  std::array<glm::dquat, kMaxLinks> rotation;
-  std::array<glm::dvec3, kMaxLinks> joint;
+  std::vector<glm::dquat> rotation;
+  std::vector<glm::dvec3> joint;
   glm::dquat end_rotation{1, 0, 0, 0};
   glm::dvec3 end{0.0};
 };
 
-bool Forward(const Chain& chain, double const* const* params, ChainPose* out) {
-  if (chain.size() > kMaxLinks) return false;
+// Scratch poses per thread: sized by the longest chain met, so a solve
+// allocates nothing once warm, whatever the skeleton's depth.
+ChainPose& Scratch(int which) {
+  thread_local std::array<ChainPose, 2> poses;
+  return poses[which];
+}
+
+const ChainPose& Forward(const Chain& chain, double const* const* params, int which) {
+  ChainPose& out = Scratch(which);
+  out.rotation.resize(chain.size());
+  out.joint.resize(chain.size());
   glm::dquat r(1, 0, 0, 0);
   glm::dvec3 x(0.0);
   for (size_t k = 0; k < chain.size(); ++k) {
@@ -90,13 +97,13 @@ bool Forward(const Chain& chain, double const* const* params, ChainPose* out) {
       q = q * ExpMap(glm::dvec3(d[0], d[1], d[2]));
     }
     r = r * q;
-    out->rotation[k] = r;
-    out->joint[k] = x;
+    out.rotation[k] = r;
+    out.joint[k] = x;
     x += r * link.offset;
   }
-  out->end_rotation = r;
-  out->end = x;
-  return true;
+  out.end_rotation = r;
+  out.end = x;
+  return out;
 }
 
 void ClearJacobians(const ceres::CostFunction& cost, double** jacobians) {
@@ -149,8 +156,7 @@ ceres::CostFunction* PositionTerm::Create(const Chain& chain, std::vector<Part> 
 
 bool PositionTerm::Evaluate(double const* const* params, double* residuals,
                             double** jacobians) const {
-  ChainPose pose;
-  if (!Forward(chain_, params, &pose)) return false;
+  const ChainPose& pose = Forward(chain_, params, 0);
   for (size_t i = 0; i < parts_.size(); ++i) {
     const Part& p = parts_[i];
     const double s = std::sqrt(*p.weight);
@@ -194,8 +200,8 @@ ceres::CostFunction* OrientationTerm::Create(const Chain& reference, const Chain
 
 bool OrientationTerm::Evaluate(double const* const* params, double* residuals,
                                double** jacobians) const {
-  ChainPose ref, site;
-  if (!Forward(reference_, params, &ref) || !Forward(site_, params, &site)) return false;
+  const ChainPose& ref = Forward(reference_, params, 0);
+  const ChainPose& site = Forward(site_, params, 1);
   const glm::dquat measured(measured_[0], measured_[1], measured_[2], measured_[3]);
   glm::dquat err = glm::inverse(measured) * glm::inverse(ref.end_rotation) * site.end_rotation;
   if (err.w < 0) err = -err;
@@ -242,8 +248,7 @@ ceres::CostFunction* TiltTerm::Create(const Chain& site, const double* up, const
 }
 
 bool TiltTerm::Evaluate(double const* const* params, double* residuals, double** jacobians) const {
-  ChainPose pose;
-  if (!Forward(site_, params, &pose)) return false;
+  const ChainPose& pose = Forward(site_, params, 0);
   const glm::dvec3 up(up_[0], up_[1], up_[2]);
   const glm::dquat inv = glm::inverse(pose.end_rotation);
   const glm::dvec3 local = inv * up;
