@@ -227,6 +227,7 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
     }
     return OnHello(peer, m.hello());
   }
+  if (peer->role == wire::ROLE_CAPTURE) peer->session->HeardFromCapture(peer->socket.get());
   switch (m.body_case()) {
     case wire::Envelope::kHeartbeat: {
       wire::Envelope hb;

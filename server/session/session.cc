@@ -126,7 +126,7 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
   }
   capture_ = std::move(socket);
   capture_credential_ = credential;
-  capture_gone_us_ = 0;
+  capture_heard_us_ = WallClockMicros();
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
   // A node from before Hello.sites says nothing: any site is taken from it,
@@ -161,6 +161,10 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
   return w;
 }
 
+void Session::HeardFromCapture(FramedSocket* from) {
+  if (capture_.get() == from) capture_heard_us_ = WallClockMicros();
+}
+
 void Session::DetachCapture(FramedSocket* socket) {
   if (capture_.get() != socket) return;
   decoded_before_ += socket->decode_seconds();
@@ -170,7 +174,6 @@ void Session::DetachCapture(FramedSocket* socket) {
     std::lock_guard lock(mutex_);
     intake_paused_ = false;
   }
-  capture_gone_us_ = WallClockMicros();
   SendStatus(nullptr);
 }
 
@@ -915,12 +918,21 @@ void Session::Tick() {
   } else if (lag < options_.lag_alert_seconds / 2) {
     lag_reported_ = false;
   }
-  if (capture_gone_us_ && !offline_reported_ && !take_ended_ &&
-      (WallClockMicros() - capture_gone_us_) * 1e-6 > options_.offline_alert_seconds) {
+  // Silence counts, not only a closed link: a link that blackholes stays
+  // open until the idle timeout. A link paused on purpose is not silent.
+  const int64_t now = WallClockMicros();
+  if (capture_ && paused) capture_heard_us_ = now;
+  const bool quiet =
+      capture_heard_us_ && (now - capture_heard_us_) * 1e-6 > options_.offline_alert_seconds;
+  if (quiet && !offline_reported_ && !take_ended_) {
     Raise("capture_offline", AlertSeverity::kWarning,
           "no data from the capture node for " +
               std::to_string(static_cast<int>(options_.offline_alert_seconds)) + " s");
     offline_reported_ = true;
+  } else if (!quiet && offline_reported_ && capture_) {
+    // The same link speaks again (TCP outlasted the outage): no reconnection tells it.
+    Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
+    offline_reported_ = false;
   }
   SendStatus(nullptr);
 }

@@ -116,6 +116,8 @@ class Session : private ReconstructionPool::Task {
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                               const std::string& credential, SiteMask worn);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch);
+  // Any message from the capture link (samples or heartbeat): it is alive.
+  void HeardFromCapture(FramedSocket* from);
   void DetachCapture(FramedSocket* socket);
 
   void AddViewer(std::shared_ptr<FramedSocket> socket);
@@ -210,7 +212,8 @@ class Session : private ReconstructionPool::Task {
   std::deque<wire::ActivitySegment> recent_;
   bool lag_reported_ = false;
   SiteMask reported_missing_;
-  int64_t capture_gone_us_ = 0;  // when the capture node went away (0: connected or never)
+  // The last message from a capture link, open or gone since (0: none yet).
+  int64_t capture_heard_us_ = 0;
   bool offline_reported_ = false;
   bool take_ended_ = false;
   uint64_t poses_at_last_tick_ = 0;

@@ -178,5 +178,38 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
   EXPECT_EQ(seen_c->alert().state(), wire::ALERT_ACKNOWLEDGED);
 }
 
+// A link that blackholes stays open until the idle timeout (15 s): the clinic
+// is told after offline_alert_seconds of silence, and told again when the
+// same link speaks.
+TEST_F(ServerProtocol, ASilentCaptureLinkIsAlertedWhileStillOpen) {
+  StopServer();
+  ServerOptions o = DefaultOptions();
+  o.session.offline_alert_seconds = 2;  // over the 1 s tick: the heartbeat is seen
+  o.idle_timeout_seconds = 30;
+  StartServer(o);
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder dv;
+  ASSERT_TRUE(ReadUntil(viewer, &dv, [](const wire::Envelope& e) { return e.has_welcome(); }));
+
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  FrameDecoder dn;
+  ASSERT_TRUE(ReadUntil(node, &dn, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  Send(node, Batch(1, 20));
+  const auto sent = std::chrono::steady_clock::now();
+  const auto alert = [](const char* kind) {
+    return [kind](const wire::Envelope& e) { return e.has_alert() && e.alert().kind() == kind; };
+  };
+  ASSERT_TRUE(ReadUntil(viewer, &dv, alert("capture_offline")));
+  EXPECT_LT(std::chrono::steady_clock::now() - sent, std::chrono::seconds(10));
+
+  wire::Envelope hb;
+  hb.mutable_heartbeat()->set_time_us(WallClockMicros());
+  Send(node, hb);
+  ASSERT_TRUE(ReadUntil(viewer, &dv, alert("capture_online")));
+  for (const std::string& line : LogLines()) EXPECT_EQ(line.find("silent for"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace posewatch
