@@ -127,12 +127,13 @@ add_test(NAME e2e_server_killed_and_restarted
 set_tests_properties(e2e_server_capture_two_viewers e2e_server_killed_and_restarted e2e_sisfall_fall_live
   PROPERTIES TIMEOUT 300 DEPENDS "")
 
-# Faults on the link and the disk mid-take (root: the disk test mounts a tmpfs).
+# Faults on the link and the disk mid-take (root: the disk test mounts a tmpfs,
+# the route tests make network namespaces).
 add_executable(fault_proxy e2e/fault_proxy.cc)
 target_include_directories(fault_proxy SYSTEM PRIVATE ${ASIO_INCLUDE_DIR})
 target_compile_definitions(fault_proxy PRIVATE ASIO_STANDALONE ASIO_NO_DEPRECATED)
 target_link_libraries(fault_proxy PRIVATE CLI11::CLI11 Threads::Threads)
-foreach(fault cut blackhole delay disk)
+foreach(fault cut blackhole delay disk route-blackhole route-unreachable)
   add_test(NAME e2e_fault_${fault}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_faults.sh ${fault} ${PROJECT_BINARY_DIR}
             ${POSEWATCH_MOCAP_DIR})

@@ -21,10 +21,15 @@ add_credential() {
 
 # start_server PORT (0: any free one): in the background, its pid in $server
 # and the port it listens on in ./port; the log is appended to server.log.
+# It listens on $server_host, inside a network namespace when $server_ns
+# holds the "ip netns exec NS" prefix.
+server_host=127.0.0.1
+server_ns=()
 start_server() {
   : > port
-  "$build"/server/posewatch-server --listen 127.0.0.1:"$1" --port-file port --db "$mocap"/cmu-cc \
-    --data data --credentials credentials --tls-cert certs/server.pem --tls-key certs/server.key \
+  "${server_ns[@]}" "$build"/server/posewatch-server --listen "$server_host:$1" --port-file port \
+    --db "$mocap"/cmu-cc --data data --credentials credentials \
+    --tls-cert certs/server.pem --tls-key certs/server.key \
     --cache "$work"/db.cache >> server.log 2>&1 &
   server=$!
   for _ in $(seq 600); do grep -q "listening on" server.log && [ -s port ] && return; sleep 0.1; done
