@@ -14,6 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   FrameDecoder decoder;
   decoder.set_max_frame(size > 0 && data[0] & 1 ? 4096 : kMaxFrameBytes);
   SampleIntake intake;
+  StoredSamples stored;
   // The first byte picks the piece size, so frames split across reads are covered.
   const size_t piece = size > 0 ? 1 + data[0] % 64 : 1;
   wire::Envelope e;
@@ -25,7 +26,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (!*next) break;
       if (e.has_samples()) {
         wire::SampleBatch fresh;
-        (void)intake.Admit(e.samples(), &fresh);
+        if (intake.Admit(e.samples(), stored, &fresh)) {
+          for (const wire::SensorSample& s : fresh.samples()) stored.Remember(s);
+        }
       }
     }
   }

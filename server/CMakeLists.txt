@@ -52,8 +52,8 @@ add_library(posewatch_history history/history_store.cc)
 target_link_libraries(posewatch_history PUBLIC posewatch_surveillance PRIVATE SQLite::SQLite3)
 
 # What a take admits from its capture node; alone, so the fuzzers link it.
-add_library(posewatch_intake session/sample_intake.cc)
-target_link_libraries(posewatch_intake PUBLIC posewatch_proto)
+add_library(posewatch_intake session/sample_intake.cc session/stored_samples.cc)
+target_link_libraries(posewatch_intake PUBLIC posewatch_proto PRIVATE PkgConfig::XXHASH)
 
 # Who may connect: small, so the fuzzers link it alone.
 add_library(posewatch_credentials net/credentials.cc)

@@ -75,6 +75,7 @@ posewatch_test(live_tests
   server/credentials_test.cc
   server/server_attacks_test.cc
   server/reconstruction_pool_test.cc
+  server/sample_intake_test.cc
   server/server_protocol_test.cc
   server/stream_merger_test.cc
   server/worn_remotes_test.cc

@@ -95,6 +95,20 @@ Status Spool::Add(std::vector<wire::SensorSample>* samples) {
   return {};
 }
 
+Status Spool::CheckHeld(const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got) const {
+  for (const wire::StreamPosition& p : got) {
+    if (p.site() >= next_.size() || p.sequence() < next_[p.site()]) continue;
+    const std::string site = p.site() < static_cast<uint32_t>(kSensorSiteCount)
+                                 ? std::string(SiteName(SensorSite(p.site())))
+                                 : "site " + std::to_string(p.site());
+    return Error{"the server holds " + site + " samples up to sequence " +
+                 std::to_string(p.sequence()) + ", but this node made only " +
+                 std::to_string(next_[p.site()] - 1) +
+                 ": another device sends under this node's credential and run"};
+  }
+  return {};
+}
+
 Result<size_t> Spool::Acknowledge(
     const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got) {
   for (const wire::StreamPosition& p : got) {

@@ -23,6 +23,9 @@ class Spool {
   Status Add(std::vector<wire::SensorSample>* samples);
   // Forgets what the server has. Returns how many samples were dropped.
   Result<size_t> Acknowledge(const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got);
+  // An error when the server says it holds a sample this node never made:
+  // another device sends under this node's credential and run.
+  Status CheckHeld(const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got) const;
   const std::deque<wire::SensorSample>& pending() const { return pending_; }
   // Writes the state file now (it is otherwise written at most twice a second).
   Status SaveState();

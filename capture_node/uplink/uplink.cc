@@ -62,17 +62,21 @@ bool Uplink::OnDown(const std::string& why, double retry_in) {
 void Uplink::OnMessage(const wire::Envelope& m) {
   switch (m.body_case()) {
     case wire::Envelope::kWelcome: {
+      if (Status held = spool_->CheckHeld(m.welcome().received()); !held) return Refused(held);
       welcomed_ = true;
       sent_ = 0;  // counts what this connection carried: nothing yet
       link_.Welcomed();
-      Result<size_t> dropped = spool_->Acknowledge(m.welcome().received());
-      if (!dropped) log_(dropped.error().message);
+      // What the welcome says is held is not dropped but sent again, and
+      // acknowledged as a resend: the server compares each with what it
+      // stored, so samples another device sent under these sequence numbers
+      // are found out (ERROR_CONFLICT) instead of taking the place of these.
       log_("connected to " + options_.server.host + ":" + options_.server.port + ", session " +
            options_.session + ", " + std::to_string(spool_->pending().size()) + " samples to send");
       Pump();
       break;
     }
     case wire::Envelope::kAck: {
+      if (Status held = spool_->CheckHeld(m.ack().received()); !held) return Refused(held);
       Result<size_t> dropped = spool_->Acknowledge(m.ack().received());
       if (!dropped) {
         log_(dropped.error().message);
@@ -95,14 +99,18 @@ void Uplink::OnMessage(const wire::Envelope& m) {
         link_.Drop(m.error().message() + " (" + std::to_string(spool_->pending().size()) +
                    " samples kept in the spool)");
       } else {
-        refused_ = m.error().message();
-        log_("server refused the capture node: " + *refused_);
-        link_.Drop("refused");
+        Refused(Error{"server refused the capture node: " + m.error().message()});
       }
       break;
     default:
       break;  // heartbeats
   }
+}
+
+void Uplink::Refused(const Status& why) {
+  refused_ = why.error().message;
+  log_(*refused_ + " (" + std::to_string(spool_->pending().size()) + " samples kept in the spool)");
+  link_.Drop("refused");
 }
 
 void Uplink::Notify() {

@@ -47,7 +47,8 @@ class Uplink {
   void FinishTake();
   // The end of the take was acknowledged and nothing is pending.
   bool done() const { return done_; }
-  // The server refused the node (token, version, session): do not retry.
+  // The server refused the node (token, version, session), or another device
+  // sends under its credential: do not retry; the spool keeps the samples.
   const std::optional<std::string>& refused() const { return refused_; }
   int connections() const { return link_.connections(); }
 
@@ -55,6 +56,7 @@ class Uplink {
   wire::Envelope Hello() const;
   bool OnDown(const std::string& why, double retry_in);
   void OnMessage(const wire::Envelope& message);
+  void Refused(const Status& why);
   void Pump();
 
   UplinkOptions options_;

@@ -6,16 +6,18 @@
 
 namespace posewatch {
 
-Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::SampleBatch* fresh) {
+Admission SampleIntake::Admit(const wire::SampleBatch& batch, const StoredSamples& stored,
+                              wire::SampleBatch* fresh) {
   SampleIntake next = *this;
   const int first_fresh = fresh->samples_size();
-  uint64_t duplicates = 0;
-  auto refuse = [&](const std::string& why) -> Result<uint64_t> {
+  Admission result;
+  auto refuse = [&](Admission::Refusal refusal, const std::string& why) {
     fresh->mutable_samples()->DeleteSubrange(first_fresh, fresh->samples_size() - first_fresh);
-    return Error{why};
+    return Admission{refusal, why, 0};
   };
+  constexpr Admission::Refusal kInvalid = Admission::Refusal::kInvalid;
   for (const wire::SensorSample& s : batch.samples()) {
-    if (Status v = ValidateSample(s); !v) return refuse(v.error().message);
+    if (Status v = ValidateSample(s); !v) return refuse(kInvalid, v.error().message);
     uint64_t& last = next.last_[s.site()];
     // Named only for an error: the intake allocates nothing per sample.
     const auto where = [&s] {
@@ -23,20 +25,25 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
              std::to_string(s.sequence()) + "): ";
     };
     if (s.sequence() <= last) {
-      ++duplicates;  // resent after a reconnect: already here
+      if (stored.Conflicts(s)) {
+        return refuse(Admission::Refusal::kConflict,
+                      where() + "differs from the sample stored under that sequence");
+      }
+      ++result.duplicates;  // resent after a reconnect: already here
       continue;
     }
     if (!worn_[s.site()])
-      return refuse(where() + "no remote at that site was declared in the hello");
+      return refuse(kInvalid, where() + "no remote at that site was declared in the hello");
     if (s.sequence() != last + 1) {
-      return refuse(where() + "sequence jumps from " + std::to_string(last) + " (expected " +
-                    std::to_string(last + 1) + ")");
+      return refuse(kInvalid, where() + "sequence jumps from " + std::to_string(last) +
+                                  " (expected " + std::to_string(last + 1) + ")");
     }
     if (next.newest_us_ >= 0) {
       const double ahead = (s.host_time_us() - next.newest_us_) * 1e-6;
       if (ahead > limits_.max_ahead_seconds) {
-        return refuse(where() + "host_time_us " + std::to_string(s.host_time_us()) + " is " +
-                      std::to_string(ahead) + " s ahead of the take's newest sample");
+        return refuse(kInvalid, where() + "host_time_us " + std::to_string(s.host_time_us()) +
+                                    " is " + std::to_string(ahead) +
+                                    " s ahead of the take's newest sample");
       }
     }
     last = s.sequence();
@@ -44,7 +51,7 @@ Result<uint64_t> SampleIntake::Admit(const wire::SampleBatch& batch, wire::Sampl
     *fresh->add_samples() = s;
   }
   *this = next;
-  return duplicates;
+  return result;
 }
 
 void SampleIntake::Restore(int site, uint64_t sequence, int64_t host_time_us) {

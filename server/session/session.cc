@@ -142,6 +142,8 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
     run_id_ = run_id;
     worn_ = worn;
     intake_ = durable_ = SampleIntake(options_.intake, admitted);
+    stored_.Clear();
+    conflict_reported_ = false;
     Resume();
   } else if (worn != worn_) {
     // The same run with other remotes: a take of the new set.
@@ -219,6 +221,7 @@ void Session::Resume() {
         // place in the sequence but are never replayed, nor set the clock.
         Status v = ValidateSample(s);
         intake_.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
+        stored_.Remember(s);
         if (!v) {
           if (skipped++ == 0) first_bad = v.error().message;
           skipped_in_newest += carried_on;
@@ -319,14 +322,26 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
   }
   SampleIntake next = intake_;
   fresh_.Clear();
-  Result<uint64_t> duplicates = next.Admit(batch, &fresh_);
+  const Admission admission = next.Admit(batch, stored_, &fresh_);
   const double admitted = SteadySeconds();
-  if (!duplicates) {
+  if (!admission) {
     {
       std::lock_guard lock(mutex_);
       counters_.refused += static_cast<uint64_t>(batch.samples_size());
     }
-    return RefuseCapture(wire::ERROR_MALFORMED, duplicates.error().message);
+    if (admission.refusal == Admission::Refusal::kInvalid)
+      return RefuseCapture(wire::ERROR_MALFORMED, admission.why);
+    // Not to be taken for a resend, and the clinic must know (once a run:
+    // the impostor could come back again and again).
+    if (!conflict_reported_) {
+      Raise("capture_conflict", AlertSeverity::kWarning,
+            "two devices send under capture credential " + capture_credential_ +
+                ": revoke it (posewatch-server credentials revoke) and give the real device a "
+                "new one; " +
+                admission.why);
+    }
+    conflict_reported_ = true;
+    return RefuseCapture(wire::ERROR_CONFLICT, admission.why);
   }
   double stored = admitted, merged = admitted;
   if (fresh_.samples_size() > 0) {
@@ -339,6 +354,7 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
     stored = SteadySeconds();
     const int64_t received_us = static_cast<int64_t>(arrived * 1e6);
     for (const wire::SensorSample& s : fresh_.samples()) {
+      stored_.Remember(s);
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
                    batch.sent_time_us(), HealthFromWire(s), received_us);
     }
@@ -348,7 +364,7 @@ void Session::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
   {
     std::lock_guard lock(mutex_);
     counters_.samples += fresh_.samples_size();
-    counters_.duplicates += *duplicates;
+    counters_.duplicates += admission.duplicates;
     ++counters_.batches;
     counters_.stages.decode = decoded_before_ + from->decode_seconds();
     counters_.stages.intake += admitted - arrived;

@@ -27,6 +27,7 @@
 #include "server/reconstruction/reconstructor.h"
 #include "server/session/reconstruction_pool.h"
 #include "server/session/sample_intake.h"
+#include "server/session/stored_samples.h"
 #include "server/session/stream_merger.h"
 #include "server/surveillance/surveillance_monitor.h"
 
@@ -189,6 +190,8 @@ class Session : private ReconstructionPool::Task {
   std::shared_ptr<FramedSocket> capture_;
   uint64_t run_id_ = 0;
   std::string capture_credential_;  // the device of the capture link
+  StoredSamples stored_;            // the run's newest samples, to tell resends from impostors
+  bool conflict_reported_ = false;  // capture_conflict raised for this run
   SiteMask worn_;                   // its remotes
   SampleIntake intake_;             // what the capture log holds
   SampleIntake durable_;            // what of it is synced: what acknowledgements say

@@ -58,6 +58,24 @@ TEST(Spool, AcknowledgementsTakeThePrefixOnly) {
   EXPECT_TRUE((*spool)->pending().empty());
 }
 
+// Only a server holding another device's samples can say it holds more
+// than this node made.
+TEST(Spool, AServerHoldingSamplesThisNodeNeverMadeIsFoundOut) {
+  testing::ScratchDir dir;
+  Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
+  ASSERT_TRUE(spool.ok()) << spool.error().message;
+  auto a = Samples({4, 4, 4});
+  ASSERT_TRUE((*spool)->Add(&a).ok());
+  EXPECT_TRUE((*spool)->CheckHeld(Acked(4, 3)).ok());
+  EXPECT_TRUE((*spool)->CheckHeld(Acked(0, 0)).ok());
+  const Status beyond = (*spool)->CheckHeld(Acked(4, 4));
+  ASSERT_FALSE(beyond.ok());
+  EXPECT_NE(beyond.error().message.find("this node made only 3"), std::string::npos)
+      << beyond.error().message;
+  EXPECT_FALSE((*spool)->CheckHeld(Acked(0, 1)).ok());
+  EXPECT_EQ((*spool)->pending().size(), 3u);
+}
+
 TEST(Spool, SurvivesARestartWithTheSameRunAndSequence) {
   testing::ScratchDir dir;
   uint64_t run = 0;

@@ -99,6 +99,60 @@ TEST_F(ServerAttacks, ASequenceJumpIsRefusedSoNoRealSampleIsTakenForADuplicate) 
   EXPECT_EQ(c.duplicates, 0u);
 }
 
+// A stolen capture token: the impostor sends first, under the real node's
+// run and sequence numbers. The real node's samples then arrive as
+// "resends" that differ from what is stored: refused, never acknowledged,
+// and the clinic is told to revoke the credential.
+TEST_F(ServerAttacks, AStolenCaptureTokenIsFoundOutNotTakenForResends) {
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder dv;
+  ASSERT_TRUE(ReadUntil(viewer, &dv, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  {
+    asio::ip::tcp::socket impostor = Connect();
+    Write(impostor, CaptureHello(7));
+    FrameDecoder d;
+    wire::Envelope forged = Batch(1, 50);
+    for (wire::SensorSample& s : *forged.mutable_samples()->mutable_samples()) {
+      s.mutable_accel()->set_x(4.0f);
+    }
+    Send(impostor, forged);
+    ASSERT_TRUE(AwaitAck(impostor, &d, 50));
+  }
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7));
+  Send(node, Batch(1, 50));
+  const std::string why = ExpectRefusedOn(node, wire::ERROR_CONFLICT);
+  EXPECT_NE(why.find("differs from the sample stored"), std::string::npos) << why;
+  const std::optional<wire::Envelope> alert = ReadUntil(viewer, &dv, [](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().kind() == "capture_conflict";
+  });
+  ASSERT_TRUE(alert);
+  EXPECT_NE(alert->alert().message().find("revoke"), std::string::npos);
+  const SessionCounters c = Counters();
+  EXPECT_EQ(c.samples, 250u);   // the impostor's, and nothing of the real node's
+  EXPECT_EQ(c.duplicates, 0u);  // none of the real samples was taken for a resend
+}
+
+// The honest case of the same path: a node sends again what the server has
+// (the welcome's positions are resent, not dropped), and it is acknowledged.
+TEST_F(ServerAttacks, AResendOfWhatIsStoredIsAcknowledged) {
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7));
+  FrameDecoder d;
+  Send(node, Batch(1, 50));
+  ASSERT_TRUE(AwaitAck(node, &d, 50));
+  node.close();
+  asio::ip::tcp::socket again = Connect();
+  Write(again, CaptureHello(7));
+  FrameDecoder d2;
+  Send(again, Batch(1, 60));
+  ASSERT_TRUE(AwaitAck(again, &d2, 60));
+  const SessionCounters c = Counters();
+  EXPECT_EQ(c.samples, 300u);
+  EXPECT_EQ(c.duplicates, 250u);
+}
+
 TEST_F(ServerAttacks, ASecondCaptureNodeIsRefusedWhileTheFirstIsLive) {
   asio::ip::tcp::socket node = Connect();
   Write(node, CaptureHello(7));

@@ -1,0 +1,78 @@
+#include "server/session/sample_intake.h"
+
+#include <gtest/gtest.h>
+
+#include "proto/wire_convert.h"
+
+namespace posewatch {
+namespace {
+
+// COUNT chest samples from sequence FIRST at 100 Hz, upright, ACCEL_X along x.
+wire::SampleBatch Chest(uint64_t first, int count, float accel_x = 0) {
+  wire::SampleBatch b;
+  for (int i = 0; i < count; ++i) {
+    wire::SensorSample* s = b.add_samples();
+    s->set_site(static_cast<uint32_t>(SensorSite::kChest));
+    s->set_sequence(first + i);
+    s->set_host_time_us(1'000'000 + static_cast<int64_t>(first + i) * 10'000);
+    SensorReading r;
+    r.accel = {accel_x, 9.81, 0};
+    ReadingToWire(r, s);
+  }
+  return b;
+}
+
+// Admits BATCH and remembers what it took, as the session does once stored.
+Admission AdmitAndStore(SampleIntake* intake, StoredSamples* stored,
+                        const wire::SampleBatch& batch) {
+  wire::SampleBatch fresh;
+  Admission a = intake->Admit(batch, *stored, &fresh);
+  for (const wire::SensorSample& s : fresh.samples()) stored->Remember(s);
+  return a;
+}
+
+TEST(SampleIntake, AResendIsADuplicateAndAChangedOneAConflict) {
+  SampleIntake intake;
+  StoredSamples stored;
+  ASSERT_TRUE(AdmitAndStore(&intake, &stored, Chest(1, 10)));
+
+  Admission resend = AdmitAndStore(&intake, &stored, Chest(5, 10));
+  ASSERT_TRUE(resend) << resend.why;
+  EXPECT_EQ(resend.duplicates, 6u);
+  EXPECT_EQ(intake.sequence(static_cast<int>(SensorSite::kChest)), 14u);
+
+  wire::SampleBatch fresh;
+  const Admission other = intake.Admit(Chest(12, 5, 3.0f), stored, &fresh);
+  EXPECT_EQ(other.refusal, Admission::Refusal::kConflict);
+  EXPECT_NE(other.why.find("chest, sequence 12"), std::string::npos) << other.why;
+  EXPECT_EQ(fresh.samples_size(), 0);  // nothing of the batch, new or not
+  EXPECT_EQ(intake.sequence(static_cast<int>(SensorSite::kChest)), 14u);
+  EXPECT_TRUE(AdmitAndStore(&intake, &stored, Chest(15, 1)));
+}
+
+TEST(SampleIntake, OnlyTheNewestSamplesCanBeCompared) {
+  SampleIntake intake;
+  StoredSamples stored;
+  const int n = static_cast<int>(StoredSamples::kWindow) + 10;
+  ASSERT_TRUE(AdmitAndStore(&intake, &stored, Chest(1, n)));
+  // Outside the window: taken for a resend, as before fingerprints.
+  Admission old = AdmitAndStore(&intake, &stored, Chest(1, 5, 3.0f));
+  ASSERT_TRUE(old) << old.why;
+  EXPECT_EQ(old.duplicates, 5u);
+  EXPECT_EQ(AdmitAndStore(&intake, &stored, Chest(n, 1, 3.0f)).refusal,
+            Admission::Refusal::kConflict);
+  stored.Clear();  // another run: its sequences start again
+  EXPECT_TRUE(AdmitAndStore(&intake, &stored, Chest(n, 1, 3.0f)));
+}
+
+TEST(SampleIntake, InvalidSamplesAreRefusedAsInvalid) {
+  SampleIntake intake;
+  StoredSamples stored;
+  wire::SampleBatch fresh;
+  const Admission jump = intake.Admit(Chest(3, 1), stored, &fresh);
+  EXPECT_EQ(jump.refusal, Admission::Refusal::kInvalid);
+  EXPECT_NE(jump.why.find("sequence jumps"), std::string::npos) << jump.why;
+}
+
+}  // namespace
+}  // namespace posewatch
