@@ -11,6 +11,7 @@ add_library(posewatch_common
   sensors/sensor_sites.cc
   sensors/virtual_sensors.cc
   skeleton/forward_kinematics.cc
+  skeleton/humanoid_bones.cc
   skeleton/skeleton.cc
   skeleton/skeleton_mapping.cc
   util/config_file.cc

@@ -17,3 +17,7 @@ add_library(posewatch_net byte_stream.cc framed_socket.cc client_connection.cc c
 target_include_directories(posewatch_net SYSTEM PUBLIC ${ASIO_INCLUDE_DIR})
 target_compile_definitions(posewatch_net PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
 target_link_libraries(posewatch_net PUBLIC posewatch_proto Threads::Threads OpenSSL::SSL OpenSSL::Crypto)
+
+# VMC out (OSC over UDP, liblo) for avatar tools: the viewer's and the server's.
+add_library(posewatch_vmc vmc/vmc_pose.cc vmc/vmc_sender.cc)
+target_link_libraries(posewatch_vmc PUBLIC posewatch_proto PRIVATE PkgConfig::LIBLO)

@@ -1,8 +1,12 @@
 #include "proto/wire_convert.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
+
+#include "common/skeleton/humanoid_bones.h"
+#include "common/util/log_text.h"
 
 namespace posewatch {
 namespace {
@@ -101,7 +105,8 @@ Status ValidateSample(const wire::SensorSample& s) {
 
 void DescribeSkeleton(const SkeletonInfo& info, wire::SkeletonDescription* out) {
   out->Clear();
-  for (const Joint& j : info.skeleton.joints) {
+  for (size_t i = 0; i < info.skeleton.joints.size(); ++i) {
+    const Joint& j = info.skeleton.joints[i];
     wire::SkeletonJoint* w = out->add_joints();
     w->set_name(j.name);
     w->set_parent(j.parent);
@@ -113,6 +118,7 @@ void DescribeSkeleton(const SkeletonInfo& info, wire::SkeletonDescription* out) 
     }
     w->set_channels(channels);
     w->set_end_site(j.is_end_site);
+    if (i < info.humanoid.size()) w->set_humanoid(info.humanoid[i]);
   }
   out->set_metres_per_unit(info.metres_per_unit);
   out->set_frame_rate(info.frame_rate);
@@ -155,7 +161,19 @@ Result<SkeletonInfo> SkeletonFromWire(const wire::SkeletonDescription& desc) {
     }
     sk.channel_count += static_cast<int>(j.channels.size());
     sk.joints.push_back(std::move(j));
+    if (w.humanoid().empty()) continue;
+    if (!IsHumanoidBone(w.humanoid())) {
+      return Error{where + ": humanoid '" + LogText(w.humanoid()) +
+                   "' is not a Unity HumanBodyBones name"};
+    }
+    if (std::find(info.humanoid.begin(), info.humanoid.end(), w.humanoid()) !=
+        info.humanoid.end()) {
+      return Error{where + ": humanoid '" + w.humanoid() + "' is another joint's already"};
+    }
+    info.humanoid.resize(sk.joints.size());
+    info.humanoid.back() = w.humanoid();
   }
+  info.humanoid.resize(info.humanoid.empty() ? 0 : sk.joints.size());
   info.metres_per_unit = desc.metres_per_unit();
   info.frame_rate = desc.frame_rate();
   info.action_labels.assign(desc.action_labels().begin(), desc.action_labels().end());

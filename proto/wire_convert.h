@@ -53,9 +53,11 @@ struct SkeletonInfo {
   std::vector<std::string> action_labels;
   int filter_latency_frames = 0;
   std::string name;
+  std::vector<std::string> humanoid;  // per joint: its Unity bone name, or empty (or none)
 };
 void DescribeSkeleton(const SkeletonInfo& info, wire::SkeletonDescription* out);
-// Parents before children, known channel names, finite offsets, a unit and rate.
+// Parents before children, known channel names, finite offsets, a unit and
+// rate, humanoid bone names that Unity knows, each at most once.
 Result<SkeletonInfo> SkeletonFromWire(const wire::SkeletonDescription& desc);
 
 // Pose frames carry local rotations as w, x, y, z per joint.

@@ -87,8 +87,9 @@ posewatch_test(proto_tests
   proto/sample_log_test.cc
   proto/wire_convert_test.cc
   proto/client_connection_test.cc
+  proto/vmc_test.cc
 )
-target_link_libraries(proto_tests PRIVATE posewatch_net)
+target_link_libraries(proto_tests PRIVATE posewatch_net posewatch_vmc PkgConfig::LIBLO)
 
 posewatch_test(capture_tests
   capture/body_stream_test.cc

@@ -20,5 +20,5 @@ target_include_directories(posewatch_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(posewatch_render PUBLIC posewatch_common PkgConfig::EPOXY PRIVATE ${STB_LIBRARY})
 
 add_executable(posewatch-viewer tools/posewatch_viewer.cc)
-target_link_libraries(posewatch-viewer PRIVATE posewatch_viewer_link posewatch_render glfw
+target_link_libraries(posewatch-viewer PRIVATE posewatch_viewer_link posewatch_render posewatch_vmc glfw
   CLI11::CLI11 spdlog::spdlog)

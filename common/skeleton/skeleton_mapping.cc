@@ -5,6 +5,7 @@
 
 #include "common/motion/pose_track.h"
 #include "common/skeleton/forward_kinematics.h"
+#include "common/skeleton/humanoid_bones.h"
 #include "common/util/toml_text.h"
 
 namespace posewatch {
@@ -55,6 +56,7 @@ std::vector<std::string> SkeletonMapping::NamedJoints() const {
   out.insert(out.end(), sites.begin(), sites.end());
   out.insert(out.end(), evaluation_joints.begin(), evaluation_joints.end());
   out.insert(out.end(), angle_joints.begin(), angle_joints.end());
+  for (const auto& [bone, joint] : humanoid) out.push_back(joint);
   return out;
 }
 
@@ -106,6 +108,22 @@ Result<SkeletonMapping> ParseMapping(std::string_view text, const std::filesyste
   if (!angle) return angle.error();
   m.angle_joints = *angle;
   if (m.evaluation_joints.empty()) return Error{where + ": evaluation.joints is empty"};
+  if (const toml::node* h = t.get("humanoid")) {
+    const toml::table* bones = h->as_table();
+    if (bones == nullptr) return Error{where + ": 'humanoid' must be a table"};
+    for (const auto& [key, node] : *bones) {
+      const std::string field = "humanoid." + std::string(key.str());
+      const int line = static_cast<int>(node.source().begin.line);
+      if (!IsHumanoidBone(key.str())) {
+        return Error{where + ":" + std::to_string(line) + ": '" + field +
+                     "' is not a Unity HumanBodyBones name"};
+      }
+      if (!node.is_string()) {
+        return Error{where + ":" + std::to_string(line) + ": '" + field + "' must be a string"};
+      }
+      m.humanoid.emplace_back(std::string(key.str()), node.as_string()->get());
+    }
+  }
   return m;
 }
 
@@ -167,6 +185,16 @@ Result<JointMap> ResolveMapping(const SkeletonMapping& m, const Skeleton& s) {
   out.right_toe = find(m.right_toe);
   for (const std::string& n : m.evaluation_joints) out.evaluation_joints.push_back(find(n));
   for (const std::string& n : m.angle_joints) out.angle_joints.push_back(find(n));
+  out.humanoid.assign(s.joints.size(), "");
+  for (const auto& [bone, joint] : m.humanoid) {
+    const int j = find(joint);
+    if (j < 0) continue;
+    if (!out.humanoid[j].empty()) {
+      return Error{m.file.string() + ": joint '" + joint + "' is both humanoid." + out.humanoid[j] +
+                   " and humanoid." + bone};
+    }
+    out.humanoid[j] = bone;
+  }
   if (!missing.empty()) {
     return Error{m.file.string() + ": joints not in the skeleton: " + missing};
   }

@@ -27,6 +27,8 @@ struct SkeletonMapping {
   std::string left_foot, left_toe, right_foot, right_toe;
   std::vector<std::string> evaluation_joints;
   std::vector<std::string> angle_joints;
+  // [humanoid], optional: Unity bone name -> joint, for avatar tools (VMC).
+  std::vector<std::pair<std::string, std::string>> humanoid;
 
   // Every joint the mapping names, for matching it to a skeleton.
   std::vector<std::string> NamedJoints() const;
@@ -40,6 +42,7 @@ struct JointMap {
   int left_foot = -1, left_toe = -1, right_foot = -1, right_toe = -1;
   std::vector<int> evaluation_joints;
   std::vector<int> angle_joints;
+  std::vector<std::string> humanoid;  // per joint: its Unity bone name, or empty
 };
 
 Result<SkeletonMapping> ParseMapping(std::string_view toml_text, const std::filesystem::path& file);

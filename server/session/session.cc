@@ -73,6 +73,7 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
     info.filter_latency_frames = (*probe)->LatencyFrames();
   }
   info.name = db_.mapping.name;
+  info.humanoid = db_.joints.humanoid;
   DescribeSkeleton(info, skeleton_.mutable_skeleton());
   // Alerts still open from before a restart are shown to viewers again.
   if (options_.history) {

@@ -1,5 +1,7 @@
 #include "common/skeleton/skeleton_mapping.h"
 
+#include <algorithm>
+
 #include <gtest/gtest.h>
 
 #include "common/bvh/bvh_reader.h"
@@ -28,6 +30,13 @@ TEST(SkeletonMapping, ShippedMappingsFitTheirCollections) {
     ASSERT_TRUE(joints) << joints.error().message;
     EXPECT_GE(joints->evaluation_joints.size(), 17u);
     EXPECT_EQ(joints->angle_joints.size(), 4u);
+    // The humanoid bones avatar tools need at least (VMC out).
+    for (const char* bone : {"Hips", "Spine", "Head", "LeftUpperArm", "RightLowerArm", "LeftHand",
+                             "LeftUpperLeg", "RightLowerLeg", "RightFoot"}) {
+      EXPECT_NE(std::find(joints->humanoid.begin(), joints->humanoid.end(), bone),
+                joints->humanoid.end())
+          << name << " has no " << bone;
+    }
   }
 }
 
@@ -102,6 +111,12 @@ angle_joints = ["a"]
   EXPECT_EQ(error_of("root = \"Hips\"", "root = 3"), "t.toml: 'root' must be a string");
   EXPECT_NE(error_of("[heading]", "[heading"), "parsed");
   EXPECT_EQ(error_of("[heading]", "[heading").rfind("t.toml:", 0), 0u);
+  const std::string humanoid = "[humanoid]\nHips = \"a\"\n";
+  EXPECT_EQ(error_of("[evaluation]", humanoid + "[evaluation]"), "parsed");
+  EXPECT_EQ(error_of("[evaluation]", humanoid + "Tail = \"a\"\n[evaluation]"),
+            "t.toml:28: 'humanoid.Tail' is not a Unity HumanBodyBones name");
+  EXPECT_EQ(error_of("[evaluation]", humanoid + "Head = 2\n[evaluation]"),
+            "t.toml:28: 'humanoid.Head' must be a string");
 }
 
 }  // namespace

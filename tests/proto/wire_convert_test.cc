@@ -66,6 +66,23 @@ TEST(WireConvert, SkeletonRoundTripsThroughTheWire) {
   Result<SkeletonInfo> r = SkeletonFromWire(bad);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("Wrotation"), std::string::npos);
+
+  // Humanoid bone names travel with the joints, and only names Unity knows.
+  info.humanoid.assign(info.skeleton.joints.size(), "");
+  info.humanoid[0] = "Hips";
+  info.humanoid[3] = "LeftLowerLeg";
+  DescribeSkeleton(info, &desc);
+  back = SkeletonFromWire(desc);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back->humanoid, info.humanoid);
+  bad = desc;
+  bad.mutable_joints(2)->set_humanoid("Tail");
+  r = SkeletonFromWire(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("'Tail' is not a Unity HumanBodyBones name"), std::string::npos);
+  bad = desc;
+  bad.mutable_joints(2)->set_humanoid("Hips");
+  EXPECT_FALSE(SkeletonFromWire(bad).ok());
 }
 
 TEST(WireConvert, PoseRoundTripAndValidation) {

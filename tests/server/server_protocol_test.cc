@@ -98,6 +98,8 @@ TEST_F(ServerProtocol, BadPeersDoNotDisturbAGoodViewer) {
       welcome |= e.has_welcome();
       skeleton |= e.has_skeleton();
       heartbeat |= e.has_heartbeat();
+      // The mapping's humanoid bones go with it, for the viewers' VMC out.
+      if (e.has_skeleton()) EXPECT_EQ(e.skeleton().joints(0).humanoid(), "Hips");
     }
   }
   EXPECT_TRUE(welcome);

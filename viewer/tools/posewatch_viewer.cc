@@ -32,6 +32,7 @@
 #include "common/skeleton/skeleton_mapping.h"
 #include "common/util/install_paths.h"
 #include "proto/client_options.h"
+#include "proto/vmc/vmc_sender.h"
 #include "viewer/link/viewer_link.h"
 #include "viewer/render/offscreen_target.h"
 #include "viewer/render/scene_renderer.h"
@@ -354,6 +355,10 @@ int main(int argc, char** argv) {
   app.add_option("--frames", frames, "stop after rendering this many poses");
   app.add_option("--screenshot", screenshot, "write the last rendered frame as PNG");
   app.add_option("--record", record, "write every pose received as BVH on exit");
+  std::string vmc_address;
+  app.add_option("--vmc", vmc_address,
+                 "also send every pose received to an avatar tool over VMC: HOST[:PORT] "
+                 "(port 39539 when left out)");
   app.add_flag("--exit-when-ended", exit_when_ended, "stop when the capture node's take has ended");
   app.add_flag("--history", history, "print the patient's recordings, days and alerts, and exit");
   app.add_option("--user", user, "who acknowledges alerts from this viewer")->capture_default_str();
@@ -384,6 +389,21 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   Recorder recorder;
+  std::unique_ptr<VmcSender> vmc;
+  if (!vmc_address.empty()) {
+    Result<std::unique_ptr<VmcSender>> opened = VmcSender::Open(vmc_address);
+    if (!opened) return Fail("--vmc: " + opened.error().message);
+    vmc = std::move(*opened);
+    spdlog::info("sending poses over VMC to {}", vmc->address());
+  }
+  std::string vmc_error;  // said once, not for every pose
+  const auto sink = [&](const SkeletonInfo& s, const wire::PoseFrame& p) {
+    if (!record.empty()) recorder.Add(s, p);
+    if (!vmc) return;
+    Status sent = vmc->Send(s, p);
+    if (!sent && sent.error().message != vmc_error) spdlog::warn("{}", sent.error().message);
+    vmc_error = sent ? "" : sent.error().message;
+  };
   std::unique_ptr<ViewerLink> link;
   if (!replay) {
     Result<std::string> token = ReadClientToken(token_file);
@@ -394,9 +414,7 @@ int main(int argc, char** argv) {
     lo.replay_recording = recording;
     lo.replay_speed = speed;
     link = std::make_unique<ViewerLink>(
-        lo, record.empty()
-                ? ViewerLink::PoseSink()
-                : [&](const SkeletonInfo& s, const wire::PoseFrame& p) { recorder.Add(s, p); });
+        lo, record.empty() && !vmc ? ViewerLink::PoseSink() : ViewerLink::PoseSink(sink));
     link->Start();
     if (history) return PrintHistory(link.get(), timeout);
   }

@@ -1,0 +1,76 @@
+#include "proto/vmc/vmc_sender.h"
+
+#include <lo/lo.h>
+
+namespace posewatch {
+namespace {
+
+// Adds ADDRESS NAME px py pz qx qy qz qw (VMC's order: the quaternion's w last).
+void AddTransform(lo_bundle bundle, const char* address, const std::string& name,
+                  const glm::vec3& p, const glm::quat& q) {
+  lo_message m = lo_message_new();
+  lo_message_add_string(m, name.c_str());
+  for (float f : {p.x, p.y, p.z, q.x, q.y, q.z, q.w}) lo_message_add_float(m, f);
+  lo_bundle_add_message(bundle, address, m);
+}
+
+}  // namespace
+
+Result<std::unique_ptr<VmcSender>> VmcSender::Open(const std::string& address) {
+  const size_t colon = address.rfind(':');
+  const std::string host = colon == std::string::npos ? address : address.substr(0, colon);
+  const std::string port =
+      colon == std::string::npos ? std::to_string(kVmcDefaultPort) : address.substr(colon + 1);
+  if (host.empty()) return Error{"VMC address '" + address + "': no host"};
+  if (port.empty() || port.find_first_not_of("0123456789") != std::string::npos ||
+      std::stoul(port.substr(0, 6)) == 0 || std::stoul(port.substr(0, 6)) > 65535) {
+    return Error{"VMC address '" + address + "': the port must be 1-65535"};
+  }
+  lo_address lo = lo_address_new(host.c_str(), port.c_str());
+  if (lo == nullptr) return Error{"VMC address '" + address + "': cannot be resolved"};
+  return std::unique_ptr<VmcSender>(new VmcSender(host + ":" + port, lo));
+}
+
+VmcSender::~VmcSender() {
+  lo_address_free(static_cast<lo_address>(lo_));
+}
+
+Status VmcSender::Send(const SkeletonInfo& skeleton, const wire::PoseFrame& pose) {
+  if (skeleton.name != skeleton_name_ || skeleton.skeleton.joints.size() != skeleton_joints_ ||
+      skeleton.humanoid.size() != skeleton_humanoid_) {
+    skeleton_name_ = skeleton.name;
+    skeleton_joints_ = skeleton.skeleton.joints.size();
+    skeleton_humanoid_ = skeleton.humanoid.size();
+    Result<VmcPose> made = VmcPose::Create(skeleton);
+    if (made) {
+      pose_ = std::move(*made);
+    } else {
+      pose_.reset();
+      return made.error();
+    }
+  }
+  if (!pose_) return {};  // said when the skeleton came
+  PoseFromWire(pose, &root_, &rotations_);
+  const std::vector<VmcBone>& bones = pose_->Compute(root_, rotations_);
+  if (bones.empty()) return Error{"VMC: the pose does not fit the skeleton"};
+  const lo_timetag now{0, 1};  // LO_TT_IMMEDIATE, which is a C compound literal
+  lo_bundle bundle = lo_bundle_new(now);
+  lo_message ok = lo_message_new();
+  lo_message_add_int32(ok, 1);  // an avatar is loaded
+  lo_bundle_add_message(bundle, "/VMC/Ext/OK", ok);
+  lo_message t = lo_message_new();
+  lo_message_add_float(t, static_cast<float>(pose.time()));
+  lo_bundle_add_message(bundle, "/VMC/Ext/T", t);
+  AddTransform(bundle, "/VMC/Ext/Root/Pos", "root", {0, 0, 0}, {1, 0, 0, 0});
+  for (const VmcBone& b : bones)
+    AddTransform(bundle, "/VMC/Ext/Bone/Pos", b.name, b.position, b.rotation);
+  const int sent = lo_send_bundle(static_cast<lo_address>(lo_), bundle);
+  lo_bundle_free_recursive(bundle);
+  if (sent < 0) {
+    return Error{"VMC to " + address_ + ": " +
+                 std::string(lo_address_errstr(static_cast<lo_address>(lo_)))};
+  }
+  return {};
+}
+
+}  // namespace posewatch

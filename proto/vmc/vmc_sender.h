@@ -1,0 +1,45 @@
+#pragma once
+// Sends poses to an avatar tool over VMC: OSC over UDP (liblo), one bundle
+// per pose with /VMC/Ext/OK, /VMC/Ext/T, /VMC/Ext/Root/Pos and a
+// /VMC/Ext/Bone/Pos per humanoid bone. UDP: nothing waits for the receiver,
+// and a pose that is lost is replaced by the next.
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "common/util/result.h"
+#include "proto/vmc/vmc_pose.h"
+
+namespace posewatch {
+
+inline constexpr int kVmcDefaultPort = 39539;
+
+class VmcSender {
+ public:
+  // HOST[:PORT], port 39539 when left out.
+  static Result<std::unique_ptr<VmcSender>> Open(const std::string& address);
+  ~VmcSender();
+  VmcSender(const VmcSender&) = delete;
+  VmcSender& operator=(const VmcSender&) = delete;
+
+  // POSE of SKELETON (another skeleton than the last is taken up afresh).
+  Status Send(const SkeletonInfo& skeleton, const wire::PoseFrame& pose);
+
+  const std::string& address() const { return address_; }
+
+ private:
+  VmcSender(std::string address, void* lo_address)
+      : address_(std::move(address)), lo_(lo_address) {}
+
+  std::string address_;
+  void* lo_;  // lo_address: liblo's header stays out of ours
+  // The skeleton POSE_ was made for.
+  std::string skeleton_name_;
+  size_t skeleton_joints_ = 0, skeleton_humanoid_ = 0;
+  std::optional<VmcPose> pose_;
+  glm::dvec3 root_{};
+  std::vector<glm::dquat> rotations_;
+};
+
+}  // namespace posewatch
