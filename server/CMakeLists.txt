@@ -68,7 +68,7 @@ add_library(posewatch_live
   session/stream_merger.cc
 )
 target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_surveillance
-  posewatch_history posewatch_net posewatch_credentials posewatch_intake)
+  posewatch_history posewatch_net posewatch_credentials posewatch_intake posewatch_vmc)
 
 add_executable(posewatch-server tools/posewatch_server.cc)
 target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog

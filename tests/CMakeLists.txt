@@ -80,7 +80,7 @@ posewatch_test(live_tests
   server/stream_merger_test.cc
   server/worn_remotes_test.cc
 )
-target_link_libraries(live_tests PRIVATE posewatch_live)
+target_link_libraries(live_tests PRIVATE posewatch_live PkgConfig::LIBLO)
 
 posewatch_test(proto_tests
   proto/framing_test.cc

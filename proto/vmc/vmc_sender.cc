@@ -36,6 +36,17 @@ VmcSender::~VmcSender() {
 }
 
 Status VmcSender::Send(const SkeletonInfo& skeleton, const wire::PoseFrame& pose) {
+  Status sent = SendPose(skeleton, pose);
+  if (sent) {
+    last_error_.clear();
+    return sent;
+  }
+  if (sent.error().message == last_error_) return {};
+  last_error_ = sent.error().message;
+  return sent;
+}
+
+Status VmcSender::SendPose(const SkeletonInfo& skeleton, const wire::PoseFrame& pose) {
   if (skeleton.name != skeleton_name_ || skeleton.skeleton.joints.size() != skeleton_joints_ ||
       skeleton.humanoid.size() != skeleton_humanoid_) {
     skeleton_name_ = skeleton.name;
@@ -46,10 +57,10 @@ Status VmcSender::Send(const SkeletonInfo& skeleton, const wire::PoseFrame& pose
       pose_ = std::move(*made);
     } else {
       pose_.reset();
-      return made.error();
+      skeleton_error_ = made.error().message;
     }
   }
-  if (!pose_) return {};  // said when the skeleton came
+  if (!pose_) return Error{skeleton_error_};
   PoseFromWire(pose, &root_, &rotations_);
   const std::vector<VmcBone>& bones = pose_->Compute(root_, rotations_);
   if (bones.empty()) return Error{"VMC: the pose does not fit the skeleton"};

@@ -24,6 +24,8 @@ class VmcSender {
   VmcSender& operator=(const VmcSender&) = delete;
 
   // POSE of SKELETON (another skeleton than the last is taken up afresh).
+  // An error is returned when it first happens, not again for every pose
+  // while it lasts (a receiver that is down, a skeleton without humanoid bones).
   Status Send(const SkeletonInfo& skeleton, const wire::PoseFrame& pose);
 
   const std::string& address() const { return address_; }
@@ -31,13 +33,16 @@ class VmcSender {
  private:
   VmcSender(std::string address, void* lo_address)
       : address_(std::move(address)), lo_(lo_address) {}
+  Status SendPose(const SkeletonInfo& skeleton, const wire::PoseFrame& pose);
 
   std::string address_;
   void* lo_;  // lo_address: liblo's header stays out of ours
   // The skeleton POSE_ was made for.
   std::string skeleton_name_;
   size_t skeleton_joints_ = 0, skeleton_humanoid_ = 0;
+  std::string skeleton_error_;  // why no pose can be sent for it
   std::optional<VmcPose> pose_;
+  std::string last_error_;
   glm::dvec3 root_{};
   std::vector<glm::dquat> rotations_;
 };

@@ -5,6 +5,7 @@
 #include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_track.h"
 #include "common/util/log_text.h"
+#include "proto/vmc/vmc_sender.h"
 
 namespace posewatch {
 namespace {
@@ -45,6 +46,11 @@ Status ReconstructionServer::Start() {
           Reconstructor::Create(db_, options_.session.reconstructor);
       !probe) {
     return Error{"reconstruction options: " + probe.error().message};
+  }
+  for (const auto& [session, address] : options_.vmc) {
+    if (Result<std::unique_ptr<VmcSender>> vmc = VmcSender::Open(address); !vmc) {
+      return Error{"--vmc " + session + "=" + address + ": " + vmc.error().message};
+    }
   }
   if (!options_.tls && !IsLoopback(options_.listen.host)) {
     return Error{"plaintext is for loopback only: " + options_.listen.host +
@@ -192,7 +198,10 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
   }
   std::unique_ptr<Session>& session = sessions_[h.session_id()];
   if (!session) {
-    session = std::make_unique<Session>(io_, h.session_id(), dbs_, options_.session, log_);
+    SessionOptions so = options_.session;
+    if (auto vmc = options_.vmc.find(h.session_id()); vmc != options_.vmc.end())
+      so.vmc = vmc->second;
+    session = std::make_unique<Session>(io_, h.session_id(), dbs_, std::move(so), log_);
   }
   if (h.role() == wire::ROLE_CAPTURE && session->CaptureBusy((*who)->id)) {
     return Refuse(peer, wire::ERROR_BUSY,

@@ -31,6 +31,8 @@ struct ServerOptions {
   size_t hello_max_bytes = 4096;
   double accept_backoff_seconds = 0.1;  // after a failed accept (out of file descriptors)
   int reconstruction_threads = 0;       // every session's; 0: one per usable core
+  // Session -> HOST[:PORT]: its poses also go to an avatar tool over VMC.
+  std::map<std::string, std::string> vmc;
 };
 
 class ReconstructionServer {

@@ -63,7 +63,7 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
       intake_(options_.intake),
       durable_(options_.intake),
       sync_timer_(io) {
-  SkeletonInfo info;
+  SkeletonInfo& info = skeleton_info_;
   info.skeleton = db_.skeleton;
   info.metres_per_unit = db_.mapping.metres_per_unit;
   info.frame_rate = db_.params.rate;
@@ -75,6 +75,13 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   info.name = db_.mapping.name;
   info.humanoid = db_.joints.humanoid;
   DescribeSkeleton(info, skeleton_.mutable_skeleton());
+  if (!options_.vmc.empty()) {
+    // Checked by the server at start; a name that stops resolving is said here.
+    Result<std::unique_ptr<VmcSender>> vmc = VmcSender::Open(options_.vmc);
+    if (vmc) vmc_ = std::move(*vmc);
+    log_("session " + id_ + ": " +
+         (vmc ? "poses also go over VMC to " + vmc_->address() : vmc.error().message));
+  }
   // Alerts still open from before a restart are shown to viewers again.
   if (options_.history) {
     Result<std::vector<AlertRow>> open = options_.history->Alerts(id_, true);
@@ -584,6 +591,11 @@ void Session::Process(const Item& item) {
       const double start = SteadySeconds();
       env->mutable_pose()->set_server_time_us(WallClockMicros());
       Broadcast(*env, true);
+      if (vmc_) {
+        if (Status s = vmc_->Send(skeleton_info_, env->pose()); !s) {
+          log_("session " + id_ + ": " + s.error().message);
+        }
+      }
       const double end = SteadySeconds();
       std::lock_guard lock(mutex_);
       counters_.stages.broadcast += end - start;

@@ -21,6 +21,7 @@
 #include "common/util/latency_histogram.h"
 #include "proto/framed_socket.h"
 #include "proto/sample_log.h"
+#include "proto/vmc/vmc_sender.h"
 #include "proto/wire_convert.h"
 #include "server/database/database_sets.h"
 #include "server/history/history_store.h"
@@ -53,6 +54,8 @@ struct SessionOptions {
   // The threads that reconstruct (shared by the server's sessions; none: the
   // session runs a pool of one of its own). Outlives the session.
   ReconstructionPool* pool = nullptr;
+  // HOST[:PORT] of an avatar tool that gets this session's poses over VMC too.
+  std::string vmc;
 };
 
 // A stored alert as viewers receive it.
@@ -190,6 +193,8 @@ class Session : private ReconstructionPool::Task {
   std::shared_ptr<FramedSocket> capture_;
   uint64_t run_id_ = 0;
   std::string capture_credential_;  // the device of the capture link
+  SkeletonInfo skeleton_info_;      // what viewers are sent as skeleton_
+  std::unique_ptr<VmcSender> vmc_;  // an avatar tool's (SessionOptions::vmc), or none
   StoredSamples stored_;            // the run's newest samples, to tell resends from impostors
   bool conflict_reported_ = false;  // capture_conflict raised for this run
   SiteMask worn_;                   // its remotes

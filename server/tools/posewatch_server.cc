@@ -22,6 +22,7 @@
 
 #include "common/util/config_file.h"
 #include "common/util/install_paths.h"
+#include "proto/vmc/vmc_sender.h"
 #include "server/database/database_cache.h"
 #include "server/net/reconstruction_server.h"
 
@@ -186,6 +187,10 @@ int main(int argc, char** argv) {
                  "server may use)")
       ->check(CLI::Range(0, 1024))
       ->capture_default_str();
+  std::vector<std::string> vmc;
+  app.add_option("--vmc", vmc,
+                 "SESSION=HOST[:PORT]: that session's poses also go to an avatar tool over VMC "
+                 "(port 39539 when left out); repeat for more sessions");
   CLI::App* creds = app.add_subcommand("credentials", "add, list or revoke credentials");
   creds->require_subcommand(1);
   std::string cred_file, cred_name, cred_role, cred_id;
@@ -240,6 +245,18 @@ int main(int argc, char** argv) {
   if (!m) return fail("--method" + config.Where("method") + ": " + m.error().message);
   pw::Result<pw::FeatureSet> fs = pw::ParseFeatureSet(features);
   if (!fs) return fail("--features" + config.Where("features") + ": " + fs.error().message);
+  for (const std::string& v : vmc) {
+    const size_t eq = v.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == v.size()) {
+      return fail("--vmc" + config.Where("vmc") + ": '" + v + "' is not SESSION=HOST[:PORT]");
+    }
+    if (!options.vmc.emplace(v.substr(0, eq), v.substr(eq + 1)).second) {
+      return fail("--vmc" + config.Where("vmc") + ": session " + v.substr(0, eq) + " twice");
+    }
+    if (pw::Result<std::unique_ptr<pw::VmcSender>> s = pw::VmcSender::Open(v.substr(eq + 1)); !s) {
+      return fail("--vmc" + config.Where("vmc") + ": " + s.error().message);
+    }
+  }
   if (config.check()) {
     std::printf("%s", config.Effective().c_str());
     return 0;

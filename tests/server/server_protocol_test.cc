@@ -2,6 +2,10 @@
 // Error message and a closed connection, while a good viewer of the same
 // session keeps being served.
 
+#include <lo/lo.h>
+
+#include <map>
+
 #include "tests/server/server_fixture.h"
 
 namespace posewatch {
@@ -99,7 +103,9 @@ TEST_F(ServerProtocol, BadPeersDoNotDisturbAGoodViewer) {
       skeleton |= e.has_skeleton();
       heartbeat |= e.has_heartbeat();
       // The mapping's humanoid bones go with it, for the viewers' VMC out.
-      if (e.has_skeleton()) EXPECT_EQ(e.skeleton().joints(0).humanoid(), "Hips");
+      if (e.has_skeleton()) {
+        EXPECT_EQ(e.skeleton().joints(0).humanoid(), "Hips");
+      }
     }
   }
   EXPECT_TRUE(welcome);
@@ -213,5 +219,70 @@ TEST_F(ServerProtocol, ASilentCaptureLinkIsAlertedWhileStillOpen) {
   for (const std::string& line : LogLines()) EXPECT_EQ(line.find("silent for"), std::string::npos);
 }
 
+int OnVmcBone(const char* path, const char* types, lo_arg** argv, int argc, lo_message,
+              void* data) {
+  auto* bundles = static_cast<std::vector<std::map<std::string, glm::dquat>>*>(data);
+  const std::string p = path;
+  if (p == "/VMC/Ext/T") bundles->emplace_back();
+  if (p == "/VMC/Ext/Bone/Pos" && argc == 8 && types[0] == 's' && !bundles->empty()) {
+    bundles->back()[&argv[0]->s] = glm::dquat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f);
+  }
+  return 0;
+}
+
+// A session with --vmc feeds an avatar tool: the bones of every pose, whose
+// rotations are the pose a viewer of the session received.
+TEST_F(ServerProtocol, ASessionsPosesGoToItsAvatarToolOverVmc) {
+  lo_server receiver = lo_server_new(nullptr, nullptr);
+  ASSERT_NE(receiver, nullptr);
+  std::vector<std::map<std::string, glm::dquat>> bundles;
+  lo_server_add_method(receiver, nullptr, nullptr, OnVmcBone, &bundles);
+  StopServer();
+  ServerOptions o = DefaultOptions();
+  o.vmc["ward-3"] = "127.0.0.1:" + std::to_string(lo_server_get_port(receiver));
+  StartServer(o);
+
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder dv;
+  std::optional<wire::Envelope> skeleton =
+      ReadUntil(viewer, &dv, [](const wire::Envelope& e) { return e.has_skeleton(); });
+  ASSERT_TRUE(skeleton);
+  Result<SkeletonInfo> info = SkeletonFromWire(skeleton->skeleton());
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  for (uint64_t first = 1; first <= 200; first += 50) Send(node, Batch(first, 50));
+  std::optional<wire::Envelope> pose =
+      ReadUntil(viewer, &dv, [](const wire::Envelope& e) { return e.has_pose(); });
+  ASSERT_TRUE(pose);
+  for (int i = 0; i < 200 && bundles.empty(); ++i) lo_server_recv_noblock(receiver, 10);
+  for (int i = 0; i < 20; ++i) lo_server_recv_noblock(receiver, 5);  // that pose's bundle whole
+  lo_server_free(receiver);
+  ASSERT_FALSE(bundles.empty());
+
+  // The first bundle is the first pose: the bones the mapping names, once each.
+  const std::map<std::string, glm::dquat>& bones = bundles.front();
+  size_t humanoid = 0;
+  for (const std::string& h : info->humanoid) humanoid += !h.empty();
+  EXPECT_EQ(bones.size(), humanoid);
+  for (const std::string& h : info->humanoid) {
+    if (!h.empty()) {
+      EXPECT_EQ(bones.count(h), 1u) << h;
+    }
+  }
+  // Down the humanoid chain, they compose to the viewer's pose (x mirrored).
+  glm::dvec3 root;
+  std::vector<glm::dquat> local;
+  PoseFromWire(pose->pose(), &root, &local);
+  const Skeleton& sk = info->skeleton;
+  std::vector<glm::dquat> global(sk.joints.size());
+  for (size_t j = 0; j < sk.joints.size(); ++j) {
+    global[j] = sk.joints[j].parent < 0 ? local[j] : global[sk.joints[j].parent] * local[j];
+  }
+  const glm::dquat g = global[sk.Find("LeftLeg")];
+  const glm::dquat chain = bones.at("Hips") * bones.at("LeftUpperLeg") * bones.at("LeftLowerLeg");
+  EXPECT_GT(std::abs(glm::dot(chain, glm::dquat(g.w, g.x, -g.y, -g.z))), 1 - 1e-4);
+}
 }  // namespace
 }  // namespace posewatch

@@ -396,13 +396,11 @@ int main(int argc, char** argv) {
     vmc = std::move(*opened);
     spdlog::info("sending poses over VMC to {}", vmc->address());
   }
-  std::string vmc_error;  // said once, not for every pose
   const auto sink = [&](const SkeletonInfo& s, const wire::PoseFrame& p) {
     if (!record.empty()) recorder.Add(s, p);
-    if (!vmc) return;
-    Status sent = vmc->Send(s, p);
-    if (!sent && sent.error().message != vmc_error) spdlog::warn("{}", sent.error().message);
-    vmc_error = sent ? "" : sent.error().message;
+    if (vmc) {
+      if (Status sent = vmc->Send(s, p); !sent) spdlog::warn("{}", sent.error().message);
+    }
   };
   std::unique_ptr<ViewerLink> link;
   if (!replay) {
