@@ -68,8 +68,13 @@ TEST(ReconstructionPool, ABurstTakesTurnsWithTheOthers) {
   burst.Add(100);
   other.Add(1);
   ReconstructionPool pool(1);
-  pool.Schedule(&burst);
-  pool.Schedule(&other);
+  {
+    // Both are in line before the pool's first step can end (a step takes M),
+    // however late this thread is scheduled.
+    std::lock_guard lock(m);
+    pool.Schedule(&burst);
+    pool.Schedule(&other);
+  }
   pool.Forget(&burst);
   pool.Forget(&other);
   ASSERT_EQ(order.size(), 101u);
