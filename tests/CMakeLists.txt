@@ -91,6 +91,9 @@ posewatch_test(proto_tests
 )
 target_link_libraries(proto_tests PRIVATE posewatch_net posewatch_vmc PkgConfig::LIBLO)
 
+posewatch_test(viewer_tests viewer/replay_control_test.cc)
+target_link_libraries(viewer_tests PRIVATE posewatch_view)
+
 posewatch_test(capture_tests
   capture/body_stream_test.cc
   capture/spool_test.cc

@@ -19,6 +19,11 @@ add_library(posewatch_render
 target_include_directories(posewatch_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(posewatch_render PUBLIC posewatch_common PkgConfig::EPOXY PRIVATE ${STB_LIBRARY})
 
+# What the window shows: frames from a source (live, the server's replay, a
+# local BVH), one replay control, the text beside the body. No GL in here.
+add_library(posewatch_view view/frame_source.cc view/overlay_lines.cc view/replay_control.cc)
+target_link_libraries(posewatch_view PUBLIC posewatch_viewer_link PRIVATE spdlog::spdlog)
+
 add_executable(posewatch-viewer tools/posewatch_viewer.cc)
-target_link_libraries(posewatch-viewer PRIVATE posewatch_viewer_link posewatch_render posewatch_vmc glfw
+target_link_libraries(posewatch-viewer PRIVATE posewatch_view posewatch_render posewatch_vmc glfw
   CLI11::CLI11 spdlog::spdlog)

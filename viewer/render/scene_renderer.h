@@ -8,17 +8,12 @@
 
 #include <glm/vec3.hpp>
 
+#include "viewer/render/body_pose.h"
 #include "viewer/render/gl_program.h"
 #include "viewer/render/mesh.h"
 #include "viewer/render/orbit_camera.h"
 
 namespace posewatch {
-
-struct BodyPose {
-  std::vector<glm::vec3> joints;  // world, metres, y up, floor at 0
-  std::vector<int> parents;       // -1 for the root
-  glm::vec3 colour{0.35f, 0.62f, 0.9f};
-};
 
 class SceneRenderer {
  public:

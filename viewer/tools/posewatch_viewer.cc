@@ -3,6 +3,7 @@
 //
 //   posewatch-viewer --server HOST:PORT --session ID --token-file FILE
 //                    [--headless --frames N --screenshot out.png] [--record out.bvh]
+//                    [--vmc HOST[:PORT]]
 //   posewatch-viewer --server HOST:PORT --session ID --token-file FILE --history
 //   posewatch-viewer --server HOST:PORT --session ID --token-file FILE --recording N [--speed X]
 //   posewatch-viewer --replay RECORDING.bvh [--speed X]
@@ -19,17 +20,13 @@
 #include <csignal>
 #include <cstdio>
 #include <ctime>
-#include <set>
+#include <map>
 #include <thread>
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_recording.h"
-#include "common/motion/pose_track.h"
-#include "common/skeleton/forward_kinematics.h"
-#include "common/skeleton/skeleton_mapping.h"
 #include "common/util/install_paths.h"
 #include "proto/client_options.h"
 #include "proto/vmc/vmc_sender.h"
@@ -37,6 +34,7 @@
 #include "viewer/render/offscreen_target.h"
 #include "viewer/render/scene_renderer.h"
 #include "viewer/render/text_overlay.h"
+#include "viewer/view/frame_source.h"
 
 namespace {
 
@@ -90,108 +88,6 @@ class Recorder {
   glm::dvec3 root_;
   std::vector<glm::dquat> rotations_;
 };
-
-// Joint positions (metres) of a pose of SKELETON.
-void PoseToBody(const Skeleton& skeleton, double metres_per_unit, const glm::dvec3& root,
-                std::span<const glm::dquat> local, BodyPose* body) {
-  const size_t n = skeleton.joints.size();
-  std::vector<glm::dquat> global_rot(n);
-  std::vector<glm::dvec3> translations(n), global(n);
-  for (size_t j = 0; j < n; ++j) translations[j] = skeleton.joints[j].offset * metres_per_unit;
-  translations[0] = root;
-  ForwardKinematicsJob job{&skeleton, local, translations, global, global_rot};
-  if (!job.Run()) return;
-  body->joints.resize(n);
-  body->parents.resize(n);
-  for (size_t j = 0; j < n; ++j) {
-    body->joints[j] = glm::vec3(global[j]);
-    body->parents[j] = skeleton.joints[j].parent;
-  }
-}
-
-std::string SiteNames(uint32_t mask) {
-  std::string s;
-  for (int i = 0; i < kSensorSiteCount; ++i) {
-    if (!(mask >> i & 1)) continue;
-    if (!s.empty()) s += ", ";
-    s += SiteName(static_cast<SensorSite>(i));
-  }
-  return s;
-}
-
-std::string Clock(double seconds) {
-  char buf[32];
-  const int s = static_cast<int>(seconds);
-  std::snprintf(buf, sizeof(buf), "%d:%02d:%02d", s / 3600, s / 60 % 60, s % 60);
-  return buf;
-}
-
-struct Lines {
-  std::vector<std::pair<std::string, glm::vec3>> lines;
-  void Add(const std::string& s, const glm::vec3& c) { lines.emplace_back(s, c); }
-};
-const glm::vec3 kWhite(0.95f), kGrey(0.7f), kAmber(1, 0.7f, 0.2f), kRed(1, 0.35f, 0.3f);
-
-void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* out) {
-  out->Add("posewatch  session " + session, kWhite);
-  if (!snap.connected) {
-    out->Add("link down: " + (snap.problem.empty() ? std::string("connecting") : snap.problem),
-             kRed);
-  } else {
-    char buf[160];
-    std::snprintf(buf, sizeof(buf), "link: %.0f poses/s, latency p50 %.1f ms p99 %.1f ms%s",
-                  snap.pose_rate, snap.latency_p50_ms, snap.latency_p99_ms,
-                  snap.status.capture_connected() ? "" : ", capture node offline");
-    out->Add(buf, snap.status.capture_connected() ? kGrey : kAmber);
-  }
-  if (snap.pose && snap.skeleton) {
-    const auto& labels = snap.skeleton->action_labels;
-    const uint32_t a = snap.pose->action();
-    char buf[160];
-    std::snprintf(buf, sizeof(buf), "action now: %s (%.0f%%)",
-                  a < labels.size() ? labels[a].c_str() : "?", 100.0 * snap.pose->confidence());
-    out->Add(buf, kWhite);
-    if (snap.pose->trunk_only()) {
-      out->Add("trunk remote only: the figure shows the trunk's tilt and posture", kGrey);
-    }
-  }
-  const wire::SessionStatus& st = snap.status;
-  if (!st.posture().empty()) {
-    std::string line = "posture: " + st.posture() + " since " + Clock(st.posture_since()) + " (";
-    bool first = true;
-    for (const char* p : {"upright", "sitting", "lying"}) {
-      const auto it = st.posture_seconds().find(p);
-      if (it == st.posture_seconds().end()) continue;
-      line += (first ? "" : ", ") + std::string(p) + " " + Clock(it->second);
-      first = false;
-    }
-    out->Add(line + ")", kWhite);
-  }
-  if (st.has_current_activity() && !st.current_activity().label().empty()) {
-    out->Add("activity: " + st.current_activity().label() + " since " +
-                 Clock(st.current_activity().start()),
-             kWhite);
-  }
-  for (int i = st.recent_activities_size() - 1; i >= 0; --i) {
-    const wire::ActivitySegment& s = st.recent_activities(i);
-    out->Add("  " + s.label() + " " + Clock(s.start()) + "-" + Clock(s.end()) +
-                 (s.steps() ? " (" + std::to_string(s.steps()) + " steps)" : ""),
-             kGrey);
-  }
-  if (uint32_t missing = st.missing_sites())
-    out->Add("missing remotes: " + SiteNames(missing), kAmber);
-  if (st.take_ended()) out->Add("take ended", kGrey);
-  int shown = 0;
-  for (auto it = snap.alerts.rbegin(); it != snap.alerts.rend() && shown < 4; ++it) {
-    if (it->state() == wire::ALERT_CLOSED) continue;
-    ++shown;
-    const bool open = it->state() == wire::ALERT_OPEN;
-    out->Add(
-        "alert #" + std::to_string(it->id()) + " " + it->kind() + ": " + it->message() +
-            (open ? "  [A: acknowledge]" : "  (acknowledged by " + it->acknowledged_by() + ")"),
-        it->severity() == wire::SEVERITY_CRITICAL && open ? kRed : kAmber);
-  }
-}
 
 // --history: asks the server, prints, exits.
 int PrintHistory(ViewerLink* link, double timeout) {
@@ -257,82 +153,33 @@ int PrintHistory(ViewerLink* link, double timeout) {
   }
 }
 
-// A recorded take played back: its skeleton, unit and poses.
-struct Replay {
-  Take take;
-  PoseTrack track;
-  double metres_per_unit = 0.01;
-  double time = 0, speed = 1;
-  bool paused = false;
-};
-
-Result<Replay> LoadReplay(const std::filesystem::path& file,
-                          const std::filesystem::path& skeletons) {
-  Result<Take> take = ReadBvhFile(file);
-  if (!take) return take.error();
-  if (take->frame_count == 0) return Error{file.string() + ": no frames to replay"};
-  Result<std::vector<SkeletonMapping>> mappings = LoadMappings(skeletons);
-  if (!mappings) return mappings.error();
-  Result<const SkeletonMapping*> mapping = FindMapping(*mappings, take->skeleton, file.string());
-  if (!mapping) return mapping.error();
-  Replay r;
-  r.metres_per_unit = (*mapping)->metres_per_unit;
-  r.track = ToPoseTrack(*take);
-  r.take = std::move(*take);
-  return r;
-}
-
 struct InputState {
   OrbitCamera* camera = nullptr;
   bool dragging = false;
   double x = 0, y = 0;
-  ViewerLink* link = nullptr;
-  std::string user;
-  Replay* replay = nullptr;
+  FrameSource* source = nullptr;
 };
 
 void OnKey(GLFWwindow* w, int key, int, int action, int) {
   if (action != GLFW_PRESS) return;
-  auto* in = static_cast<InputState*>(glfwGetWindowUserPointer(w));
-  if (Replay* r = in->replay) {
-    const double length = r->track.frame_count / r->track.frame_rate;
-    if (key == GLFW_KEY_SPACE) r->paused = !r->paused;
-    if (key == GLFW_KEY_LEFT) r->time = std::max(0.0, r->time - 5);
-    if (key == GLFW_KEY_RIGHT) r->time = std::min(length, r->time + 5);
-    if (key == GLFW_KEY_UP) r->speed = std::min(16.0, r->speed * 2);
-    if (key == GLFW_KEY_DOWN) r->speed = std::max(1.0 / 16, r->speed / 2);
-    return;
-  }
-  if (!in->link) return;
-  const LinkSnapshot snap = in->link->Snapshot();
-  if (snap.replay) {
-    // A recording on the server: every request restates start, speed, pause.
-    wire::ReplayStatus s = *snap.replay;
-    if (key == GLFW_KEY_SPACE) s.set_paused(!s.paused());
-    if (key == GLFW_KEY_LEFT) s.set_time(std::max(0.0, s.time() - 5));
-    if (key == GLFW_KEY_RIGHT) s.set_time(std::min(s.duration(), s.time() + 5));
-    if (key == GLFW_KEY_UP) s.set_speed(std::min(16.0, s.speed() * 2));
-    if (key == GLFW_KEY_DOWN) s.set_speed(std::max(1.0 / 16, s.speed() / 2));
-    if (key == GLFW_KEY_SPACE && !s.paused() && s.time() >= s.duration()) s.set_time(0);
-    wire::Envelope e;
-    wire::ReplayRequest* r = e.mutable_replay_request();
-    r->set_recording(s.recording());
-    r->set_start(s.time());
-    r->set_speed(s.speed());
-    r->set_paused(s.paused());
-    in->link->Send(e);
-    return;
-  }
-  if (key != GLFW_KEY_A && key != GLFW_KEY_C) return;
-  for (auto it = snap.alerts.rbegin(); it != snap.alerts.rend(); ++it) {
-    if (it->state() == wire::ALERT_CLOSED) continue;
-    if (key == GLFW_KEY_A && it->state() != wire::ALERT_OPEN) continue;
-    wire::Envelope e;
-    e.mutable_alert_ack()->set_id(it->id());
-    e.mutable_alert_ack()->set_by(in->user);
-    e.mutable_alert_ack()->set_close(key == GLFW_KEY_C);
-    in->link->Send(e);
-    return;
+  FrameSource* source = static_cast<InputState*>(glfwGetWindowUserPointer(w))->source;
+  switch (key) {
+    case GLFW_KEY_SPACE:
+      return source->OnReplayKey(ReplayKey::kPause);
+    case GLFW_KEY_LEFT:
+      return source->OnReplayKey(ReplayKey::kBack);
+    case GLFW_KEY_RIGHT:
+      return source->OnReplayKey(ReplayKey::kForward);
+    case GLFW_KEY_UP:
+      return source->OnReplayKey(ReplayKey::kFaster);
+    case GLFW_KEY_DOWN:
+      return source->OnReplayKey(ReplayKey::kSlower);
+    case GLFW_KEY_A:
+      return source->OnAlertKey(false);
+    case GLFW_KEY_C:
+      return source->OnAlertKey(true);
+    default:
+      return;
   }
 }
 
@@ -374,12 +221,13 @@ int main(int argc, char** argv) {
   app.add_option("--height", height)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
-  std::optional<Replay> replay;
+  const SourceOptions source_options{headless, exit_when_ended};
+  std::unique_ptr<FrameSource> source;
   if (!replay_file.empty()) {
-    Result<Replay> r = LoadReplay(replay_file, skeletons);
+    Result<std::unique_ptr<FrameSource>> r =
+        LocalReplaySource(replay_file, skeletons, speed, source_options);
     if (!r) return Fail(r.error().message);
-    replay = std::move(*r);
-    replay->speed = speed;
+    source = std::move(*r);
   } else if (session.empty()) {
     return Fail("--session is required (or --replay FILE)");
   }
@@ -403,7 +251,7 @@ int main(int argc, char** argv) {
     }
   };
   std::unique_ptr<ViewerLink> link;
-  if (!replay) {
+  if (!source) {
     Result<std::string> token = ReadClientToken(token_file);
     if (!token) return Fail(token.error().message);
     Result<std::shared_ptr<asio::ssl::context>> context = ClientTlsContext(tls, *hp);
@@ -415,6 +263,7 @@ int main(int argc, char** argv) {
         lo, record.empty() && !vmc ? ViewerLink::PoseSink() : ViewerLink::PoseSink(sink));
     link->Start();
     if (history) return PrintHistory(link.get(), timeout);
+    source = LinkSource(link.get(), session, user, source_options);
   }
 
   glfwSetErrorCallback(OnGlfwError);
@@ -428,7 +277,7 @@ int main(int argc, char** argv) {
   glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
   glfwWindowHint(GLFW_SAMPLES, headless ? 0 : 4);
   if (headless) glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
-  const std::string title = "posewatch - " + (replay ? replay_file : session);
+  const std::string title = "posewatch - " + (replay_file.empty() ? session : replay_file);
   GLFWwindow* window = glfwCreateWindow(width, height, title.c_str(), nullptr, nullptr);
   if (!window) {
     glfwTerminate();
@@ -449,7 +298,7 @@ int main(int argc, char** argv) {
                           : target.error().message);
     }
     OrbitCamera camera;
-    InputState input{&camera, false, 0, 0, link.get(), user, replay ? &*replay : nullptr};
+    InputState input{&camera, false, 0, 0, source.get()};
     glfwSetWindowUserPointer(window, &input);
     glfwSetKeyCallback(window, OnKey);
     glfwSetMouseButtonCallback(window, [](GLFWwindow* w, int button, int action, int) {
@@ -468,74 +317,20 @@ int main(int argc, char** argv) {
     });
 
     BodyPose body;
-    std::set<uint64_t> logged_alerts;
-    uint64_t rendered_pose = 0;
     int rendered = 0;
     const auto started = std::chrono::steady_clock::now();
     auto last = started;
-    glm::dvec3 root;
-    std::vector<glm::dquat> rotations;
     if (headless) (*target)->Bind();
     while (!g_stop && !glfwWindowShouldClose(window)) {
-      // What to show: the newest pose received, or the replay's current frame.
-      Lines lines;
-      bool fresh = false, ended = false;
       const auto now = std::chrono::steady_clock::now();
-      const double dt = std::chrono::duration<double>(now - last).count();
+      const ViewFrame frame =
+          source->Next(std::chrono::duration<double>(now - last).count(), &body);
       last = now;
-      if (replay) {
-        Replay& r = *replay;
-        const double length = r.track.frame_count / r.track.frame_rate;
-        // Headless replays advance one frame per render, at any speed.
-        if (!r.paused) r.time += headless ? r.speed / r.track.frame_rate : dt * r.speed;
-        if (r.time >= length) {
-          r.time = length;
-          r.paused = true;
-          ended = headless || exit_when_ended;
-        }
-        const int f =
-            std::min(r.track.frame_count - 1, static_cast<int>(r.time * r.track.frame_rate));
-        root = r.track.Translations(f)[0] * r.metres_per_unit;
-        PoseToBody(r.take.skeleton, r.metres_per_unit, root, r.track.Rotations(f), &body);
-        fresh = true;
-        char buf[160];
-        std::snprintf(buf, sizeof(buf), "replay %s  %s / %s  speed %gx%s",
-                      std::filesystem::path(replay_file).filename().c_str(), Clock(r.time).c_str(),
-                      Clock(length).c_str(), r.speed, r.paused ? "  [paused]" : "");
-        lines.Add(buf, kWhite);
-        lines.Add("space: pause  left/right: seek 5 s  up/down: speed", kGrey);
-      } else {
-        const LinkSnapshot snap = link->Snapshot();
-        if (snap.refused) {
-          status = Fail(snap.problem);
-          break;
-        }
-        // Alerts go to the log too (headless viewers, and a record of what was shown).
-        for (const wire::Alert& a : snap.alerts) {
-          if (!logged_alerts.insert(a.id()).second) continue;
-          spdlog::warn("alert #{} {} at {:.1f} s: {}", a.id(), a.kind(), a.time(), a.message());
-        }
-        fresh = snap.pose && snap.skeleton && snap.poses != rendered_pose;
-        if (fresh) {
-          PoseFromWire(*snap.pose, &root, &rotations);
-          PoseToBody(snap.skeleton->skeleton, snap.skeleton->metres_per_unit, root, rotations,
-                     &body);
-          rendered_pose = snap.poses;
-        }
-        if (snap.replay) {
-          const wire::ReplayStatus& r = *snap.replay;
-          char buf[160];
-          std::snprintf(buf, sizeof(buf), "replay of recording %lld  %s / %s  speed %gx%s",
-                        static_cast<long long>(r.recording()), Clock(r.time()).c_str(),
-                        Clock(r.duration()).c_str(), r.speed(), r.paused() ? "  [paused]" : "");
-          lines.Add(buf, kWhite);
-          lines.Add("space: pause  left/right: seek 5 s  up/down: speed", kGrey);
-          ended = exit_when_ended && r.paused() && r.time() >= r.duration() && snap.poses > 0;
-        } else {
-          LiveOverlay(snap, session, &lines);
-          ended = exit_when_ended && snap.status.take_ended() && snap.poses > 0;
-        }
+      if (frame.refused) {
+        status = Fail(*frame.refused);
+        break;
       }
+      const bool fresh = frame.fresh, ended = frame.ended;
       if (fresh && !body.joints.empty())
         camera.Follow(body.joints[0], rendered == 0 ? 1.0f : 0.05f);
       int fb_w = width, fb_h = height;
@@ -543,7 +338,7 @@ int main(int argc, char** argv) {
       if (!headless || fresh) {
         (*scene)->Draw(camera, fb_w, fb_h, body.joints.empty() ? nullptr : &body);
         float y = 12;
-        for (const auto& [s, c] : lines.lines) {
+        for (const auto& [s, c] : frame.lines.lines) {
           (*text)->Add(12, y, s, c);
           y += 22;
         }

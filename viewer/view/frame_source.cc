@@ -1,0 +1,177 @@
+#include "viewer/view/frame_source.h"
+
+#include <set>
+
+#include <spdlog/spdlog.h>
+
+#include "common/bvh/bvh_reader.h"
+#include "common/motion/pose_track.h"
+#include "common/skeleton/forward_kinematics.h"
+#include "common/skeleton/skeleton_mapping.h"
+
+namespace posewatch {
+namespace {
+
+class Link final : public FrameSource {
+ public:
+  Link(ViewerLink* link, std::string session, std::string user, SourceOptions options)
+      : link_(link), session_(std::move(session)), user_(std::move(user)), options_(options) {}
+
+  ViewFrame Next(double, BodyPose* body) override {
+    ViewFrame out;
+    const LinkSnapshot snap = link_->Snapshot();
+    if (snap.refused) {
+      out.refused = snap.problem;
+      return out;
+    }
+    // Alerts go to the log too (headless viewers, and a record of what was shown).
+    for (const wire::Alert& a : snap.alerts) {
+      if (!logged_alerts_.insert(a.id()).second) continue;
+      spdlog::warn("alert #{} {} at {:.1f} s: {}", a.id(), a.kind(), a.time(), a.message());
+    }
+    out.fresh = snap.pose && snap.skeleton && snap.poses != shown_;
+    if (out.fresh) {
+      PoseFromWire(*snap.pose, &root_, &rotations_);
+      PoseToBody(snap.skeleton->skeleton, snap.skeleton->metres_per_unit, root_, rotations_, body);
+      shown_ = snap.poses;
+    }
+    if (snap.replay) {
+      const ReplayState r = State(*snap.replay);
+      out.lines.Add(ReplayLine("of recording " + std::to_string(snap.replay->recording()), r),
+                    kWhite);
+      out.lines.Add(std::string(kReplayKeys), kGrey);
+      out.ended = options_.exit_when_ended && r.paused && r.time >= r.duration && snap.poses > 0;
+    } else {
+      LiveOverlay(snap, session_, &out.lines);
+      out.ended = options_.exit_when_ended && snap.status.take_ended() && snap.poses > 0;
+    }
+    return out;
+  }
+
+  void OnReplayKey(ReplayKey key) override {
+    const LinkSnapshot snap = link_->Snapshot();
+    if (!snap.replay) return;
+    // Every request restates start, speed and pause.
+    const ReplayState s = Apply(State(*snap.replay), key);
+    wire::Envelope e;
+    wire::ReplayRequest* r = e.mutable_replay_request();
+    r->set_recording(snap.replay->recording());
+    r->set_start(s.time);
+    r->set_speed(s.speed);
+    r->set_paused(s.paused);
+    link_->Send(e);
+  }
+
+  void OnAlertKey(bool close) override {
+    const LinkSnapshot snap = link_->Snapshot();
+    if (snap.replay) return;
+    for (auto it = snap.alerts.rbegin(); it != snap.alerts.rend(); ++it) {
+      if (it->state() == wire::ALERT_CLOSED) continue;
+      if (!close && it->state() != wire::ALERT_OPEN) continue;
+      wire::Envelope e;
+      e.mutable_alert_ack()->set_id(it->id());
+      e.mutable_alert_ack()->set_by(user_);
+      e.mutable_alert_ack()->set_close(close);
+      link_->Send(e);
+      return;
+    }
+  }
+
+ private:
+  static ReplayState State(const wire::ReplayStatus& r) {
+    return {r.time(), r.duration(), r.speed(), r.paused()};
+  }
+
+  ViewerLink* link_;
+  std::string session_, user_;
+  SourceOptions options_;
+  std::set<uint64_t> logged_alerts_;
+  uint64_t shown_ = 0;  // the link's pose count when the body was last updated
+  glm::dvec3 root_{};
+  std::vector<glm::dquat> rotations_;
+};
+
+class LocalReplay final : public FrameSource {
+ public:
+  LocalReplay(std::string name, Take take, double metres_per_unit, double speed,
+              SourceOptions options)
+      : name_(std::move(name)),
+        track_(ToPoseTrack(take)),
+        take_(std::move(take)),
+        metres_per_unit_(metres_per_unit),
+        options_(options) {
+    state_.duration = track_.frame_count / track_.frame_rate;
+    state_.speed = speed;
+  }
+
+  ViewFrame Next(double dt, BodyPose* body) override {
+    ViewFrame out;
+    // Headless replays move one frame per frame shown, at any speed.
+    const double step = options_.headless ? 1 / track_.frame_rate : dt;
+    if (Advance(&state_, step * state_.speed)) ended_ = true;
+    out.ended = ended_ && (options_.headless || options_.exit_when_ended);
+    const int f =
+        std::min(track_.frame_count - 1, static_cast<int>(state_.time * track_.frame_rate));
+    PoseToBody(take_.skeleton, metres_per_unit_, track_.Translations(f)[0] * metres_per_unit_,
+               track_.Rotations(f), body);
+    out.fresh = true;
+    out.lines.Add(ReplayLine(name_, state_), kWhite);
+    out.lines.Add(std::string(kReplayKeys), kGrey);
+    return out;
+  }
+
+  void OnReplayKey(ReplayKey key) override {
+    state_ = Apply(state_, key);
+    if (!state_.paused) ended_ = false;
+  }
+  void OnAlertKey(bool) override {}
+
+ private:
+  std::string name_;
+  PoseTrack track_;
+  Take take_;
+  double metres_per_unit_;
+  SourceOptions options_;
+  ReplayState state_;
+  bool ended_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSource> LinkSource(ViewerLink* link, std::string session, std::string user,
+                                        SourceOptions options) {
+  return std::make_unique<Link>(link, std::move(session), std::move(user), options);
+}
+
+Result<std::unique_ptr<FrameSource>> LocalReplaySource(const std::filesystem::path& file,
+                                                       const std::filesystem::path& skeletons,
+                                                       double speed, SourceOptions options) {
+  Result<Take> take = ReadBvhFile(file);
+  if (!take) return take.error();
+  if (take->frame_count == 0) return Error{file.string() + ": no frames to replay"};
+  Result<std::vector<SkeletonMapping>> mappings = LoadMappings(skeletons);
+  if (!mappings) return mappings.error();
+  Result<const SkeletonMapping*> mapping = FindMapping(*mappings, take->skeleton, file.string());
+  if (!mapping) return mapping.error();
+  return std::unique_ptr<FrameSource>(std::make_unique<LocalReplay>(
+      file.filename().string(), std::move(*take), (*mapping)->metres_per_unit, speed, options));
+}
+
+void PoseToBody(const Skeleton& skeleton, double metres_per_unit, const glm::dvec3& root,
+                std::span<const glm::dquat> local, BodyPose* body) {
+  const size_t n = skeleton.joints.size();
+  std::vector<glm::dquat> global_rot(n);
+  std::vector<glm::dvec3> translations(n), global(n);
+  for (size_t j = 0; j < n; ++j) translations[j] = skeleton.joints[j].offset * metres_per_unit;
+  translations[0] = root;
+  ForwardKinematicsJob job{&skeleton, local, translations, global, global_rot};
+  if (!job.Run()) return;
+  body->joints.resize(n);
+  body->parents.resize(n);
+  for (size_t j = 0; j < n; ++j) {
+    body->joints[j] = glm::vec3(global[j]);
+    body->parents[j] = skeleton.joints[j].parent;
+  }
+}
+
+}  // namespace posewatch

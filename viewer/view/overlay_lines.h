@@ -1,0 +1,29 @@
+#pragma once
+// The text beside the body: lines with a colour each, and what a live
+// session's lines say (link, action, posture, activities, remotes, alerts).
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "viewer/link/viewer_link.h"
+
+namespace posewatch {
+
+inline const glm::vec3 kWhite(0.95f), kGrey(0.7f), kAmber(1, 0.7f, 0.2f), kRed(1, 0.35f, 0.3f);
+
+struct Lines {
+  std::vector<std::pair<std::string, glm::vec3>> lines;
+  void Add(const std::string& s, const glm::vec3& c) { lines.emplace_back(s, c); }
+};
+
+// H:MM:SS
+std::string Clock(double seconds);
+// The names of the sites in MASK (a bit per SensorSite), comma separated.
+std::string SiteNames(uint32_t mask);
+
+void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* out);
+
+}  // namespace posewatch
