@@ -4,8 +4,10 @@
 // it in the rig (so twist and helper joints in between are folded in), in
 // Unity's frame: left-handed, Y up, metres. The topmost humanoid bone (Hips)
 // carries the body's place in the room, its position over the floor, and
-// /VMC/Ext/Root/Pos stays at the origin. Made once per skeleton; Compute
-// allocates nothing.
+// /VMC/Ext/Root/Pos stays at the origin. Rotations are sent from the rig's
+// rest, so the rig must stand in a T-pose at rest (cmu31 does; the cc-base
+// and bandai BVH rigs have every bone along one local axis and are refused).
+// Made once per skeleton; Compute allocates nothing.
 
 #include <span>
 #include <string>
@@ -31,7 +33,8 @@ glm::dquat ToUnity(const glm::dquat& q);
 
 class VmcPose {
  public:
-  // An error when SKELETON names no humanoid bones, or not Hips.
+  // An error when SKELETON names no humanoid bones, or not Hips, or is not
+  // in a T-pose at rest.
   static Result<VmcPose> Create(const SkeletonInfo& skeleton);
 
   // ROOT (metres, over the floor) and the local ROTATIONS of every joint.

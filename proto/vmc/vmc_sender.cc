@@ -1,6 +1,8 @@
 #include "proto/vmc/vmc_sender.h"
 
 #include <lo/lo.h>
+#include <netdb.h>
+#include <sys/socket.h>
 
 namespace posewatch {
 namespace {
@@ -17,18 +19,44 @@ void AddTransform(lo_bundle bundle, const char* address, const std::string& name
 }  // namespace
 
 Result<std::unique_ptr<VmcSender>> VmcSender::Open(const std::string& address) {
-  const size_t colon = address.rfind(':');
-  const std::string host = colon == std::string::npos ? address : address.substr(0, colon);
-  const std::string port =
-      colon == std::string::npos ? std::to_string(kVmcDefaultPort) : address.substr(colon + 1);
+  // HOST, HOST:PORT, [V6], [V6]:PORT; a bare V6 address has colons of its own.
+  std::string host = address, port = std::to_string(kVmcDefaultPort);
+  if (!address.empty() && address[0] == '[') {
+    const size_t close = address.find(']');
+    if (close == std::string::npos) return Error{"VMC address '" + address + "': no ']'"};
+    host = address.substr(1, close - 1);
+    if (close + 1 < address.size()) {
+      if (address[close + 1] != ':') return Error{"VMC address '" + address + "': ':' after ']'"};
+      port = address.substr(close + 2);
+    }
+  } else if (const size_t colon = address.find(':');
+             colon != std::string::npos && address.find(':', colon + 1) == std::string::npos) {
+    host = address.substr(0, colon);
+    port = address.substr(colon + 1);
+  }
   if (host.empty()) return Error{"VMC address '" + address + "': no host"};
-  if (port.empty() || port.find_first_not_of("0123456789") != std::string::npos ||
-      std::stoul(port.substr(0, 6)) == 0 || std::stoul(port.substr(0, 6)) > 65535) {
+  if (port.empty() || port.size() > 5 ||
+      port.find_first_not_of("0123456789") != std::string::npos || std::stoi(port) == 0 ||
+      std::stoi(port) > 65535) {
     return Error{"VMC address '" + address + "': the port must be 1-65535"};
   }
-  lo_address lo = lo_address_new(host.c_str(), port.c_str());
-  if (lo == nullptr) return Error{"VMC address '" + address + "': cannot be resolved"};
-  return std::unique_ptr<VmcSender>(new VmcSender(host + ":" + port, lo));
+  // Resolved once, here: liblo would look the name up again on every send,
+  // and a slow or failing lookup would stall the thread that sends poses.
+  addrinfo hints{};
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* found = nullptr;
+  if (const int rc = getaddrinfo(host.c_str(), port.c_str(), &hints, &found); rc != 0) {
+    return Error{"VMC address '" + address + "': " + gai_strerror(rc)};
+  }
+  char numeric[NI_MAXHOST];
+  const int rc = getnameinfo(found->ai_addr, found->ai_addrlen, numeric, sizeof numeric, nullptr, 0,
+                             NI_NUMERICHOST);
+  freeaddrinfo(found);
+  if (rc != 0) return Error{"VMC address '" + address + "': " + gai_strerror(rc)};
+  lo_address lo = lo_address_new(numeric, port.c_str());
+  if (lo == nullptr) return Error{"VMC address '" + address + "': liblo cannot use it"};
+  const std::string shown = host.find(':') == std::string::npos ? host : "[" + host + "]";
+  return std::unique_ptr<VmcSender>(new VmcSender(shown + ":" + port, lo));
 }
 
 VmcSender::~VmcSender() {

@@ -17,7 +17,8 @@ inline constexpr int kVmcDefaultPort = 39539;
 
 class VmcSender {
  public:
-  // HOST[:PORT], port 39539 when left out.
+  // HOST[:PORT] or [IPV6][:PORT], port 39539 when left out; the name is
+  // resolved here, once (an error when it does not resolve).
   static Result<std::unique_ptr<VmcSender>> Open(const std::string& address);
   ~VmcSender();
   VmcSender(const VmcSender&) = delete;

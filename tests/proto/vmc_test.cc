@@ -138,10 +138,33 @@ TEST_F(Vmc, ASkeletonWithoutHumanoidBonesIsNamedAndBadAddressesRefused) {
   EXPECT_NE(s.error().message.find("[humanoid]"), std::string::npos) << s.error().message;
   EXPECT_TRUE((*vmc)->Send(info_, pose).ok());  // said once, then quiet
 
-  EXPECT_EQ(VmcSender::Open("avatar-pc")->get()->address(), "avatar-pc:39539");
-  for (const char* bad : {"host:0", "host:65536", "host:x", ":39539"}) {
+  Result<std::unique_ptr<VmcSender>> named = VmcSender::Open("localhost");
+  ASSERT_TRUE(named.ok()) << named.error().message;
+  EXPECT_EQ((*named)->address(), "localhost:39539");
+  Result<std::unique_ptr<VmcSender>> v6 = VmcSender::Open("[::1]:9000");
+  ASSERT_TRUE(v6.ok()) << v6.error().message;
+  EXPECT_EQ((*v6)->address(), "[::1]:9000");
+  for (const char* bad : {"localhost:0", "localhost:65536", "localhost:x", ":39539", "[::1",
+                          "no-such-host.invalid"}) {
     EXPECT_FALSE(VmcSender::Open(bad).ok()) << bad;
   }
+}
+
+// The cc-base rig (shared/mocap/cmu-cc) has every bone along local +Y at
+// rest: rotations from there would lay an avatar down. It is refused, named.
+TEST_F(Vmc, ARigThatIsNotInATPoseAtRestIsRefused) {
+  Result<PreparedTake> cc =
+      PrepareTake(testing::MocapDir() / "cmu-cc" / "005_01.bvh", mappings_, 30);
+  ASSERT_TRUE(cc.ok()) << cc.error().message;
+  SkeletonInfo info;
+  info.skeleton = cc->take.skeleton;
+  info.name = cc->mapping->name;
+  info.humanoid = cc->joints.humanoid;
+  Result<VmcPose> pose = VmcPose::Create(info);
+  ASSERT_FALSE(pose.ok());
+  EXPECT_NE(pose.error().message.find("'cc-base' is not in a T-pose at rest"), std::string::npos)
+      << pose.error().message;
+  EXPECT_TRUE(VmcPose::Create(info_).ok());  // cmu31 is
 }
 
 }  // namespace
