@@ -109,6 +109,36 @@ Status Spool::CheckHeld(const google::protobuf::RepeatedPtrField<wire::StreamPos
   return {};
 }
 
+Result<std::string> Spool::Rebase(
+    const google::protobuf::RepeatedPtrField<wire::StreamPosition>& held) {
+  std::string said;
+  wire::SampleBatch renumbered;
+  for (const wire::StreamPosition& p : held) {
+    const uint32_t site = p.site();
+    if (site >= static_cast<uint32_t>(kSensorSiteCount) || p.sequence() < next_[site]) continue;
+    const uint64_t made = next_[site] - 1;
+    next_[site] = p.sequence() + 1;
+    int moved = 0;
+    for (wire::SensorSample& s : pending_) {
+      if (s.site() != site) continue;
+      s.set_sequence(next_[site]++);
+      *renumbered.add_samples() = s;
+      ++moved;
+    }
+    // What the spool had under the taken numbers is the server's now.
+    acked_[site] = p.sequence();
+    said += (said.empty() ? "" : "; ") + std::string(SiteName(SensorSite(site))) +
+            ": the server holds up to " + std::to_string(p.sequence()) + ", this node made " +
+            std::to_string(made) + ", " + std::to_string(moved) + " unsent samples numbered on";
+  }
+  if (said.empty()) return said;
+  // Logged again under their new numbers before the state says so: a crash
+  // in between leaves both numberings, never neither.
+  if (Status s = log_.Append(renumbered); !s) return s.error();
+  if (Status s = SaveState(); !s) return s.error();
+  return said + " (a lost spool tail, or another device sending under this node's credential)";
+}
+
 Result<size_t> Spool::Acknowledge(
     const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got) {
   for (const wire::StreamPosition& p : got) {

@@ -26,6 +26,14 @@ class Spool {
   // An error when the server says it holds a sample this node never made:
   // another device sends under this node's credential and run.
   Status CheckHeld(const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got) const;
+  // A welcome's HELD: where the server holds more of a site than this node
+  // made, the spool's tail was lost (a power cut before the log reached the
+  // disk) or another device sent under this node's credential and run.
+  // Those sequence numbers are taken either way, so this node's unsent
+  // samples of the site are numbered after them and none is taken for what
+  // is stored. Returns what it did, for the log (empty: nothing to do).
+  Result<std::string> Rebase(
+      const google::protobuf::RepeatedPtrField<wire::StreamPosition>& held);
   const std::deque<wire::SensorSample>& pending() const { return pending_; }
   // Writes the state file now (it is otherwise written at most twice a second).
   Status SaveState();

@@ -62,7 +62,11 @@ bool Uplink::OnDown(const std::string& why, double retry_in) {
 void Uplink::OnMessage(const wire::Envelope& m) {
   switch (m.body_case()) {
     case wire::Envelope::kWelcome: {
-      if (Status held = spool_->CheckHeld(m.welcome().received()); !held) return Refused(held);
+      if (Result<std::string> rebased = spool_->Rebase(m.welcome().received()); !rebased) {
+        log_(rebased.error().message);
+      } else if (!rebased->empty()) {
+        log_("warning: " + *rebased);
+      }
       welcomed_ = true;
       sent_ = 0;  // counts what this connection carried: nothing yet
       link_.Welcomed();

@@ -76,6 +76,38 @@ TEST(Spool, AServerHoldingSamplesThisNodeNeverMadeIsFoundOut) {
   EXPECT_EQ((*spool)->pending().size(), 3u);
 }
 
+// After a power cut the spool can lack a tail the server stored: its
+// numbers are taken, so what the node has not sent yet is numbered after
+// them, and stays so when the node starts again.
+TEST(Spool, AServerHoldingMoreThanThisNodeMadeGetsTheNextNumbersTaken) {
+  testing::ScratchDir dir;
+  {
+    Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
+    ASSERT_TRUE(spool.ok()) << spool.error().message;
+    auto a = Samples({4, 4, 4, 0});
+    ASSERT_TRUE((*spool)->Add(&a).ok());
+    Result<std::string> nothing = (*spool)->Rebase(Acked(4, 3));
+    ASSERT_TRUE(nothing.ok());
+    EXPECT_TRUE(nothing->empty());
+    Result<std::string> said = (*spool)->Rebase(Acked(4, 10));
+    ASSERT_TRUE(said.ok()) << said.error().message;
+    EXPECT_NE(said->find("holds up to 10, this node made 3, 3 unsent samples"), std::string::npos)
+        << *said;
+    std::vector<uint64_t> seq;
+    for (const auto& s : (*spool)->pending()) seq.push_back(s.site() == 4 ? s.sequence() : 0);
+    EXPECT_EQ(seq, (std::vector<uint64_t>{11, 12, 13, 0}));
+  }
+  Result<std::unique_ptr<Spool>> again = Spool::Open(dir.path());
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  ASSERT_EQ((*again)->pending().size(), 4u);
+  auto b = Samples({4});
+  ASSERT_TRUE((*again)->Add(&b).ok());
+  EXPECT_EQ(b[0].sequence(), 14u);
+  uint64_t site4 = 0;
+  for (const auto& s : (*again)->pending()) site4 += s.site() == 4;
+  EXPECT_EQ(site4, 4u);  // 11-13 and 14, not the old 1-3 as well
+}
+
 TEST(Spool, SurvivesARestartWithTheSameRunAndSequence) {
   testing::ScratchDir dir;
   uint64_t run = 0;
