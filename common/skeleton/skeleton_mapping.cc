@@ -56,7 +56,6 @@ std::vector<std::string> SkeletonMapping::NamedJoints() const {
   out.insert(out.end(), sites.begin(), sites.end());
   out.insert(out.end(), evaluation_joints.begin(), evaluation_joints.end());
   out.insert(out.end(), angle_joints.begin(), angle_joints.end());
-  for (const auto& [bone, joint] : humanoid) out.push_back(joint);
   return out;
 }
 
@@ -186,8 +185,9 @@ Result<JointMap> ResolveMapping(const SkeletonMapping& m, const Skeleton& s) {
   for (const std::string& n : m.evaluation_joints) out.evaluation_joints.push_back(find(n));
   for (const std::string& n : m.angle_joints) out.angle_joints.push_back(find(n));
   out.humanoid.assign(s.joints.size(), "");
+  // Optional: a rig without some of them (fingers, eyes) still fits.
   for (const auto& [bone, joint] : m.humanoid) {
-    const int j = find(joint);
+    const int j = s.Find(joint);
     if (j < 0) continue;
     if (!out.humanoid[j].empty()) {
       return Error{m.file.string() + ": joint '" + joint + "' is both humanoid." + out.humanoid[j] +

@@ -28,6 +28,7 @@ struct SkeletonMapping {
   std::vector<std::string> evaluation_joints;
   std::vector<std::string> angle_joints;
   // [humanoid], optional: Unity bone name -> joint, for avatar tools (VMC).
+  // A joint the skeleton lacks is left out, not a mismatch.
   std::vector<std::pair<std::string, std::string>> humanoid;
 
   // Every joint the mapping names, for matching it to a skeleton.

@@ -134,7 +134,7 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
   }
   capture_ = std::move(socket);
   capture_credential_ = credential;
-  capture_heard_us_ = WallClockMicros();
+  capture_heard_s_ = SteadySeconds();
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
   // A node from before Hello.sites says nothing: any site is taken from it,
@@ -172,7 +172,7 @@ wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint6
 }
 
 void Session::HeardFromCapture(FramedSocket* from) {
-  if (capture_.get() == from) capture_heard_us_ = WallClockMicros();
+  if (capture_.get() == from) capture_heard_s_ = SteadySeconds();
 }
 
 void Session::DetachCapture(FramedSocket* socket) {
@@ -949,10 +949,11 @@ void Session::Tick() {
   }
   // Silence counts, not only a closed link: a link that blackholes stays
   // open until the idle timeout. A link paused on purpose is not silent.
-  const int64_t now = WallClockMicros();
-  if (capture_ && paused) capture_heard_us_ = now;
+  // The steady clock: a wall clock step is not silence.
+  const double now = SteadySeconds();
+  if (capture_ && paused) capture_heard_s_ = now;
   const bool quiet =
-      capture_heard_us_ && (now - capture_heard_us_) * 1e-6 > options_.offline_alert_seconds;
+      capture_heard_s_ > 0 && now - capture_heard_s_ > options_.offline_alert_seconds;
   if (quiet && !offline_reported_ && !take_ended_) {
     Raise("capture_offline", AlertSeverity::kWarning,
           "no data from the capture node for " +

@@ -221,7 +221,7 @@ class Session : private ReconstructionPool::Task {
   bool lag_reported_ = false;
   SiteMask reported_missing_;
   // The last message from a capture link, open or gone since (0: none yet).
-  int64_t capture_heard_us_ = 0;
+  double capture_heard_s_ = 0;  // SteadySeconds()
   bool offline_reported_ = false;
   bool take_ended_ = false;
   uint64_t poses_at_last_tick_ = 0;

@@ -55,7 +55,7 @@ void StoredSamples::Remember(const wire::SensorSample& s) {
 }
 
 void StoredSamples::Clear() {
-  for (std::vector<Entry>& ring : rings_) ring.clear();
+  for (std::vector<Entry>& ring : rings_) ring = std::vector<Entry>();
 }
 
 }  // namespace posewatch

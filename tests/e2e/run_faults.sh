@@ -111,10 +111,10 @@ case $fault in
     expect server.log "alert capture_offline"
     expect capture.log "samples kept in the spool"
     # The clinic hears of it while the outage lasts (5 s of silence, and the
-    # 1 s tick), not when the connection times out.
+    # 1 s tick), not when the connection times out, nor before 5 s.
     alerted=$(seconds_to "alert capture_offline")
     echo "capture_offline alerted ${alerted} s after the fault"
-    awk -v s="$alerted" 'BEGIN { exit !(s < 8) }' || { tail -30 server.log; exit 1; }
+    awk -v s="$alerted" 'BEGIN { exit !(s > 4 && s < 8) }' || { tail -30 server.log; exit 1; }
     ;;
   disk)
     expect server.log "alert recording_failed"

@@ -4,6 +4,7 @@
 
 #include <lo/lo.h>
 
+#include <algorithm>
 #include <map>
 
 #include "tests/server/server_fixture.h"
@@ -219,13 +220,18 @@ TEST_F(ServerProtocol, ASilentCaptureLinkIsAlertedWhileStillOpen) {
   for (const std::string& line : LogLines()) EXPECT_EQ(line.find("silent for"), std::string::npos);
 }
 
+struct VmcBundle {
+  float time;  // /VMC/Ext/T: the pose's
+  std::map<std::string, glm::dquat> bones;
+};
+
 int OnVmcBone(const char* path, const char* types, lo_arg** argv, int argc, lo_message,
               void* data) {
-  auto* bundles = static_cast<std::vector<std::map<std::string, glm::dquat>>*>(data);
+  auto* bundles = static_cast<std::vector<VmcBundle>*>(data);
   const std::string p = path;
-  if (p == "/VMC/Ext/T") bundles->emplace_back();
+  if (p == "/VMC/Ext/T" && argc == 1 && types[0] == 'f') bundles->push_back({argv[0]->f, {}});
   if (p == "/VMC/Ext/Bone/Pos" && argc == 8 && types[0] == 's' && !bundles->empty()) {
-    bundles->back()[&argv[0]->s] = glm::dquat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f);
+    bundles->back().bones[&argv[0]->s] = glm::dquat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f);
   }
   return 0;
 }
@@ -235,7 +241,7 @@ int OnVmcBone(const char* path, const char* types, lo_arg** argv, int argc, lo_m
 TEST_F(ServerProtocol, ASessionsPosesGoToItsAvatarToolOverVmc) {
   lo_server receiver = lo_server_new(nullptr, nullptr);
   ASSERT_NE(receiver, nullptr);
-  std::vector<std::map<std::string, glm::dquat>> bundles;
+  std::vector<VmcBundle> bundles;
   lo_server_add_method(receiver, nullptr, nullptr, OnVmcBone, &bundles);
   StopServer();
   ServerOptions o = DefaultOptions();
@@ -256,13 +262,21 @@ TEST_F(ServerProtocol, ASessionsPosesGoToItsAvatarToolOverVmc) {
   std::optional<wire::Envelope> pose =
       ReadUntil(viewer, &dv, [](const wire::Envelope& e) { return e.has_pose(); });
   ASSERT_TRUE(pose);
-  for (int i = 0; i < 200 && bundles.empty(); ++i) lo_server_recv_noblock(receiver, 10);
-  for (int i = 0; i < 20; ++i) lo_server_recv_noblock(receiver, 5);  // that pose's bundle whole
+  // The bundle of the pose the viewer got (UDP may drop some; matched by time).
+  const auto of_pose = [&] {
+    return std::find_if(bundles.begin(), bundles.end(), [&](const VmcBundle& b) {
+      return b.time == static_cast<float>(pose->pose().time()) && !b.bones.empty();
+    });
+  };
+  for (int i = 0; i < 300 && of_pose() == bundles.end(); ++i) {
+    lo_server_recv_noblock(receiver, 10);
+  }
+  for (int i = 0; i < 20; ++i) lo_server_recv_noblock(receiver, 5);  // that bundle whole
   lo_server_free(receiver);
-  ASSERT_FALSE(bundles.empty());
+  ASSERT_NE(of_pose(), bundles.end());
 
-  // The first bundle is the first pose: the bones the mapping names, once each.
-  const std::map<std::string, glm::dquat>& bones = bundles.front();
+  // The bones the mapping names, once each.
+  const std::map<std::string, glm::dquat>& bones = of_pose()->bones;
   size_t humanoid = 0;
   for (const std::string& h : info->humanoid) humanoid += !h.empty();
   EXPECT_EQ(bones.size(), humanoid);
