@@ -21,7 +21,8 @@ target_link_libraries(posewatch_render PUBLIC posewatch_common PkgConfig::EPOXY 
 
 # What the window shows: frames from a source (live, the server's replay, a
 # local BVH), one replay control, the text beside the body. No GL in here.
-add_library(posewatch_view view/frame_source.cc view/overlay_lines.cc view/replay_control.cc)
+add_library(posewatch_view view/body_shape.cc view/frame_source.cc view/overlay_lines.cc
+  view/replay_control.cc)
 target_link_libraries(posewatch_view PUBLIC posewatch_viewer_link PRIVATE spdlog::spdlog)
 
 add_executable(posewatch-viewer tools/posewatch_viewer.cc)

@@ -54,7 +54,8 @@ TEST(LocalReplaySource, HeadlessItShowsEveryFrameOnceThenEnds) {
   Result<Take> take = ReadBvhFile(file);
   ASSERT_TRUE(take.ok());
   EXPECT_NEAR(shown, take->frame_count, 1);
-  EXPECT_EQ(body.joints.size(), take->skeleton.joints.size());
+  // The major bones of cmu31's [humanoid] table, and the crown of the head.
+  EXPECT_EQ(body.joints.size(), 23u);
   ASSERT_FALSE(f.lines.lines.empty());
   EXPECT_NE(f.lines.lines[0].first.find("old_13_000.bvh"), std::string::npos);
   EXPECT_NE(f.lines.lines[0].first.find("[paused]"), std::string::npos);
@@ -66,6 +67,39 @@ TEST(LocalReplaySource, HeadlessItShowsEveryFrameOnceThenEnds) {
       LocalReplaySource("nothere.bvh", testing::SkeletonDir(), 1, {});
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.error().message.find("nothere.bvh"), std::string::npos);
+}
+
+// A person, not a rig: the trunk, head and limbs, thick where a body is,
+// with no finger or twist bone; a rig without humanoid names shows whole.
+TEST(BodyShape, MajorBonesOnlyWithAPersonsThickness) {
+  Result<Take> take = ReadBvhFile(testing::MocapDir() / "xia" / "old_13_000.bvh");
+  ASSERT_TRUE(take.ok());
+  const Skeleton& sk = take->skeleton;
+  std::vector<std::string> humanoid(sk.joints.size());
+  const auto name = [&](const char* joint, const char* bone) { humanoid[sk.Find(joint)] = bone; };
+  name("Hips", "Hips");
+  name("Spine1", "Chest");
+  name("Neck", "Neck");
+  name("Head", "Head");
+  name("LeftUpLeg", "LeftUpperLeg");
+  name("LeftLeg", "LeftLowerLeg");
+  name("LeftHandIndex1", "LeftIndexProximal");  // a finger: not drawn
+  std::vector<glm::dquat> rest(sk.joints.size(), glm::dquat(1, 0, 0, 0));
+  BodyShape shape(sk, 0.056444444, humanoid);
+  BodyPose body;
+  shape.Pose({0, 1, 0}, rest, &body);
+  // In the rig's joint order: hips, thigh, shin, chest, neck, head, crown.
+  ASSERT_EQ(body.joints.size(), 7u);
+  EXPECT_EQ(body.parents[0], -1);
+  for (size_t i = 1; i < body.parents.size(); ++i) EXPECT_GE(body.parents[i], 0);
+  EXPECT_GT(body.radii[3], 0.1f);  // the chest
+  EXPECT_LT(body.radii[2], 0.1f);  // the thigh (ending at the knee), thinner
+  EXPECT_EQ(body.parents[3], 0);   // the chest hangs from the hips, LowerBack and Spine folded
+  EXPECT_GT(body.joints[6].y, body.joints[5].y + 0.1f);  // the crown, above the head
+
+  BodyShape whole(sk, 0.056444444, {});
+  whole.Pose({0, 1, 0}, rest, &body);
+  EXPECT_EQ(body.joints.size(), sk.joints.size());
 }
 
 }  // namespace

@@ -119,18 +119,23 @@ void SceneRenderer::Draw(const OrbitCamera& camera, int width, int height, const
     glUniformMatrix3fv(shaded_.Uniform("normal_matrix"), 1, GL_FALSE, glm::value_ptr(n));
     mesh.Draw();
   };
-  constexpr float kRadius = 0.035f;
+  // A capsule per bone: a cylinder with a sphere of its radius at each end.
+  const auto ball = [&](const glm::vec3& p, float r) {
+    draw(*sphere_, glm::scale(glm::translate(glm::mat4(1), p), glm::vec3(r)));
+  };
   for (size_t j = 0; j < body->joints.size(); ++j) {
     const glm::vec3& p = body->joints[j];
-    draw(*sphere_, glm::scale(glm::translate(glm::mat4(1), p), glm::vec3(kRadius * 1.2f)));
+    const float radius = j < body->radii.size() ? body->radii[j] : 0.035f;
+    ball(p, radius);
     const int parent = body->parents[j];
     if (parent < 0) continue;
+    ball(body->joints[parent], radius);
     const glm::vec3 bone = p - body->joints[parent];
     const float length = glm::length(bone);
     if (length < 1e-4f) continue;
     const glm::quat turn = glm::rotation(glm::vec3(0, 1, 0), bone / length);
     const glm::mat4 m = glm::translate(glm::mat4(1), body->joints[parent]) * glm::mat4_cast(turn) *
-                        glm::scale(glm::mat4(1), glm::vec3(kRadius, length, kRadius));
+                        glm::scale(glm::mat4(1), glm::vec3(radius, length, radius));
     draw(*cylinder_, m);
   }
 }

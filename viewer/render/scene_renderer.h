@@ -1,7 +1,7 @@
 #pragma once
-// The 3D scene: the body as shaded capsules (a cylinder per bone, a sphere
-// per joint), a floor grid, and soft contact shadows under the joints that
-// darken as they near the floor.
+// The 3D scene: the body as shaded capsules (a cylinder per bone with a
+// sphere at each end, each as thick as the body says), a floor grid, and
+// soft contact shadows under the joints that darken as they near the floor.
 
 #include <memory>
 #include <vector>

@@ -6,7 +6,6 @@
 
 #include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_track.h"
-#include "common/skeleton/forward_kinematics.h"
 #include "common/skeleton/skeleton_mapping.h"
 
 namespace posewatch {
@@ -31,8 +30,13 @@ class Link final : public FrameSource {
     }
     out.fresh = snap.pose && snap.skeleton && snap.poses != shown_;
     if (out.fresh) {
+      if (snap.skeleton_version != shape_version_) {
+        shape_ = BodyShape(snap.skeleton->skeleton, snap.skeleton->metres_per_unit,
+                           snap.skeleton->humanoid);
+        shape_version_ = snap.skeleton_version;
+      }
       PoseFromWire(*snap.pose, &root_, &rotations_);
-      PoseToBody(snap.skeleton->skeleton, snap.skeleton->metres_per_unit, root_, rotations_, body);
+      shape_.Pose(root_, rotations_, body);
       shown_ = snap.poses;
     }
     if (snap.replay) {
@@ -87,17 +91,19 @@ class Link final : public FrameSource {
   SourceOptions options_;
   std::set<uint64_t> logged_alerts_;
   uint64_t shown_ = 0;  // the link's pose count when the body was last updated
+  BodyShape shape_;
+  uint64_t shape_version_ = 0;  // the link's skeleton_version that SHAPE_ is of
   glm::dvec3 root_{};
   std::vector<glm::dquat> rotations_;
 };
 
 class LocalReplay final : public FrameSource {
  public:
-  LocalReplay(std::string name, Take take, double metres_per_unit, double speed,
-              SourceOptions options)
+  LocalReplay(std::string name, const Take& take, double metres_per_unit,
+              const std::vector<std::string>& humanoid, double speed, SourceOptions options)
       : name_(std::move(name)),
         track_(ToPoseTrack(take)),
-        take_(std::move(take)),
+        shape_(take.skeleton, metres_per_unit, humanoid),
         metres_per_unit_(metres_per_unit),
         options_(options) {
     state_.duration = track_.frame_count / track_.frame_rate;
@@ -112,8 +118,7 @@ class LocalReplay final : public FrameSource {
     out.ended = ended_ && (options_.headless || options_.exit_when_ended);
     const int f =
         std::min(track_.frame_count - 1, static_cast<int>(state_.time * track_.frame_rate));
-    PoseToBody(take_.skeleton, metres_per_unit_, track_.Translations(f)[0] * metres_per_unit_,
-               track_.Rotations(f), body);
+    shape_.Pose(track_.Translations(f)[0] * metres_per_unit_, track_.Rotations(f), body);
     out.fresh = true;
     out.lines.Add(ReplayLine(name_, state_), kWhite);
     out.lines.Add(std::string(kReplayKeys), kGrey);
@@ -129,7 +134,7 @@ class LocalReplay final : public FrameSource {
  private:
   std::string name_;
   PoseTrack track_;
-  Take take_;
+  BodyShape shape_;
   double metres_per_unit_;
   SourceOptions options_;
   ReplayState state_;
@@ -153,25 +158,11 @@ Result<std::unique_ptr<FrameSource>> LocalReplaySource(const std::filesystem::pa
   if (!mappings) return mappings.error();
   Result<const SkeletonMapping*> mapping = FindMapping(*mappings, take->skeleton, file.string());
   if (!mapping) return mapping.error();
+  // A rig the mapping does not fit joint for joint is drawn whole.
+  Result<JointMap> joints = ResolveMapping(**mapping, take->skeleton);
   return std::unique_ptr<FrameSource>(std::make_unique<LocalReplay>(
-      file.filename().string(), std::move(*take), (*mapping)->metres_per_unit, speed, options));
-}
-
-void PoseToBody(const Skeleton& skeleton, double metres_per_unit, const glm::dvec3& root,
-                std::span<const glm::dquat> local, BodyPose* body) {
-  const size_t n = skeleton.joints.size();
-  std::vector<glm::dquat> global_rot(n);
-  std::vector<glm::dvec3> translations(n), global(n);
-  for (size_t j = 0; j < n; ++j) translations[j] = skeleton.joints[j].offset * metres_per_unit;
-  translations[0] = root;
-  ForwardKinematicsJob job{&skeleton, local, translations, global, global_rot};
-  if (!job.Run()) return;
-  body->joints.resize(n);
-  body->parents.resize(n);
-  for (size_t j = 0; j < n; ++j) {
-    body->joints[j] = glm::vec3(global[j]);
-    body->parents[j] = skeleton.joints[j].parent;
-  }
+      file.filename().string(), *take, (*mapping)->metres_per_unit,
+      joints ? joints->humanoid : std::vector<std::string>(), speed, options));
 }
 
 }  // namespace posewatch

@@ -16,6 +16,7 @@
 #include "common/util/result.h"
 #include "viewer/link/viewer_link.h"
 #include "viewer/render/body_pose.h"
+#include "viewer/view/body_shape.h"
 #include "viewer/view/overlay_lines.h"
 #include "viewer/view/replay_control.h"
 
@@ -54,9 +55,5 @@ std::unique_ptr<FrameSource> LinkSource(ViewerLink* link, std::string session, s
 Result<std::unique_ptr<FrameSource>> LocalReplaySource(const std::filesystem::path& file,
                                                        const std::filesystem::path& skeletons,
                                                        double speed, SourceOptions options);
-
-// Joint positions (metres) of a pose of SKELETON.
-void PoseToBody(const Skeleton& skeleton, double metres_per_unit, const glm::dvec3& root,
-                std::span<const glm::dquat> local, BodyPose* body);
 
 }  // namespace posewatch
