@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "common/motion/prepared_take.h"
+#include "tests/support/osc_args.h"
 #include "tests/support/test_paths.h"
 
 namespace posewatch {
@@ -23,16 +24,17 @@ int OnMessage(const char* path, const char* types, lo_arg** argv, int argc, lo_m
               void* data) {
   auto* r = static_cast<Received*>(data);
   const std::string p = path;
-  if (p == "/VMC/Ext/OK" && argc == 1 && types[0] == 'i') r->ok += argv[0]->i == 1;
-  if (p == "/VMC/Ext/T" && argc == 1 && types[0] == 'f') ++r->times, r->time = argv[0]->f;
+  if (p == "/VMC/Ext/OK" && argc == 1 && types[0] == 'i') r->ok += testing::OscInt(argv[0]) == 1;
+  if (p == "/VMC/Ext/T" && argc == 1 && types[0] == 'f')
+    ++r->times, r->time = testing::OscFloat(argv[0]);
   if ((p == "/VMC/Ext/Bone/Pos" || p == "/VMC/Ext/Root/Pos") && argc == 8 &&
       std::string(types) == "sfffffff") {
     std::vector<float> v;
-    for (int i = 1; i < 8; ++i) v.push_back(argv[i]->f);
+    for (int i = 1; i < 8; ++i) v.push_back(testing::OscFloat(argv[i]));
     if (p == "/VMC/Ext/Root/Pos") {
       ++r->root;
     } else {
-      r->bones.emplace_back(&argv[0]->s, v);
+      r->bones.emplace_back(testing::OscString(argv[0]), v);
     }
   }
   return 0;

@@ -8,6 +8,7 @@
 #include <map>
 
 #include "tests/server/server_fixture.h"
+#include "tests/support/osc_args.h"
 
 namespace posewatch {
 namespace {
@@ -229,9 +230,12 @@ int OnVmcBone(const char* path, const char* types, lo_arg** argv, int argc, lo_m
               void* data) {
   auto* bundles = static_cast<std::vector<VmcBundle>*>(data);
   const std::string p = path;
-  if (p == "/VMC/Ext/T" && argc == 1 && types[0] == 'f') bundles->push_back({argv[0]->f, {}});
+  if (p == "/VMC/Ext/T" && argc == 1 && types[0] == 'f')
+    bundles->push_back({testing::OscFloat(argv[0]), {}});
   if (p == "/VMC/Ext/Bone/Pos" && argc == 8 && types[0] == 's' && !bundles->empty()) {
-    bundles->back().bones[&argv[0]->s] = glm::dquat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f);
+    bundles->back().bones[testing::OscString(argv[0])] =
+        glm::dquat(testing::OscFloat(argv[7]), testing::OscFloat(argv[4]),
+                   testing::OscFloat(argv[5]), testing::OscFloat(argv[6]));
   }
   return 0;
 }
