@@ -62,6 +62,7 @@ Status Spool::Load() {
     logged_since_compaction_ = pending_.size();
   }
   for (auto& n : next_) n = std::max<uint64_t>(n, 1);
+  resumed_ = next_;
   if (Status s = log_.Open(log_path, false); !s) return s;
   return SaveState();
 }
@@ -111,32 +112,56 @@ Status Spool::CheckHeld(const google::protobuf::RepeatedPtrField<wire::StreamPos
 
 Result<std::string> Spool::Rebase(
     const google::protobuf::RepeatedPtrField<wire::StreamPosition>& held) {
+  // On the first welcome since the spool was opened, what the server holds
+  // from the resume point on was not sent by this process: a tail the log
+  // lost. Later, only numbers this node never made can be another's.
+  const std::array<uint64_t, 16> from = rebased_once_ ? next_ : resumed_;
+  std::array<uint64_t, 16> next = next_;
+  std::array<bool, 16> moves{};
   std::string said;
-  wire::SampleBatch renumbered;
   for (const wire::StreamPosition& p : held) {
     const uint32_t site = p.site();
-    if (site >= static_cast<uint32_t>(kSensorSiteCount) || p.sequence() < next_[site]) continue;
-    const uint64_t made = next_[site] - 1;
-    next_[site] = p.sequence() + 1;
-    int moved = 0;
-    for (wire::SensorSample& s : pending_) {
-      if (s.site() != site) continue;
-      s.set_sequence(next_[site]++);
-      *renumbered.add_samples() = s;
-      ++moved;
-    }
-    // What the spool had under the taken numbers is the server's now.
-    acked_[site] = p.sequence();
+    if (site >= static_cast<uint32_t>(kSensorSiteCount) || p.sequence() < from[site]) continue;
+    moves[site] = true;
+    next[site] = p.sequence() + 1;
     said += (said.empty() ? "" : "; ") + std::string(SiteName(SensorSite(site))) +
-            ": the server holds up to " + std::to_string(p.sequence()) + ", this node made " +
-            std::to_string(made) + ", " + std::to_string(moved) + " unsent samples numbered on";
+            ": the server holds up to " + std::to_string(p.sequence()) + ", this node had " +
+            std::to_string(next_[site] - 1) + " from " + std::to_string(from[site]);
   }
-  if (said.empty()) return said;
-  // Logged again under their new numbers before the state says so: a crash
-  // in between leaves both numberings, never neither.
-  if (Status s = log_.Append(renumbered); !s) return s.error();
-  if (Status s = SaveState(); !s) return s.error();
-  return said + " (a lost spool tail, or another device sending under this node's credential)";
+  if (said.empty()) {
+    rebased_once_ = true;
+    return said;
+  }
+  // The new numbering goes to the disk first (synced: it is what a power
+  // cut must find); memory and state follow only once it is there.
+  wire::SampleBatch renumbered;
+  std::array<uint64_t, 16> numbered = next;
+  for (const wire::SensorSample& s : pending_) {
+    if (!moves[s.site()] || s.sequence() < from[s.site()]) continue;
+    *renumbered.add_samples() = s;
+    renumbered.mutable_samples()->rbegin()->set_sequence(numbered[s.site()]++);
+  }
+  if (renumbered.samples_size() > 0) {
+    if (Status st = log_.Append(renumbered); !st) return st.error();
+    if (Status st = log_.Sync(); !st) return st.error();
+  }
+  int i = 0;
+  for (wire::SensorSample& s : pending_) {
+    if (!moves[s.site()] || s.sequence() < from[s.site()]) continue;
+    s.set_sequence(renumbered.samples(i++).sequence());
+  }
+  for (int site = 0; site < kSensorSiteCount; ++site) {
+    if (!moves[site]) continue;
+    // Below the taken numbers the server holds what the spool has.
+    acked_[site] = next[site] - 1;
+    next_[site] = numbered[site];
+  }
+  logged_since_compaction_ += static_cast<size_t>(renumbered.samples_size());
+  rebased_once_ = true;
+  if (Status st = SaveState(); !st) return st.error();
+  return said + "; " + std::to_string(renumbered.samples_size()) +
+         " unsent samples numbered on from there (a spool tail lost to a power cut, or another "
+         "device sending under this node's credential)";
 }
 
 Result<size_t> Spool::Acknowledge(

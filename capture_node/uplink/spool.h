@@ -26,14 +26,14 @@ class Spool {
   // An error when the server says it holds a sample this node never made:
   // another device sends under this node's credential and run.
   Status CheckHeld(const google::protobuf::RepeatedPtrField<wire::StreamPosition>& got) const;
-  // A welcome's HELD: where the server holds more of a site than this node
-  // made, the spool's tail was lost (a power cut before the log reached the
-  // disk) or another device sent under this node's credential and run.
-  // Those sequence numbers are taken either way, so this node's unsent
-  // samples of the site are numbered after them and none is taken for what
-  // is stored. Returns what it did, for the log (empty: nothing to do).
-  Result<std::string> Rebase(
-      const google::protobuf::RepeatedPtrField<wire::StreamPosition>& held);
+  // A welcome's HELD. Where the server holds numbers this process did not
+  // send (on the first welcome since the spool was opened: from the resume
+  // point on, a tail the log lost to a power cut; later: beyond what this
+  // node made, another device under its credential and run), those numbers
+  // are taken: this node's samples numbered there are numbered after them,
+  // so none is taken for what is stored. Returns what it did, for the log
+  // (empty: nothing to do); on an error nothing changed.
+  Result<std::string> Rebase(const google::protobuf::RepeatedPtrField<wire::StreamPosition>& held);
   const std::deque<wire::SensorSample>& pending() const { return pending_; }
   // Writes the state file now (it is otherwise written at most twice a second).
   Status SaveState();
@@ -45,6 +45,8 @@ class Spool {
   std::filesystem::path dir_;
   uint64_t run_id_ = 0;
   std::array<uint64_t, 16> next_{}, acked_{};
+  std::array<uint64_t, 16> resumed_{};  // next_ when the spool was opened
+  bool rebased_once_ = false;           // the first welcome has been seen
   std::deque<wire::SensorSample> pending_;
   SampleLogWriter log_;
   size_t logged_since_compaction_ = 0;

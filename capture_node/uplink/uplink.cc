@@ -63,7 +63,9 @@ void Uplink::OnMessage(const wire::Envelope& m) {
   switch (m.body_case()) {
     case wire::Envelope::kWelcome: {
       if (Result<std::string> rebased = spool_->Rebase(m.welcome().received()); !rebased) {
-        log_(rebased.error().message);
+        // Nothing is sent that is not on disk: again on the next connection.
+        link_.Drop(rebased.error().message);
+        break;
       } else if (!rebased->empty()) {
         log_("warning: " + *rebased);
       }

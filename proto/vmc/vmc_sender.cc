@@ -18,7 +18,7 @@ void AddTransform(lo_bundle bundle, const char* address, const std::string& name
 
 }  // namespace
 
-Result<std::unique_ptr<VmcSender>> VmcSender::Open(const std::string& address) {
+Status VmcSender::Parse(const std::string& address, std::string* host_out, std::string* port_out) {
   // HOST, HOST:PORT, [V6], [V6]:PORT; a bare V6 address has colons of its own.
   std::string host = address, port = std::to_string(kVmcDefaultPort);
   if (!address.empty() && address[0] == '[') {
@@ -40,10 +40,21 @@ Result<std::unique_ptr<VmcSender>> VmcSender::Open(const std::string& address) {
       std::stoi(port) > 65535) {
     return Error{"VMC address '" + address + "': the port must be 1-65535"};
   }
+  if (host_out) *host_out = host;
+  if (port_out) *port_out = port;
+  return {};
+}
+
+Result<std::string> VmcSender::Resolve(const std::string& address) {
+  std::string host, port;
+  if (Status s = Parse(address, &host, &port); !s) return s.error();
   // Resolved once, here: liblo would look the name up again on every send,
   // and a slow or failing lookup would stall the thread that sends poses.
   addrinfo hints{};
   hints.ai_socktype = SOCK_DGRAM;
+  // IPv4 unless an IPv6 address is given: avatar tools listen on IPv4, and
+  // a name's first answer may well be IPv6 (localhost is ::1 here).
+  hints.ai_family = host.find(':') == std::string::npos ? AF_INET : AF_INET6;
   addrinfo* found = nullptr;
   if (const int rc = getaddrinfo(host.c_str(), port.c_str(), &hints, &found); rc != 0) {
     return Error{"VMC address '" + address + "': " + gai_strerror(rc)};
@@ -53,10 +64,19 @@ Result<std::unique_ptr<VmcSender>> VmcSender::Open(const std::string& address) {
                              NI_NUMERICHOST);
   freeaddrinfo(found);
   if (rc != 0) return Error{"VMC address '" + address + "': " + gai_strerror(rc)};
-  lo_address lo = lo_address_new(numeric, port.c_str());
+  const std::string n = numeric;
+  return (n.find(':') == std::string::npos ? n : "[" + n + "]") + ":" + port;
+}
+
+Result<std::unique_ptr<VmcSender>> VmcSender::Open(const std::string& address) {
+  Result<std::string> numeric = Resolve(address);
+  if (!numeric) return numeric.error();
+  const size_t colon = numeric->rfind(':');
+  std::string host = numeric->substr(0, colon);
+  if (host.front() == '[') host = host.substr(1, host.size() - 2);
+  lo_address lo = lo_address_new(host.c_str(), numeric->substr(colon + 1).c_str());
   if (lo == nullptr) return Error{"VMC address '" + address + "': liblo cannot use it"};
-  const std::string shown = host.find(':') == std::string::npos ? host : "[" + host + "]";
-  return std::unique_ptr<VmcSender>(new VmcSender(shown + ":" + port, lo));
+  return std::unique_ptr<VmcSender>(new VmcSender(*numeric, lo));
 }
 
 VmcSender::~VmcSender() {

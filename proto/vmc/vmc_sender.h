@@ -20,6 +20,12 @@ class VmcSender {
   // HOST[:PORT] or [IPV6][:PORT], port 39539 when left out; the name is
   // resolved here, once (an error when it does not resolve).
   static Result<std::unique_ptr<VmcSender>> Open(const std::string& address);
+  // The same address with its name resolved (numeric, so that opening it
+  // needs no lookup): "1.2.3.4:39539" or "[::1]:39539".
+  static Result<std::string> Resolve(const std::string& address);
+  // Whether ADDRESS is well formed (no lookup); its host and port.
+  static Status Parse(const std::string& address, std::string* host = nullptr,
+                      std::string* port = nullptr);
   ~VmcSender();
   VmcSender(const VmcSender&) = delete;
   VmcSender& operator=(const VmcSender&) = delete;
@@ -29,7 +35,7 @@ class VmcSender {
   // while it lasts (a receiver that is down, a skeleton without humanoid bones).
   Status Send(const SkeletonInfo& skeleton, const wire::PoseFrame& pose);
 
-  const std::string& address() const { return address_; }
+  const std::string& address() const { return address_; }  // numeric
 
  private:
   VmcSender(std::string address, void* lo_address)

@@ -47,9 +47,16 @@ Status ReconstructionServer::Start() {
       !probe) {
     return Error{"reconstruction options: " + probe.error().message};
   }
-  for (const auto& [session, address] : options_.vmc) {
-    if (Result<std::unique_ptr<VmcSender>> vmc = VmcSender::Open(address); !vmc) {
-      return Error{"--vmc " + session + "=" + address + ": " + vmc.error().message};
+  // Resolved once, here, not on the io thread when the session starts; an
+  // avatar screen that cannot be found is no reason to leave patients unwatched.
+  for (auto it = options_.vmc.begin(); it != options_.vmc.end();) {
+    Result<std::string> numeric = VmcSender::Resolve(it->second);
+    if (numeric) {
+      it->second = *numeric;
+      ++it;
+    } else {
+      log_("--vmc " + it->first + ": " + numeric.error().message + "; that session sends no VMC");
+      it = options_.vmc.erase(it);
     }
   }
   if (!options_.tls && !IsLoopback(options_.listen.host)) {

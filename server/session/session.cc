@@ -76,7 +76,7 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   info.humanoid = db_.joints.humanoid;
   DescribeSkeleton(info, skeleton_.mutable_skeleton());
   if (!options_.vmc.empty()) {
-    // Checked by the server at start; a name that stops resolving is said here.
+    // A numeric address (resolved by the server at start): no lookup here.
     Result<std::unique_ptr<VmcSender>> vmc = VmcSender::Open(options_.vmc);
     if (vmc) vmc_ = std::move(*vmc);
     log_("session " + id_ + ": " +

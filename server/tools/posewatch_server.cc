@@ -253,7 +253,8 @@ int main(int argc, char** argv) {
     if (!options.vmc.emplace(v.substr(0, eq), v.substr(eq + 1)).second) {
       return fail("--vmc" + config.Where("vmc") + ": session " + v.substr(0, eq) + " twice");
     }
-    if (pw::Result<std::unique_ptr<pw::VmcSender>> s = pw::VmcSender::Open(v.substr(eq + 1)); !s) {
+    // Well formed, or refused; whether the name resolves is found at start.
+    if (pw::Status s = pw::VmcSender::Parse(v.substr(eq + 1)); !s) {
       return fail("--vmc" + config.Where("vmc") + ": " + s.error().message);
     }
   }

@@ -76,36 +76,48 @@ TEST(Spool, AServerHoldingSamplesThisNodeNeverMadeIsFoundOut) {
   EXPECT_EQ((*spool)->pending().size(), 3u);
 }
 
-// After a power cut the spool can lack a tail the server stored: its
-// numbers are taken, so what the node has not sent yet is numbered after
-// them, and stays so when the node starts again.
-TEST(Spool, AServerHoldingMoreThanThisNodeMadeGetsTheNextNumbersTaken) {
+// After a power cut the spool can lack a tail the server stored: on the
+// first welcome, what the server holds from the resume point on is taken,
+// so what the node made since is numbered after it, and stays so when the
+// node starts again. Samples from before the cut stay as they are.
+TEST(Spool, ATailLostToAPowerCutGetsItsNumbersTaken) {
   testing::ScratchDir dir;
   {
     Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
     ASSERT_TRUE(spool.ok()) << spool.error().message;
-    auto a = Samples({4, 4, 4, 0});
-    ASSERT_TRUE((*spool)->Add(&a).ok());
-    Result<std::string> nothing = (*spool)->Rebase(Acked(4, 3));
-    ASSERT_TRUE(nothing.ok());
-    EXPECT_TRUE(nothing->empty());
-    Result<std::string> said = (*spool)->Rebase(Acked(4, 10));
+    auto before = Samples({4, 4, 4});  // 1-3, on disk; 4-6 were lost with the cut
+    ASSERT_TRUE((*spool)->Add(&before).ok());
+  }
+  {
+    Result<std::unique_ptr<Spool>> spool = Spool::Open(dir.path());
+    ASSERT_TRUE(spool.ok()) << spool.error().message;
+    auto after = Samples({4, 0, 4});  // made again as 4 and 5
+    ASSERT_TRUE((*spool)->Add(&after).ok());
+    Result<std::string> said = (*spool)->Rebase(Acked(4, 6));
     ASSERT_TRUE(said.ok()) << said.error().message;
-    EXPECT_NE(said->find("holds up to 10, this node made 3, 3 unsent samples"), std::string::npos)
+    EXPECT_NE(said->find("holds up to 6, this node had 5 from 4; 2 unsent samples"),
+              std::string::npos)
         << *said;
     std::vector<uint64_t> seq;
     for (const auto& s : (*spool)->pending()) seq.push_back(s.site() == 4 ? s.sequence() : 0);
-    EXPECT_EQ(seq, (std::vector<uint64_t>{11, 12, 13, 0}));
+    EXPECT_EQ(seq, (std::vector<uint64_t>{1, 2, 3, 7, 0, 8}));
+    // Later welcomes take only numbers this node never made.
+    Result<std::string> again = (*spool)->Rebase(Acked(4, 8));
+    ASSERT_TRUE(again.ok());
+    EXPECT_TRUE(again->empty());
   }
-  Result<std::unique_ptr<Spool>> again = Spool::Open(dir.path());
-  ASSERT_TRUE(again.ok()) << again.error().message;
-  ASSERT_EQ((*again)->pending().size(), 4u);
-  auto b = Samples({4});
-  ASSERT_TRUE((*again)->Add(&b).ok());
-  EXPECT_EQ(b[0].sequence(), 14u);
-  uint64_t site4 = 0;
-  for (const auto& s : (*again)->pending()) site4 += s.site() == 4;
-  EXPECT_EQ(site4, 4u);  // 11-13 and 14, not the old 1-3 as well
+  Result<std::unique_ptr<Spool>> reopened = Spool::Open(dir.path());
+  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
+  std::vector<uint64_t> seq;
+  for (const auto& s : (*reopened)->pending()) seq.push_back(s.site() == 4 ? s.sequence() : 0);
+  EXPECT_EQ(seq, (std::vector<uint64_t>{0, 7, 8}));  // 1-6 are the server's
+  auto next = Samples({4});
+  ASSERT_TRUE((*reopened)->Add(&next).ok());
+  EXPECT_EQ(next[0].sequence(), 9u);
+  // A clean restart: the server holds no more than was made, nothing moves.
+  Result<std::string> clean = (*reopened)->Rebase(Acked(4, 8));
+  ASSERT_TRUE(clean.ok());
+  EXPECT_TRUE(clean->empty());
 }
 
 TEST(Spool, SurvivesARestartWithTheSameRunAndSequence) {

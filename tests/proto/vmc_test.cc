@@ -61,7 +61,8 @@ class Vmc : public ::testing::Test {
   void TearDown() override {
     if (server_) lo_server_free(server_);
   }
-  std::string Address() const { return "127.0.0.1:" + std::to_string(lo_server_get_port(server_)); }
+  // By name: resolved once, to IPv4, where the receiver listens.
+  std::string Address() const { return "localhost:" + std::to_string(lo_server_get_port(server_)); }
   // Receives until the bundle of a pose is in (or a second has passed).
   void Receive() {
     for (int i = 0; i < 100 && received_.times == 0; ++i) lo_server_recv_noblock(server_, 10);
@@ -142,7 +143,7 @@ TEST_F(Vmc, ASkeletonWithoutHumanoidBonesIsNamedAndBadAddressesRefused) {
 
   Result<std::unique_ptr<VmcSender>> named = VmcSender::Open("localhost");
   ASSERT_TRUE(named.ok()) << named.error().message;
-  EXPECT_EQ((*named)->address(), "localhost:39539");
+  EXPECT_EQ((*named)->address(), "127.0.0.1:39539");  // IPv4, as avatar tools listen
   Result<std::unique_ptr<VmcSender>> v6 = VmcSender::Open("[::1]:9000");
   ASSERT_TRUE(v6.ok()) << v6.error().message;
   EXPECT_EQ((*v6)->address(), "[::1]:9000");

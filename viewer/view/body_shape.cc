@@ -25,8 +25,8 @@ constexpr Major kMajor[] = {
     {"RightUpperLeg", 0.08f},  {"RightLowerLeg", 0.075f}, {"RightFoot", 0.055f},
     {"RightToes", 0.045f},
 };
-constexpr float kHeadRadius = 0.1f, kHeadLength = 0.2f;  // neck to crown
-constexpr float kJointRadius = 0.035f;                   // a rig without humanoid names
+constexpr float kHeadRadius = 0.1f, kHeadLength = 0.12f;  // head joint to the crown's centre
+constexpr float kJointRadius = 0.035f;                    // a rig without humanoid names
 
 }  // namespace
 
