@@ -30,10 +30,12 @@ Status CheckRestPose(const SkeletonInfo& info) {
     return it == info.humanoid.end() ? -1 : static_cast<int>(it - info.humanoid.begin());
   };
   // At rest every joint's frame is the root's, so a chain's offsets add up.
+  // Zero when FROM is not above TO in the rig: nothing to check then.
   const auto rest_direction = [&](int from, int to) {
     glm::dvec3 d(0);
-    for (int j = to; j >= 0 && j != from; j = joints[j].parent) d += joints[j].offset;
-    return glm::length(d) > 0 ? glm::normalize(d) : d;
+    int j = to;
+    for (; j >= 0 && j != from; j = joints[j].parent) d += joints[j].offset;
+    return j == from && glm::length(d) > 0 ? glm::normalize(d) : glm::dvec3(0);
   };
   struct Expect {
     const char *from, *to;
@@ -48,6 +50,7 @@ Status CheckRestPose(const SkeletonInfo& info) {
     const int from = find(e.from), to = find(e.to);
     if (from < 0 || to < 0) continue;
     const glm::dvec3 d = rest_direction(from, to);
+    if (d == glm::dvec3(0)) continue;
     const double along = glm::dot(d, e.direction);
     if ((e.either_way ? std::abs(along) : along) < 0.8) {
       char buf[96];

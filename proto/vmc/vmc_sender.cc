@@ -45,18 +45,25 @@ Status VmcSender::Parse(const std::string& address, std::string* host_out, std::
   return {};
 }
 
-Result<std::string> VmcSender::Resolve(const std::string& address) {
-  std::string host, port;
-  if (Status s = Parse(address, &host, &port); !s) return s.error();
+namespace {
+
+// HOST:PORT, brackets around an IPv6 host.
+std::string Joined(const std::string& host, const std::string& port) {
+  return (host.find(':') == std::string::npos ? host : "[" + host + "]") + ":" + port;
+}
+
+// ADDRESS with its name looked up: a numeric host, and the port.
+Status ResolveParts(const std::string& address, std::string* host, std::string* port) {
+  if (Status s = VmcSender::Parse(address, host, port); !s) return s;
   // Resolved once, here: liblo would look the name up again on every send,
   // and a slow or failing lookup would stall the thread that sends poses.
   addrinfo hints{};
   hints.ai_socktype = SOCK_DGRAM;
   // IPv4 unless an IPv6 address is given: avatar tools listen on IPv4, and
   // a name's first answer may well be IPv6 (localhost is ::1 here).
-  hints.ai_family = host.find(':') == std::string::npos ? AF_INET : AF_INET6;
+  hints.ai_family = host->find(':') == std::string::npos ? AF_INET : AF_INET6;
   addrinfo* found = nullptr;
-  if (const int rc = getaddrinfo(host.c_str(), port.c_str(), &hints, &found); rc != 0) {
+  if (const int rc = getaddrinfo(host->c_str(), port->c_str(), &hints, &found); rc != 0) {
     return Error{"VMC address '" + address + "': " + gai_strerror(rc)};
   }
   char numeric[NI_MAXHOST];
@@ -64,19 +71,24 @@ Result<std::string> VmcSender::Resolve(const std::string& address) {
                              NI_NUMERICHOST);
   freeaddrinfo(found);
   if (rc != 0) return Error{"VMC address '" + address + "': " + gai_strerror(rc)};
-  const std::string n = numeric;
-  return (n.find(':') == std::string::npos ? n : "[" + n + "]") + ":" + port;
+  *host = numeric;
+  return {};
+}
+
+}  // namespace
+
+Result<std::string> VmcSender::Resolve(const std::string& address) {
+  std::string host, port;
+  if (Status s = ResolveParts(address, &host, &port); !s) return s.error();
+  return Joined(host, port);
 }
 
 Result<std::unique_ptr<VmcSender>> VmcSender::Open(const std::string& address) {
-  Result<std::string> numeric = Resolve(address);
-  if (!numeric) return numeric.error();
-  const size_t colon = numeric->rfind(':');
-  std::string host = numeric->substr(0, colon);
-  if (host.front() == '[') host = host.substr(1, host.size() - 2);
-  lo_address lo = lo_address_new(host.c_str(), numeric->substr(colon + 1).c_str());
+  std::string host, port;
+  if (Status s = ResolveParts(address, &host, &port); !s) return s.error();
+  lo_address lo = lo_address_new(host.c_str(), port.c_str());
   if (lo == nullptr) return Error{"VMC address '" + address + "': liblo cannot use it"};
-  return std::unique_ptr<VmcSender>(new VmcSender(*numeric, lo));
+  return std::unique_ptr<VmcSender>(new VmcSender(Joined(host, port), lo));
 }
 
 VmcSender::~VmcSender() {
@@ -108,7 +120,13 @@ Status VmcSender::SendPose(const SkeletonInfo& skeleton, const wire::PoseFrame& 
       skeleton_error_ = made.error().message;
     }
   }
-  if (!pose_) return Error{skeleton_error_};
+  if (!pose_) {
+    // Said when the skeleton came; not built again for every pose.
+    if (skeleton_error_.empty()) return {};
+    Status once = Error{std::move(skeleton_error_)};
+    skeleton_error_.clear();
+    return once;
+  }
   PoseFromWire(pose, &root_, &rotations_);
   const std::vector<VmcBone>& bones = pose_->Compute(root_, rotations_);
   if (bones.empty()) return Error{"VMC: the pose does not fit the skeleton"};

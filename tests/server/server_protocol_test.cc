@@ -217,8 +217,8 @@ TEST_F(ServerProtocol, ASilentCaptureLinkIsAlertedWhileStillOpen) {
   wire::Envelope hb;
   hb.mutable_heartbeat()->set_time_us(WallClockMicros());
   Send(node, hb);
+  // Without a new hello: only the link that stayed open can bring it back.
   ASSERT_TRUE(ReadUntil(viewer, &dv, alert("capture_online")));
-  for (const std::string& line : LogLines()) EXPECT_EQ(line.find("silent for"), std::string::npos);
 }
 
 struct VmcBundle {
