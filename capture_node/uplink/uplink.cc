@@ -72,10 +72,11 @@ void Uplink::OnMessage(const wire::Envelope& m) {
       welcomed_ = true;
       sent_ = 0;  // counts what this connection carried: nothing yet
       link_.Welcomed();
-      // What the welcome says is held is not dropped but sent again, and
-      // acknowledged as a resend: the server compares each with what it
-      // stored, so samples another device sent under these sequence numbers
-      // are found out (ERROR_CONFLICT) instead of taking the place of these.
+      // What the welcome says is held (after Rebase, only numbers this node
+      // sent) is not dropped but sent again, and acknowledged as a resend:
+      // the server compares each with what it stored, so samples another
+      // device sent under these numbers are found out (ERROR_CONFLICT)
+      // instead of taking the place of these.
       log_("connected to " + options_.server.host + ":" + options_.server.port + ", session " +
            options_.session + ", " + std::to_string(spool_->pending().size()) + " samples to send");
       Pump();

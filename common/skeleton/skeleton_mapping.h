@@ -31,7 +31,8 @@ struct SkeletonMapping {
   // A joint the skeleton lacks is left out, not a mismatch.
   std::vector<std::pair<std::string, std::string>> humanoid;
 
-  // Every joint the mapping names, for matching it to a skeleton.
+  // Every joint the mapping needs, for matching it to a skeleton (the
+  // optional [humanoid] joints are not among them).
   std::vector<std::string> NamedJoints() const;
 };
 
