@@ -10,7 +10,8 @@
 namespace posewatch {
 namespace {
 
-constexpr size_t kCompactAfter = 100000;  // samples logged before the log is restarted
+constexpr size_t kCompactAfter = 100000;              // samples logged before the log is restarted
+constexpr uint64_t kMaxSequence = uint64_t{1} << 62;  // 10^9 years of samples at 100 Hz
 
 }  // namespace
 
@@ -122,6 +123,11 @@ Result<std::string> Spool::Rebase(
   for (const wire::StreamPosition& p : held) {
     const uint32_t site = p.site();
     if (site >= static_cast<uint32_t>(kSensorSiteCount) || p.sequence() < from[site]) continue;
+    // A server's word, checked: numbering on past this would wrap around.
+    if (p.sequence() >= kMaxSequence) {
+      return Error{"welcome: sequence " + std::to_string(p.sequence()) + " of " +
+                   std::string(SiteName(SensorSite(site))) + " is out of range"};
+    }
     moves[site] = true;
     next[site] = p.sequence() + 1;
     said += (said.empty() ? "" : "; ") + std::string(SiteName(SensorSite(site))) +

@@ -114,6 +114,9 @@ TEST(Spool, ATailLostToAPowerCutGetsItsNumbersTaken) {
   auto next = Samples({4});
   ASSERT_TRUE((*reopened)->Add(&next).ok());
   EXPECT_EQ(next[0].sequence(), 9u);
+  // A position no stream can reach is refused, and changes nothing.
+  EXPECT_FALSE((*reopened)->Rebase(Acked(4, ~uint64_t{0})).ok());
+  EXPECT_EQ((*reopened)->pending().back().sequence(), 9u);
   // A clean restart: the server holds no more than was made, nothing moves.
   Result<std::string> clean = (*reopened)->Rebase(Acked(4, 8));
   ASSERT_TRUE(clean.ok());
