@@ -51,6 +51,8 @@ BodyKinematics ComputeBodyKinematics(const GlobalTrack& global, double rate, con
   k.positions.resize(n * E);
   k.velocities.resize(n * E);
   k.accelerations.resize(n * E);
+  k.site_velocities.resize(n * kSensorSiteCount);
+  std::vector<glm::dvec3> site_positions(n * kSensorSiteCount);
   k.heading.resize(n);
   k.root_velocity.resize(n);
   k.root_height.resize(n);
@@ -62,6 +64,10 @@ BodyKinematics ComputeBodyKinematics(const GlobalTrack& global, double rate, con
     for (size_t e = 0; e < E; ++e) {
       k.positions[f * E + e] =
           inv * (global.Position(f, joints.evaluation_joints[e]) - root) * unit;
+    }
+    for (int s = 0; s < kSensorSiteCount; ++s) {
+      site_positions[f * kSensorSiteCount + s] =
+          inv * (global.PointOn(f, joints.sites[s], joints.site_offsets[s]) - root) * unit;
     }
     k.root_height[f] = glm::dot(root, up) * unit - k.ground_height;
   }
@@ -76,6 +82,11 @@ BodyKinematics ComputeBodyKinematics(const GlobalTrack& global, double rate, con
       k.root_velocity[f] = inv *
                            (global.Position(b, joints.root) - global.Position(a, joints.root)) *
                            (unit / ((b - a) * dt));
+    }
+    for (int s = 0; s < kSensorSiteCount && b > a; ++s) {
+      k.site_velocities[f * kSensorSiteCount + s] =
+          (site_positions[b * kSensorSiteCount + s] - site_positions[a * kSensorSiteCount + s]) /
+          ((b - a) * dt);
     }
     for (size_t e = 0; e < E; ++e) {
       if (b > a) {

@@ -25,6 +25,8 @@ glm::dquat HeadingOf(const glm::dvec3& left_hip, const glm::dvec3& right_hip, co
 struct BodyKinematics {
   // Per frame, per evaluation joint: heading frame, metres, m/s, m/s^2.
   std::vector<glm::dvec3> positions, velocities, accelerations;
+  // Per frame, per sensor site: the velocity of the remote's point, the same way.
+  std::vector<glm::dvec3> site_velocities;
   std::vector<glm::dquat> heading;        // per frame
   std::vector<glm::dvec3> root_velocity;  // per frame, heading frame, m/s
   std::vector<double> root_height;        // per frame, metres above ground

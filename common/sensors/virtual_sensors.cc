@@ -22,8 +22,11 @@ SensorTrack ComputeVirtualSensors(const GlobalTrack& global, double rate, const 
   const glm::dvec3 gravity = -wiimote::kStandardGravity * mapping.up;
   for (int s = 0; s < kSensorSiteCount; ++s) {
     const int j = joints.sites[s];
+    // The remote's own point, so its acceleration has the lever arm's
+    // tangential and centripetal parts.
     const auto pos = [&](int f) {
-      return global.Position(std::clamp(f, 0, n - 1), j) * mapping.metres_per_unit;
+      return global.PointOn(std::clamp(f, 0, n - 1), j, joints.site_offsets[s]) *
+             mapping.metres_per_unit;
     };
     for (int f = 0; f < n; ++f) {
       SensorReading& r = out.At(f, static_cast<SensorSite>(s));

@@ -2,7 +2,8 @@
 // Virtual inertial sensors from a take: what a remote at each sensor site
 // would measure. Accelerometer: specific force a - g in the sensor frame
 // (m/s^2, gravity included); gyroscope: angular velocity in the sensor frame
-// (rad/s); orientation: the site's global rotation.
+// (rad/s); orientation: the global rotation of the segment the remote is
+// strapped to. The remote sits where the mapping places it on that segment.
 
 #include <array>
 #include <cstdint>

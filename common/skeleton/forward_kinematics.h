@@ -37,6 +37,10 @@ struct GlobalTrack {
   const glm::dquat& Rotation(int f, int j) const {
     return rotations[static_cast<size_t>(f) * joint_count + j];
   }
+  // The point at OFFSET in joint J's frame (a remote on its segment).
+  glm::dvec3 PointOn(int f, int j, const glm::dvec3& offset) const {
+    return Position(f, j) + Rotation(f, j) * offset;
+  }
 };
 
 GlobalTrack ComputeGlobalTrack(const Skeleton& skeleton, const PoseTrack& track);

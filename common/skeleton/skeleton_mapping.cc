@@ -1,6 +1,7 @@
 #include "common/skeleton/skeleton_mapping.h"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 
 #include "common/motion/pose_track.h"
@@ -48,12 +49,68 @@ Result<std::vector<std::string>> StringArray(const toml::table& t, std::string_v
   return out;
 }
 
+// A site is a joint's name (the remote sits on that joint) or a table
+// { segment, toward, along, offset } (see SitePlacement).
+Result<SitePlacement> ParseSite(const toml::table& t, std::string_view key,
+                                const std::string& where) {
+  const std::string field = "sites." + std::string(key);
+  const toml::node* node = t.at_path(field).node();
+  if (node == nullptr) return Error{where + ": missing '" + field + "'"};
+  const std::string at =
+      where + ":" + std::to_string(node->source().begin.line) + ": '" + field + "'";
+  SitePlacement p;
+  if (const auto* name = node->as_string()) {
+    p.segment = name->get();
+    return p;
+  }
+  const toml::table* table = node->as_table();
+  if (table == nullptr) return Error{at + " must be a joint's name or a table"};
+  for (const auto& [k, v] : *table) {
+    if (k != "segment" && k != "toward" && k != "along" && k != "offset") {
+      return Error{at + ": unknown key '" + std::string(k.str()) +
+                   "' (known: segment, toward, along, offset)"};
+    }
+  }
+  const auto* segment = table->get_as<std::string>("segment");
+  if (segment == nullptr) return Error{at + " needs 'segment', a joint's name"};
+  p.segment = segment->get();
+  const toml::node* toward = table->get("toward");
+  const toml::node* along = table->get("along");
+  if ((toward == nullptr) != (along == nullptr)) {
+    return Error{at + ": 'toward' and 'along' go together"};
+  }
+  if (toward != nullptr) {
+    if (!toward->is_string()) return Error{at + ": 'toward' must be a joint's name"};
+    p.toward = toward->as_string()->get();
+    const std::optional<double> a = along->value<double>();
+    if (!a || !(*a >= 0.0 && *a <= 1.0)) {
+      return Error{at + ": 'along' must be a number from 0 to 1 (the fraction of the way)"};
+    }
+    p.along = *a;
+  }
+  if (const toml::node* offset = table->get("offset")) {
+    const toml::array* xyz = offset->as_array();
+    if (xyz == nullptr || xyz->size() != 3) {
+      return Error{at + ": 'offset' must be [x, y, z] in the file's unit"};
+    }
+    for (int i = 0; i < 3; ++i) {
+      const std::optional<double> v = xyz->get(i)->value<double>();
+      if (!v || !std::isfinite(*v)) return Error{at + ": 'offset' must hold 3 finite numbers"};
+      p.offset[i] = *v;
+    }
+  }
+  return p;
+}
+
 }  // namespace
 
 std::vector<std::string> SkeletonMapping::NamedJoints() const {
   std::vector<std::string> out = {root,     left_hip,   right_hip, left_foot,
                                   left_toe, right_foot, right_toe};
-  out.insert(out.end(), sites.begin(), sites.end());
+  for (const SitePlacement& p : sites) {
+    out.push_back(p.segment);
+    if (!p.toward.empty()) out.push_back(p.toward);
+  }
   out.insert(out.end(), evaluation_joints.begin(), evaluation_joints.end());
   out.insert(out.end(), angle_joints.begin(), angle_joints.end());
   return out;
@@ -88,9 +145,9 @@ Result<SkeletonMapping> ParseMapping(std::string_view text, const std::filesyste
   };
   if (Status s = required("", "root", &m.root); !s) return s.error();
   for (int i = 0; i < kSensorSiteCount; ++i) {
-    if (Status s = required("sites", SiteName(static_cast<SensorSite>(i)), &m.sites[i]); !s) {
-      return s.error();
-    }
+    Result<SitePlacement> site = ParseSite(t, SiteName(static_cast<SensorSite>(i)), where);
+    if (!site) return site.error();
+    m.sites[i] = *site;
   }
   for (auto [table, key, out] : {std::tuple{"heading", "left_hip", &m.left_hip},
                                  {"heading", "right_hip", &m.right_hip},
@@ -175,7 +232,25 @@ Result<JointMap> ResolveMapping(const SkeletonMapping& m, const Skeleton& s) {
   };
   JointMap out;
   out.root = find(m.root);
-  for (int i = 0; i < kSensorSiteCount; ++i) out.sites[i] = find(m.sites[i]);
+  for (int i = 0; i < kSensorSiteCount; ++i) {
+    const SitePlacement& p = m.sites[i];
+    out.sites[i] = find(p.segment);
+    out.site_offsets[i] = p.offset;
+    if (p.toward.empty() || out.sites[i] < 0) continue;
+    const int toward = find(p.toward);
+    if (toward < 0) continue;
+    // The rest pose's path down from the segment: BVH rests have no
+    // rotations, so its offsets are already in the segment's frame.
+    glm::dvec3 path(0.0);
+    int j = toward;
+    for (; j >= 0 && j != out.sites[i]; j = s.joints[j].parent) path += s.joints[j].offset;
+    if (j < 0) {
+      return Error{m.file.string() + ": sites." +
+                   std::string(SiteName(static_cast<SensorSite>(i))) + ": '" + p.toward +
+                   "' is not below segment '" + p.segment + "'"};
+    }
+    out.site_offsets[i] += p.along * path;
+  }
   out.left_hip = find(m.left_hip);
   out.right_hip = find(m.right_hip);
   out.left_foot = find(m.left_foot);

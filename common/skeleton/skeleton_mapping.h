@@ -16,13 +16,24 @@
 
 namespace posewatch {
 
+// Where a remote is strapped: on SEGMENT's bone (it turns with that joint),
+// ALONG the way from the joint toward the joint TOWARD as they stand at rest,
+// then OFFSET further in the segment's frame, in the file's unit. A remote on
+// an ankle rides the shin, not the foot that flexes under it.
+struct SitePlacement {
+  std::string segment;
+  std::string toward;  // empty: ALONG is 0
+  double along = 0;
+  glm::dvec3 offset{0.0};
+};
+
 struct SkeletonMapping {
   std::string name;
   std::filesystem::path file;
   double metres_per_unit = 0.01;
   glm::dvec3 up{0, 1, 0};
   std::string root;
-  std::array<std::string, kSensorSiteCount> sites;
+  std::array<SitePlacement, kSensorSiteCount> sites;
   std::string left_hip, right_hip;  // heading
   std::string left_foot, left_toe, right_foot, right_toe;
   std::vector<std::string> evaluation_joints;
@@ -39,7 +50,10 @@ struct SkeletonMapping {
 // The mapping's joints as indices into one skeleton.
 struct JointMap {
   int root = -1;
-  std::array<int, kSensorSiteCount> sites{};
+  std::array<int, kSensorSiteCount> sites{};  // the segment each remote turns with
+  // Per site: where on its segment the remote sits, in the segment's frame
+  // and the file's unit (see SitePlacement).
+  std::array<glm::dvec3, kSensorSiteCount> site_offsets{};
   int left_hip = -1, right_hip = -1;
   int left_foot = -1, left_toe = -1, right_foot = -1, right_toe = -1;
   std::vector<int> evaluation_joints;

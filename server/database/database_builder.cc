@@ -30,8 +30,8 @@ struct ProcessedTake {
   JointMap joints;
   std::vector<int32_t> kept;  // source frame (at the database rate) of each kept frame
   std::vector<float> frame_time, root_position, root_rotation, root_heading, root_velocity,
-      root_height, local_rotations, joint_positions, joint_velocities, joint_accelerations, sensors,
-      features;
+      root_height, local_rotations, joint_positions, joint_velocities, joint_accelerations,
+      site_velocities, sensors, features;
   std::vector<uint8_t> indexable;  // per kept frame: has a full feature window
   double load_s = 0, preprocess_s = 0;
 };
@@ -105,6 +105,9 @@ Result<ProcessedTake> ProcessTake(const std::filesystem::path& file,
       Push(&out.joint_positions, kin.positions[f * E + e]);
       Push(&out.joint_velocities, kin.velocities[f * E + e]);
       Push(&out.joint_accelerations, kin.accelerations[f * E + e]);
+    }
+    for (int s = 0; s < kSensorSiteCount; ++s) {
+      Push(&out.site_velocities, kin.site_velocities[f * kSensorSiteCount + s]);
     }
     for (const SensorReading& r : sensors.frames[f]) {
       Push(&out.sensors, r.accel);
@@ -236,6 +239,7 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
     Append(&db.joint_positions, p.joint_positions);
     Append(&db.joint_velocities, p.joint_velocities);
     Append(&db.joint_accelerations, p.joint_accelerations);
+    Append(&db.site_velocities, p.site_velocities);
     Append(&db.sensors, p.sensors);
     Append(&db.features, p.features);
     db.takes.push_back(std::move(p.info));

@@ -69,8 +69,8 @@ bool Fields(Io& io, Db& db) {
   return i32(db.frame_count) && io(db.frame_take) && io(db.frame_time) && io(db.root_position) &&
          io(db.root_rotation) && io(db.root_heading) && io(db.root_velocity) &&
          io(db.root_height) && io(db.local_rotations) && io(db.joint_positions) &&
-         io(db.joint_velocities) && io(db.joint_accelerations) && io(db.sensors) &&
-         io(db.clip_start) && io(db.indexed_frames) && io(db.features) &&
+         io(db.joint_velocities) && io(db.joint_accelerations) && io(db.site_velocities) &&
+         io(db.sensors) && io(db.clip_start) && io(db.indexed_frames) && io(db.features) &&
          i32(db.projection.input_dim) && i32(db.projection.output_dim) &&
          io(db.projection.kept_variance) && io(db.projection.mean) && io(db.projection.basis);
 }
@@ -130,6 +130,7 @@ bool Consistent(const MotionDatabase& db) {
       db.root_velocity.size() == 3 * f && db.root_height.size() == f &&
       db.local_rotations.size() == 4 * J * f && db.joint_positions.size() == 3 * E * f &&
       db.joint_velocities.size() == 3 * E * f && db.joint_accelerations.size() == 3 * E * f &&
+      db.site_velocities.size() == 3 * kSensorSiteCount * f &&
       db.sensors.size() == kSensorFloats * kSensorSiteCount * f && db.features.size() == rows * dim;
   for (int32_t x : db.frame_take) ok = ok && x >= 0 && static_cast<size_t>(x) < db.takes.size();
   for (int32_t x : db.indexed_frames) ok = ok && x >= 0 && static_cast<size_t>(x) < f;

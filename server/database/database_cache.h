@@ -16,8 +16,9 @@
 
 namespace posewatch {
 
-// 2: a twelfth site (waist) in the per-frame sensors.
-inline constexpr uint32_t kDatabaseCacheVersion = 2;
+// 2: a twelfth site (waist) in the per-frame sensors. 3: the velocities of
+// the remotes' points (site_velocities).
+inline constexpr uint32_t kDatabaseCacheVersion = 3;
 
 struct SourceFile {
   std::string path;

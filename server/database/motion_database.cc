@@ -19,10 +19,10 @@ std::string DatabaseParams::Key() const {
 
 size_t MotionDatabase::MemoryBytes() const {
   size_t bytes = 0;
-  for (const auto* v :
-       {&frame_time, &root_position, &root_rotation, &root_heading, &root_velocity, &root_height,
-        &local_rotations, &joint_positions, &joint_velocities, &joint_accelerations, &sensors,
-        &features, &clip_features, &projection.mean, &projection.basis}) {
+  for (const auto* v : {&frame_time, &root_position, &root_rotation, &root_heading, &root_velocity,
+                        &root_height, &local_rotations, &joint_positions, &joint_velocities,
+                        &joint_accelerations, &site_velocities, &sensors, &features, &clip_features,
+                        &projection.mean, &projection.basis}) {
     bytes += v->capacity() * sizeof(float);
   }
   for (const auto* v : {&frame_take, &clip_start, &indexed_frames, &row_of_frame}) {

@@ -69,6 +69,7 @@ struct MotionDatabase {
   std::vector<float> joint_positions;      // 3 per evaluation joint
   std::vector<float> joint_velocities;     // 3 per evaluation joint, m/s
   std::vector<float> joint_accelerations;  // 3 per evaluation joint, m/s^2
+  std::vector<float> site_velocities;      // 3 per sensor site: the remote's point, m/s
   std::vector<float> sensors;              // 10 per site: accel 3, gyro 3, orientation 4
 
   // Clips of params.clip_length consecutive kept frames of one take.
@@ -109,6 +110,10 @@ struct MotionDatabase {
   }
   glm::dvec3 JointPosition(int frame, int e) const {
     return Vec(joint_positions, static_cast<size_t>(frame) * evaluation_joint_count() + e);
+  }
+  glm::dvec3 SiteVelocity(int frame, SensorSite site) const {
+    return Vec(site_velocities,
+               static_cast<size_t>(frame) * kSensorSiteCount + static_cast<int>(site));
   }
   const float* FeatureRow(int frame) const {
     const int32_t row = row_of_frame[frame];

@@ -117,6 +117,77 @@ angle_joints = ["a"]
             "t.toml:28: 'humanoid.Tail' is not a Unity HumanBodyBones name");
   EXPECT_EQ(error_of("[evaluation]", humanoid + "Head = 2\n[evaluation]"),
             "t.toml:28: 'humanoid.Head' must be a string");
+  // Placements: where on which segment a remote is strapped.
+  const auto placed = [&](const std::string& table) {
+    return error_of("chest = \"a\"", "chest = " + table);
+  };
+  EXPECT_EQ(placed(R"({ segment = "a", toward = "b", along = 0.8, offset = [0, 1, 2.5] })"),
+            "parsed");
+  EXPECT_EQ(placed("3"), "t.toml:10: 'sites.chest' must be a joint's name or a table");
+  EXPECT_EQ(placed(R"({ toward = "b", along = 0.5 })"),
+            "t.toml:10: 'sites.chest' needs 'segment', a joint's name");
+  EXPECT_EQ(placed(R"({ segment = "a", along = 0.5 })"),
+            "t.toml:10: 'sites.chest': 'toward' and 'along' go together");
+  EXPECT_EQ(placed(R"({ segment = "a", toward = "b", along = 1.5 })"),
+            "t.toml:10: 'sites.chest': 'along' must be a number from 0 to 1 (the fraction of "
+            "the way)");
+  EXPECT_EQ(placed(R"({ segment = "a", offset = [1, 2] })"),
+            "t.toml:10: 'sites.chest': 'offset' must be [x, y, z] in the file's unit");
+  EXPECT_EQ(placed(R"({ segment = "a", offset = [1, "x", 2] })"),
+            "t.toml:10: 'sites.chest': 'offset' must hold 3 finite numbers");
+  EXPECT_EQ(placed(R"({ segment = "a", offset = [1, nan, 2] })"),
+            "t.toml:10: 'sites.chest': 'offset' must hold 3 finite numbers");
+  EXPECT_EQ(placed(R"({ segment = "a", along_bone = 0.5 })"),
+            "t.toml:10: 'sites.chest': unknown key 'along_bone' (known: segment, toward, along, "
+            "offset)");
+}
+
+// A chain Hips -> Leg -> Foot -> Toe, bones 10 units down then 4 forward.
+Result<Take> Leg() {
+  return ParseBvh(
+      "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition "
+      "Zrotation Xrotation Yrotation\nJOINT Leg\n{\nOFFSET 2 -10 0\nCHANNELS 3 Zrotation "
+      "Xrotation Yrotation\nJOINT Foot\n{\nOFFSET 0 -10 0\nCHANNELS 3 Zrotation Xrotation "
+      "Yrotation\nJOINT Toe\n{\nOFFSET 0 0 4\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd "
+      "Site\n{\nOFFSET 0 0 1\n}\n}\n}\n}\n}\nMOTION\nFrames: 0\nFrame Time: 0.01\n",
+      "leg.bvh");
+}
+
+SkeletonMapping LegMapping() {
+  SkeletonMapping m;
+  m.file = "leg.toml";
+  m.root = m.left_hip = m.right_hip = "Hips";
+  m.left_foot = m.right_foot = "Foot";
+  m.left_toe = m.right_toe = "Toe";
+  m.evaluation_joints = {"Hips", "Foot"};
+  for (SitePlacement& p : m.sites) p.segment = "Hips";
+  return m;
+}
+
+TEST(SkeletonMapping, PlacementIsAnOffsetInTheSegmentsFrame) {
+  Result<Take> leg = Leg();
+  ASSERT_TRUE(leg) << leg.error().message;
+  SkeletonMapping m = LegMapping();
+  const int ankle = static_cast<int>(SensorSite::kLeftAnkle);
+  const int chest = static_cast<int>(SensorSite::kChest);
+  m.sites[ankle] = {"Leg", "Toe", 0.75, glm::dvec3(1, 0, 0)};  // Leg -> Toe at rest: (0, -10, 4)
+  m.sites[chest] = {"Hips", "", 0.0, glm::dvec3(0, 3, 5)};
+  Result<JointMap> joints = ResolveMapping(m, leg->skeleton);
+  ASSERT_TRUE(joints) << joints.error().message;
+  EXPECT_EQ(joints->sites[ankle], leg->skeleton.Find("Leg"));
+  EXPECT_EQ(joints->site_offsets[ankle], glm::dvec3(1, -7.5, 3));
+  EXPECT_EQ(joints->site_offsets[chest], glm::dvec3(0, 3, 5));
+  EXPECT_EQ(joints->site_offsets[static_cast<int>(SensorSite::kWaist)], glm::dvec3(0.0));
+
+  m.sites[ankle] = {"Foot", "Leg", 0.5, glm::dvec3(0.0)};  // up the chain
+  joints = ResolveMapping(m, leg->skeleton);
+  ASSERT_FALSE(joints);
+  EXPECT_EQ(joints.error().message,
+            "leg.toml: sites.left_ankle: 'Leg' is not below segment 'Foot'");
+  m.sites[ankle] = {"Leg", "Knee", 0.5, glm::dvec3(0.0)};
+  joints = ResolveMapping(m, leg->skeleton);
+  ASSERT_FALSE(joints);
+  EXPECT_EQ(joints.error().message, "leg.toml: joints not in the skeleton: Knee");
 }
 
 }  // namespace

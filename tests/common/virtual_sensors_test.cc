@@ -199,5 +199,45 @@ TEST(NoiseModels, ParsesNames) {
   EXPECT_EQ(bad.error().message, "unknown noise model 'loud' (known: none, thesis, wiimote)");
 }
 
+// A remote 0.4 m out on a segment that turns about its fixed joint with
+// angular velocity w = a t: the rigid body's acceleration at the remote is
+// the tangential dw/dt x r plus the centripetal w x (w x r).
+TEST(VirtualSensors, ARemoteOffTheJointFeelsTheLeverArm) {
+  OneJoint body;
+  const glm::dvec3 r(0.4, 0, 0);  // in the segment's frame
+  body.joints.site_offsets.fill(r);
+  const glm::dvec3 axis(0, 0, 1);
+  const double a = 2.0;  // rad/s^2
+  const int frames = 200;
+  const SensorTrack t = body.Sensors(
+      [&](double time, glm::dvec3* p, glm::dquat* q) {
+        *p = {0, 1, 0};
+        *q = glm::angleAxis(0.5 * a * time * time, axis);
+      },
+      frames);
+  for (int f = 1; f + 1 < frames; ++f) {
+    const double time = f / kRate;
+    const glm::dquat q = glm::angleAxis(0.5 * a * time * time, axis);
+    const glm::dvec3 w = a * time * axis, dw = a * axis, rw = q * r;
+    const glm::dvec3 rigid = glm::cross(dw, rw) + glm::cross(w, glm::cross(w, rw));
+    const glm::dvec3 expected = glm::inverse(q) * (rigid + glm::dvec3(0, kG, 0));
+    // Central differences of the path: O(dt^2 w^4 r) off at these rates.
+    ExpectNear(t.At(f, SensorSite::kLeftAnkle).accel, expected, 2e-3 * (1 + glm::dot(w, w)));
+    // The remote turns with its segment wherever it sits on it.
+    ExpectNear(t.At(f, SensorSite::kLeftAnkle).gyro, w, 1e-6 + 1e-2 * a / kRate);
+  }
+  // At the joint itself the same motion reads gravity alone.
+  body.joints.site_offsets.fill(glm::dvec3(0.0));
+  const SensorTrack at_joint = body.Sensors(
+      [&](double time, glm::dvec3* p, glm::dquat* q) {
+        *p = {0, 1, 0};
+        *q = glm::angleAxis(0.5 * a * time * time, axis);
+      },
+      frames);
+  const glm::dquat q = at_joint.At(100, SensorSite::kLeftAnkle).orientation;
+  ExpectNear(at_joint.At(100, SensorSite::kLeftAnkle).accel, glm::inverse(q) * glm::dvec3(0, kG, 0),
+             1e-6);
+}
+
 }  // namespace
 }  // namespace posewatch

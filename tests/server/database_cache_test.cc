@@ -122,6 +122,13 @@ TEST_F(DatabaseCacheTest, OtherFormatVersionIsRebuilt) {
   ExpectRebuilt("cache format version 99");
 }
 
+// Version 2 had no velocities of the remotes' points: its caches are rebuilt.
+TEST_F(DatabaseCacheTest, VersionTwoCacheIsRebuilt) {
+  ASSERT_TRUE(Open());
+  Rewrite([](std::string* b) { (*b)[8] = 2; });
+  ExpectRebuilt("cache format version 2, this build reads 3");
+}
+
 TEST_F(DatabaseCacheTest, ForeignFileIsNotACache) {
   std::filesystem::create_directories(cache().parent_path());
   std::ofstream(cache()) << "hello";

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -61,6 +62,25 @@ TEST(MotionDatabase, BuildsFromARealCollection) {
     g += std::sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
   }
   EXPECT_NEAR(g / f, 9.81, 1.5);
+  // The ankle remote rides the shin 80% of the way down to the foot: on a
+  // rigid bone its velocity is that far between the knee's and the ankle's.
+  const auto eval_index = [&](const char* name) {
+    const auto& e = db->joints.evaluation_joints;
+    return static_cast<int>(std::find(e.begin(), e.end(), db->skeleton.Find(name)) - e.begin());
+  };
+  const int knee = eval_index("CC_Base_L_Calf"), ankle = eval_index("CC_Base_L_Foot");
+  const size_t E = db->joints.evaluation_joints.size();
+  double off = 0, moving = 0;
+  for (size_t i = 0; i < f; ++i) {
+    const glm::dvec3 vk = db->Vec(db->joint_velocities, i * E + knee);
+    const glm::dvec3 va = db->Vec(db->joint_velocities, i * E + ankle);
+    const glm::dvec3 v = db->SiteVelocity(static_cast<int>(i), SensorSite::kLeftAnkle);
+    off = std::max(off, glm::length(v - (vk + 0.8 * (va - vk))));
+    moving = std::max(moving, glm::length(v));
+    EXPECT_EQ(db->SiteVelocity(static_cast<int>(i), SensorSite::kWaist), glm::dvec3(0.0));
+  }
+  EXPECT_LT(off, 1e-3);  // m/s, float storage
+  EXPECT_GT(moving, 1.0);
   // The ground is estimated per take: root height is that of standing hips.
   double h = 0;
   for (float x : db->root_height) h += x;

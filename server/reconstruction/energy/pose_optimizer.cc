@@ -15,14 +15,21 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
   const double unit = db.mapping.metres_per_unit;
   const std::vector<SensorSite>& sites = db.layout.sensors.sites;
 
-  targets_ = db.joints.evaluation_joints;
-  target_eval_.resize(targets_.size());
-  for (size_t e = 0; e < targets_.size(); ++e) target_eval_[e] = static_cast<int>(e);
+  rest_.assign(J, glm::dquat(1, 0, 0, 0));  // the chains point into it
+  for (int j : db.joints.evaluation_joints) {
+    targets_.push_back({j, glm::dvec3(0.0)});
+    target_eval_.push_back(static_cast<int>(target_eval_.size()));
+  }
+  // A remote at an evaluation joint shares its target; one elsewhere on its
+  // segment is a target of its own.
   for (SensorSite site : sites) {
-    const int j = db.joints.sites[static_cast<int>(site)];
-    auto it = std::find(targets_.begin(), targets_.end(), j);
+    const Target target{db.joints.sites[static_cast<int>(site)],
+                        db.joints.site_offsets[static_cast<int>(site)]};
+    auto it = std::find_if(targets_.begin(), targets_.end(), [&](const Target& t) {
+      return t.joint == target.joint && t.offset == target.offset;
+    });
     if (it == targets_.end()) {
-      targets_.push_back(j);
+      targets_.push_back(target);
       target_eval_.push_back(-1);
       it = targets_.end() - 1;
     }
@@ -31,11 +38,33 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
   }
   if (reference_site_ < 0) reference_site_ = 0;
 
-  // Optimised: every joint above a target, and the remotes' own joints when
-  // their orientation counts.
+  const auto path_to = [&](int joint) {  // root first
+    std::vector<int> path;
+    for (int j = joint; j >= 0; j = s.joints[j].parent) path.push_back(j);
+    std::reverse(path.begin(), path.end());
+    return path;
+  };
+  // A joint's position turns with the joints above it; a point off a joint
+  // with that joint too.
+  for (const Target& t : targets_) {
+    const bool at_joint = t.offset == glm::dvec3(0.0);
+    std::vector<int> path = path_to(t.joint);
+    if (at_joint) path.pop_back();
+    Chain chain;
+    for (size_t k = 0; k < path.size(); ++k) {
+      const glm::dvec3 next = k + 1 < path.size() ? s.joints[path[k + 1]].offset
+                              : at_joint          ? s.joints[t.joint].offset
+                                                  : t.offset;
+      chain.push_back({path[k], &rest_[path[k]], next * unit, -1});
+    }
+    chains_.push_back(chain);
+  }
+
+  // Optimised: every joint a target turns with, and the remotes' own joints
+  // when their orientation counts.
   std::vector<bool> active(J, false);
-  for (int t : targets_) {
-    for (int j = s.joints[t].parent; j >= 0; j = s.joints[j].parent) active[j] = true;
+  for (const Chain& chain : chains_) {
+    for (const ChainLink& link : chain) active[link.joint] = true;
   }
   if (orientation_) {
     for (SensorSite site : sites) active[db.joints.sites[static_cast<int>(site)]] = true;
@@ -46,22 +75,7 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
   delta_.assign(3 * active_.size(), 0.0);
   joint_blocks_.assign(J, nullptr);
   for (size_t a = 0; a < active_.size(); ++a) joint_blocks_[active_[a]] = &delta_[3 * a];
-  rest_.assign(J, glm::dquat(1, 0, 0, 0));
 
-  const auto path_to = [&](int joint) {  // root first
-    std::vector<int> path;
-    for (int j = joint; j >= 0; j = s.joints[j].parent) path.push_back(j);
-    std::reverse(path.begin(), path.end());
-    return path;
-  };
-  for (int t : targets_) {
-    const std::vector<int> path = path_to(t);
-    Chain chain;
-    for (size_t k = 0; k + 1 < path.size(); ++k) {
-      chain.push_back({path[k], &rest_[path[k]], s.joints[path[k + 1]].offset * unit, -1});
-    }
-    chains_.push_back(chain);
-  }
   for (SensorSite site : sites) {
     const std::vector<int> path = path_to(db.joints.sites[static_cast<int>(site)]);
     Chain chain;
@@ -108,17 +122,17 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
                                &delta_[3 * a]);
   }
   // Per target: the motion and smoothness priors of an evaluation joint, the
-  // control term of a remote's with a database velocity.
+  // control term of each remote there.
   for (size_t t = 0; t < targets_.size(); ++t) {
     if (chains_[t].empty()) continue;  // the root: always at the origin
     std::vector<PositionTerm::Part> parts;
     if (const int e = target_eval_[t]; e >= 0) {
       parts.push_back({zero_.data(), motion_.target(e), motion_.weight(e)});
       parts.push_back({&smooth_offset_[e * 3], smooth_.target(e), smooth_.weight(e)});
-      for (size_t k = 0; k < S; ++k) {
-        if (site_target_[k] == static_cast<int>(t)) {
-          parts.push_back({zero_.data(), control_.target(k), control_.weight(k)});
-        }
+    }
+    for (size_t k = 0; k < S; ++k) {
+      if (site_target_[k] == static_cast<int>(t)) {
+        parts.push_back({zero_.data(), control_.target(k), control_.weight(k)});
       }
     }
     if (parts.empty()) continue;
@@ -198,11 +212,10 @@ void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double
     }
     for (size_t s = 0; s < S; ++s) {
       const int t = site_target_[s];
-      if (target_eval_[t] < 0) continue;
       // Eq. (9): the measured acceleration in the root frame through the
       // previous pose's sensor frame, gravity removed.
       const glm::dvec3 a_hat = site_rot_[s] * sensors[static_cast<int>(sites[s])].accel + gravity;
-      const glm::dvec3 v = db_.Vec(db_.joint_velocities, f * E + target_eval_[t]);
+      const glm::dvec3 v = db_.SiteVelocity(f, sites[s]);
       const glm::dvec3 x = x1_[t] + v * dt + 0.5 * a_hat * dt * dt;
       const double wc = history_ >= 1 ? w_.control * w : 0.0;
       control_.Add(s, KernelWeight(wc, glm::length(x0_[t] - x), kPositionFloor), &x[0]);
@@ -251,7 +264,10 @@ void PoseOptimizer::Kinematics(std::span<const glm::dquat> pose, std::vector<glm
   ForwardKinematicsJob job{&db_.skeleton, pose, fk_trans_, fk_pos_, fk_rot_};
   job.Run();
   const double unit = db_.mapping.metres_per_unit;
-  for (size_t t = 0; t < targets_.size(); ++t) (*x)[t] = fk_pos_[targets_[t]] * unit;
+  for (size_t t = 0; t < targets_.size(); ++t) {
+    const Target& target = targets_[t];
+    (*x)[t] = (fk_pos_[target.joint] + fk_rot_[target.joint] * target.offset) * unit;
+  }
   const std::vector<SensorSite>& sites = db_.layout.sensors.sites;
   for (size_t s = 0; s < sites.size(); ++s) {
     (*site_rot)[s] = fk_rot_[db_.joints.sites[static_cast<int>(sites[s])]];

@@ -53,8 +53,12 @@ class PoseOptimizer {
   std::vector<int> active_;    // optimised joints, root first
   std::vector<double> delta_;  // 3 per active joint
   std::vector<double*> joint_blocks_;
-  std::vector<glm::dquat> rest_;    // per joint
-  std::vector<int> targets_;        // evaluation joints, then remotes that are not
+  std::vector<glm::dquat> rest_;  // per joint
+  struct Target {
+    int joint = -1;
+    glm::dvec3 offset{0.0};  // in the joint's frame, the skeleton's unit
+  };
+  std::vector<Target> targets_;     // evaluation joints, then remotes elsewhere
   std::vector<Chain> chains_;       // per target: root .. parent, offsets to the target
   std::vector<int> site_target_;    // per worn site: index into targets_
   std::vector<int> target_eval_;    // per target: evaluation joint index, or -1
