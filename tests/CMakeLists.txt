@@ -92,7 +92,7 @@ posewatch_test(proto_tests
 target_link_libraries(proto_tests PRIVATE posewatch_net posewatch_vmc PkgConfig::LIBLO)
 
 posewatch_test(viewer_tests viewer/view_test.cc)
-target_link_libraries(viewer_tests PRIVATE posewatch_view)
+target_link_libraries(viewer_tests PRIVATE posewatch_view posewatch_render)
 
 posewatch_test(capture_tests
   capture/body_stream_test.cc

@@ -20,9 +20,10 @@ target_include_directories(posewatch_render SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_link_libraries(posewatch_render PUBLIC posewatch_common PkgConfig::EPOXY PRIVATE ${STB_LIBRARY})
 
 # What the window shows: frames from a source (live, the server's replay, a
-# local BVH), one replay control, the text beside the body. No GL in here.
-add_library(posewatch_view view/body_shape.cc view/frame_source.cc view/overlay_lines.cc
-  view/replay_control.cc)
+# local BVH), one replay control, the text beside the body, the alert
+# banner, the activity strip and where each goes on the window. No GL in here.
+add_library(posewatch_view view/activity_strip.cc view/alert_banner.cc view/body_shape.cc
+  view/frame_source.cc view/overlay_lines.cc view/replay_control.cc view/screen_layout.cc)
 target_link_libraries(posewatch_view PUBLIC posewatch_viewer_link PRIVATE spdlog::spdlog)
 
 add_executable(posewatch-viewer tools/posewatch_viewer.cc)

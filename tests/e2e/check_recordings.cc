@@ -1,9 +1,11 @@
 // Checks what an end-to-end run left behind:
 //   check_recordings --reference SERVER.bvh --recording VIEWER.bvh ... [--screenshot PNG ...]
+//   check_recordings --screenshot PNG [--alert-banner]
 //   check_recordings --log capture.pwlog --sites N --samples TOTAL
 // Recordings must have the reference's frames, in order, with the same
-// values; a screenshot must show the body; a capture log must hold every
-// sample exactly once and in order.
+// values; a screenshot must show the whole body, inside the frame, and with
+// --alert-banner the red banner of a critical alert across its top; a
+// capture log must hold every sample exactly once and in order.
 
 #include <stb/stb_image.h>
 
@@ -32,10 +34,12 @@ int main(int argc, char** argv) {
   std::string reference, log;
   std::vector<std::string> recordings, screenshots;
   int sites = 0;
+  bool alert_banner = false;
   long long samples = 0;
   app.add_option("--reference", reference);
   app.add_option("--recording", recordings);
   app.add_option("--screenshot", screenshots);
+  app.add_flag("--alert-banner", alert_banner);
   app.add_option("--log", log);
   app.add_option("--sites", sites);
   app.add_option("--samples", samples);
@@ -67,15 +71,32 @@ int main(int argc, char** argv) {
     int w = 0, h = 0, n = 0;
     unsigned char* px = stbi_load(s.c_str(), &w, &h, &n, 3);
     if (!px) return Fail(s + ": not a readable image");
-    long body = 0;
-    for (long i = 0; i < static_cast<long>(w) * h; ++i) {
-      const int r = px[3 * i], g = px[3 * i + 1], b = px[3 * i + 2];
-      if (b > 120 && b > r + 50 && g > r) ++body;  // the body's blue, shaded
+    long body = 0, at_edge = 0, banner = 0;
+    const int band = h / 12;  // the banner's top rows
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const unsigned char* p = px + 3 * (static_cast<long>(y) * w + x);
+        const int r = p[0], g = p[1], b = p[2];
+        if (b > 120 && b > r + 50 && g > r) {  // the body's blue, shaded
+          ++body;
+          if (x == 0 || y == 0 || x == w - 1 || y == h - 1) ++at_edge;
+        }
+        if (y < band && r > 170 && g < 80 && b < 80) ++banner;  // kBannerRed
+      }
     }
     stbi_image_free(px);
     if (body < 500)
       return Fail(s + ": the body is not visible (" + std::to_string(body) + " body pixels)");
-    std::printf("%s: %dx%d, %ld body pixels\n", s.c_str(), w, h, body);
+    if (at_edge > 0) {
+      return Fail(s + ": the body runs out of the frame (" + std::to_string(at_edge) +
+                  " body pixels on its edge)");
+    }
+    if (alert_banner && banner < static_cast<long>(w) * band / 2) {
+      return Fail(s + ": no alert banner across the top (" + std::to_string(banner) +
+                  " banner pixels in the top " + std::to_string(band) + " rows)");
+    }
+    std::printf("%s: %dx%d, %ld body pixels%s\n", s.c_str(), w, h, body,
+                alert_banner ? ", the alert banner on top" : "");
   }
   if (!log.empty()) {
     pw::Result<pw::SampleLog> l = pw::ReadSampleLog(log);

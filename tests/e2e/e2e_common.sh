@@ -1,11 +1,12 @@
 # Sourced by the end-to-end scripts: BUILD_DIR and MOCAP_DIR from the
 # command line, a scratch folder to work in (removed on exit, with every
-# process still running), and the server.
+# process still running, unless KEEP_E2E is set: to look at its logs and
+# screenshots), and the server.
 set -euo pipefail
 build=$(cd "$1" && pwd) mocap=$(cd "$2" && pwd)
 scripts=$(cd "$(dirname "${BASH_SOURCE[0]}")"/../../scripts && pwd)
 work=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
+trap 'kill $(jobs -p) 2>/dev/null || true; [ -n "${KEEP_E2E:-}" ] || rm -rf "$work"' EXIT
 cd "$work"
 
 # Every link is TLS: the server's certificate signed by a CA of our own.

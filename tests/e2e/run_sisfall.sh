@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # A real fall, live: a capture node replays a SisFall fall trial (one belt
 # remote) in real time to a server whose default set is five remotes; a
-# headless viewer must receive the fall alert, the history must hold it, and
-# the time from the impact to the viewer's alert is printed.
+# headless viewer must receive the fall alert and show its banner over the
+# body, the history must hold it, and the time from the impact to the
+# viewer's alert is printed.
 # Usage: run_sisfall.sh BUILD_DIR MOCAP_DIR SISFALL_DIR
 sisfall=$(cd "$3" && pwd)
 source "$(dirname "$0")"/e2e_common.sh
@@ -14,8 +15,8 @@ viewer_env=(env "ASAN_OPTIONS=${ASAN_OPTIONS:-}:detect_leaks=0")
 start_server 0
 port=$(cat port)
 "${viewer_env[@]}" xvfb-run -a "$build"/viewer/posewatch-viewer --server 127.0.0.1:"$port" --session ward-3 \
-  --token-file nurse.token "${tls[@]}" --headless --width 320 --height 240 --frames 1000000 \
-  --exit-when-ended --timeout 90 > viewer.log 2>&1 &
+  --token-file nurse.token "${tls[@]}" --headless --width 640 --height 480 --frames 1000000 \
+  --exit-when-ended --timeout 90 --screenshot fall.png > viewer.log 2>&1 &
 viewer=$!
 for _ in $(seq 300); do grep -q "viewer 'posewatch-viewer'" server.log && break; sleep 0.1; done
 
@@ -27,6 +28,7 @@ wait "$viewer" || { cat viewer.log; echo "the viewer failed"; exit 1; }
 
 alert=$(grep -m 1 "alert #[0-9]* fall" viewer.log) \
   || { cat viewer.log server.log; echo "the viewer got no fall alert"; exit 1; }
+"$build"/tests/check_recordings --screenshot fall.png --alert-banner
 grep -q "take started with waist" server.log || { cat server.log; echo "not a waist-only take"; exit 1; }
 "$build"/server/posewatch-history --data data alerts ward-3 | tee history.txt
 grep -q " fall critical" history.txt || { echo "the history holds no fall alert"; exit 1; }

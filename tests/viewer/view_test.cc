@@ -1,10 +1,16 @@
 #include "viewer/view/replay_control.h"
 
+#include <algorithm>
+#include <cstdlib>
+#include <ctime>
+
 #include <gtest/gtest.h>
 
 #include "common/bvh/bvh_reader.h"
 #include "tests/support/test_paths.h"
+#include "viewer/render/orbit_camera.h"
 #include "viewer/view/frame_source.h"
+#include "viewer/view/screen_layout.h"
 
 namespace posewatch {
 namespace {
@@ -100,6 +106,147 @@ TEST(BodyShape, MajorBonesOnlyWithAPersonsThickness) {
   BodyShape whole(sk, 0.056444444, {});
   whole.Pose({0, 1, 0}, rest, &body);
   EXPECT_EQ(body.joints.size(), sk.joints.size());
+}
+
+wire::Alert MakeAlert(uint64_t id, const char* kind, wire::Severity severity,
+                      wire::AlertState state, int64_t raised_us) {
+  wire::Alert a;
+  a.set_id(id);
+  a.set_kind(kind);
+  a.set_severity(severity);
+  a.set_state(state);
+  a.set_message(std::string("message of ") + kind);
+  a.set_raised_time_us(raised_us);
+  return a;
+}
+
+// Local time in these tests is UTC.
+class ViewWords : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    setenv("TZ", "UTC", 1);
+    tzset();
+  }
+};
+
+constexpr int64_t k1402 = (14 * 3600 + 2 * 60 + 30) * 1000000LL;  // 14:02:30 on 1 January 1970
+
+TEST_F(ViewWords, TheBannerShowsTheNewestOpenCriticalAlertInWords) {
+  std::deque<wire::Alert> alerts;
+  EXPECT_FALSE(AlertBanner(alerts));
+  alerts.push_back(MakeAlert(1, "fall", wire::SEVERITY_CRITICAL, wire::ALERT_OPEN, k1402));
+  alerts.push_back(MakeAlert(2, "remote_lost", wire::SEVERITY_WARNING, wire::ALERT_OPEN, k1402));
+  alerts.push_back(
+      MakeAlert(3, "long_lying", wire::SEVERITY_CRITICAL, wire::ALERT_ACKNOWLEDGED, k1402));
+  std::optional<Banner> b = AlertBanner(alerts);
+  ASSERT_TRUE(b);
+  EXPECT_TRUE(b->critical);  // the fall, though the lost remote came later
+  EXPECT_EQ(b->headline, "A fall at 14:02");
+  EXPECT_EQ(b->detail, "message of fall");
+  EXPECT_EQ(b->action, "Press A to acknowledge (C closes it)");
+  alerts[0].set_state(wire::ALERT_ACKNOWLEDGED);
+  b = AlertBanner(alerts);
+  ASSERT_TRUE(b);
+  EXPECT_FALSE(b->critical);
+  EXPECT_EQ(b->headline, "A remote stopped sending at 14:02");
+  alerts[1].set_state(wire::ALERT_CLOSED);
+  EXPECT_FALSE(AlertBanner(alerts));  // acknowledged ones stay in the lines, not the banner
+  EXPECT_EQ(AlertInWords("new_kind_of_alert"), "new kind of alert");
+}
+
+TEST_F(ViewWords, ConnectionTroubleIsSaidInWordsWithItsTime) {
+  LinkSnapshot snap;
+  snap.connected = false;
+  snap.problem = "connect: Connection refused";
+  snap.down_since_us = k1402;
+  EXPECT_EQ(LinkTrouble(snap), "the clinic server is not answering since 14:02; trying again");
+  snap.problem = "handshake: certificate verify failed";
+  EXPECT_EQ(LinkTrouble(snap),
+            "the clinic server's identity cannot be checked since 14:02; trying again");
+  Lines lines;
+  LiveOverlay(snap, "ward-3", &lines);
+  ASSERT_GE(lines.lines.size(), 2u);
+  EXPECT_EQ(lines.lines[1].first, LinkTrouble(snap));  // not the raw error
+  snap.connected = true;
+  EXPECT_EQ(LinkTrouble(snap), "");
+}
+
+wire::SessionStatus DayOfActivities() {
+  wire::SessionStatus st;
+  const auto segment = [](wire::ActivitySegment* s, const char* label, double a, double b) {
+    s->set_label(label);
+    s->set_start(a);
+    s->set_end(b);
+  };
+  segment(st.add_recent_activities(), "walk", 0, 60);
+  segment(st.add_recent_activities(), "sit", 60, 360);
+  segment(st.mutable_current_activity(), "walk", 360, 400);
+  (*st.mutable_posture_seconds())["upright"] = 100;
+  (*st.mutable_posture_seconds())["sitting"] = 300;
+  return st;
+}
+
+TEST(ActivityStrip, SpansTheTakesActivitiesWithTheirTotals) {
+  EXPECT_TRUE(MakeActivityStrip(wire::SessionStatus()).spans.empty());
+  const ActivityStrip strip = MakeActivityStrip(DayOfActivities());
+  ASSERT_EQ(strip.spans.size(), 3u);
+  EXPECT_EQ(strip.begin, 0);
+  EXPECT_EQ(strip.end, 400);  // the activity in progress included
+  EXPECT_EQ(strip.spans[1].label, "sit");
+  EXPECT_EQ(strip.spans[0].colour, strip.spans[2].colour);  // one colour per activity
+  EXPECT_NE(strip.spans[0].colour, strip.spans[1].colour);
+  EXPECT_EQ(strip.legend, "sit 0:05:00  walk 0:01:40; upright 0:01:40, sitting 0:05:00");
+}
+
+TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {
+  ViewFrame frame;
+  frame.lines.Add("posewatch  session ward-3", kWhite);
+  ScreenLayout layout;
+  LayOutScreen(frame, 640, 480, false, &layout);
+  EXPECT_TRUE(layout.boxes.empty());
+  ASSERT_EQ(layout.texts.size(), 2u);  // the line and the "? keys" hint
+  EXPECT_EQ(layout.texts[0].y, 12);
+  EXPECT_EQ(layout.texts[1].text, "? keys");
+
+  frame.banner = Banner{"A fall at 14:02", "a fall", "Press A", true};
+  frame.strip = MakeActivityStrip(DayOfActivities());
+  LayOutScreen(frame, 640, 480, false, &layout);
+  ASSERT_GE(layout.boxes.size(), 5u);  // banner, strip background, three spans
+  const ScreenBox& banner = layout.boxes[0];
+  EXPECT_EQ(banner.y, 0);
+  EXPECT_EQ(banner.width, 640);
+  EXPECT_EQ(banner.colour, kBannerRed);
+  const auto line = std::find_if(layout.texts.begin(), layout.texts.end(), [](const ScreenText& t) {
+    return t.text.starts_with("posewatch");
+  });
+  ASSERT_NE(line, layout.texts.end());
+  EXPECT_GT(line->y, banner.height);  // the lines move down below the banner
+  const ScreenBox& bar = layout.boxes[1];
+  EXPECT_GT(bar.y, 400);
+  EXPECT_LT(bar.y + bar.height, 480);
+  const ScreenBox& sit = layout.boxes[3];
+  EXPECT_NEAR(sit.x, bar.x + bar.width * 60 / 400, 1e-3);
+  EXPECT_NEAR(sit.width, bar.width * 300 / 400, 1e-3);
+
+  LayOutScreen(frame, 640, 480, true, &layout);
+  EXPECT_NE(std::find_if(layout.texts.begin(), layout.texts.end(),
+                         [](const ScreenText& t) { return t.text == kKeyHelp[0]; }),
+            layout.texts.end());
+}
+
+TEST(OrbitCamera, TheBodyNeverRunsOutOfFrame) {
+  OrbitCamera camera;
+  camera.Follow({0, 1, 0}, 1);
+  EXPECT_EQ(camera.target, glm::vec3(0, 1, 0));
+  // 2 m per frame (a replay at 16x): the smoothing alone would fall behind.
+  for (int f = 1; f <= 10; ++f) {
+    const glm::vec3 body(2.0f * f, 1, 0);
+    camera.Follow(body, 0.05f);
+    EXPECT_LE(glm::length(glm::vec2(body.x - camera.target.x, body.z - camera.target.z)),
+              OrbitCamera::kMaxLag + 1e-5f);
+  }
+  camera.Follow({20.1f, 1, 0}, 0.05f);  // a small step is smoothed, not snapped
+  EXPECT_LT(camera.target.x, 20.1f - 0.01f);
 }
 
 }  // namespace

@@ -32,6 +32,10 @@ ViewerLink::~ViewerLink() {
 }
 
 void ViewerLink::Start() {
+  {
+    std::lock_guard lock(mutex_);
+    snapshot_.down_since_us = WallClockMicros();
+  }
   work_.emplace(io_.get_executor());
   asio::post(io_, [this] { link_.Start(); });
   thread_ = std::thread([this] { io_.run(); });
@@ -60,6 +64,7 @@ wire::Envelope ViewerLink::Hello() const {
 
 bool ViewerLink::OnDown(const std::string& why) {
   std::lock_guard lock(mutex_);
+  if (snapshot_.connected) snapshot_.down_since_us = WallClockMicros();
   snapshot_.connected = false;
   if (!snapshot_.refused) snapshot_.problem = why;
   return !snapshot_.refused;  // a refusal is final
@@ -74,6 +79,7 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
         std::lock_guard lock(mutex_);
         snapshot_.connected = true;
         snapshot_.problem.clear();
+        snapshot_.down_since_us = 0;
       }
       if (options_.replay_recording) {
         // (Again after a reconnect, from where it was.)

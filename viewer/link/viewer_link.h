@@ -30,7 +30,8 @@ struct LinkOptions {
 
 struct LinkSnapshot {
   bool connected = false;
-  std::string problem;  // why the link is down, or the server's refusal
+  std::string problem;        // why the link is down, or the server's refusal
+  int64_t down_since_us = 0;  // wall clock: since when the link is down (0 while up)
   bool refused = false;
   std::shared_ptr<const SkeletonInfo> skeleton;
   uint64_t skeleton_version = 0;  // changes when a new skeleton arrives

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <glm/vec2.hpp>
 
 namespace posewatch {
 
@@ -33,6 +35,13 @@ void OrbitCamera::Follow(const glm::vec3& point, float amount) {
   target.x += amount * (point.x - target.x);
   target.z += amount * (point.z - target.z);
   target.y += amount * (std::max(point.y, 0.5f) - target.y);
+  // However fast the body moves (a replay at 16x), it stays in frame.
+  const glm::vec2 lag(point.x - target.x, point.z - target.z);
+  const float behind = glm::length(lag);
+  if (behind > kMaxLag) {
+    target.x += lag.x * (1 - kMaxLag / behind);
+    target.z += lag.y * (1 - kMaxLag / behind);
+  }
 }
 
 }  // namespace posewatch

@@ -11,6 +11,7 @@ struct OrbitCamera {
   float yaw = 0.6f;     // radians around y
   float pitch = 0.25f;  // radians above the horizon
   float distance = 4.0f;
+  static constexpr float kMaxLag = 0.3f;  // m on the floor between the body and the target
 
   glm::vec3 Eye() const;
   glm::mat4 View() const;

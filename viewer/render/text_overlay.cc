@@ -62,6 +62,13 @@ void TextOverlay::Add(float x, float y, const std::string& text, const glm::vec3
   }
 }
 
+void TextOverlay::AddBox(float x, float y, float width, float height, const glm::vec3& colour) {
+  const Vertex a{x, y, colour.r, colour.g, colour.b}, b{x + width, y, colour.r, colour.g, colour.b},
+      c{x + width, y + height, colour.r, colour.g, colour.b},
+      d{x, y + height, colour.r, colour.g, colour.b};
+  vertices_.insert(vertices_.end(), {a, b, c, a, c, d});
+}
+
 void TextOverlay::Draw(int width, int height) {
   if (vertices_.empty()) return;
   glDisable(GL_DEPTH_TEST);

@@ -1,5 +1,6 @@
 #pragma once
-// Screen-space text (stb_easy_font's quads), drawn over the scene.
+// Screen-space text (stb_easy_font's quads) and filled boxes (banners,
+// strips, panels behind text), drawn over the scene in the order queued.
 
 #include <memory>
 #include <string>
@@ -20,6 +21,8 @@ class TextOverlay {
 
   // Queues TEXT at pixel (X, Y) from the top left; SCALE enlarges the font.
   void Add(float x, float y, const std::string& text, const glm::vec3& colour, float scale = 2);
+  // Queues a filled box, top left at pixel (X, Y).
+  void AddBox(float x, float y, float width, float height, const glm::vec3& colour);
   // Draws what was queued over a WIDTH x HEIGHT viewport, then forgets it.
   void Draw(int width, int height);
 

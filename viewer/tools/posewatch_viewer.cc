@@ -9,7 +9,7 @@
 //   posewatch-viewer --replay RECORDING.bvh [--speed X]
 //
 // Live: drag to turn around the body, scroll to zoom, A acknowledges the
-// newest open alert, C closes it. Replay (a recording on the server, listed
+// newest open alert, C closes it, ? shows the keys. Replay (a recording on the server, listed
 // by --history, or a local BVH): space pauses, left/right seek 5 s, up/down
 // double or halve the speed.
 
@@ -35,6 +35,7 @@
 #include "viewer/render/scene_renderer.h"
 #include "viewer/render/text_overlay.h"
 #include "viewer/view/frame_source.h"
+#include "viewer/view/screen_layout.h"
 
 namespace {
 
@@ -158,6 +159,7 @@ struct InputState {
   bool dragging = false;
   double x = 0, y = 0;
   FrameSource* source = nullptr;
+  bool help = false;
 };
 
 void OnKey(GLFWwindow* w, int key, int, int action, int) {
@@ -301,6 +303,9 @@ int main(int argc, char** argv) {
     InputState input{&camera, false, 0, 0, source.get()};
     glfwSetWindowUserPointer(window, &input);
     glfwSetKeyCallback(window, OnKey);
+    glfwSetCharCallback(window, [](GLFWwindow* w, unsigned int c) {
+      if (c == '?') static_cast<InputState*>(glfwGetWindowUserPointer(w))->help ^= true;
+    });
     glfwSetMouseButtonCallback(window, [](GLFWwindow* w, int button, int action, int) {
       auto* m = static_cast<InputState*>(glfwGetWindowUserPointer(w));
       if (button == GLFW_MOUSE_BUTTON_LEFT) m->dragging = action == GLFW_PRESS;
@@ -317,6 +322,7 @@ int main(int argc, char** argv) {
     });
 
     BodyPose body;
+    ScreenLayout layout;
     int rendered = 0;
     const auto started = std::chrono::steady_clock::now();
     auto last = started;
@@ -337,11 +343,10 @@ int main(int argc, char** argv) {
       if (!headless) glfwGetFramebufferSize(window, &fb_w, &fb_h);
       if (!headless || fresh) {
         (*scene)->Draw(camera, fb_w, fb_h, body.joints.empty() ? nullptr : &body);
-        float y = 12;
-        for (const auto& [s, c] : frame.lines.lines) {
-          (*text)->Add(12, y, s, c);
-          y += 22;
-        }
+        LayOutScreen(frame, fb_w, fb_h, input.help, &layout);
+        for (const ScreenBox& b : layout.boxes)
+          (*text)->AddBox(b.x, b.y, b.width, b.height, b.colour);
+        for (const ScreenText& t : layout.texts) (*text)->Add(t.x, t.y, t.text, t.colour, t.scale);
         (*text)->Draw(fb_w, fb_h);
         if (fresh) ++rendered;
       }

@@ -47,6 +47,8 @@ class Link final : public FrameSource {
       out.ended = options_.exit_when_ended && r.paused && r.time >= r.duration && snap.poses > 0;
     } else {
       LiveOverlay(snap, session_, &out.lines);
+      out.banner = AlertBanner(snap.alerts);
+      out.strip = MakeActivityStrip(snap.status);
       out.ended = options_.exit_when_ended && snap.status.take_ended() && snap.poses > 0;
     }
     return out;

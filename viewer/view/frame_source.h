@@ -16,6 +16,8 @@
 #include "common/util/result.h"
 #include "viewer/link/viewer_link.h"
 #include "viewer/render/body_pose.h"
+#include "viewer/view/activity_strip.h"
+#include "viewer/view/alert_banner.h"
 #include "viewer/view/body_shape.h"
 #include "viewer/view/overlay_lines.h"
 #include "viewer/view/replay_control.h"
@@ -27,6 +29,8 @@ struct ViewFrame {
   bool ended = false;                  // the take or the replay is over
   std::optional<std::string> refused;  // the server refused us: stop, saying this
   Lines lines;
+  std::optional<Banner> banner;  // an open alert, live
+  ActivityStrip strip;           // live: the take's activities so far
 };
 
 class FrameSource {

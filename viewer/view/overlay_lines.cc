@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "common/sensors/sensor_sites.h"
+#include "viewer/view/alert_banner.h"
 
 namespace posewatch {
 
@@ -23,16 +24,27 @@ std::string Clock(double seconds) {
   return buf;
 }
 
+std::string LinkTrouble(const LinkSnapshot& snap) {
+  if (snap.connected) return "";
+  const std::string& p = snap.problem;
+  const bool identity = p.find("certificate") != std::string::npos ||
+                        p.find("handshake") != std::string::npos ||
+                        p.find("SSL") != std::string::npos || p.find("TLS") != std::string::npos;
+  std::string s = identity ? "the clinic server's identity cannot be checked"
+                           : "the clinic server is not answering";
+  if (snap.down_since_us > 0) s += " since " + LocalTimeOfDay(snap.down_since_us);
+  return s + "; trying again";
+}
+
 void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* out) {
   out->Add("posewatch  session " + session, kWhite);
   if (!snap.connected) {
-    out->Add("link down: " + (snap.problem.empty() ? std::string("connecting") : snap.problem),
-             kRed);
+    out->Add(LinkTrouble(snap), kRed);
   } else {
     char buf[160];
     std::snprintf(buf, sizeof(buf), "link: %.0f poses/s, latency p50 %.1f ms p99 %.1f ms%s",
                   snap.pose_rate, snap.latency_p50_ms, snap.latency_p99_ms,
-                  snap.status.capture_connected() ? "" : ", capture node offline");
+                  snap.status.capture_connected() ? "" : "; the capture laptop is not sending");
     out->Add(buf, snap.status.capture_connected() ? kGrey : kAmber);
   }
   if (snap.pose && snap.skeleton) {
@@ -47,27 +59,15 @@ void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* ou
     }
   }
   const wire::SessionStatus& st = snap.status;
+  // The totals and the past activities are in the strip (activity_strip.h).
   if (!st.posture().empty()) {
-    std::string line = "posture: " + st.posture() + " since " + Clock(st.posture_since()) + " (";
-    bool first = true;
-    for (const char* p : {"upright", "sitting", "lying"}) {
-      const auto it = st.posture_seconds().find(p);
-      if (it == st.posture_seconds().end()) continue;
-      line += (first ? "" : ", ") + std::string(p) + " " + Clock(it->second);
-      first = false;
-    }
-    out->Add(line + ")", kWhite);
+    out->Add("posture: " + st.posture() + " since " + Clock(st.posture_since()), kWhite);
   }
   if (st.has_current_activity() && !st.current_activity().label().empty()) {
-    out->Add("activity: " + st.current_activity().label() + " since " +
-                 Clock(st.current_activity().start()),
+    const wire::ActivitySegment& a = st.current_activity();
+    out->Add("activity: " + a.label() + " since " + Clock(a.start()) +
+                 (a.steps() ? " (" + std::to_string(a.steps()) + " steps)" : ""),
              kWhite);
-  }
-  for (int i = st.recent_activities_size() - 1; i >= 0; --i) {
-    const wire::ActivitySegment& s = st.recent_activities(i);
-    out->Add("  " + s.label() + " " + Clock(s.start()) + "-" + Clock(s.end()) +
-                 (s.steps() ? " (" + std::to_string(s.steps()) + " steps)" : ""),
-             kGrey);
   }
   if (uint32_t missing = st.missing_sites())
     out->Add("missing remotes: " + SiteNames(missing), kAmber);

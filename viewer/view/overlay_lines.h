@@ -24,6 +24,10 @@ std::string Clock(double seconds);
 // The names of the sites in MASK (a bit per SensorSite), comma separated.
 std::string SiteNames(uint32_t mask);
 
+// Why the clinic server cannot be reached, in words and since when; empty
+// while the link is up.
+std::string LinkTrouble(const LinkSnapshot& snap);
+
 void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* out);
 
 }  // namespace posewatch

@@ -1,0 +1,55 @@
+#include "viewer/view/activity_strip.h"
+
+#include <algorithm>
+#include <map>
+#include <utility>
+
+#include "viewer/view/overlay_lines.h"
+
+namespace posewatch {
+
+glm::vec3 ActivityColour(const std::string& label) {
+  static const std::pair<const char*, glm::vec3> kColours[] = {
+      {"walk", {0.30f, 0.75f, 0.35f}},  {"run", {0.10f, 0.55f, 0.20f}},
+      {"sit", {0.30f, 0.55f, 0.90f}},   {"lie", {0.75f, 0.45f, 0.85f}},
+      {"lift", {0.95f, 0.65f, 0.20f}},  {"climb", {0.85f, 0.80f, 0.30f}},
+      {"jump", {0.90f, 0.50f, 0.45f}},  {"reach", {0.40f, 0.80f, 0.80f}},
+      {"wave", {0.55f, 0.75f, 0.60f}},  {"bow", {0.65f, 0.60f, 0.50f}},
+      {"dance", {0.95f, 0.55f, 0.75f}}, {"box", {0.80f, 0.35f, 0.35f}},
+  };
+  for (const auto& [name, colour] : kColours) {
+    if (label == name) return colour;
+  }
+  return glm::vec3(0.55f);  // still, other
+}
+
+ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
+  ActivityStrip strip;
+  std::map<std::string, double> seconds;
+  const auto add = [&](const wire::ActivitySegment& s) {
+    if (s.label().empty() || !(s.end() >= s.start())) return;
+    strip.spans.push_back({s.start(), s.end(), s.label(), ActivityColour(s.label())});
+    seconds[s.label()] += s.end() - s.start();
+  };
+  for (const wire::ActivitySegment& s : st.recent_activities()) add(s);
+  if (st.has_current_activity()) add(st.current_activity());
+  if (strip.spans.empty()) return strip;
+  strip.begin = strip.spans.front().start;
+  for (const StripSpan& s : strip.spans) {
+    strip.begin = std::min(strip.begin, s.start);
+    strip.end = std::max(strip.end, s.end);
+  }
+  for (const auto& [label, sec] : seconds) {
+    strip.legend += (strip.legend.empty() ? "" : "  ") + label + " " + Clock(sec);
+  }
+  std::string postures;
+  for (const char* p : {"upright", "sitting", "lying"}) {
+    const auto it = st.posture_seconds().find(p);
+    if (it == st.posture_seconds().end()) continue;
+    postures += (postures.empty() ? "" : ", ") + std::string(p) + " " + Clock(it->second);
+  }
+  if (!postures.empty()) strip.legend += "; " + postures;
+  return strip;
+}
+
+}  // namespace posewatch

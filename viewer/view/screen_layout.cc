@@ -1,0 +1,80 @@
+#include "viewer/view/screen_layout.h"
+
+#include <algorithm>
+
+namespace posewatch {
+namespace {
+
+// stb_easy_font's glyphs are about 6 pixels wide and 9 high at scale 1.
+constexpr float kGlyphWidth = 6, kLineHeight = 11;
+
+}  // namespace
+
+const char* const kKeyHelp[] = {
+    "drag with the mouse    turn around the body",
+    "scroll                 zoom in and out",
+    "A                      acknowledge the newest alert",
+    "C                      close it",
+    "space                  pause or play a replay",
+    "left / right           back or forward 5 s",
+    "up / down              faster or slower",
+    "?                      show or hide this help",
+    nullptr,
+};
+
+void LayOutScreen(const ViewFrame& frame, int width, int height, bool help, ScreenLayout* out) {
+  out->boxes.clear();
+  out->texts.clear();
+  const float w = static_cast<float>(width), h = static_cast<float>(height);
+  float y = 12;
+  if (frame.banner) {
+    const Banner& b = *frame.banner;
+    const float banner_h = 3 * kLineHeight + 2 * 2 * kLineHeight + 16;
+    out->boxes.push_back({0, 0, w, banner_h, b.critical ? kBannerRed : kBannerAmber});
+    out->texts.push_back({12, 8, b.headline, kWhite, 3});
+    out->texts.push_back({12, 8 + 3 * kLineHeight, b.detail, kWhite, 2});
+    out->texts.push_back({12, 8 + 3 * kLineHeight + 2 * kLineHeight, b.action, kWhite, 2});
+    y = banner_h + 12;
+  }
+
+  for (const auto& [text, colour] : frame.lines.lines) {
+    out->texts.push_back({12, y, text, colour, 2});
+    y += 2 * kLineHeight;
+  }
+  const ActivityStrip& strip = frame.strip;
+  float bottom = h - 12;  // of the free space above the strip
+  if (!strip.spans.empty() && strip.end > strip.begin) {
+    const float x0 = 12, bar_w = w - 24, bar_y = h - 36, bar_h = 14;
+    out->boxes.push_back({x0, bar_y, bar_w, bar_h, glm::vec3(0.2f)});
+    const double span = strip.end - strip.begin;
+    for (const StripSpan& s : strip.spans) {
+      const float a = x0 + bar_w * static_cast<float>((s.start - strip.begin) / span);
+      const float b = x0 + bar_w * static_cast<float>((s.end - strip.begin) / span);
+      out->boxes.push_back({a, bar_y, std::max(b - a, 1.0f), bar_h, s.colour});
+    }
+    out->texts.push_back({x0, bar_y - 2 * kLineHeight - 4, strip.legend, kGrey, 2});
+    bottom = bar_y - 2 * kLineHeight - 8;
+    const std::string begin = Clock(strip.begin), end = Clock(strip.end);
+    out->texts.push_back({x0, bar_y + bar_h + 4, begin, kGrey, 1.5f});
+    out->texts.push_back({x0 + bar_w - 1.5f * kGlyphWidth * static_cast<float>(end.size()),
+                          bar_y + bar_h + 4, end, kGrey, 1.5f});
+  }
+  if (help) {
+    int n = 0;
+    while (kKeyHelp[n] != nullptr) ++n;
+    const float panel_w = std::min(w - 24, 2 * kGlyphWidth * 50 + 24);
+    const float panel_h = (n + 1) * 2 * kLineHeight + 24;
+    const float px = (w - panel_w) / 2, py = std::max(12.0f, (h - panel_h) / 2);
+    out->boxes.push_back({px, py, panel_w, panel_h, glm::vec3(0.08f)});
+    out->texts.push_back({px + 12, py + 12, "Keys", kWhite, 2});
+    for (int i = 0; i < n; ++i) {
+      out->texts.push_back({px + 12, py + 12 + (i + 1) * 2 * kLineHeight, kKeyHelp[i], kGrey, 2});
+    }
+  } else {
+    const std::string hint = "? keys";
+    out->texts.push_back({w - 12 - 2 * kGlyphWidth * static_cast<float>(hint.size()),
+                          bottom - 2 * kLineHeight, hint, kGrey, 2});
+  }
+}
+
+}  // namespace posewatch
