@@ -2,7 +2,7 @@
 # Runs the reconstruction experiments of docs/results.md: posewatch-eval over
 # ../shared/mocap with leave-one-out, JSON into docs/results/json/, then the
 # plots. Two runs at a time; the speed table runs alone afterwards.
-#   scripts/experiments.sh            everything (about 30 minutes on 2 cores)
+#   scripts/experiments.sh            everything (about 3 minutes on 2 cores)
 #   scripts/experiments.sh noise      one experiment: noise, ablation, sensors, features, actor, speed
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -15,9 +15,12 @@
 namespace posewatch {
 
 struct IndexParams {
-  bool exact = false;  // single kd-tree, exact search
-  int trees = 1;       // randomised kd-trees (one with more checks measures best)
-  int checks = 256;    // leaves visited per query (accuracy / speed)
+  // Single kd-tree, exact search: the same neighbours from every build.
+  // Debian's FLANN seeds its randomised forest from std::random_device, so
+  // each build of one would search differently (docs/benchmarks.md).
+  bool exact = true;
+  int trees = 1;     // not exact: randomised kd-trees (one with more checks measures best)
+  int checks = 256;  // not exact: leaves visited per query (accuracy / speed)
 
   std::string Describe() const;
 };

@@ -57,7 +57,10 @@ void AddDbOptions(CLI::App* cmd, DbOptions* o) {
       ->capture_default_str();
   cmd->add_option("--checks", o->params.index.checks, "Leaves visited per query")
       ->capture_default_str();
-  cmd->add_flag("--exact", o->params.index.exact, "Single kd-tree, exact search");
+  cmd->add_flag("--exact,!--approximate", o->params.index.exact,
+                "Exact search (the default: every build finds the same neighbours); "
+                "--approximate: a randomised kd-tree forest (--trees, --checks), searched "
+                "differently by each build");
   cmd->add_flag("--json", o->json, "Print JSON");
 }
 

@@ -17,10 +17,8 @@ namespace {
 
 const MotionDatabase& CmuDatabase() {
   static const MotionDatabase* db = [] {
-    DatabaseParams p;
-    p.index.exact = true;
-    Result<OpenedDatabase> o =
-        OpenDatabase({testing::MocapDir() / "cmu-cc"}, p, testing::SkeletonDir(), "-");
+    Result<OpenedDatabase> o = OpenDatabase({testing::MocapDir() / "cmu-cc"}, DatabaseParams{},
+                                            testing::SkeletonDir(), "-");
     EXPECT_TRUE(o) << o.error().message;
     return new MotionDatabase(std::move(o->db));
   }();
@@ -48,6 +46,20 @@ std::vector<std::vector<float>> Queries(const MotionDatabase& db, int n) {
     }
   }
   return out;
+}
+
+// The default search is the same from every build, so that one seed gives
+// one set of numbers (Debian's FLANN seeds its randomised forest from
+// std::random_device: two builds of it search differently).
+TEST(FeatureIndex, TheDefaultIndexIsTheSameFromEveryBuild) {
+  const MotionDatabase& db = CmuDatabase();
+  EXPECT_TRUE(DatabaseParams{}.index.exact);
+  FeatureIndex again;
+  ASSERT_TRUE(again.Build(db.features.data(), db.indexed_frames.size(), db.search_dim(),
+                          DatabaseParams{}.index));
+  Result<std::string> a = db.index.Serialize(), b = again.Serialize();
+  ASSERT_TRUE(a && b);
+  EXPECT_TRUE(*a == *b) << "two builds of the default index differ";
 }
 
 TEST(FeatureIndex, ExactIndexEqualsBruteForceOnARealDatabase) {
