@@ -14,6 +14,7 @@ target_link_libraries(posewatch_database
 
 add_library(posewatch_reconstruction
   reconstruction/action_labeler.cc
+  reconstruction/energy/dense_least_squares.cc
   reconstruction/energy/energy_terms.cc
   reconstruction/energy/pose_optimizer.cc
   reconstruction/lazy_neighborhood_graph.cc

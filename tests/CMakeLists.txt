@@ -35,11 +35,15 @@ posewatch_test(database_tests
 target_link_libraries(database_tests PRIVATE posewatch_database)
 
 posewatch_test(reconstruction_tests
+  server/dense_least_squares_test.cc
   server/energy_terms_test.cc
   server/reconstruction_parts_test.cc
   server/reconstructor_test.cc
 )
 target_link_libraries(reconstruction_tests PRIVATE posewatch_eval_lib)
+# Its own binary: it replaces operator new to count allocations.
+posewatch_test(allocation_tests server/allocation_test.cc)
+target_link_libraries(allocation_tests PRIVATE posewatch_reconstruction)
 
 # The command-line tools, run as a user runs them.
 add_test(NAME posewatch_db_inspect_positions

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 
 #include <flann/flann.hpp>
 
@@ -28,6 +29,39 @@ struct FeatureIndex::Impl {
   std::unique_ptr<flann::NNIndex<Distance>> index;
   flann::SearchParams search;
 };
+
+namespace {
+
+// The K nearest straight into the caller's arrays, nearest first: FLANN's
+// knnSearch allocates a result set and an index matrix per query.
+class SpanResultSet final : public flann::ResultSet<float> {
+ public:
+  SpanResultSet(std::span<int> indices, std::span<float> distances, size_t k)
+      : indices_(indices), distances_(distances), k_(k) {}
+  bool full() const override { return count_ == k_; }
+  float worstDist() const override { return worst_; }
+  void addPoint(float dist, size_t index) override {
+    if (dist >= worst_) return;
+    if (count_ < k_) ++count_;
+    size_t i = count_ - 1;
+    for (; i > 0 && distances_[i - 1] > dist; --i) {
+      distances_[i] = distances_[i - 1];
+      indices_[i] = indices_[i - 1];
+    }
+    distances_[i] = dist;
+    indices_[i] = static_cast<int>(index);
+    if (count_ == k_) worst_ = distances_[k_ - 1];
+  }
+  size_t count() const { return count_; }
+
+ private:
+  std::span<int> indices_;
+  std::span<float> distances_;
+  size_t k_, count_ = 0;
+  float worst_ = std::numeric_limits<float>::max();
+};
+
+}  // namespace
 
 FeatureIndex::FeatureIndex() = default;
 FeatureIndex::~FeatureIndex() = default;
@@ -113,21 +147,16 @@ size_t FeatureIndex::MemoryBytes() const {
 
 int FeatureIndex::Search(std::span<const float> query, std::span<int> indices,
                          std::span<float> squared_distances) const {
-  const size_t k = std::min(indices.size(), rows_);
+  const size_t k = std::min({indices.size(), squared_distances.size(), rows_});
   if (!impl_ || k == 0 || query.size() != dim_) return 0;
   // A query FLANN cannot order (inf or NaN) finds nothing instead of rows it never wrote.
   for (float v : query) {
     if (!std::isfinite(v)) return 0;
   }
   std::fill(indices.begin(), indices.begin() + k, -1);
-  flann::Matrix<float> q(const_cast<float*>(query.data()), 1, dim_);
-  flann::Matrix<int> idx(indices.data(), 1, k);
-  flann::Matrix<float> dist(squared_distances.data(), 1, k);
-  impl_->index->knnSearch(q, idx, dist, k, impl_->search);
-  // FLANN fills the best first; what it could not fill stays -1.
-  size_t found = 0;
-  while (found < k && indices[found] >= 0 && static_cast<size_t>(indices[found]) < rows_) ++found;
-  return static_cast<int>(found);
+  SpanResultSet result(indices, squared_distances, k);
+  impl_->index->findNeighbors(result, query.data(), impl_->search);
+  return static_cast<int>(result.count());
 }
 
 std::vector<int> ExactNeighbours(const float* data, size_t rows, size_t dim,

@@ -49,20 +49,17 @@ double KernelWeight(double w, double length, double floor) {
   return w / (4.0 * x * std::sqrt(x));
 }
 
-namespace {
-
-template <class Functor>
-ceres::CostFunction* Dynamic(Functor* f, size_t blocks, int residuals) {
-  auto* cost = new ceres::DynamicAutoDiffCostFunction<Functor, 4>(f);
-  for (size_t i = 0; i < blocks; ++i) cost->AddParameterBlock(3);
-  cost->SetNumResiduals(residuals);
-  return cost;
+ceres::CostFunction* PoseTerm::Create(const double* target, const double* weight) {
+  return new PoseTerm(target, weight);
 }
 
-}  // namespace
-
-ceres::CostFunction* PoseTerm::Create(const double* target, const double* weight) {
-  return Dynamic(new PoseTerm{target, weight}, 1, 3);
+bool PoseTerm::Evaluate(double const* const* params, double* residuals, double** jacobians) const {
+  const double s = std::sqrt(*weight_);
+  for (int k = 0; k < 3; ++k) residuals[k] = s * (params[0][k] - target_[k]);
+  if (jacobians != nullptr && jacobians[0] != nullptr) {
+    for (int i = 0; i < 9; ++i) jacobians[0][i] = i % 4 == 0 ? s : 0.0;  // row-major s I
+  }
+  return true;
 }
 
 namespace {

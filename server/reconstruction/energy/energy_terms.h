@@ -10,9 +10,9 @@
 // weighted mean of the targets (PooledTargets): one residual of 3 per term
 // instead of 3 per candidate, the same Gauss-Newton step. (Without the
 // constant the cost is smaller, so with more than one iteration Ceres'
-// relative function tolerance may stop at another iteration.) Targets and
-// weights live outside the functors and change every frame; the problem is
-// built once.
+// relative function tolerance, which DenseLeastSquares keeps, may stop at
+// another iteration.) Targets and weights live outside the functors and
+// change every frame; the problem is built once.
 
 #include <vector>
 
@@ -43,26 +43,18 @@ class PooledTargets {
   std::vector<double> target_, weight_;
 };
 
-template <typename T>
-void Weighted(const T* d, double weight, T* r) {
-  const T s(std::sqrt(weight));
-  for (int k = 0; k < 3; ++k) r[k] = s * d[k];
-}
-
 // Eq. (5): a joint's rotation against the candidates', in the tangent space
 // of the pose being refined: d = delta - target, the target pooled from the
-// candidates' Log(rest^-1 q_i).
-struct PoseTerm {
-  const double* target;  // 3
-  const double* weight;
-  template <typename T>
-  bool operator()(T const* const* params, T* r) const {
-    const T d[3] = {params[0][0] - T(target[0]), params[0][1] - T(target[1]),
-                    params[0][2] - T(target[2])};
-    Weighted(d, *weight, r);
-    return true;
-  }
+// candidates' Log(rest^-1 q_i). Linear, so its Jacobian is sqrt(weight) I.
+class PoseTerm : public ceres::SizedCostFunction<3, 3> {
+ public:
   static ceres::CostFunction* Create(const double* target, const double* weight);
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override;
+
+ private:
+  PoseTerm(const double* target, const double* weight) : target_(target), weight_(weight) {}
+  const double* target_;  // 3
+  const double* weight_;
 };
 
 // Eqs. (7), (8) and (10): a joint's root-frame position x (metres), as

@@ -1,6 +1,7 @@
 #include "server/reconstruction/energy/pose_optimizer.h"
 
 #include <algorithm>
+#include <cstdlib>
 
 #include "common/math/rotation.h"
 #include "common/sensors/wiimote_constants.h"
@@ -114,12 +115,10 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
   for (int j = 0; j < J; ++j) fk_trans_[j] = s.joints[j].offset;
   fk_trans_[0] = glm::dvec3(0.0);
 
-  problem_ = std::make_unique<ceres::Problem>();
-  for (size_t a = 0; a < A; ++a) problem_->AddParameterBlock(&delta_[3 * a], 3);
+  solver_ = std::make_unique<DenseLeastSquares>(delta_.data(), static_cast<int>(delta_.size()));
   std::vector<double*> blocks;
   for (size_t a = 0; a < A; ++a) {
-    problem_->AddResidualBlock(PoseTerm::Create(pose_.target(a), pose_.weight(a)), nullptr,
-                               &delta_[3 * a]);
+    Add(PoseTerm::Create(pose_.target(a), pose_.weight(a)), {&delta_[3 * a]});
   }
   // Per target: the motion and smoothness priors of an evaluation joint, the
   // control term of each remote there.
@@ -136,34 +135,28 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
       }
     }
     if (parts.empty()) continue;
-    problem_->AddResidualBlock(
-        PositionTerm::Create(chains_[t], std::move(parts), joint_blocks_, &blocks), nullptr,
-        blocks);
+    Add(PositionTerm::Create(chains_[t], std::move(parts), joint_blocks_, &blocks), blocks);
   }
   if (orientation_) {
     for (size_t k = 0; k < S; ++k) {
       if (static_cast<int>(k) == reference_site_) continue;
-      problem_->AddResidualBlock(
-          OrientationTerm::Create(site_chains_[reference_site_], site_chains_[k],
+      Add(OrientationTerm::Create(site_chains_[reference_site_], site_chains_[k],
                                   &orient_measured_[k * 4], &orient_weight_[k], joint_blocks_,
                                   &blocks),
-          nullptr, blocks);
+          blocks);
     }
   }
   for (int k : tilt_sites_) {
-    problem_->AddResidualBlock(TiltTerm::Create(site_chains_[k], up_.data(), &tilt_measured_[k * 3],
-                                                &tilt_weight_[k], joint_blocks_, &blocks),
-                               nullptr, blocks);
+    Add(TiltTerm::Create(site_chains_[k], up_.data(), &tilt_measured_[k * 3], &tilt_weight_[k],
+                         joint_blocks_, &blocks),
+        blocks);
   }
-  options_.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  options_.max_num_iterations = iterations;
-  options_.num_threads = 1;
-  options_.logging_type = ceres::SILENT;
-  options_.minimizer_progress_to_stdout = false;
-  options_.function_tolerance = 1e-5;
-  // The blocks are rotation vectors of one scale already: scaling the
-  // columns changes no measured error and costs 8% of a frame.
-  options_.jacobi_scaling = false;
+  iterations_ = iterations;
+}
+
+void PoseOptimizer::Add(ceres::CostFunction* term, const std::vector<double*>& blocks) {
+  // Every term's blocks are active joints' (BindChain's), so this holds.
+  if (!solver_->AddResidualBlock(term, blocks)) std::abort();
 }
 
 void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double> weights,
@@ -247,8 +240,11 @@ void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double
     tilt_weight_[s] = KernelWeight(w_.tilt, chord, kAngleFloor);
   }
   std::fill(delta_.begin(), delta_.end(), 0.0);
-  ceres::Solver::Summary summary;
-  ceres::Solve(options_, problem_.get(), &summary);
+  // Ceres' function tolerance: a step that lowers the cost by less ends it.
+  constexpr double kFunctionTolerance = 1e-5;
+  for (int i = 0; i < iterations_; ++i) {
+    if (solver_->Step() < kFunctionTolerance) break;
+  }
   for (size_t a = 0; a < A; ++a) {
     const int j = active_[a];
     pose[j] = glm::normalize(

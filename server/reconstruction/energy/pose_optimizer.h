@@ -1,17 +1,17 @@
 #pragma once
-// Energy minimisation of thesis 4.3 (eqs. 2-10) with Ceres, over the root's
-// tilt and the local rotations of every joint between the root and the
-// evaluation joints and remotes. The problem is built once per person; a
-// frame sets the starting pose, the candidates' targets and the weights,
-// then solves a few Levenberg-Marquardt iterations.
+// Energy minimisation of thesis 4.3 (eqs. 2-10), Ceres cost functions, over
+// the root's tilt and the local rotations of every joint between the root
+// and the evaluation joints and remotes. The problem is built once per
+// person; a frame sets the starting pose, the candidates' targets and the
+// weights, then takes a few Levenberg-Marquardt steps (DenseLeastSquares:
+// no allocation per frame).
 
 #include <memory>
 #include <span>
 #include <vector>
 
-#include <ceres/ceres.h>
-
 #include "server/database/motion_database.h"
+#include "server/reconstruction/energy/dense_least_squares.h"
 #include "server/reconstruction/energy/energy_terms.h"
 
 namespace posewatch {
@@ -80,8 +80,10 @@ class PoseOptimizer {
   std::vector<glm::dvec3> fk_pos_, fk_trans_;
   std::vector<glm::dquat> fk_rot_;
 
-  std::unique_ptr<ceres::Problem> problem_;
-  ceres::Solver::Options options_;
+  void Add(ceres::CostFunction* term, const std::vector<double*>& blocks);
+
+  std::unique_ptr<DenseLeastSquares> solver_;
+  int iterations_ = 1;
 };
 
 }  // namespace posewatch
