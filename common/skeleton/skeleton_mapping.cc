@@ -59,8 +59,10 @@ Result<SitePlacement> ParseSite(const toml::table& t, std::string_view key,
   const std::string at =
       where + ":" + std::to_string(node->source().begin.line) + ": '" + field + "'";
   SitePlacement p;
+  p.line = static_cast<int>(node->source().begin.line);
   if (const auto* name = node->as_string()) {
     p.segment = name->get();
+    if (p.segment.empty()) return Error{at + " names no joint"};
     return p;
   }
   const toml::table* table = node->as_table();
@@ -72,7 +74,9 @@ Result<SitePlacement> ParseSite(const toml::table& t, std::string_view key,
     }
   }
   const auto* segment = table->get_as<std::string>("segment");
-  if (segment == nullptr) return Error{at + " needs 'segment', a joint's name"};
+  if (segment == nullptr || segment->get().empty()) {
+    return Error{at + " needs 'segment', a joint's name"};
+  }
   p.segment = segment->get();
   const toml::node* toward = table->get("toward");
   const toml::node* along = table->get("along");
@@ -80,8 +84,11 @@ Result<SitePlacement> ParseSite(const toml::table& t, std::string_view key,
     return Error{at + ": 'toward' and 'along' go together"};
   }
   if (toward != nullptr) {
-    if (!toward->is_string()) return Error{at + ": 'toward' must be a joint's name"};
+    if (!toward->is_string() || toward->as_string()->get().empty()) {
+      return Error{at + ": 'toward' must be a joint's name"};
+    }
     p.toward = toward->as_string()->get();
+    if (p.toward == p.segment) return Error{at + ": 'toward' is the segment itself"};
     const std::optional<double> a = along->value<double>();
     if (!a || !(*a >= 0.0 && *a <= 1.0)) {
       return Error{at + ": 'along' must be a number from 0 to 1 (the fraction of the way)"};
@@ -240,12 +247,13 @@ Result<JointMap> ResolveMapping(const SkeletonMapping& m, const Skeleton& s) {
     const int toward = find(p.toward);
     if (toward < 0) continue;
     // The rest pose's path down from the segment: BVH rests have no
-    // rotations, so its offsets are already in the segment's frame.
+    // rotations, so its offsets are already in the segment's frame. The
+    // point is then rigid on the segment, whatever joints lie between.
     glm::dvec3 path(0.0);
     int j = toward;
     for (; j >= 0 && j != out.sites[i]; j = s.joints[j].parent) path += s.joints[j].offset;
     if (j < 0) {
-      return Error{m.file.string() + ": sites." +
+      return Error{m.file.string() + ":" + std::to_string(p.line) + ": sites." +
                    std::string(SiteName(static_cast<SensorSite>(i))) + ": '" + p.toward +
                    "' is not below segment '" + p.segment + "'"};
     }

@@ -25,6 +25,7 @@ struct SitePlacement {
   std::string toward;  // empty: ALONG is 0
   double along = 0;
   glm::dvec3 offset{0.0};
+  int line = 0;  // in the mapping file, for errors found against a skeleton
 };
 
 struct SkeletonMapping {

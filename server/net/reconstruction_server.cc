@@ -230,7 +230,7 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     peer->socket->Send(w);
     log_(peer->socket->peer() + ": capture node " + named);
   } else {
-    session->AddViewer(peer->socket);
+    session->AddViewer(peer->socket, peer->clinic);
     log_(peer->socket->peer() + ": viewer " + named);
   }
 }

@@ -154,6 +154,8 @@ int FeatureIndex::Search(std::span<const float> query, std::span<int> indices,
     if (!std::isfinite(v)) return 0;
   }
   std::fill(indices.begin(), indices.begin() + k, -1);
+  std::fill(squared_distances.begin(), squared_distances.begin() + k,
+            std::numeric_limits<float>::infinity());
   SpanResultSet result(indices, squared_distances, k);
   impl_->index->findNeighbors(result, query.data(), impl_->search);
   return static_cast<int>(result.count());

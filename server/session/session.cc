@@ -781,11 +781,12 @@ void Session::Broadcast(const wire::Envelope& message, bool droppable) {
   }
 }
 
-void Session::AddViewer(std::shared_ptr<FramedSocket> socket) {
+void Session::AddViewer(std::shared_ptr<FramedSocket> socket, bool may_acknowledge) {
   wire::Envelope welcome;
   welcome.mutable_welcome()->set_protocol_version(kProtocolVersion);
   welcome.mutable_welcome()->set_session_id(id_);
   welcome.mutable_welcome()->set_server_name("posewatch-server");
+  welcome.mutable_welcome()->set_may_acknowledge(may_acknowledge);
   socket->Send(welcome);
   socket->Send(skeleton_);
   // The newest open alerts, as many as leave room in the viewer's queue (the

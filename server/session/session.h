@@ -124,7 +124,8 @@ class Session : private ReconstructionPool::Task {
   void HeardFromCapture(FramedSocket* from);
   void DetachCapture(FramedSocket* socket);
 
-  void AddViewer(std::shared_ptr<FramedSocket> socket);
+  // MAY_ACKNOWLEDGE: a clinic credential (the welcome tells the viewer).
+  void AddViewer(std::shared_ptr<FramedSocket> socket, bool may_acknowledge);
   // Clinic staff BY acknowledge or close an alert; every viewer sees the change.
   // Stored before anyone is shown it; an error (nothing changed) otherwise.
   Status OnAlertAck(const wire::AlertAck& ack, const std::string& by);

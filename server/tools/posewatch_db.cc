@@ -53,9 +53,10 @@ void AddDbOptions(CLI::App* cmd, DbOptions* o) {
   cmd->add_option("--search-dims", o->params.search_dims,
                   "Principal components searched (0: the raw features)")
       ->capture_default_str();
-  cmd->add_option("--trees", o->params.index.trees, "kd-trees in the forest")
+  cmd->add_option("--trees", o->params.index.trees, "kd-trees in the forest (with --approximate)")
       ->capture_default_str();
-  cmd->add_option("--checks", o->params.index.checks, "Leaves visited per query")
+  cmd->add_option("--checks", o->params.index.checks,
+                  "Leaves visited per query (with --approximate)")
       ->capture_default_str();
   cmd->add_flag("--exact,!--approximate", o->params.index.exact,
                 "Exact search (the default: every build finds the same neighbours); "

@@ -137,6 +137,11 @@ angle_joints = ["a"]
             "t.toml:10: 'sites.chest': 'offset' must hold 3 finite numbers");
   EXPECT_EQ(placed(R"({ segment = "a", offset = [1, nan, 2] })"),
             "t.toml:10: 'sites.chest': 'offset' must hold 3 finite numbers");
+  EXPECT_EQ(placed(R"({ segment = "a", toward = "a", along = 0.5 })"),
+            "t.toml:10: 'sites.chest': 'toward' is the segment itself");
+  EXPECT_EQ(placed(R"({ segment = "", offset = [0, 0, 1] })"),
+            "t.toml:10: 'sites.chest' needs 'segment', a joint's name");
+  EXPECT_EQ(placed(R"("")"), "t.toml:10: 'sites.chest' names no joint");
   EXPECT_EQ(placed(R"({ segment = "a", along_bone = 0.5 })"),
             "t.toml:10: 'sites.chest': unknown key 'along_bone' (known: segment, toward, along, "
             "offset)");
@@ -179,11 +184,11 @@ TEST(SkeletonMapping, PlacementIsAnOffsetInTheSegmentsFrame) {
   EXPECT_EQ(joints->site_offsets[chest], glm::dvec3(0, 3, 5));
   EXPECT_EQ(joints->site_offsets[static_cast<int>(SensorSite::kWaist)], glm::dvec3(0.0));
 
-  m.sites[ankle] = {"Foot", "Leg", 0.5, glm::dvec3(0.0)};  // up the chain
+  m.sites[ankle] = {"Foot", "Leg", 0.5, glm::dvec3(0.0), 7};  // up the chain
   joints = ResolveMapping(m, leg->skeleton);
   ASSERT_FALSE(joints);
   EXPECT_EQ(joints.error().message,
-            "leg.toml: sites.left_ankle: 'Leg' is not below segment 'Foot'");
+            "leg.toml:7: sites.left_ankle: 'Leg' is not below segment 'Foot'");
   m.sites[ankle] = {"Leg", "Knee", 0.5, glm::dvec3(0.0)};
   joints = ResolveMapping(m, leg->skeleton);
   ASSERT_FALSE(joints);

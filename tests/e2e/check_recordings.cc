@@ -77,7 +77,9 @@ int main(int argc, char** argv) {
       for (int x = 0; x < w; ++x) {
         const unsigned char* p = px + 3 * (static_cast<long>(y) * w + x);
         const int r = p[0], g = p[1], b = p[2];
-        if (b > 120 && b > r + 50 && g > r) {  // the body's blue, shaded
+        // The activity strip's rows (its "sit" blue) are not the body.
+        const bool strip = y >= h - 44 && y < h - 16;
+        if (!strip && b > 120 && b > r + 50 && g > r) {  // the body's blue, shaded
           ++body;
           if (x == 0 || y == 0 || x == w - 1 || y == h - 1) ++at_edge;
         }

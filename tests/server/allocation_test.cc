@@ -1,10 +1,15 @@
 // The live path's per-frame work allocates nothing: every session
 // reconstructs 30 frames a second, and a heap call per frame is a lock and a
-// cache miss shared by all of them. This binary counts every operator new.
+// cache miss shared by all of them. This binary counts every heap allocation.
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <cstddef>
 #include <cstdlib>
-#include <new>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include <gtest/gtest.h>
 
@@ -18,47 +23,46 @@ namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
 
-void* operator new(std::size_t size) {
+// Every heap allocation goes through these (operator new, Eigen, FLANN and
+// the C library alike); glibc's own are underneath. AddressSanitizer has its
+// own allocator in their place, so under it the tests are skipped.
+#if !defined(__SANITIZE_ADDRESS__)
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void* __libc_memalign(size_t, size_t);
+
+void* malloc(size_t size) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
+  return __libc_malloc(size);
 }
-void* operator new[](std::size_t size) {
-  return operator new(size);
-}
-void* operator new(std::size_t size, std::align_val_t align) {
+void* calloc(size_t n, size_t size) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t a = static_cast<std::size_t>(align);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
+  return __libc_calloc(n, size);
 }
-void* operator new[](std::size_t size, std::align_val_t align) {
-  return operator new(size, align);
+void* realloc(void* p, size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, size);
 }
-void operator delete(void* p) noexcept {
-  std::free(p);
+void* aligned_alloc(size_t align, size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_memalign(align, size);
 }
-void operator delete[](void* p) noexcept {
-  std::free(p);
+void* memalign(size_t align, size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_memalign(align, size);
 }
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
+int posix_memalign(void** out, size_t align, size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  *out = __libc_memalign(align, size);
+  return *out != nullptr ? 0 : ENOMEM;
 }
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
 }
-void operator delete(void* p, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
-}
+constexpr bool kCounting = true;
+#else
+constexpr bool kCounting = false;
+#endif
 
 namespace posewatch {
 namespace {
@@ -73,9 +77,9 @@ const MotionDatabase& Cmu() {
   return *db;
 }
 
-// Allocations per database frame after the first second, over a take of
-// noisy simulated remotes at 100 Hz.
-double AllocationsPerFrame(Method method) {
+// The most allocations of one sample (completing a database frame or not)
+// after the first second, over a take of noisy simulated remotes at 100 Hz.
+long MostAllocationsPerSample(Method method) {
   const MotionDatabase& db = Cmu();
   Result<std::vector<SkeletonMapping>> mappings = LoadMappings(testing::SkeletonDir());
   Result<PreparedTake> take =
@@ -89,8 +93,7 @@ double AllocationsPerFrame(Method method) {
   EXPECT_TRUE(rec) << rec.error().message;
   SensorInput input;
   input.present.set();
-  int poses = 0;
-  long counted = 0;
+  long most = 0;
   int counted_poses = 0;
   for (int f = 0; f < sensors.frame_count; ++f) {
     input.time = f / sensors.rate;
@@ -100,26 +103,43 @@ double AllocationsPerFrame(Method method) {
     int now = 0;
     (*rec)->PushSample(input, [&](const PoseFrame&) { ++now; });
     if (warm) {
-      counted += g_allocations.load() - before;
+      most = std::max(most, g_allocations.load() - before);
       counted_poses += now;
     }
-    poses += now;
   }
   EXPECT_GT(counted_poses, 500);
-  return counted_poses ? static_cast<double>(counted) / counted_poses : -1;
+  return most;
+}
+
+// The counter sees operator new, Eigen and malloc, so the tests below can fail.
+TEST(Allocation, TheCounterSeesEveryAllocator) {
+  if (!kCounting) GTEST_SKIP() << "AddressSanitizer owns malloc here";
+  long before = g_allocations.load();
+  auto* v = new std::vector<int>(4);
+  EXPECT_EQ(g_allocations.load() - before, 2);
+  delete v;
+  before = g_allocations.load();
+  Eigen::VectorXd e(100);
+  EXPECT_EQ(g_allocations.load() - before, 1);
+  before = g_allocations.load();
+  void* p = std::malloc(16);
+  EXPECT_EQ(g_allocations.load() - before, 1);
+  std::free(p);
 }
 
 // One is left, inside FLANN: its exact search (KDTreeSingleIndex::
 // findNeighbors) makes a vector of the query's per-axis distances per query.
 // The project's code and the energy's solver add none.
-constexpr double kFlannPerFrame = 1;
+constexpr long kFlannPerFrame = 1;
 
 TEST(Allocation, CiolngReconstructsAFrameWithoutTheHeap) {
-  EXPECT_LE(AllocationsPerFrame(Method::kCiolng), kFlannPerFrame);
+  if (!kCounting) GTEST_SKIP() << "AddressSanitizer owns malloc here";
+  EXPECT_LE(MostAllocationsPerSample(Method::kCiolng), kFlannPerFrame);
 }
 
 TEST(Allocation, OlngReconstructsAFrameWithoutTheHeap) {
-  EXPECT_LE(AllocationsPerFrame(Method::kOlng), kFlannPerFrame);
+  if (!kCounting) GTEST_SKIP() << "AddressSanitizer owns malloc here";
+  EXPECT_LE(MostAllocationsPerSample(Method::kOlng), kFlannPerFrame);
 }
 
 }  // namespace

@@ -77,13 +77,15 @@ TEST(FeatureIndex, ExactIndexEqualsBruteForceOnARealDatabase) {
   }
 }
 
-// The shipped search settings find most exact neighbours (the benchmark
-// measures the exact figures on the large collection).
-TEST(FeatureIndex, DefaultSettingsFindMostExactNeighbours) {
+// The randomised forest (posewatch-db --approximate) finds most exact
+// neighbours (the benchmark measures the figures on the large collection).
+TEST(FeatureIndex, TheApproximateForestFindsMostExactNeighbours) {
   const MotionDatabase& db = CmuDatabase();
   const size_t dim = db.search_dim();
   FeatureIndex forest;
-  ASSERT_TRUE(forest.Build(db.features.data(), db.indexed_frames.size(), dim, IndexParams{}));
+  IndexParams approximate;
+  approximate.exact = false;
+  ASSERT_TRUE(forest.Build(db.features.data(), db.indexed_frames.size(), dim, approximate));
   constexpr int K = 16;
   std::vector<int> idx(K);
   std::vector<float> dist(K);

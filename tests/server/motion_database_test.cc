@@ -70,6 +70,7 @@ TEST(MotionDatabase, BuildsFromARealCollection) {
   };
   const int knee = eval_index("CC_Base_L_Calf"), ankle = eval_index("CC_Base_L_Foot");
   const size_t E = db->joints.evaluation_joints.size();
+  ASSERT_LT(static_cast<size_t>(std::max(knee, ankle)), E);
   double off = 0, moving = 0;
   for (size_t i = 0; i < f; ++i) {
     const glm::dvec3 vk = db->Vec(db->joint_velocities, i * E + knee);

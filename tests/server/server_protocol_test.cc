@@ -166,11 +166,14 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
   ASSERT_TRUE(seen_b);
   EXPECT_EQ(seen_b->alert().acknowledged_by(), "Nurse Jo");  // the credential's name
 
-  // A relative may watch but not acknowledge: told so, and still connected.
+  // A relative may watch but not acknowledge: the welcome says so (the
+  // viewer words its banner by it), a try is refused, and it stays connected.
   asio::ip::tcp::socket family = Connect();
   Write(family, ViewerHello(family_token_));
   FrameDecoder df;
-  ASSERT_TRUE(ReadUntil(family, &df, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  std::optional<wire::Envelope> family_welcome = ReadUntil(family, &df, welcome);
+  ASSERT_TRUE(family_welcome);
+  EXPECT_FALSE(family_welcome->welcome().may_acknowledge());
   ack.mutable_alert_ack()->set_close(true);
   Send(family, ack);
   std::optional<wire::Envelope> no =
@@ -183,6 +186,9 @@ TEST_F(ServerProtocol, AnAcknowledgementFromOneViewerIsSeenByAnother) {
   asio::ip::tcp::socket c = Connect();
   Write(c, ViewerHello());
   FrameDecoder dc;
+  std::optional<wire::Envelope> staff = ReadUntil(c, &dc, welcome);
+  ASSERT_TRUE(staff);
+  EXPECT_TRUE(staff->welcome().may_acknowledge());
   std::optional<wire::Envelope> seen_c = ReadUntil(c, &dc, battery);
   ASSERT_TRUE(seen_c);
   EXPECT_EQ(seen_c->alert().state(), wire::ALERT_ACKNOWLEDGED);

@@ -120,55 +120,105 @@ wire::Alert MakeAlert(uint64_t id, const char* kind, wire::Severity severity,
   return a;
 }
 
-// Local time in these tests is UTC.
+// Local time in these tests is UTC; the process's own zone comes back after.
 class ViewWords : public ::testing::Test {
  protected:
   void SetUp() override {
+    if (const char* tz = std::getenv("TZ")) saved_ = tz;
     setenv("TZ", "UTC", 1);
     tzset();
   }
+  void TearDown() override {
+    if (saved_) {
+      setenv("TZ", saved_->c_str(), 1);
+    } else {
+      unsetenv("TZ");
+    }
+    tzset();
+  }
+  std::optional<std::string> saved_;
 };
 
 constexpr int64_t k1402 = (14 * 3600 + 2 * 60 + 30) * 1000000LL;  // 14:02:30 on 1 January 1970
+constexpr int64_t kSameDay = k1402 + 3600 * 1000000LL, kNextDay = k1402 + 86400 * 1000000LL;
 
 TEST_F(ViewWords, TheBannerShowsTheNewestOpenCriticalAlertInWords) {
   std::deque<wire::Alert> alerts;
-  EXPECT_FALSE(AlertBanner(alerts));
+  EXPECT_FALSE(AlertBanner(alerts, true, kSameDay));
   alerts.push_back(MakeAlert(1, "fall", wire::SEVERITY_CRITICAL, wire::ALERT_OPEN, k1402));
   alerts.push_back(MakeAlert(2, "remote_lost", wire::SEVERITY_WARNING, wire::ALERT_OPEN, k1402));
   alerts.push_back(
       MakeAlert(3, "long_lying", wire::SEVERITY_CRITICAL, wire::ALERT_ACKNOWLEDGED, k1402));
-  std::optional<Banner> b = AlertBanner(alerts);
+  std::optional<Banner> b = AlertBanner(alerts, true, kSameDay);
   ASSERT_TRUE(b);
   EXPECT_TRUE(b->critical);  // the fall, though the lost remote came later
+  EXPECT_EQ(b->alert_id, 1u);
   EXPECT_EQ(b->headline, "A fall at 14:02");
   EXPECT_EQ(b->detail, "message of fall");
   EXPECT_EQ(b->action, "Press A to acknowledge (C closes it)");
+  // A and C act on the alert the banner shows, not on the newest one.
+  EXPECT_EQ(AlertKeyTarget(alerts, false), 1u);
+  EXPECT_EQ(AlertKeyTarget(alerts, true), 1u);
+  // A family viewer is not told to press what the server refuses it.
+  EXPECT_EQ(AlertBanner(alerts, false, kSameDay)->action,
+            "The clinic has been alerted; its staff acknowledge it");
+  EXPECT_EQ(AlertBanner(alerts, true, kNextDay)->headline, "A fall at 01 Jan 14:02");
   alerts[0].set_state(wire::ALERT_ACKNOWLEDGED);
-  b = AlertBanner(alerts);
+  b = AlertBanner(alerts, true, kSameDay);
   ASSERT_TRUE(b);
   EXPECT_FALSE(b->critical);
   EXPECT_EQ(b->headline, "A remote stopped sending at 14:02");
   alerts[1].set_state(wire::ALERT_CLOSED);
-  EXPECT_FALSE(AlertBanner(alerts));  // acknowledged ones stay in the lines, not the banner
+  EXPECT_FALSE(AlertBanner(alerts, true, kSameDay));  // acknowledged: in the lines only
+  EXPECT_EQ(AlertKeyTarget(alerts, false), std::nullopt);
+  EXPECT_EQ(AlertKeyTarget(alerts, true), 3u);  // C closes the newest acknowledged one
   EXPECT_EQ(AlertInWords("new_kind_of_alert"), "new kind of alert");
+}
+
+// A viewer keeps 20 alerts: the one that goes to make room is never an open fall.
+TEST(ViewerLink, AFlappingRemoteCannotPushAnOpenFallOut) {
+  std::deque<wire::Alert> alerts;
+  alerts.push_back(MakeAlert(1, "fall", wire::SEVERITY_CRITICAL, wire::ALERT_OPEN, k1402));
+  for (uint64_t id = 2; id <= 40; ++id) {
+    alerts.push_back(MakeAlert(id, id % 2 ? "remote_back" : "remote_lost", wire::SEVERITY_WARNING,
+                               wire::ALERT_OPEN, k1402));
+    alerts.back().set_state(wire::ALERT_CLOSED);
+    if (alerts.size() > kKeptAlerts) DropOneAlert(&alerts);
+  }
+  ASSERT_EQ(alerts.size(), kKeptAlerts);
+  EXPECT_EQ(alerts.front().id(), 1u);
+  // With nothing closed or acknowledged, the oldest goes.
+  for (wire::Alert& a : alerts) a.set_state(wire::ALERT_OPEN);
+  DropOneAlert(&alerts);
+  EXPECT_NE(alerts.front().id(), 1u);
 }
 
 TEST_F(ViewWords, ConnectionTroubleIsSaidInWordsWithItsTime) {
   LinkSnapshot snap;
   snap.connected = false;
-  snap.problem = "connect: Connection refused";
   snap.down_since_us = k1402;
-  EXPECT_EQ(LinkTrouble(snap), "the clinic server is not answering since 14:02; trying again");
+  EXPECT_EQ(LinkTrouble(snap, kSameDay), "connecting to the clinic server");  // no try failed yet
+  snap.problem = "connect: Connection refused";
+  EXPECT_EQ(LinkTrouble(snap, kSameDay),
+            "the clinic server is not answering since 14:02; trying again");
   snap.problem = "handshake: certificate verify failed";
-  EXPECT_EQ(LinkTrouble(snap),
+  EXPECT_EQ(LinkTrouble(snap, kSameDay),
             "the clinic server's identity cannot be checked since 14:02; trying again");
+  snap.problem = "read: stream truncated (SSL routines)";  // a server restart, not a certificate
+  EXPECT_EQ(LinkTrouble(snap, kSameDay),
+            "the clinic server is not answering since 14:02; trying again");
   Lines lines;
-  LiveOverlay(snap, "ward-3", &lines);
+  LiveOverlay(snap, "ward-3", kSameDay, &lines);
   ASSERT_GE(lines.lines.size(), 2u);
-  EXPECT_EQ(lines.lines[1].first, LinkTrouble(snap));  // not the raw error
+  EXPECT_EQ(lines.lines[1].first, LinkTrouble(snap, kSameDay));  // not the raw error
   snap.connected = true;
-  EXPECT_EQ(LinkTrouble(snap), "");
+  EXPECT_EQ(LinkTrouble(snap, kSameDay), "");
+  // A request refused while the link stays up is shown.
+  snap.problem = "server: only clinic staff acknowledge or close alerts";
+  lines = {};
+  LiveOverlay(snap, "ward-3", kSameDay, &lines);
+  EXPECT_TRUE(std::any_of(lines.lines.begin(), lines.lines.end(),
+                          [&](const auto& l) { return l.first == snap.problem; }));
 }
 
 wire::SessionStatus DayOfActivities() {
@@ -195,7 +245,8 @@ TEST(ActivityStrip, SpansTheTakesActivitiesWithTheirTotals) {
   EXPECT_EQ(strip.spans[1].label, "sit");
   EXPECT_EQ(strip.spans[0].colour, strip.spans[2].colour);  // one colour per activity
   EXPECT_NE(strip.spans[0].colour, strip.spans[1].colour);
-  EXPECT_EQ(strip.legend, "sit 0:05:00  walk 0:01:40; upright 0:01:40, sitting 0:05:00");
+  EXPECT_EQ(strip.legend,
+            "recent:  sit 0:05:00  walk 0:01:40; take: upright 0:01:40, sitting 0:05:00");
 }
 
 TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {
@@ -208,7 +259,7 @@ TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {
   EXPECT_EQ(layout.texts[0].y, 12);
   EXPECT_EQ(layout.texts[1].text, "? keys");
 
-  frame.banner = Banner{"A fall at 14:02", "a fall", "Press A", true};
+  frame.banner = Banner{1, "A fall at 14:02", "a fall", "Press A", true};
   frame.strip = MakeActivityStrip(DayOfActivities());
   LayOutScreen(frame, 640, 480, false, &layout);
   ASSERT_GE(layout.boxes.size(), 5u);  // banner, strip background, three spans
@@ -228,9 +279,21 @@ TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {
   EXPECT_NEAR(sit.x, bar.x + bar.width * 60 / 400, 1e-3);
   EXPECT_NEAR(sit.width, bar.width * 300 / 400, 1e-3);
 
+  // Nothing runs out of the window: a long message is cut with "...".
+  frame.banner->detail = std::string(500, 'x');
+  LayOutScreen(frame, 640, 480, false, &layout);
+  for (const ScreenText& t : layout.texts) {
+    EXPECT_LE(t.x + t.text.size() * 6 * t.scale, 640 - 12) << t.text;
+  }
+  EXPECT_TRUE(layout.texts[1].text.ends_with("...")) << layout.texts[1].text;
+
+  // The help covers the middle, and the lines are not drawn through it.
   LayOutScreen(frame, 640, 480, true, &layout);
   EXPECT_NE(std::find_if(layout.texts.begin(), layout.texts.end(),
                          [](const ScreenText& t) { return t.text == kKeyHelp[0]; }),
+            layout.texts.end());
+  EXPECT_EQ(std::find_if(layout.texts.begin(), layout.texts.end(),
+                         [](const ScreenText& t) { return t.text.starts_with("posewatch"); }),
             layout.texts.end());
 }
 

@@ -62,6 +62,20 @@ wire::Envelope ViewerLink::Hello() const {
   return hello;
 }
 
+void DropOneAlert(std::deque<wire::Alert>* alerts) {
+  // The oldest closed one, else the oldest acknowledged, else the oldest: a
+  // flapping remote's warnings cannot push an open fall off the screen.
+  for (wire::AlertState state : {wire::ALERT_CLOSED, wire::ALERT_ACKNOWLEDGED}) {
+    const auto it = std::find_if(alerts->begin(), alerts->end(),
+                                 [&](const wire::Alert& a) { return a.state() == state; });
+    if (it != alerts->end()) {
+      alerts->erase(it);
+      return;
+    }
+  }
+  alerts->pop_front();
+}
+
 bool ViewerLink::OnDown(const std::string& why) {
   std::lock_guard lock(mutex_);
   if (snapshot_.connected) snapshot_.down_since_us = WallClockMicros();
@@ -80,6 +94,7 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
         snapshot_.connected = true;
         snapshot_.problem.clear();
         snapshot_.down_since_us = 0;
+        snapshot_.may_acknowledge = m.welcome().may_acknowledge();
       }
       if (options_.replay_recording) {
         // (Again after a reconnect, from where it was.)
@@ -158,7 +173,7 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
         *same = m.alert();
       } else {
         snapshot_.alerts.push_back(m.alert());
-        if (snapshot_.alerts.size() > 20) snapshot_.alerts.pop_front();
+        if (snapshot_.alerts.size() > kKeptAlerts) DropOneAlert(&snapshot_.alerts);
       }
       break;
     }

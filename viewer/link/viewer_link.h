@@ -30,8 +30,9 @@ struct LinkOptions {
 
 struct LinkSnapshot {
   bool connected = false;
-  std::string problem;        // why the link is down, or the server's refusal
-  int64_t down_since_us = 0;  // wall clock: since when the link is down (0 while up)
+  std::string problem;           // why the link is down, or the server's refusal
+  int64_t down_since_us = 0;     // wall clock: since when the link is down (0 while up)
+  bool may_acknowledge = false;  // the server says this credential may acknowledge alerts
   bool refused = false;
   std::shared_ptr<const SkeletonInfo> skeleton;
   uint64_t skeleton_version = 0;  // changes when a new skeleton arrives
@@ -44,6 +45,10 @@ struct LinkSnapshot {
   std::optional<wire::HistoryReply> history;      // once asked for and answered
   std::optional<wire::ReplayStatus> replay;       // when watching a recording
 };
+
+// The alerts a viewer keeps, and which goes when one more comes.
+inline constexpr size_t kKeptAlerts = 20;
+void DropOneAlert(std::deque<wire::Alert>* alerts);
 
 class ViewerLink {
  public:

@@ -176,10 +176,6 @@ void OnKey(GLFWwindow* w, int key, int, int action, int) {
       return source->OnReplayKey(ReplayKey::kFaster);
     case GLFW_KEY_DOWN:
       return source->OnReplayKey(ReplayKey::kSlower);
-    case GLFW_KEY_A:
-      return source->OnAlertKey(false);
-    case GLFW_KEY_C:
-      return source->OnAlertKey(true);
     default:
       return;
   }
@@ -303,8 +299,12 @@ int main(int argc, char** argv) {
     InputState input{&camera, false, 0, 0, source.get()};
     glfwSetWindowUserPointer(window, &input);
     glfwSetKeyCallback(window, OnKey);
+    // Letters as typed, not key positions: A is A on any keyboard layout.
     glfwSetCharCallback(window, [](GLFWwindow* w, unsigned int c) {
-      if (c == '?') static_cast<InputState*>(glfwGetWindowUserPointer(w))->help ^= true;
+      auto* input = static_cast<InputState*>(glfwGetWindowUserPointer(w));
+      if (c == '?') input->help ^= true;
+      if (c == 'a' || c == 'A') input->source->OnAlertKey(false);
+      if (c == 'c' || c == 'C') input->source->OnAlertKey(true);
     });
     glfwSetMouseButtonCallback(window, [](GLFWwindow* w, int button, int action, int) {
       auto* m = static_cast<InputState*>(glfwGetWindowUserPointer(w));

@@ -39,16 +39,15 @@ ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
     strip.begin = std::min(strip.begin, s.start);
     strip.end = std::max(strip.end, s.end);
   }
-  for (const auto& [label, sec] : seconds) {
-    strip.legend += (strip.legend.empty() ? "" : "  ") + label + " " + Clock(sec);
-  }
+  strip.legend = "recent:";
+  for (const auto& [label, sec] : seconds) strip.legend += "  " + label + " " + Clock(sec);
   std::string postures;
   for (const char* p : {"upright", "sitting", "lying"}) {
     const auto it = st.posture_seconds().find(p);
     if (it == st.posture_seconds().end()) continue;
     postures += (postures.empty() ? "" : ", ") + std::string(p) + " " + Clock(it->second);
   }
-  if (!postures.empty()) strip.legend += "; " + postures;
+  if (!postures.empty()) strip.legend += "; take: " + postures;
   return strip;
 }
 

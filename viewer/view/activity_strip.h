@@ -1,7 +1,8 @@
 #pragma once
-// The strip along the bottom of the live view: the take's activities so far
-// (walk, sit, lie, ...) as coloured spans over session time, and the time
-// spent in each posture.
+// The strip along the bottom of the live view: the recent activities (walk,
+// sit, lie, ...; the server sends the last closed ones and the one in
+// progress) as coloured spans over session time, the time in each of them,
+// and the take's time in each posture.
 
 #include <string>
 #include <vector>
@@ -21,7 +22,7 @@ struct StripSpan {
 struct ActivityStrip {
   double begin = 0, end = 0;  // session time the strip covers
   std::vector<StripSpan> spans;
-  std::string legend;  // "walk 0:05:10  sit 1:10:00 ...; upright 1:02:00, ..."
+  std::string legend;  // "recent: walk 0:05:10  sit 1:10:00; take: upright 1:02:00, ..."
 };
 
 // One colour per activity, the same in every viewer.

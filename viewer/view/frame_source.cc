@@ -23,10 +23,15 @@ class Link final : public FrameSource {
       out.refused = snap.problem;
       return out;
     }
-    // Alerts go to the log too (headless viewers, and a record of what was shown).
+    // Alerts go to the log too (headless viewers, and a record of what was
+    // shown), and so does the raw reason behind the link trouble in words.
     for (const wire::Alert& a : snap.alerts) {
       if (!logged_alerts_.insert(a.id()).second) continue;
       spdlog::warn("alert #{} {} at {:.1f} s: {}", a.id(), a.kind(), a.time(), a.message());
+    }
+    if (snap.problem != logged_problem_) {
+      if (!snap.problem.empty()) spdlog::warn("link: {}", snap.problem);
+      logged_problem_ = snap.problem;
     }
     out.fresh = snap.pose && snap.skeleton && snap.poses != shown_;
     if (out.fresh) {
@@ -46,8 +51,9 @@ class Link final : public FrameSource {
       out.lines.Add(std::string(kReplayKeys), kGrey);
       out.ended = options_.exit_when_ended && r.paused && r.time >= r.duration && snap.poses > 0;
     } else {
-      LiveOverlay(snap, session_, &out.lines);
-      out.banner = AlertBanner(snap.alerts);
+      const int64_t now = WallClockMicros();
+      LiveOverlay(snap, session_, now, &out.lines);
+      out.banner = AlertBanner(snap.alerts, snap.may_acknowledge, now);
       out.strip = MakeActivityStrip(snap.status);
       out.ended = options_.exit_when_ended && snap.status.take_ended() && snap.poses > 0;
     }
@@ -71,15 +77,12 @@ class Link final : public FrameSource {
   void OnAlertKey(bool close) override {
     const LinkSnapshot snap = link_->Snapshot();
     if (snap.replay) return;
-    for (auto it = snap.alerts.rbegin(); it != snap.alerts.rend(); ++it) {
-      if (it->state() == wire::ALERT_CLOSED) continue;
-      if (!close && it->state() != wire::ALERT_OPEN) continue;
+    if (const std::optional<uint64_t> id = AlertKeyTarget(snap.alerts, close)) {
       wire::Envelope e;
-      e.mutable_alert_ack()->set_id(it->id());
+      e.mutable_alert_ack()->set_id(*id);
       e.mutable_alert_ack()->set_by(user_);
       e.mutable_alert_ack()->set_close(close);
       link_->Send(e);
-      return;
     }
   }
 
@@ -92,6 +95,7 @@ class Link final : public FrameSource {
   std::string session_, user_;
   SourceOptions options_;
   std::set<uint64_t> logged_alerts_;
+  std::string logged_problem_;
   uint64_t shown_ = 0;  // the link's pose count when the body was last updated
   BodyShape shape_;
   uint64_t shape_version_ = 0;  // the link's skeleton_version that SHAPE_ is of

@@ -24,23 +24,27 @@ std::string Clock(double seconds) {
   return buf;
 }
 
-std::string LinkTrouble(const LinkSnapshot& snap) {
+std::string LinkTrouble(const LinkSnapshot& snap, int64_t now_us) {
   if (snap.connected) return "";
   const std::string& p = snap.problem;
+  if (p.empty()) return "connecting to the clinic server";
+  // The TLS handshake's own failures (a certificate that does not verify).
   const bool identity = p.find("certificate") != std::string::npos ||
                         p.find("handshake") != std::string::npos ||
-                        p.find("SSL") != std::string::npos || p.find("TLS") != std::string::npos;
+                        p.find("verify") != std::string::npos;
   std::string s = identity ? "the clinic server's identity cannot be checked"
                            : "the clinic server is not answering";
-  if (snap.down_since_us > 0) s += " since " + LocalTimeOfDay(snap.down_since_us);
+  if (snap.down_since_us > 0) s += " since " + LocalTimeOfDay(snap.down_since_us, now_us);
   return s + "; trying again";
 }
 
-void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* out) {
+void LiveOverlay(const LinkSnapshot& snap, const std::string& session, int64_t now_us, Lines* out) {
   out->Add("posewatch  session " + session, kWhite);
   if (!snap.connected) {
-    out->Add(LinkTrouble(snap), kRed);
+    out->Add(LinkTrouble(snap, now_us), kRed);
   } else {
+    // A notice from the server while the link stays up (a request refused).
+    if (!snap.problem.empty()) out->Add(snap.problem, kAmber);
     char buf[160];
     std::snprintf(buf, sizeof(buf), "link: %.0f poses/s, latency p50 %.1f ms p99 %.1f ms%s",
                   snap.pose_rate, snap.latency_p50_ms, snap.latency_p99_ms,

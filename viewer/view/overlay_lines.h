@@ -24,10 +24,11 @@ std::string Clock(double seconds);
 // The names of the sites in MASK (a bit per SensorSite), comma separated.
 std::string SiteNames(uint32_t mask);
 
-// Why the clinic server cannot be reached, in words and since when; empty
-// while the link is up.
-std::string LinkTrouble(const LinkSnapshot& snap);
+// Why the clinic server cannot be reached, in words and since when (NOW_US:
+// the wall clock, for the date); empty while the link is up. The raw error
+// is logged by the frame source.
+std::string LinkTrouble(const LinkSnapshot& snap, int64_t now_us);
 
-void LiveOverlay(const LinkSnapshot& snap, const std::string& session, Lines* out);
+void LiveOverlay(const LinkSnapshot& snap, const std::string& session, int64_t now_us, Lines* out);
 
 }  // namespace posewatch

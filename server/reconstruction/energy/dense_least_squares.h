@@ -1,10 +1,10 @@
 #pragma once
-// The energy's solver: Levenberg-Marquardt steps over a fixed set of Ceres
-// cost functions and one contiguous parameter vector, with dense normal
-// equations sized once. It takes the step Ceres' LM takes from the same
-// point (jacobi scaling off, the initial trust region), and accepts it the
-// same way, but allocates nothing per step: a person's problem has the same
-// shape every frame, so Ceres' per-solve program and buffers are waste.
+// The energy's solver: Levenberg-Marquardt over a fixed set of Ceres cost
+// functions and one contiguous parameter vector, with dense normal
+// equations sized once. It takes the steps Ceres' LM takes (dense normal
+// Cholesky, jacobi scaling off, default trust-region options), but
+// allocates nothing per solve: a person's problem has the same shape every
+// frame, so Ceres' per-solve program and buffers are waste.
 
 #include <memory>
 #include <vector>
@@ -25,10 +25,12 @@ class DenseLeastSquares {
   // block, each of 3. False (COST freed) when they do not.
   bool AddResidualBlock(ceres::CostFunction* cost, std::vector<double*> blocks);
 
-  // One step from the current parameters, kept when it lowers the cost as
-  // much as Ceres asks of a step (else the parameters stay). Returns the
-  // relative decrease of the cost, 0 when the step was not kept.
-  double Step();
+  // Up to MAX_ITERATIONS Levenberg-Marquardt iterations from the current
+  // parameters, as Ceres' trust-region minimiser runs them with its default
+  // options (a rejected step shrinks the region and counts as an iteration;
+  // a step within FUNCTION_TOLERANCE of the cost, relative, or below the
+  // parameter tolerance ends the solve untaken). Returns the steps taken.
+  int Solve(int max_iterations, double function_tolerance);
 
   // 1/2 |r|^2 at the current parameters.
   double Cost();
@@ -43,6 +45,8 @@ class DenseLeastSquares {
     std::vector<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> jacobian;
   };
   bool Evaluate(bool with_jacobians, double* cost);
+  // Evaluates with Jacobians and forms J^T J and J^T r.
+  bool Linearize(double* cost);
 
   double* x_;
   int n_;

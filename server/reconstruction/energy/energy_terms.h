@@ -10,8 +10,8 @@
 // weighted mean of the targets (PooledTargets): one residual of 3 per term
 // instead of 3 per candidate, the same Gauss-Newton step. (Without the
 // constant the cost is smaller, so with more than one iteration Ceres'
-// relative function tolerance, which DenseLeastSquares keeps, may stop at
-// another iteration.) Targets and weights live outside the functors and
+// relative function tolerance, which DenseLeastSquares applies as Ceres
+// does, may stop at another iteration.) Targets and weights live outside the functors and
 // change every frame; the problem is built once.
 
 #include <vector>

@@ -1,6 +1,7 @@
 #include "server/reconstruction/energy/pose_optimizer.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 
 #include "common/math/rotation.h"
@@ -156,7 +157,10 @@ PoseOptimizer::PoseOptimizer(const MotionDatabase& db, int candidates, bool orie
 
 void PoseOptimizer::Add(ceres::CostFunction* term, const std::vector<double*>& blocks) {
   // Every term's blocks are active joints' (BindChain's), so this holds.
-  if (!solver_->AddResidualBlock(term, blocks)) std::abort();
+  if (!solver_->AddResidualBlock(term, blocks)) {
+    std::fprintf(stderr, "PoseOptimizer: an energy term outside the optimised joints\n");
+    std::abort();
+  }
 }
 
 void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double> weights,
@@ -240,11 +244,7 @@ void PoseOptimizer::Optimize(std::span<const int> frames, std::span<const double
     tilt_weight_[s] = KernelWeight(w_.tilt, chord, kAngleFloor);
   }
   std::fill(delta_.begin(), delta_.end(), 0.0);
-  // Ceres' function tolerance: a step that lowers the cost by less ends it.
-  constexpr double kFunctionTolerance = 1e-5;
-  for (int i = 0; i < iterations_; ++i) {
-    if (solver_->Step() < kFunctionTolerance) break;
-  }
+  solver_->Solve(iterations_, 1e-5);
   for (size_t a = 0; a < A; ++a) {
     const int j = active_[a];
     pose[j] = glm::normalize(
