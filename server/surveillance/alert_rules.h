@@ -30,8 +30,12 @@ struct AlertRuleOptions {
   FallDetectorOptions fall;             // the trunk's part of the fall rule
   double fall_refractory_seconds = 10;  // after a fall alert, candidates are ignored this long
   double upright_deg = 35;              // trunk tilt below this is upright (the ankles' reference)
-  double lying_shank_deg = 45;          // ankle remotes: a leg at least this far from standing
-  double fallen_root_height = 0.6;      // m: the reconstruction agrees below this
+  // Ankle remotes (on the shins): a leg at least this far from standing.
+  // With the remotes on the shins, a deep bow with a leg back tilts one 47
+  // degrees (Bandai's dance-short_normal), and every simulated fall's more
+  // than 58 (docs/surveillance.md); the middle of that.
+  double lying_shank_deg = 52;
+  double fallen_root_height = 0.6;  // m: the reconstruction agrees below this
   double long_lying_seconds = 1800;
   int rest_start_hour = 21, rest_end_hour = 8;  // local time: lying is expected
   double inactivity_seconds = 900;

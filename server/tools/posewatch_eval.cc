@@ -194,8 +194,14 @@ int main(int argc, char** argv) {
       tj["left_out"] = t.left_out;
       ordered_json alerts = ordered_json::array();
       for (const pw::AlertEvent& a : t.alerts) {
-        alerts.push_back(
-            {{"kind", a.kind}, {"t", a.time}, {"severity", pw::SeverityName(a.severity)}});
+        // What raised it too: a false alarm on a take is found by its evidence.
+        ordered_json evidence = ordered_json::object();
+        for (const auto& [name, value] : a.evidence) evidence[name] = value;
+        alerts.push_back({{"kind", a.kind},
+                          {"t", a.time},
+                          {"severity", pw::SeverityName(a.severity)},
+                          {"message", a.message},
+                          {"evidence", evidence}});
       }
       tj["alerts"] = alerts;
       takes.push_back(tj);
