@@ -17,6 +17,7 @@
 #include "common/sensors/virtual_sensors.h"
 #include "server/database/database_cache.h"
 #include "server/reconstruction/reconstructor.h"
+#include "tests/support/cmu_database.h"
 #include "tests/support/test_paths.h"
 
 namespace {
@@ -67,20 +68,10 @@ constexpr bool kCounting = false;
 namespace posewatch {
 namespace {
 
-const MotionDatabase& Cmu() {
-  static const MotionDatabase* db = [] {
-    Result<OpenedDatabase> o =
-        OpenDatabase({testing::MocapDir() / "cmu-cc"}, {}, testing::SkeletonDir(), "-");
-    EXPECT_TRUE(o) << o.error().message;
-    return new MotionDatabase(std::move(o->db));
-  }();
-  return *db;
-}
-
 // The most allocations of one sample (completing a database frame or not)
 // after the first second, over a take of noisy simulated remotes at 100 Hz.
 long MostAllocationsPerSample(Method method) {
-  const MotionDatabase& db = Cmu();
+  const MotionDatabase& db = testing::CmuDatabase();
   Result<std::vector<SkeletonMapping>> mappings = LoadMappings(testing::SkeletonDir());
   Result<PreparedTake> take =
       PrepareTake(testing::MocapDir() / "cmu-cc/001_01.bvh", *mappings, 100);

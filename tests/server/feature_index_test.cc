@@ -10,20 +10,11 @@
 #include "common/sensors/virtual_sensors.h"
 #include "server/database/database_cache.h"
 #include "server/features/features.h"
+#include "tests/support/cmu_database.h"
 #include "tests/support/test_paths.h"
 
 namespace posewatch {
 namespace {
-
-const MotionDatabase& CmuDatabase() {
-  static const MotionDatabase* db = [] {
-    Result<OpenedDatabase> o = OpenDatabase({testing::MocapDir() / "cmu-cc"}, DatabaseParams{},
-                                            testing::SkeletonDir(), "-");
-    EXPECT_TRUE(o) << o.error().message;
-    return new MotionDatabase(std::move(o->db));
-  }();
-  return *db;
-}
 
 // Queries as live ones are: takes resimulated through the wiimote
 // noise model, their features projected like the database's.
@@ -52,7 +43,7 @@ std::vector<std::vector<float>> Queries(const MotionDatabase& db, int n) {
 // one set of numbers (Debian's FLANN seeds its randomised forest from
 // std::random_device: two builds of it search differently).
 TEST(FeatureIndex, TheDefaultIndexIsTheSameFromEveryBuild) {
-  const MotionDatabase& db = CmuDatabase();
+  const MotionDatabase& db = testing::CmuDatabase();
   EXPECT_TRUE(DatabaseParams{}.index.exact);
   FeatureIndex again;
   ASSERT_TRUE(again.Build(db.features.data(), db.indexed_frames.size(), db.search_dim(),
@@ -63,7 +54,7 @@ TEST(FeatureIndex, TheDefaultIndexIsTheSameFromEveryBuild) {
 }
 
 TEST(FeatureIndex, ExactIndexEqualsBruteForceOnARealDatabase) {
-  const MotionDatabase& db = CmuDatabase();
+  const MotionDatabase& db = testing::CmuDatabase();
   const size_t dim = db.search_dim();
   constexpr int K = 16;
   std::vector<int> idx(K);
@@ -80,7 +71,7 @@ TEST(FeatureIndex, ExactIndexEqualsBruteForceOnARealDatabase) {
 // The randomised forest (posewatch-db --approximate) finds most exact
 // neighbours (the benchmark measures the figures on the large collection).
 TEST(FeatureIndex, TheApproximateForestFindsMostExactNeighbours) {
-  const MotionDatabase& db = CmuDatabase();
+  const MotionDatabase& db = testing::CmuDatabase();
   const size_t dim = db.search_dim();
   FeatureIndex forest;
   IndexParams approximate;
@@ -102,7 +93,7 @@ TEST(FeatureIndex, TheApproximateForestFindsMostExactNeighbours) {
 }
 
 TEST(FeatureIndex, SerialisedIndexAnswersTheSame) {
-  const MotionDatabase& db = CmuDatabase();
+  const MotionDatabase& db = testing::CmuDatabase();
   Result<std::string> bytes = db.index.Serialize();
   ASSERT_TRUE(bytes) << bytes.error().message;
   FeatureIndex loaded;

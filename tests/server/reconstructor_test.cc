@@ -4,20 +4,11 @@
 
 #include "server/database/database_cache.h"
 #include "server/eval/evaluation.h"
+#include "tests/support/cmu_database.h"
 #include "tests/support/test_paths.h"
 
 namespace posewatch {
 namespace {
-
-const MotionDatabase& Cmu() {
-  static const MotionDatabase* db = [] {
-    Result<OpenedDatabase> o =
-        OpenDatabase({testing::MocapDir() / "cmu-cc"}, {}, testing::SkeletonDir(), "-");
-    EXPECT_TRUE(o) << o.error().message;
-    return new MotionDatabase(std::move(o->db));
-  }();
-  return *db;
-}
 
 EvalResult Reconstruct(Method method, NoiseModel noise, double rate,
                        const char* take = "cmu-cc/007_02.bvh", bool leave_one_out = true) {
@@ -27,7 +18,7 @@ EvalResult Reconstruct(Method method, NoiseModel noise, double rate,
   o.reconstructor.method = method;
   o.noise = noise;
   o.rate = rate;
-  Result<EvalResult> r = Evaluate(Cmu(), o);
+  Result<EvalResult> r = Evaluate(testing::CmuDatabase(), o);
   EXPECT_TRUE(r) << r.error().message;
   return r ? *r : EvalResult{};
 }
@@ -35,7 +26,7 @@ EvalResult Reconstruct(Method method, NoiseModel noise, double rate,
 // A database take reconstructed from its own exact sensors, at the database
 // rate, finds itself: near-zero error.
 TEST(Reconstructor, OwnNoiselessSensorsReconstructTheTake) {
-  const double rate = Cmu().params.rate;
+  const double rate = testing::CmuDatabase().params.rate;
   const EvalResult knn =
       Reconstruct(Method::kKnn, NoiseModel::kNone, rate, "cmu-cc/007_02.bvh", false);
   ASSERT_EQ(knn.takes.size(), 1u);
@@ -52,7 +43,7 @@ TEST(Reconstructor, OwnNoiselessSensorsReconstructTheTake) {
 TEST(Reconstructor, PerJointErrorsAverageToTheMeanError) {
   const EvalResult r = Reconstruct(Method::kCiolng, NoiseModel::kWiimote, 100);
   ASSERT_EQ(r.total.per_joint_cm.size(), r.joint_names.size());
-  ASSERT_EQ(r.joint_names.size(), Cmu().joints.evaluation_joints.size());
+  ASSERT_EQ(r.joint_names.size(), testing::CmuDatabase().joints.evaluation_joints.size());
   double sum = 0;
   for (double e : r.total.per_joint_cm) sum += e;
   EXPECT_NEAR(sum / r.total.per_joint_cm.size(), r.total.mean_joint_error_cm, 1e-6);
@@ -78,11 +69,11 @@ TEST(Reconstructor, IsDeterministic) {
 
 TEST(Reconstructor, LeaveOneOutExcludesTheTakeItself) {
   EvalOptions o;
-  o.tests = {Cmu().takes[10].file};
+  o.tests = {testing::CmuDatabase().takes[10].file};
   o.noise = NoiseModel::kNone;
-  o.rate = Cmu().params.rate;
+  o.rate = testing::CmuDatabase().params.rate;
   o.reconstructor.method = Method::kKnn;
-  Result<EvalResult> r = Evaluate(Cmu(), o);
+  Result<EvalResult> r = Evaluate(testing::CmuDatabase(), o);
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_TRUE(r->takes[0].left_out);
   // Without its own frames the take is no longer found exactly.
@@ -104,18 +95,18 @@ TEST(Reconstructor, MethodsBeatTheMeanPose) {
 }
 
 TEST(Reconstructor, DroppedSensorMidStreamIsReportedAndSurvived) {
-  Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(Cmu(), {});
+  Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(testing::CmuDatabase(), {});
   ASSERT_TRUE(rec) << rec.error().message;
   // Replay a database take's own sensors; the left wrist goes quiet halfway.
-  const DatabaseTake& take = Cmu().takes[5];
+  const DatabaseTake& take = testing::CmuDatabase().takes[5];
   PoseFrame pose = (*rec)->MakePose();
   int poses = 0, flagged = 0;
   for (int i = 0; i < take.frame_count; ++i) {
     const int f = take.first_frame + i;
     AlignedFrame frame;
-    frame.time = i / Cmu().params.rate;
+    frame.time = i / testing::CmuDatabase().params.rate;
     for (int s = 0; s < kSensorSiteCount; ++s) {
-      const float* x = Cmu().Sensor(f, static_cast<SensorSite>(s));
+      const float* x = testing::CmuDatabase().Sensor(f, static_cast<SensorSite>(s));
       frame.readings[s].accel = glm::dvec3(x[0], x[1], x[2]);
       frame.readings[s].gyro = glm::dvec3(x[3], x[4], x[5]);
       frame.readings[s].orientation = glm::dquat(x[6], x[7], x[8], x[9]);
@@ -136,15 +127,15 @@ TEST(Reconstructor, DroppedSensorMidStreamIsReportedAndSurvived) {
 TEST(Reconstructor, BadOptionsAndInputsAreErrors) {
   ReconstructorOptions o;
   o.candidates = 20;  // more than k
-  EXPECT_FALSE(Reconstructor::Create(Cmu(), o));
+  EXPECT_FALSE(Reconstructor::Create(testing::CmuDatabase(), o));
   o = {};
   o.follow_gain = 0;  // would never come back to the candidates
-  EXPECT_FALSE(Reconstructor::Create(Cmu(), o));
+  EXPECT_FALSE(Reconstructor::Create(testing::CmuDatabase(), o));
   EXPECT_EQ(ParseMethod("magic").error().message,
             "unknown method 'magic' (known: mean-pose, knn, olng, ciolng)");
   EvalOptions e;
   e.tests = {testing::MocapDir() / "xia/old_13_000.bvh"};
-  Result<EvalResult> r = Evaluate(Cmu(), e);
+  Result<EvalResult> r = Evaluate(testing::CmuDatabase(), e);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("differs from the database's (cc-base)"), std::string::npos)
       << r.error().message;
@@ -165,14 +156,14 @@ TEST(Reconstructor, SurvivesExtremeInputs) {
   for (Method m : {Method::kKnn, Method::kOlng, Method::kCiolng}) {
     ReconstructorOptions o;
     o.method = m;
-    Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(Cmu(), o);
+    Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(testing::CmuDatabase(), o);
     ASSERT_TRUE(rec) << rec.error().message;
     PoseFrame pose = (*rec)->MakePose();
     int poses = 0;
     for (int i = 0; i < 60; ++i) {
       const double x = extremes[i % std::size(extremes)];
       AlignedFrame frame;
-      frame.time = i / Cmu().params.rate;
+      frame.time = i / testing::CmuDatabase().params.rate;
       for (int s = 0; s < kSensorSiteCount; ++s) {
         frame.readings[s].accel = glm::dvec3(x, -x, x * (s % 2));
         frame.readings[s].gyro = glm::dvec3(-x, x, 0);
@@ -197,7 +188,7 @@ TEST(Reconstructor, SurvivesExtremeInputs) {
 // Sensor samples with gaps and jumps in time go through the aligner in
 // steps: a day-long silence costs a frame, not a frame per tick.
 TEST(Reconstructor, TimeJumpsCostOneStep) {
-  Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(Cmu(), {});
+  Result<std::unique_ptr<Reconstructor>> rec = Reconstructor::Create(testing::CmuDatabase(), {});
   ASSERT_TRUE(rec) << rec.error().message;
   int poses = 0;
   SensorInput in;
