@@ -58,10 +58,10 @@ class PoseOptimizer {
     int joint = -1;
     glm::dvec3 offset{0.0};  // in the joint's frame, the skeleton's unit
   };
-  std::vector<Target> targets_;     // evaluation joints, then remotes elsewhere
-  std::vector<Chain> chains_;  // per target: root .. the last joint it turns with, ending at it
-  std::vector<int> site_target_;    // per worn site: index into targets_
-  std::vector<int> target_eval_;    // per target: evaluation joint index, or -1
+  std::vector<Target> targets_;   // evaluation joints, then remotes elsewhere
+  std::vector<Chain> chains_;     // per target: root .. the last joint it turns with, ending at it
+  std::vector<int> site_target_;  // per worn site: index into targets_
+  std::vector<int> target_eval_;  // per target: evaluation joint index, or -1
   std::vector<Chain> site_chains_;  // per worn site: root .. site (for orientations)
   int reference_site_ = -1;         // index into the worn sites
 
