@@ -56,7 +56,7 @@ void LayOutScreen(const ViewFrame& frame, int width, int height, bool help, Scre
   const ActivityStrip& strip = frame.strip;
   float bottom = h - 12;  // of the free space above the strip
   if (!strip.spans.empty() && strip.end > strip.begin) {
-    const float x0 = 12, bar_w = w - 24, bar_y = h - 36, bar_h = 14;
+    const float x0 = 12, bar_w = w - 24, bar_y = h - 40, bar_h = 14;
     out->boxes.push_back({x0, bar_y, bar_w, bar_h, glm::vec3(0.2f)});
     const double span = strip.end - strip.begin;
     for (const StripSpan& s : strip.spans) {
@@ -67,9 +67,9 @@ void LayOutScreen(const ViewFrame& frame, int width, int height, bool help, Scre
     out->texts.push_back({x0, bar_y - 2 * kLineHeight - 4, Fit(strip.legend, x0, 2, w), kGrey, 2});
     bottom = bar_y - 2 * kLineHeight - 8;
     const std::string begin = Clock(strip.begin), end = Clock(strip.end);
-    out->texts.push_back({x0, bar_y + bar_h + 4, begin, kGrey, 1.5f});
-    out->texts.push_back({x0 + bar_w - 1.5f * kGlyphWidth * static_cast<float>(end.size()),
-                          bar_y + bar_h + 4, end, kGrey, 1.5f});
+    out->texts.push_back({x0, bar_y + bar_h + 4, begin, kGrey, 2.0f});
+    out->texts.push_back({x0 + bar_w - 2.0f * kGlyphWidth * static_cast<float>(end.size()),
+                          bar_y + bar_h + 4, end, kGrey, 2.0f});
   }
   if (help) {
     int n = 0;
