@@ -247,21 +247,6 @@ TEST(ActivityStrip, SpansTheTakesActivitiesWithTheirTotals) {
   EXPECT_NE(strip.spans[0].colour, strip.spans[1].colour);
   EXPECT_EQ(strip.legend,
             "recent:  sit 0:05:00  walk 0:01:40; take: upright 0:01:40, sitting 0:05:00");
-  // Once the history has answered, the day's totals (every take of it).
-  wire::HistoryReply history;
-  wire::DaySummary* yesterday = history.add_days();
-  yesterday->set_day("1970-01-01");
-  wire::DaySummary* day = history.add_days();
-  day->set_day("1970-01-02");
-  (*day->mutable_seconds())["walk"] = 3600;
-  (*day->mutable_seconds())["lie"] = 600;
-  (*day->mutable_posture_seconds())["lying"] = 700;
-  const int64_t noon_jan_2 = (86400 + 12 * 3600) * 1000000LL;
-  ASSERT_EQ(Today(history, noon_jan_2), day);
-  EXPECT_EQ(Today(history, 3 * 86400 * 1000000LL), nullptr);
-  const ActivityStrip with_day = MakeActivityStrip(DayOfActivities(), day);
-  EXPECT_EQ(with_day.spans.size(), 3u);  // the spans stay the recent ones
-  EXPECT_EQ(with_day.legend, "today:  lie 0:10:00  walk 1:00:00; lying 0:11:40");
 }
 
 TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {

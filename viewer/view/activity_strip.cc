@@ -1,7 +1,6 @@
 #include "viewer/view/activity_strip.h"
 
 #include <algorithm>
-#include <ctime>
 #include <map>
 #include <utility>
 
@@ -24,34 +23,7 @@ glm::vec3 ActivityColour(const std::string& label) {
   return glm::vec3(0.55f);  // still, other
 }
 
-namespace {
-
-// "upright 1:02:00, sitting 0:30:00" in that order, the postures present.
-std::string Postures(const google::protobuf::Map<std::string, double>& seconds) {
-  std::string out;
-  for (const char* p : {"upright", "sitting", "lying"}) {
-    const auto it = seconds.find(p);
-    if (it == seconds.end()) continue;
-    out += (out.empty() ? "" : ", ") + std::string(p) + " " + Clock(it->second);
-  }
-  return out;
-}
-
-}  // namespace
-
-const wire::DaySummary* Today(const wire::HistoryReply& history, int64_t now_us) {
-  const std::time_t t = static_cast<std::time_t>(now_us / 1000000);
-  std::tm tm{};
-  if (gmtime_r(&t, &tm) == nullptr) return nullptr;
-  char day[16];
-  std::strftime(day, sizeof(day), "%Y-%m-%d", &tm);
-  for (const wire::DaySummary& d : history.days()) {
-    if (d.day() == day) return &d;
-  }
-  return nullptr;
-}
-
-ActivityStrip MakeActivityStrip(const wire::SessionStatus& st, const wire::DaySummary* today) {
+ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
   ActivityStrip strip;
   std::map<std::string, double> seconds;
   const auto add = [&](const wire::ActivitySegment& s) {
@@ -67,21 +39,15 @@ ActivityStrip MakeActivityStrip(const wire::SessionStatus& st, const wire::DaySu
     strip.begin = std::min(strip.begin, s.start);
     strip.end = std::max(strip.end, s.end);
   }
-  if (today != nullptr) {
-    // The day's totals, from the history (its closed activities, every take).
-    strip.legend = "today:";
-    const std::map<std::string, double> day(today->seconds().begin(), today->seconds().end());
-    for (const auto& [label, sec] : day) strip.legend += "  " + label + " " + Clock(sec);
-    if (const std::string p = Postures(today->posture_seconds()); !p.empty()) {
-      strip.legend += "; " + p;
-    }
-    return strip;
-  }
   strip.legend = "recent:";
   for (const auto& [label, sec] : seconds) strip.legend += "  " + label + " " + Clock(sec);
-  if (const std::string p = Postures(st.posture_seconds()); !p.empty()) {
-    strip.legend += "; take: " + p;
+  std::string postures;
+  for (const char* p : {"upright", "sitting", "lying"}) {
+    const auto it = st.posture_seconds().find(p);
+    if (it == st.posture_seconds().end()) continue;
+    postures += (postures.empty() ? "" : ", ") + std::string(p) + " " + Clock(it->second);
   }
+  if (!postures.empty()) strip.legend += "; take: " + postures;
   return strip;
 }
 

@@ -1,9 +1,8 @@
 #pragma once
 // The strip along the bottom of the live view: the recent activities (walk,
 // sit, lie, ...; the server sends the last closed ones and the one in
-// progress) as coloured spans over session time, and the day's time in each
-// activity and posture from the history (the recent ones' and the take's
-// until it has answered).
+// progress) as coloured spans over session time, the time in each of them,
+// and the take's time in each posture.
 
 #include <string>
 #include <vector>
@@ -29,12 +28,7 @@ struct ActivityStrip {
 // One colour per activity, the same in every viewer.
 glm::vec3 ActivityColour(const std::string& label);
 
-// Empty (no spans) before the first activity. TODAY, when the history has
-// the day: the legend gives its totals instead of the recent ones.
-ActivityStrip MakeActivityStrip(const wire::SessionStatus& status,
-                                const wire::DaySummary* today = nullptr);
-
-// The summary of today (UTC, as the history keys days) in HISTORY, or null.
-const wire::DaySummary* Today(const wire::HistoryReply& history, int64_t now_us);
+// Empty (no spans) before the first activity.
+ActivityStrip MakeActivityStrip(const wire::SessionStatus& status);
 
 }  // namespace posewatch

@@ -16,7 +16,7 @@ class Link final : public FrameSource {
   Link(ViewerLink* link, std::string session, std::string user, SourceOptions options)
       : link_(link), session_(std::move(session)), user_(std::move(user)), options_(options) {}
 
-  ViewFrame Next(double dt, BodyPose* body) override {
+  ViewFrame Next(double, BodyPose* body) override {
     ViewFrame out;
     const LinkSnapshot snap = link_->Snapshot();
     if (snap.refused) {
@@ -54,16 +54,7 @@ class Link final : public FrameSource {
       const int64_t now = WallClockMicros();
       LiveOverlay(snap, session_, now, &out.lines);
       out.banner = AlertBanner(snap.alerts, snap.may_acknowledge, now);
-      // The day's totals come from the history, asked for once a minute.
-      history_age_ += dt;
-      if (snap.connected && history_age_ >= kHistoryEvery) {
-        wire::Envelope e;
-        e.mutable_history_request();
-        link_->Send(e);
-        history_age_ = 0;
-      }
-      out.strip =
-          MakeActivityStrip(snap.status, snap.history ? Today(*snap.history, now) : nullptr);
+      out.strip = MakeActivityStrip(snap.status);
       out.ended = options_.exit_when_ended && snap.status.take_ended() && snap.poses > 0;
     }
     return out;
@@ -105,8 +96,6 @@ class Link final : public FrameSource {
   SourceOptions options_;
   std::set<uint64_t> logged_alerts_;
   std::string logged_problem_;
-  static constexpr double kHistoryEvery = 60;  // s
-  double history_age_ = kHistoryEvery;
   uint64_t shown_ = 0;  // the link's pose count when the body was last updated
   BodyShape shape_;
   uint64_t shape_version_ = 0;  // the link's skeleton_version that SHAPE_ is of
