@@ -32,8 +32,8 @@ struct AlertRuleOptions {
   double upright_deg = 35;              // trunk tilt below this is upright (the ankles' reference)
   // Ankle remotes (on the shins): a leg at least this far from standing.
   // With the remotes on the shins, a deep bow with a leg back tilts one 47
-  // degrees (Bandai's dance-short_normal), and every simulated fall's more
-  // than 58 (docs/surveillance.md); the middle of that.
+  // degrees (Bandai's dance-short_normal); the simulated falls are all
+  // detected up to 58 and one is missed at 60 (docs/surveillance.md).
   double lying_shank_deg = 52;
   double fallen_root_height = 0.6;  // m: the reconstruction agrees below this
   double long_lying_seconds = 1800;

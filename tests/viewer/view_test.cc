@@ -1,6 +1,7 @@
 #include "viewer/view/replay_control.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <ctime>
 
@@ -152,7 +153,6 @@ TEST_F(ViewWords, TheBannerShowsTheNewestOpenCriticalAlertInWords) {
   std::optional<Banner> b = AlertBanner(alerts, true, kSameDay);
   ASSERT_TRUE(b);
   EXPECT_TRUE(b->critical);  // the fall, though the lost remote came later
-  EXPECT_EQ(b->alert_id, 1u);
   EXPECT_EQ(b->headline, "A fall at 14:02");
   EXPECT_EQ(b->detail, "message of fall");
   EXPECT_EQ(b->action, "Press A to acknowledge (C closes it)");
@@ -238,6 +238,15 @@ wire::SessionStatus DayOfActivities() {
 
 TEST(ActivityStrip, SpansTheTakesActivitiesWithTheirTotals) {
   EXPECT_TRUE(MakeActivityStrip(wire::SessionStatus()).spans.empty());
+  // Times from the network that are no times are left out, and not printed.
+  wire::SessionStatus bad;
+  bad.add_recent_activities()->set_label("walk");
+  bad.mutable_recent_activities(0)->set_end(INFINITY);
+  EXPECT_TRUE(MakeActivityStrip(bad).spans.empty());
+  EXPECT_EQ(Clock(NAN), "?:??:??");
+  EXPECT_EQ(Clock(1e300), "?:??:??");
+  EXPECT_EQ(Clock(-1), "?:??:??");
+  EXPECT_EQ(Clock(3725), "1:02:05");
   const ActivityStrip strip = MakeActivityStrip(DayOfActivities());
   ASSERT_EQ(strip.spans.size(), 3u);
   EXPECT_EQ(strip.begin, 0);
@@ -259,7 +268,7 @@ TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {
   EXPECT_EQ(layout.texts[0].y, 12);
   EXPECT_EQ(layout.texts[1].text, "? keys");
 
-  frame.banner = Banner{1, "A fall at 14:02", "a fall", "Press A", true};
+  frame.banner = Banner{"A fall at 14:02", "a fall", "Press A", true};
   frame.strip = MakeActivityStrip(DayOfActivities());
   LayOutScreen(frame, 640, 480, false, &layout);
   ASSERT_GE(layout.boxes.size(), 5u);  // banner, strip background, three spans

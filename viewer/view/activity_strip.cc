@@ -1,6 +1,7 @@
 #include "viewer/view/activity_strip.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <utility>
 
@@ -27,7 +28,10 @@ ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
   ActivityStrip strip;
   std::map<std::string, double> seconds;
   const auto add = [&](const wire::ActivitySegment& s) {
-    if (s.label().empty() || !(s.end() >= s.start())) return;
+    if (s.label().empty() || !std::isfinite(s.start()) || !std::isfinite(s.end()) ||
+        s.end() < s.start()) {
+      return;
+    }
     strip.spans.push_back({s.start(), s.end(), s.label(), ActivityColour(s.label())});
     seconds[s.label()] += s.end() - s.start();
   };

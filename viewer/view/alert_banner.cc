@@ -64,7 +64,6 @@ std::optional<Banner> AlertBanner(const std::deque<wire::Alert>& alerts, bool ma
   const wire::Alert* shown = BannerAlert(alerts);
   if (shown == nullptr) return std::nullopt;
   Banner b;
-  b.alert_id = shown->id();
   b.critical = shown->severity() == wire::SEVERITY_CRITICAL;
   b.headline = AlertInWords(shown->kind());
   if (shown->raised_time_us() > 0) {

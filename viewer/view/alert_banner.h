@@ -13,7 +13,6 @@
 namespace posewatch {
 
 struct Banner {
-  uint64_t alert_id = 0;
   std::string headline;  // "A fall at 14:02"
   std::string detail;    // the server's message
   std::string action;    // "Press A to acknowledge (C closes it)", or for family: who will

@@ -76,7 +76,8 @@ class Link final : public FrameSource {
 
   void OnAlertKey(bool close) override {
     const LinkSnapshot snap = link_->Snapshot();
-    if (snap.replay) return;
+    // A family credential is refused by the server; its banner says so.
+    if (snap.replay || !snap.may_acknowledge) return;
     if (const std::optional<uint64_t> id = AlertKeyTarget(snap.alerts, close)) {
       wire::Envelope e;
       e.mutable_alert_ack()->set_id(*id);

@@ -18,6 +18,8 @@ std::string SiteNames(uint32_t mask) {
 }
 
 std::string Clock(double seconds) {
+  // From the network: a time no take reaches (or NaN) is not converted.
+  if (!(seconds >= 0 && seconds < 1e8)) return "?:??:??";
   char buf[32];
   const int s = static_cast<int>(seconds);
   std::snprintf(buf, sizeof(buf), "%d:%02d:%02d", s / 3600, s / 60 % 60, s % 60);

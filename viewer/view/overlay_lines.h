@@ -19,7 +19,7 @@ struct Lines {
   void Add(const std::string& s, const glm::vec3& c) { lines.emplace_back(s, c); }
 };
 
-// H:MM:SS
+// H:MM:SS; "?:??:??" for a negative, non-finite or absurd time.
 std::string Clock(double seconds);
 // The names of the sites in MASK (a bit per SensorSite), comma separated.
 std::string SiteNames(uint32_t mask);
