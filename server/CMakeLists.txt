@@ -67,6 +67,8 @@ add_library(posewatch_live
   session/reconstruction_pool.cc
   session/session.cc
   session/stream_merger.cc
+  session/take_pipeline.cc
+  session/viewer_room.cc
 )
 target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_surveillance
   posewatch_history posewatch_net posewatch_credentials posewatch_intake posewatch_vmc)

@@ -86,6 +86,14 @@ posewatch_test(live_tests
 )
 target_link_libraries(live_tests PRIVATE posewatch_live PkgConfig::LIBLO)
 
+# A session's parts alone: the take's pipeline fed frames, the viewer room
+# with sockets on loopback.
+posewatch_test(session_tests
+  server/take_pipeline_test.cc
+  server/viewer_room_test.cc
+)
+target_link_libraries(session_tests PRIVATE posewatch_live posewatch_eval_lib)
+
 posewatch_test(proto_tests
   proto/framing_test.cc
   proto/sample_log_test.cc

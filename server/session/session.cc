@@ -1,16 +1,13 @@
 #include "server/session/session.h"
 
-#include <chrono>
 #include <cstdlib>
 #include <ctime>
 
 #include "common/util/file_io.h"
-#include "common/util/log_text.h"
+#include "common/util/steady_seconds.h"
 
 namespace posewatch {
 namespace {
-
-constexpr size_t kAlertsOnJoin = 32;  // well inside a viewer's send queue
 
 std::string UtcStamp() {
   const std::time_t now = std::time(nullptr);
@@ -19,11 +16,6 @@ std::string UtcStamp() {
   char buf[32];
   std::strftime(buf, sizeof(buf), "%Y%m%dT%H%M%SZ", &tm);
   return buf;
-}
-
-// The stage counters' clock.
-double SteadySeconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 std::string SiteList(const SiteMask& m) {
@@ -37,20 +29,6 @@ std::string SiteList(const SiteMask& m) {
 }
 
 }  // namespace
-
-void AlertRowToWire(const AlertRow& a, wire::Alert* w) {
-  w->set_id(static_cast<uint64_t>(a.id));
-  w->set_kind(a.event.kind);
-  w->set_severity(static_cast<wire::Severity>(a.event.severity));
-  w->set_time(a.event.time);
-  w->set_message(a.event.message);
-  w->set_state(a.state == "closed"         ? wire::ALERT_CLOSED
-               : a.state == "acknowledged" ? wire::ALERT_ACKNOWLEDGED
-                                           : wire::ALERT_OPEN);
-  w->set_acknowledged_by(a.acknowledged_by);
-  w->set_raised_time_us(a.raised_us);
-  w->set_acknowledged_time_us(a.acknowledged_us);
-}
 
 Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, SessionOptions options,
                  Logger log)
@@ -74,7 +52,17 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   }
   info.name = db_.mapping.name;
   info.humanoid = db_.joints.humanoid;
-  DescribeSkeleton(info, skeleton_.mutable_skeleton());
+  wire::Envelope skeleton;
+  DescribeSkeleton(info, skeleton.mutable_skeleton());
+  const Logger prefixed = [this](const std::string& line) { log_("session " + id_ + ": " + line); };
+  room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, prefixed);
+  TakePipelineOptions take;
+  take.reconstructor = options_.reconstructor;
+  take.alert_rules = options_.alert_rules;
+  take.min_segment_seconds = options_.min_segment_seconds;
+  take.labels = info.action_labels;
+  pipeline_ = std::make_unique<TakePipeline>(dbs_, std::move(take), static_cast<TakeOutput&>(*this),
+                                             prefixed);
   if (!options_.vmc.empty()) {
     // A numeric address (resolved by the server at start): no lookup here.
     Result<std::unique_ptr<VmcSender>> vmc = VmcSender::Open(options_.vmc);
@@ -82,19 +70,6 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
     log_("session " + id_ + ": " +
          (vmc ? "poses also go over VMC to " + vmc_->address() : vmc.error().message));
   }
-  // Alerts still open from before a restart are shown to viewers again.
-  if (options_.history) {
-    Result<std::vector<AlertRow>> open = options_.history->Alerts(id_, true);
-    if (!open) log_("session " + id_ + ": " + open.error().message);
-    for (const AlertRow& a : open ? *open : std::vector<AlertRow>()) {
-      wire::Envelope e;
-      AlertRowToWire(a, e.mutable_alert());
-      alerts_[e.alert().id()] = e;
-    }
-  }
-  worker_ = std::make_unique<Worker>();
-  worker_->labels.assign(skeleton_.skeleton().action_labels().begin(),
-                         skeleton_.skeleton().action_labels().end());
   if (!options_.pool) {
     own_pool_ = std::make_unique<ReconstructionPool>(1);
     options_.pool = own_pool_.get();
@@ -267,7 +242,7 @@ void Session::Resume() {
     merger_->Add(static_cast<int>(s->site()), s->host_time_us(), ReadingFromWire(*s), 0,
                  HealthFromWire(*s));
   }
-  merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f, /*broadcast=*/false); });
+  merger_->Drain([this](const MergedFrame& f) { EnqueueFrame(f, /*live=*/false); });
   log_("session " + id_ + ": resumed the take in " + newest.string() + " (" +
        std::to_string(last->batches.size()) + " batches" +
        (last->torn_tail ? ", torn tail dropped" : "") + ")");
@@ -308,13 +283,13 @@ void Session::StartTake(std::filesystem::path dir) {
   take_ended_ = false;
   Item start;
   start.kind = Item::kStart;
-  start.take_dir = take_dir_;
-  start.recording_id = recording_id_;
+  start.start.bvh_path = take_dir_ / "poses.bvh";
+  start.start.recording_id = recording_id_;
   std::vector<SensorSite> sites;
   for (int site = 0; site < kSensorSiteCount; ++site) {
     if (worn_[site]) sites.push_back(static_cast<SensorSite>(site));
   }
-  start.worn = SensorSetForSites(std::move(sites));
+  start.start.worn = SensorSetForSites(std::move(sites));
   Enqueue(std::move(start));
   log_("session " + id_ + ": take started with " + SiteList(worn_) + ", recording in " +
        take_dir_.string());
@@ -493,10 +468,10 @@ void Session::Close() {
   wake_.wait(lock, [&] { return queue_.empty(); });
 }
 
-void Session::EnqueueFrame(const MergedFrame& frame, bool broadcast) {
+void Session::EnqueueFrame(const MergedFrame& frame, bool live) {
   Item item;
   item.frame = frame;
-  item.broadcast = broadcast;
+  item.live = live;
   Enqueue(std::move(item));
 }
 
@@ -550,271 +525,105 @@ void Session::RunOne() {
 }
 
 void Session::Process(const Item& item) {
-  Worker& ws = *worker_;
-  // Live frames report what they find; frames rebuilt from a recording only
-  // restore the state (their alerts and segments were reported before).
-  auto segment = [&](const std::optional<ActivitySegment>& closed, bool live) {
-    if (!closed || !live) return;
-    const int64_t start_us = ws.take_start_us + static_cast<int64_t>(closed->start * 1e6);
-    if (options_.history && ws.recording_id) {
-      if (Status s = options_.history->AddSegment(ws.recording_id, *closed, start_us); !s) {
-        log_(s.error().message);
-      }
-    }
-    asio::post(io_, [this, seg = *closed] { RememberSegment(seg); });
-  };
-  auto store_posture = [&](const PostureSegment& p) {
-    if (!options_.history || !ws.recording_id) return;
-    const int64_t start_us = ws.take_start_us + static_cast<int64_t>(p.start * 1e6);
-    if (Status s = options_.history->AddPosture(ws.recording_id, p, start_us); !s) {
-      log_(s.error().message);
-    }
-  };
-  // FROM: the frame that completed the pose (sent and received times).
-  auto emit = [&](const PoseFrame& p, const MergedFrame& from, bool live) {
-    const int64_t sent_us = from.sent_time_us, received_us = from.received_us;
-    auto env = std::make_shared<wire::Envelope>();
-    wire::PoseFrame* w = env->mutable_pose();
-    w->set_sequence(++ws.sequence);
-    w->set_time(p.time);
-    PoseToWire(p.root_position, p.rotations, w);
-    w->set_action(static_cast<uint32_t>(p.label));
-    w->set_confidence(p.confidence);
-    w->set_missing_sites(p.missing_sites);
-    w->set_source_sent_time_us(sent_us);
-    w->set_trunk_only(ws.rec == nullptr);
-    // Recorded as the viewers receive it (through the wire's floats).
-    PoseFromWire(*w, &ws.root, &ws.rotations);
-    ws.recording->Append(ws.root, ws.rotations);
-    if (!live) return;
-    asio::post(io_, [this, env, received_us] {
-      const double start = SteadySeconds();
-      env->mutable_pose()->set_server_time_us(WallClockMicros());
-      Broadcast(*env, true);
-      if (vmc_) {
-        if (Status s = vmc_->Send(skeleton_info_, env->pose()); !s) {
-          log_("session " + id_ + ": " + s.error().message);
+  switch (item.kind) {
+    case Item::kStart:
+      return pipeline_->Start(item.start);
+    case Item::kFrame:
+      return pipeline_->Push(item.frame, item.live);
+    case Item::kEnd:
+      pipeline_->End(item.samples);
+      asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
+        take_ended_ = !merger_;  // unless another take has begun meanwhile
+        SendStatus(nullptr);
+        if (auto s = to.lock()) {
+          wire::Envelope e;
+          *e.mutable_ack() = ack;
+          s->Send(e);
         }
-      }
-      const double end = SteadySeconds();
-      std::lock_guard lock(mutex_);
-      counters_.stages.broadcast += end - start;
-      // Poses flushed at the end of a take complete no received frame.
-      if (received_us) counters_.pose_latency.Add(end - received_us * 1e-6);
-    });
-    std::lock_guard lock(mutex_);
-    ++counters_.poses;
-  };
+      });
+      return;
+  }
+}
 
-  if (item.kind == Item::kStart) {
-    // Made before the first frame arrives, so it does not delay that frame.
-    ws.bvh_path = item.take_dir / "poses.bvh";
-    ws.recording_id = item.recording_id;
-    ws.take_start_us = 0;
-    ws.worn = item.worn;
-    ws.rec.reset();
-    ws.reconstruct = ws.worn.sites.size() >= 2;
-    ReconstructorOptions mean = options_.reconstructor;
-    mean.method = Method::kMeanPose;
-    Result<std::unique_ptr<Reconstructor>> r = Reconstructor::Create(db_, mean);
-    if (!r) {
-      log_("session " + id_ + ": " + r.error().message);
-    } else {
-      ws.trunk = std::move(*r);
-      ws.trunk_pose = ws.trunk->MakePose();
-      ws.recording = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
-                                                     1.0 / db_.params.rate);
-      ws.monitor = std::make_unique<SurveillanceMonitor>(options_.alert_rules, ws.labels,
-                                                         options_.min_segment_seconds);
-    }
-  } else if (item.kind == Item::kFrame) {
-    if (ws.reconstruct && ws.monitor) {
-      bool never = false;
-      const MotionDatabase* d = dbs_.Get(ws.worn, &never);
-      ws.reconstruct = !never;
-      if (d) {
-        ws.reconstruct = false;
-        Result<std::unique_ptr<Reconstructor>> r =
-            Reconstructor::Create(*d, options_.reconstructor);
-        if (!r) {
-          log_("session " + id_ + ": " + r.error().message + "; the trunk's posture only");
-        } else {
-          ws.rec = std::move(*r);
-          ws.pose = ws.rec->MakePose();
-          log_("session " + id_ + ": reconstructing from " + ws.worn.name);
-        }
-      }
-    }
-    if (ws.monitor) {
-      const MergedFrame& f = item.frame;
-      if (ws.take_start_us == 0)
-        ws.take_start_us = f.host_time_us - static_cast<int64_t>(f.input.time * 1e6);
-      // The rules see the reconstruction's pose of this frame; a trunk-only
-      // pose shows the trunk as this frame left it.
-      ws.alerts.clear();
-      std::optional<PostureSegment> held;
-      double surveillance = 0;
-      const auto surveil = [&] {
-        const double start = SteadySeconds();
-        held = ws.monitor->PushFrame(f.input, f.host_time_us, f.health, &ws.alerts);
-        surveillance = SteadySeconds() - start;
-      };
-      const double start = SteadySeconds();
-      if (ws.rec) {
-        ws.rec->PushSample(f.input, [&](const PoseFrame& p) {
-          segment(ws.monitor->PushPose(p), item.broadcast);
-          emit(p, f, item.broadcast);
-        });
-        surveil();
-      } else {
-        surveil();
-        ws.trunk->PushSample(f.input, [&](const PoseFrame& p) {
-          ws.trunk_pose = p;
-          segment(ws.monitor->PushTrunkPose(&ws.trunk_pose), item.broadcast);
-          emit(ws.trunk_pose, f, item.broadcast);
-        });
-      }
-      const double reconstruction = SteadySeconds() - start - surveillance;
-      if (held && item.broadcast) store_posture(*held);
-      if (item.broadcast) {
-        for (const AlertEvent& e : ws.alerts) asio::post(io_, [this, e] { Raise(e); });
-      }
-      const double lag = item.broadcast ? (WallClockMicros() - f.sent_time_us) * 1e-6 : 0;
-      std::lock_guard lock(mutex_);
-      ++counters_.frames;
-      counters_.stages.reconstruction += reconstruction;
-      counters_.stages.surveillance += surveillance;
-      counters_.worst_lag_s = std::max(counters_.worst_lag_s, lag);
-      lag_s_ = lag;
-      if (const auto& cur = ws.monitor->timeline().current()) {
-        current_activity_.set_label(cur->label);
-        current_activity_.set_start(cur->start);
-        current_activity_.set_end(f.input.time);
-      }
-      const std::optional<PostureSegment>& open = ws.monitor->posture().open_segment();
-      posture_ = open ? *open : PostureSegment{};
-      posture_seconds_ = ws.monitor->posture().Seconds();
-    }
-  } else {
-    if (ws.monitor) {
-      PoseFrame& last = ws.rec ? ws.pose : ws.trunk_pose;
-      while ((ws.rec ? ws.rec : ws.trunk)->Flush(&last)) {
-        segment(ws.rec ? ws.monitor->PushPose(last) : ws.monitor->PushTrunkPose(&last), true);
-        emit(last, item.frame, true);
-      }
-      ws.alerts.clear();
-      ws.monitor->Finish(&ws.alerts);
-      for (const AlertEvent& e : ws.alerts) asio::post(io_, [this, e] { Raise(e); });
-      segment(ws.monitor->timeline().Finish(), true);
-      const size_t held = ws.monitor->posture().segments().size();
-      ws.monitor->posture().Finish();
-      if (ws.monitor->posture().segments().size() > held) {
-        store_posture(ws.monitor->posture().segments().back());
-      }
-      if (Status s = ws.recording->Write(ws.bvh_path); !s) {
+void Session::OnPose(std::shared_ptr<wire::Envelope> pose, int64_t received_us) {
+  asio::post(io_, [this, pose = std::move(pose), received_us] {
+    const double start = SteadySeconds();
+    pose->mutable_pose()->set_server_time_us(WallClockMicros());
+    const uint64_t dropped = room_->Broadcast(*pose, true);
+    if (vmc_) {
+      if (Status s = vmc_->Send(skeleton_info_, pose->pose()); !s) {
         log_("session " + id_ + ": " + s.error().message);
-        // The capture log still holds every sample: the take can be rebuilt from it.
-        asio::post(io_, [this, why = s.error().message] {
-          Raise(
-              "recording_failed", AlertSeverity::kCritical,
-              "the reconstructed take could not be written (" + why + "); its capture log is kept");
-        });
-      } else {
-        log_("session " + id_ + ": take recorded, " + std::to_string(ws.recording->frames()) +
-             " poses in " + ws.bvh_path.string());
-        if (options_.history && ws.recording_id) {
-          if (Status h = options_.history->EndRecording(ws.recording_id, WallClockMicros(),
-                                                        item.samples, ws.recording->frames());
-              !h) {
-            log_(h.error().message);
-          }
-        }
       }
     }
-    ws.rec.reset();
-    ws.trunk.reset();
-    ws.recording.reset();
-    ws.monitor.reset();
-    {
-      std::lock_guard lock(mutex_);
-      posture_ = {};  // the next take shows its own
-      posture_seconds_ = {};
-    }
-    asio::post(io_, [this, to = item.ack_to, ack = item.ack] {
-      take_ended_ = !merger_;  // unless another take has begun meanwhile
-      SendStatus(nullptr);
-      if (auto s = to.lock()) {
-        wire::Envelope e;
-        *e.mutable_ack() = ack;
-        s->Send(e);
-      }
-    });
-  }
-}
-
-void Session::RememberSegment(const ActivitySegment& seg) {
-  wire::ActivitySegment w;
-  w.set_label(seg.label);
-  w.set_start(seg.start);
-  w.set_end(seg.end);
-  w.set_confidence(static_cast<float>(seg.confidence));
-  w.set_steps(seg.steps);
-  recent_.push_back(w);
-  if (recent_.size() > 5) recent_.pop_front();
-}
-
-void Session::Broadcast(const wire::Envelope& message, bool droppable) {
-  if (viewers_.empty()) return;  // nobody to encode it for
-  auto frame = std::make_shared<std::string>();
-  if (Status s = AppendFrame(message, frame.get()); !s) return;
-  uint64_t dropped = 0;
-  // A copy: a viewer whose queue overflows is closed, and so removed, mid-loop.
-  const std::vector<std::shared_ptr<FramedSocket>> viewers(viewers_.begin(), viewers_.end());
-  for (const auto& v : viewers) {
-    const uint64_t before = v->dropped();
-    v->SendEncoded(frame, droppable);
-    dropped += v->dropped() - before;
-  }
-  if (dropped) {
+    const double end = SteadySeconds();
     std::lock_guard lock(mutex_);
     counters_.dropped_poses += dropped;
+    counters_.stages.broadcast += end - start;
+    // Poses flushed at the end of a take complete no received frame.
+    if (received_us) counters_.pose_latency.Add(end - received_us * 1e-6);
+  });
+  std::lock_guard lock(mutex_);
+  ++counters_.poses;
+}
+
+void Session::OnAlert(const AlertEvent& event) {
+  asio::post(io_, [this, event] { Raise(event); });
+}
+
+void Session::OnSegment(int64_t recording_id, const ActivitySegment& segment, int64_t start_us) {
+  if (options_.history && recording_id) {
+    if (Status s = options_.history->AddSegment(recording_id, segment, start_us); !s) {
+      log_(s.error().message);
+    }
   }
+  asio::post(io_, [this, segment] { room_->RememberSegment(segment); });
+}
+
+void Session::OnPosture(int64_t recording_id, const PostureSegment& posture, int64_t start_us) {
+  if (!options_.history || !recording_id) return;
+  if (Status s = options_.history->AddPosture(recording_id, posture, start_us); !s) {
+    log_(s.error().message);
+  }
+}
+
+void Session::OnProgress(const TakeProgress& p) {
+  std::lock_guard lock(mutex_);
+  ++counters_.frames;
+  counters_.stages.reconstruction += p.reconstruction_seconds;
+  counters_.stages.surveillance += p.surveillance_seconds;
+  counters_.worst_lag_s = std::max(counters_.worst_lag_s, p.lag_seconds);
+  lag_s_ = p.lag_seconds;
+  if (p.activity) {
+    current_activity_.set_label(p.activity->label);
+    current_activity_.set_start(p.activity->start);
+    current_activity_.set_end(p.time);
+  }
+  posture_ = p.posture;
+  posture_seconds_ = p.posture_seconds;
+}
+
+void Session::OnTakeEnded(int64_t recording_id, bool written, int64_t samples, int64_t poses) {
+  if (written && options_.history && recording_id) {
+    if (Status h = options_.history->EndRecording(recording_id, WallClockMicros(), samples, poses);
+        !h) {
+      log_(h.error().message);
+    }
+  }
+  std::lock_guard lock(mutex_);
+  posture_ = {};  // the next take shows its own
+  posture_seconds_ = {};
 }
 
 void Session::AddViewer(std::shared_ptr<FramedSocket> socket, bool may_acknowledge) {
-  wire::Envelope welcome;
-  welcome.mutable_welcome()->set_protocol_version(kProtocolVersion);
-  welcome.mutable_welcome()->set_session_id(id_);
-  welcome.mutable_welcome()->set_server_name("posewatch-server");
-  welcome.mutable_welcome()->set_may_acknowledge(may_acknowledge);
-  socket->Send(welcome);
-  socket->Send(skeleton_);
-  // The newest open alerts, as many as leave room in the viewer's queue (the
-  // rest are in the history): a flapping remote's warnings cannot shut viewers out.
-  size_t skip = alerts_.size() > kAlertsOnJoin ? alerts_.size() - kAlertsOnJoin : 0;
-  for (const auto& [id, a] : alerts_) {
-    if (skip > 0) {
-      --skip;
-      continue;
-    }
-    socket->Send(a);
-  }
-  if (!socket->open()) return;
-  viewers_.insert(socket);
-  SendStatus(socket.get());
+  wire::Envelope status = MakeStatus();
+  room_->Add(std::move(socket), may_acknowledge, &status);
 }
 
 void Session::RemoveViewer(FramedSocket* socket) {
-  for (auto it = viewers_.begin(); it != viewers_.end(); ++it) {
-    if (it->get() == socket) {
-      viewers_.erase(it);
-      return;
-    }
-  }
+  room_->Remove(socket);
 }
 
-void Session::SendStatus(FramedSocket* only) {
-  const double start = SteadySeconds();
+wire::Envelope Session::MakeStatus() {
   wire::Envelope e;
   wire::SessionStatus* s = e.mutable_status();
   s->set_capture_connected(capture_ != nullptr);
@@ -825,7 +634,6 @@ void Session::SendStatus(FramedSocket* only) {
   }
   s->set_take_ended(take_ended_);
   s->set_pose_rate(pose_rate_);
-  s->set_viewers(static_cast<int>(viewers_.size()));
   {
     std::lock_guard lock(mutex_);
     if (merger_) {
@@ -845,71 +653,20 @@ void Session::SendStatus(FramedSocket* only) {
     s->set_pose_latency_p50_ms(counters_.pose_latency.Percentile(0.5) * 1e3);
     s->set_pose_latency_p99_ms(counters_.pose_latency.Percentile(0.99) * 1e3);
   }
-  for (const wire::ActivitySegment& seg : recent_) *s->add_recent_activities() = seg;
-  if (only) {
-    only->Send(e);
-  } else {
-    Broadcast(e, false);
-  }
+  return e;
+}
+
+void Session::SendStatus(FramedSocket* only) {
+  const double start = SteadySeconds();
+  wire::Envelope status = MakeStatus();
+  room_->SendStatus(&status, only);
   const double end = SteadySeconds();
   std::lock_guard lock(mutex_);
   counters_.stages.status += end - start;
 }
 
-void Session::Raise(const AlertEvent& event) {
-  const int64_t now = WallClockMicros();
-  uint64_t id = next_unstored_alert_++;
-  if (options_.history) {
-    Result<int64_t> row = options_.history->AddAlert(recording_id_, id_, event, now);
-    if (!row) {
-      log_(row.error().message);
-    } else {
-      id = static_cast<uint64_t>(*row);
-    }
-  }
-  wire::Envelope e;
-  wire::Alert* a = e.mutable_alert();
-  a->set_id(id);
-  a->set_kind(event.kind);
-  a->set_severity(static_cast<wire::Severity>(event.severity));
-  a->set_time(event.time);
-  a->set_message(event.message);
-  for (const auto& [key, value] : event.evidence) (*a->mutable_evidence())[key] = value;
-  a->set_state(wire::ALERT_OPEN);
-  a->set_raised_time_us(now);
-  log_("session " + id_ + ": alert " + event.kind + ": " + event.message);
-  // Informational ones are shown but do not wait for anyone.
-  if (event.severity != AlertSeverity::kInfo) alerts_[id] = e;
-  Broadcast(e, false);
-}
-
 Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
-  auto it = alerts_.find(ack.id());
-  if (it == alerts_.end()) return {};  // closed meanwhile, or never raised: nothing to do
-  const int64_t now = WallClockMicros();
-  // Stored first: nobody is shown an acknowledgement the history does not hold.
-  if (options_.history) {
-    Result<bool> r = options_.history->SetAlertState(
-        static_cast<int64_t>(ack.id()), ack.close() ? "closed" : "acknowledged", by, now);
-    // An alert the history never held (raised while it could not write) is
-    // acknowledged here only; any other failure changes nothing.
-    const bool unstored = ack.id() >= kFirstUnstoredAlert;
-    if (!r || (!*r && !unstored)) {
-      const std::string why = r ? "no such alert in the history" : r.error().message;
-      log_("session " + id_ + ": " + why);
-      return Error{"the acknowledgement could not be stored: " + why};
-    }
-  }
-  wire::Alert* a = it->second.mutable_alert();
-  a->set_state(ack.close() ? wire::ALERT_CLOSED : wire::ALERT_ACKNOWLEDGED);
-  a->set_acknowledged_by(by);
-  a->set_acknowledged_time_us(now);
-  log_("session " + id_ + ": alert " + std::to_string(ack.id()) + " " +
-       (ack.close() ? "closed" : "acknowledged") + " by " + LogText(by));
-  const wire::Envelope update = it->second;
-  if (ack.close()) alerts_.erase(it);
-  Broadcast(update, false);
-  return {};
+  return room_->Acknowledge(ack, by);
 }
 
 void Session::Tick() {

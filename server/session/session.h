@@ -1,23 +1,21 @@
 #pragma once
-// One patient's live session: the capture node's streams in (deduplicated
-// by sequence, logged, acknowledged, merged into sensor frames), the
-// reconstruction on the pool's threads, poses and status out to every
-// subscribed viewer through bounded queues, and a recording per take
-// (capture log + reconstructed BVH) in the data folder:
+// One patient's live session in one process. It is the capture intake
+// (the node's streams deduplicated by sequence, logged, acknowledged,
+// merged into sensor frames, a take resumed after a restart), and it joins
+// that to the take's pipeline (reconstruction, surveillance, BVH; on the
+// pool's threads) and the viewer room (poses, alerts and status to every
+// viewer through bounded queues). A recording per take (capture log +
+// reconstructed BVH) goes in the data folder:
 //   DATA/SESSION/YYYYMMDDTHHMMSSZ-RUN/capture.pwlog, poses.bvh
-// Everything but the reconstruction (on the server's ReconstructionPool)
-// runs on the io_context's thread.
+// Everything but the pipeline runs on the io_context's thread.
 
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
 #include <functional>
-#include <map>
 #include <memory>
 #include <mutex>
-#include <set>
 
-#include "common/motion/pose_recording.h"
 #include "common/util/latency_histogram.h"
 #include "proto/framed_socket.h"
 #include "proto/sample_log.h"
@@ -25,12 +23,12 @@
 #include "proto/wire_convert.h"
 #include "server/database/database_sets.h"
 #include "server/history/history_store.h"
-#include "server/reconstruction/reconstructor.h"
 #include "server/session/reconstruction_pool.h"
 #include "server/session/sample_intake.h"
 #include "server/session/stored_samples.h"
 #include "server/session/stream_merger.h"
-#include "server/surveillance/surveillance_monitor.h"
+#include "server/session/take_pipeline.h"
+#include "server/session/viewer_room.h"
 
 namespace posewatch {
 
@@ -57,9 +55,6 @@ struct SessionOptions {
   // HOST[:PORT] of an avatar tool that gets this session's poses over VMC too.
   std::string vmc;
 };
-
-// A stored alert as viewers receive it.
-void AlertRowToWire(const AlertRow& row, wire::Alert* out);
 
 // Where a session's time goes: seconds of work by stage since it began
 // (steady clock, on the thread doing it, so a thread that is preempted
@@ -99,7 +94,7 @@ struct SessionCounters {
   LatencyHistogram pose_latency;
 };
 
-class Session : private ReconstructionPool::Task {
+class Session : private ReconstructionPool::Task, private TakeOutput {
  public:
   using Logger = std::function<void(const std::string&)>;
   // DBS gives the database of the remotes the capture node wears; it outlives the session.
@@ -130,7 +125,7 @@ class Session : private ReconstructionPool::Task {
   // Stored before anyone is shown it; an error (nothing changed) otherwise.
   Status OnAlertAck(const wire::AlertAck& ack, const std::string& by);
   void RemoveViewer(FramedSocket* socket);
-  size_t viewers() const { return viewers_.size(); }
+  size_t viewers() const { return room_->size(); }
 
   // Once a second: status to viewers, lost-remote alerts.
   void Tick();
@@ -139,16 +134,15 @@ class Session : private ReconstructionPool::Task {
   SessionCounters counters() const;
 
  private:
+  // What the intake hands the pipeline, in order.
   struct Item {
     enum Kind { kStart, kFrame, kEnd } kind = kFrame;
     MergedFrame frame;
-    std::filesystem::path take_dir;      // kStart
-    SensorSet worn;                      // kStart: the remotes of the take
-    int64_t recording_id = 0;            // kStart: the history's row
+    bool live = true;                    // false for frames rebuilt from a recording
+    TakeStart start;                     // kStart
     std::weak_ptr<FramedSocket> ack_to;  // kEnd: who gets ACK once the take is written
     wire::Ack ack;
-    int64_t samples = 0;    // kEnd: how many the take holds
-    bool broadcast = true;  // false for poses rebuilt from a recording
+    int64_t samples = 0;  // kEnd: how many the take holds
   };
   // A new take in a new folder, or (DIR) one that an earlier server left unfinished.
   void StartTake(std::filesystem::path dir);
@@ -166,19 +160,25 @@ class Session : private ReconstructionPool::Task {
   void StorageFailed(const Error& error);
   void RefuseCapture(wire::ErrorCode code, const std::string& why);
   void Enqueue(Item item);
-  void EnqueueFrame(const MergedFrame& frame, bool broadcast = true);
+  void EnqueueFrame(const MergedFrame& frame, bool live = true);
   // The pool's step: the next queued item, on one of its threads.
   void RunOne() override;
   bool HasWork() const override;
   void Process(const Item& item);
-  void Broadcast(const wire::Envelope& message, bool droppable);
+  // What the pipeline finds (on a pool thread): stored, and posted to the io thread.
+  void OnPose(std::shared_ptr<wire::Envelope> pose, int64_t received_us) override;
+  void OnAlert(const AlertEvent& event) override;
+  void OnSegment(int64_t recording_id, const ActivitySegment& segment, int64_t start_us) override;
+  void OnPosture(int64_t recording_id, const PostureSegment& posture, int64_t start_us) override;
+  void OnProgress(const TakeProgress& progress) override;
+  void OnTakeEnded(int64_t recording_id, bool written, int64_t samples, int64_t poses) override;
+  // The session's status as viewers get it (the room adds its part).
+  wire::Envelope MakeStatus();
   void SendStatus(FramedSocket* only);
-  void Raise(const AlertEvent& event);
+  void Raise(const AlertEvent& event) { room_->Raise(event, recording_id_); }
   void Raise(const std::string& kind, AlertSeverity severity, const std::string& message) {
     Raise(AlertEvent{kind, severity, merger_ ? merger_->newest_seconds() : 0, message, {}});
   }
-  // The last segments, for the status viewers get.
-  void RememberSegment(const ActivitySegment& segment);
   // What is durably stored, per site.
   wire::Ack Positions() const;
 
@@ -188,13 +188,12 @@ class Session : private ReconstructionPool::Task {
   const MotionDatabase& db_;  // the default set's: the skeleton viewers are told of
   SessionOptions options_;
   Logger log_;
-  wire::Envelope skeleton_;
 
   // io thread state
   std::shared_ptr<FramedSocket> capture_;
   uint64_t run_id_ = 0;
   std::string capture_credential_;  // the device of the capture link
-  SkeletonInfo skeleton_info_;      // what viewers are sent as skeleton_
+  SkeletonInfo skeleton_info_;      // the skeleton viewers and the VMC sender are told of
   std::unique_ptr<VmcSender> vmc_;  // an avatar tool's (SessionOptions::vmc), or none
   StoredSamples stored_;            // the run's newest samples, to tell resends from impostors
   bool conflict_reported_ = false;  // capture_conflict raised for this run
@@ -211,14 +210,8 @@ class Session : private ReconstructionPool::Task {
   int64_t take_samples_ = 0;         // samples in this take's capture log
   int64_t synced_take_samples_ = 0;  // of them, synced
   std::filesystem::path take_dir_;
-  std::set<std::shared_ptr<FramedSocket>> viewers_;
-  std::map<uint64_t, wire::Envelope> alerts_;  // open and acknowledged, by id
-  // Ids for alerts the history does not hold (none, or it could not write):
-  // far above its row ids, so they never collide with one.
-  static constexpr uint64_t kFirstUnstoredAlert = uint64_t{1} << 62;
-  uint64_t next_unstored_alert_ = kFirstUnstoredAlert;
+  std::unique_ptr<ViewerRoom> room_;
   int64_t recording_id_ = 0;
-  std::deque<wire::ActivitySegment> recent_;
   bool lag_reported_ = false;
   SiteMask reported_missing_;
   // The last message from a capture link, open or gone since (0: none yet).
@@ -228,26 +221,8 @@ class Session : private ReconstructionPool::Task {
   uint64_t poses_at_last_tick_ = 0;
   double pose_rate_ = 0;
 
-  // The reconstruction's state, used by one pool thread at a time: the
-  // reconstruction from the worn set's database once it is there; until
-  // then, or for good with one remote, the trunk's posture on the mean pose.
-  struct Worker {
-    std::unique_ptr<Reconstructor> rec, trunk;
-    SensorSet worn;
-    bool reconstruct = false;  // the worn set can be reconstructed (and rec is not made yet)
-    std::unique_ptr<PoseRecording> recording;
-    std::unique_ptr<SurveillanceMonitor> monitor;
-    std::filesystem::path bvh_path;
-    int64_t recording_id = 0;
-    int64_t take_start_us = 0;  // capture node clock at the take's first frame
-    PoseFrame pose, trunk_pose;
-    uint64_t sequence = 0;
-    std::vector<glm::dquat> rotations;
-    glm::dvec3 root{0.0};
-    std::vector<AlertEvent> alerts;
-    std::vector<std::string> labels;
-  };
-  std::unique_ptr<Worker> worker_;
+  // Used by one pool thread at a time.
+  std::unique_ptr<TakePipeline> pipeline_;
   std::unique_ptr<ReconstructionPool> own_pool_;  // when the options give none
 
   // shared with the pool's threads

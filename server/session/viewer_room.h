@@ -1,0 +1,64 @@
+#pragma once
+// The viewers of one patient (Asio's chat room): each gets the skeleton and
+// the open alerts when it joins, then every pose, alert and status through
+// its bounded queue. Alerts are stored in the history before anyone sees
+// them, and so are acknowledgements. On the io_context's thread.
+
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+
+#include "proto/framed_socket.h"
+#include "server/history/history_store.h"
+
+namespace posewatch {
+
+// A stored alert as viewers receive it.
+void AlertRowToWire(const AlertRow& row, wire::Alert* out);
+
+class ViewerRoom {
+ public:
+  using Logger = std::function<void(const std::string&)>;
+  // SKELETON: the message every viewer gets first. HISTORY (optional,
+  // outlives the room): the alerts still open are shown again.
+  ViewerRoom(std::string session_id, wire::Envelope skeleton, HistoryStore* history, Logger log);
+
+  // MAY_ACKNOWLEDGE: a clinic credential (the welcome tells the viewer).
+  // STATUS: the session's, sent to it after the alerts.
+  void Add(std::shared_ptr<FramedSocket> socket, bool may_acknowledge, wire::Envelope* status);
+  void Remove(FramedSocket* socket);
+  size_t size() const { return viewers_.size(); }
+
+  // Stored (as RECORDING_ID's, 0: none), then shown to every viewer; the
+  // informational ones are not kept for viewers that join later.
+  void Raise(const AlertEvent& event, int64_t recording_id);
+  // Clinic staff BY acknowledge or close an alert; every viewer sees the
+  // change. An error (nothing changed) when the history cannot store it.
+  Status Acknowledge(const wire::AlertAck& ack, const std::string& by);
+  // Serialised once for all; returns how many viewers' queues dropped a
+  // (DROPPABLE) message to make room.
+  uint64_t Broadcast(const wire::Envelope& message, bool droppable);
+  // A closed activity, for the status's recent ones.
+  void RememberSegment(const ActivitySegment& segment);
+  // Adds the room's part (viewers, recent activities) to STATUS and sends it
+  // to ONLY, or to everyone.
+  void SendStatus(wire::Envelope* status, FramedSocket* only);
+
+ private:
+  const std::string id_;
+  const wire::Envelope skeleton_;
+  HistoryStore* history_;
+  Logger log_;
+  std::set<std::shared_ptr<FramedSocket>> viewers_;
+  std::map<uint64_t, wire::Envelope> alerts_;  // open and acknowledged, by id
+  // Ids for alerts the history does not hold (none, or it could not write):
+  // far above its row ids, so they never collide with one.
+  static constexpr uint64_t kFirstUnstoredAlert = uint64_t{1} << 62;
+  uint64_t next_unstored_alert_ = kFirstUnstoredAlert;
+  std::deque<wire::ActivitySegment> recent_;
+};
+
+}  // namespace posewatch

@@ -1,0 +1,218 @@
+#include "server/session/viewer_room.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/support/test_paths.h"
+
+namespace posewatch {
+namespace {
+
+// A viewer on loopback: the room's end of the link and what reaches the other.
+struct Viewer {
+  std::shared_ptr<FramedSocket> room_end, viewer_end;
+  std::vector<wire::Envelope> got;
+};
+
+class ViewerRoomTest : public ::testing::Test {
+ protected:
+  // QUEUE: how many messages the room's end holds for a viewer that is not reading.
+  Viewer& Join(ViewerRoom& room, bool may_acknowledge, size_t queue = 64) {
+    asio::ip::tcp::acceptor acceptor(io_, {asio::ip::make_address("127.0.0.1"), 0});
+    asio::ip::tcp::socket client(io_);
+    client.connect(acceptor.local_endpoint());
+    asio::ip::tcp::socket served = acceptor.accept();
+    auto& v = *viewers_.emplace_back(std::make_unique<Viewer>());
+    v.room_end = std::make_shared<FramedSocket>(PlainStream(std::move(served)), queue);
+    v.viewer_end = std::make_shared<FramedSocket>(PlainStream(std::move(client)), 1024);
+    v.room_end->Start([](const wire::Envelope&) {}, [](const std::string&) {});
+    v.viewer_end->Start([&v](const wire::Envelope& e) { v.got.push_back(e); },
+                        [](const std::string&) {});
+    wire::Envelope status;
+    status.mutable_status()->set_capture_connected(true);
+    room.Add(v.room_end, may_acknowledge, &status);
+    return v;
+  }
+  // Runs the io until V has been sent COUNT messages in all (or 5 s).
+  void Await(const Viewer& v, size_t count) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (v.got.size() < count && std::chrono::steady_clock::now() < end) {
+      io_.run_for(std::chrono::milliseconds(5));
+    }
+    ASSERT_GE(v.got.size(), count);
+  }
+  std::unique_ptr<HistoryStore> History(
+      HistoryStore::Access access = HistoryStore::Access::kWrite) {
+    Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(scratch_.path(), access);
+    EXPECT_TRUE(h) << h.error().message;
+    return h ? std::move(*h) : nullptr;
+  }
+  ViewerRoom Room(HistoryStore* history) {
+    wire::Envelope skeleton;
+    skeleton.mutable_skeleton()->set_name("test rig");
+    return ViewerRoom("ward-3", skeleton, history,
+                      [this](const std::string& line) { log_.push_back(line); });
+  }
+  static AlertEvent Event(const std::string& kind, AlertSeverity severity) {
+    return {kind, severity, 12.5, kind + " happened", {{"tilt_deg", 80}}};
+  }
+
+  asio::io_context io_;
+  testing::ScratchDir scratch_;
+  std::vector<std::unique_ptr<Viewer>> viewers_;
+  std::vector<std::string> log_;
+};
+
+TEST_F(ViewerRoomTest, AJoiningViewerGetsWelcomeSkeletonOpenAlertsThenStatus) {
+  std::unique_ptr<HistoryStore> history = History();
+  {
+    // Raised before a restart: one still open, one closed.
+    ViewerRoom before = Room(history.get());
+    before.Raise(Event("fall", AlertSeverity::kCritical), 0);
+    before.Raise(Event("remote_lost", AlertSeverity::kWarning), 0);
+  }
+  Result<std::vector<AlertRow>> rows = history->Alerts("ward-3", true);
+  ASSERT_TRUE(rows && rows->size() == 2);
+  ASSERT_TRUE(*history->SetAlertState((*rows)[1].id, "closed", "Nurse Jo", 1));
+
+  ViewerRoom room = Room(history.get());
+  Viewer& v = Join(room, true);
+  Await(v, 4);
+  ASSERT_EQ(v.got.size(), 4u);
+  ASSERT_TRUE(v.got[0].has_welcome());
+  EXPECT_TRUE(v.got[0].welcome().may_acknowledge());
+  EXPECT_EQ(v.got[0].welcome().session_id(), "ward-3");
+  EXPECT_EQ(v.got[1].skeleton().name(), "test rig");
+  ASSERT_TRUE(v.got[2].has_alert());
+  EXPECT_EQ(v.got[2].alert().kind(), "fall");
+  EXPECT_EQ(v.got[2].alert().id(), static_cast<uint64_t>((*rows)[0].id));
+  ASSERT_TRUE(v.got[3].has_status());
+  EXPECT_TRUE(v.got[3].status().capture_connected());
+  EXPECT_EQ(v.got[3].status().viewers(), 1);
+  EXPECT_EQ(room.size(), 1u);
+}
+
+TEST_F(ViewerRoomTest, AnAlertIsStoredThenShownToEveryViewer) {
+  std::unique_ptr<HistoryStore> history = History();
+  ViewerRoom room = Room(history.get());
+  Viewer& a = Join(room, true);
+  Viewer& b = Join(room, false);
+  room.Raise(Event("fall", AlertSeverity::kCritical), 0);
+  room.Raise(Event("remote_back", AlertSeverity::kInfo), 0);
+  Await(a, 5);
+  Await(b, 5);
+  Result<std::vector<AlertRow>> rows = history->Alerts("ward-3", false);
+  ASSERT_TRUE(rows && rows->size() == 2);
+  for (Viewer* v : {&a, &b}) {
+    const wire::Alert& fall = v->got[v->got.size() - 2].alert();
+    EXPECT_EQ(fall.kind(), "fall");
+    EXPECT_EQ(fall.id(), static_cast<uint64_t>((*rows)[0].id));
+    EXPECT_EQ(fall.state(), wire::ALERT_OPEN);
+    EXPECT_EQ(fall.evidence().at("tilt_deg"), 80);
+    EXPECT_EQ(v->got.back().alert().kind(), "remote_back");
+  }
+  // A viewer joining later is shown the fall, not the informational one.
+  Viewer& late = Join(room, false);
+  Await(late, 4);
+  EXPECT_EQ(late.got[2].alert().kind(), "fall");
+  EXPECT_TRUE(late.got[3].has_status());
+  EXPECT_EQ(late.got[3].status().viewers(), 3);
+}
+
+TEST_F(ViewerRoomTest, AnAcknowledgementIsStoredThenShownAndAClosedAlertIsNotShownAgain) {
+  std::unique_ptr<HistoryStore> history = History();
+  ViewerRoom room = Room(history.get());
+  Viewer& v = Join(room, true);
+  room.Raise(Event("fall", AlertSeverity::kCritical), 0);
+  Await(v, 4);
+  wire::AlertAck ack;
+  ack.set_id(v.got.back().alert().id());
+  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
+  Await(v, 5);
+  EXPECT_EQ(v.got.back().alert().state(), wire::ALERT_ACKNOWLEDGED);
+  EXPECT_EQ(v.got.back().alert().acknowledged_by(), "Nurse Jo");
+  EXPECT_EQ((*history->Alerts("ward-3", true))[0].state, "acknowledged");
+  ack.set_close(true);
+  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
+  Await(v, 6);
+  EXPECT_EQ(v.got.back().alert().state(), wire::ALERT_CLOSED);
+  EXPECT_TRUE(history->Alerts("ward-3", true)->empty());
+  // Closed: nothing to do, nothing sent.
+  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
+  Viewer& late = Join(room, false);
+  Await(late, 3);
+  EXPECT_TRUE(late.got[2].has_status());
+  io_.run_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(v.got.size(), 6u);
+}
+
+TEST_F(ViewerRoomTest, AnAcknowledgementTheHistoryCannotStoreChangesNothing) {
+  {
+    std::unique_ptr<HistoryStore> writer = History();
+    Room(writer.get()).Raise(Event("fall", AlertSeverity::kCritical), 0);
+  }
+  // A history that cannot be written: the open alert is there, its acknowledgement cannot be.
+  std::unique_ptr<HistoryStore> read_only = History(HistoryStore::Access::kRead);
+  ViewerRoom room = Room(read_only.get());
+  Viewer& v = Join(room, true);
+  Await(v, 4);
+  ASSERT_TRUE(v.got[2].has_alert());
+  wire::AlertAck ack;
+  ack.set_id(v.got[2].alert().id());
+  Status s = room.Acknowledge(ack, "Nurse Jo");
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("could not be stored"), std::string::npos);
+  io_.run_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(v.got.size(), 4u);  // nobody was shown it
+  EXPECT_EQ((*History()->Alerts("ward-3", true))[0].state, "open");
+}
+
+TEST_F(ViewerRoomTest, WithoutAHistoryAlertsStillReachViewersAndCanBeAcknowledged) {
+  ViewerRoom room = Room(nullptr);
+  Viewer& v = Join(room, true);
+  room.Raise(Event("fall", AlertSeverity::kCritical), 0);
+  Await(v, 4);
+  wire::AlertAck ack;
+  ack.set_id(v.got.back().alert().id());
+  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
+  Await(v, 5);
+  EXPECT_EQ(v.got.back().alert().state(), wire::ALERT_ACKNOWLEDGED);
+}
+
+TEST_F(ViewerRoomTest, AViewerThatDoesNotReadLosesOldPosesAndKeepsItsPlace) {
+  ViewerRoom room = Room(nullptr);
+  Viewer& slow = Join(room, false, /*queue=*/8);
+  wire::Envelope pose;
+  uint64_t dropped = 0;
+  // Nothing runs the io meanwhile: the queue only fills.
+  for (int i = 0; i < 20; ++i) {
+    pose.mutable_pose()->set_sequence(i + 1);
+    dropped += room.Broadcast(pose, true);
+  }
+  EXPECT_GT(dropped, 0u);
+  EXPECT_TRUE(slow.room_end->open());
+  EXPECT_EQ(room.size(), 1u);
+  io_.run_for(std::chrono::milliseconds(200));
+  ASSERT_FALSE(slow.got.empty());
+  ASSERT_TRUE(slow.got.back().has_pose());
+  EXPECT_EQ(slow.got.back().pose().sequence(), 20u);  // the newest pose is never the one dropped
+}
+
+TEST_F(ViewerRoomTest, TheStatusCarriesTheLastFiveActivities) {
+  ViewerRoom room = Room(nullptr);
+  Viewer& v = Join(room, false);
+  for (int i = 0; i < 7; ++i) {
+    room.RememberSegment({i % 2 ? "walk" : "sit", i * 10.0, i * 10.0 + 9, 0.8, 3});
+  }
+  wire::Envelope status;
+  room.SendStatus(&status, nullptr);
+  Await(v, 4);
+  const wire::SessionStatus& s = v.got.back().status();
+  ASSERT_EQ(s.recent_activities_size(), 5);
+  EXPECT_EQ(s.recent_activities(0).start(), 20);
+  EXPECT_EQ(s.recent_activities(4).label(), "sit");
+  room.Remove(v.room_end.get());
+  EXPECT_EQ(room.size(), 0u);
+}
+
+}  // namespace
+}  // namespace posewatch
