@@ -64,6 +64,7 @@ target_link_libraries(posewatch_credentials PUBLIC posewatch_proto
 add_library(posewatch_live
   net/reconstruction_server.cc
   net/replay_stream.cc
+  session/capture_intake.cc
   session/reconstruction_pool.cc
   session/session.cc
   session/stream_merger.cc

@@ -86,9 +86,10 @@ posewatch_test(live_tests
 )
 target_link_libraries(live_tests PRIVATE posewatch_live PkgConfig::LIBLO)
 
-# A session's parts alone: the take's pipeline fed frames, the viewer room
-# with sockets on loopback.
+# A session's parts alone: the capture intake and the viewer room with
+# sockets on loopback, the take's pipeline fed frames.
 posewatch_test(session_tests
+  server/capture_intake_test.cc
   server/take_pipeline_test.cc
   server/viewer_room_test.cc
 )

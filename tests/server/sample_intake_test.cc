@@ -2,25 +2,12 @@
 
 #include <gtest/gtest.h>
 
-#include "proto/wire_convert.h"
+#include "tests/support/sample_batches.h"
 
 namespace posewatch {
 namespace {
 
-// COUNT chest samples from sequence FIRST at 100 Hz, upright, ACCEL_X along x.
-wire::SampleBatch Chest(uint64_t first, int count, float accel_x = 0) {
-  wire::SampleBatch b;
-  for (int i = 0; i < count; ++i) {
-    wire::SensorSample* s = b.add_samples();
-    s->set_site(static_cast<uint32_t>(SensorSite::kChest));
-    s->set_sequence(first + i);
-    s->set_host_time_us(1'000'000 + static_cast<int64_t>(first + i) * 10'000);
-    SensorReading r;
-    r.accel = {accel_x, 9.81, 0};
-    ReadingToWire(r, s);
-  }
-  return b;
-}
+using testing::Chest;
 
 // Admits BATCH and remembers what it took, as the session does once stored.
 Admission AdmitAndStore(SampleIntake* intake, StoredSamples* stored,

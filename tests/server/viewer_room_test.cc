@@ -2,43 +2,27 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/loopback_link.h"
 #include "tests/support/test_paths.h"
 
 namespace posewatch {
 namespace {
 
-// A viewer on loopback: the room's end of the link and what reaches the other.
-struct Viewer {
-  std::shared_ptr<FramedSocket> room_end, viewer_end;
-  std::vector<wire::Envelope> got;
-};
+using Viewer = testing::LoopbackLink;
 
 class ViewerRoomTest : public ::testing::Test {
  protected:
   // QUEUE: how many messages the room's end holds for a viewer that is not reading.
   Viewer& Join(ViewerRoom& room, bool may_acknowledge, size_t queue = 64) {
-    asio::ip::tcp::acceptor acceptor(io_, {asio::ip::make_address("127.0.0.1"), 0});
-    asio::ip::tcp::socket client(io_);
-    client.connect(acceptor.local_endpoint());
-    asio::ip::tcp::socket served = acceptor.accept();
-    auto& v = *viewers_.emplace_back(std::make_unique<Viewer>());
-    v.room_end = std::make_shared<FramedSocket>(PlainStream(std::move(served)), queue);
-    v.viewer_end = std::make_shared<FramedSocket>(PlainStream(std::move(client)), 1024);
-    v.room_end->Start([](const wire::Envelope&) {}, [](const std::string&) {});
-    v.viewer_end->Start([&v](const wire::Envelope& e) { v.got.push_back(e); },
-                        [](const std::string&) {});
+    Viewer& v = *viewers_.emplace_back(std::make_unique<Viewer>(io_, queue));
     wire::Envelope status;
     status.mutable_status()->set_capture_connected(true);
-    room.Add(v.room_end, may_acknowledge, &status);
+    room.Add(v.server_end, may_acknowledge, &status);
     return v;
   }
   // Runs the io until V has been sent COUNT messages in all (or 5 s).
   void Await(const Viewer& v, size_t count) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-    while (v.got.size() < count && std::chrono::steady_clock::now() < end) {
-      io_.run_for(std::chrono::milliseconds(5));
-    }
-    ASSERT_GE(v.got.size(), count);
+    ASSERT_TRUE(testing::RunUntil(io_, [&] { return v.got.size() >= count; }));
   }
   std::unique_ptr<HistoryStore> History(
       HistoryStore::Access access = HistoryStore::Access::kWrite) {
@@ -189,7 +173,7 @@ TEST_F(ViewerRoomTest, AViewerThatDoesNotReadLosesOldPosesAndKeepsItsPlace) {
     dropped += room.Broadcast(pose, true);
   }
   EXPECT_GT(dropped, 0u);
-  EXPECT_TRUE(slow.room_end->open());
+  EXPECT_TRUE(slow.server_end->open());
   EXPECT_EQ(room.size(), 1u);
   io_.run_for(std::chrono::milliseconds(200));
   ASSERT_FALSE(slow.got.empty());
@@ -210,7 +194,7 @@ TEST_F(ViewerRoomTest, TheStatusCarriesTheLastFiveActivities) {
   ASSERT_EQ(s.recent_activities_size(), 5);
   EXPECT_EQ(s.recent_activities(0).start(), 20);
   EXPECT_EQ(s.recent_activities(4).label(), "sit");
-  room.Remove(v.room_end.get());
+  room.Remove(v.server_end.get());
   EXPECT_EQ(room.size(), 0u);
 }
 

@@ -1,0 +1,502 @@
+#include "server/session/capture_intake.h"
+
+#include <cstdlib>
+#include <ctime>
+#include <optional>
+
+#include "common/util/file_io.h"
+#include "common/util/steady_seconds.h"
+
+namespace posewatch {
+namespace {
+
+std::string UtcStamp() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y%m%dT%H%M%SZ", &tm);
+  return buf;
+}
+
+std::string SiteList(const SiteMask& m) {
+  std::string s;
+  for (int i = 0; i < kSensorSiteCount; ++i) {
+    if (!m[i]) continue;
+    if (!s.empty()) s += ", ";
+    s += SiteName(static_cast<SensorSite>(i));
+  }
+  return s;
+}
+
+}  // namespace
+
+CaptureIntake::CaptureIntake(asio::io_context& io, std::string session_id,
+                             const MotionDatabase& default_db, const SessionOptions& options,
+                             IntakeOutput& out, Logger log)
+    : id_(std::move(session_id)),
+      db_(default_db),
+      options_(options),
+      out_(out),
+      log_(std::move(log)),
+      intake_(options_.intake),
+      durable_(options_.intake),
+      sync_timer_(io) {}
+
+wire::Ack CaptureIntake::Positions() const {
+  wire::Ack ack;
+  for (int s = 0; s < kSensorSiteCount; ++s) {
+    if (durable_.sequence(s) == 0) continue;
+    wire::StreamPosition* p = ack.add_received();
+    p->set_site(s);
+    p->set_sequence(durable_.sequence(s));
+  }
+  return ack;
+}
+
+bool CaptureIntake::CaptureBusy(const std::string& credential) const {
+  return capture_ && capture_->open() && credential != capture_credential_;
+}
+
+wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
+                                           const std::string& credential, SiteMask worn) {
+  if (capture_ && capture_.get() != socket.get()) {
+    std::lock_guard lock(counters_mutex_);
+    decoded_before_ += capture_->decode_seconds();  // its DetachCapture will not count it
+    capture_->Close("replaced by a new link");
+  }
+  capture_ = std::move(socket);
+  capture_credential_ = credential;
+  capture_heard_s_ = SteadySeconds();
+  paused_ = false;  // a new link is read
+  if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
+  offline_reported_ = false;
+  // A node from before Hello.sites says nothing: any site is taken from it,
+  // and it is reconstructed as the default set.
+  const SiteMask admitted = worn.any() ? worn : SiteMask().set();
+  if (worn.none()) {
+    for (SensorSite site : db_.layout.sensors.sites) worn.set(static_cast<int>(site));
+  }
+  if (run_id != run_id_) {
+    // Another run of the node: the take in progress is over (written by the
+    // worker in its turn; the io thread does not wait for it).
+    if (merger_) EndTake({}, nullptr);
+    run_id_ = run_id;
+    worn_ = worn;
+    intake_ = durable_ = SampleIntake(options_.intake, admitted);
+    stored_.Clear();
+    conflict_reported_ = false;
+    Resume();
+  } else if (worn != worn_) {
+    // The same run with other remotes: a take of the new set.
+    if (merger_) EndTake({}, nullptr);
+    worn_ = worn;
+    intake_.Wear(admitted);
+    durable_.Wear(admitted);
+  }
+  // The welcome says what is stored, so what was written since the last sync is synced first.
+  if (Status s = Sync(); !s) StorageFailed(s.error());
+  wire::Welcome w;
+  w.set_protocol_version(kProtocolVersion);
+  w.set_session_id(id_);
+  w.set_server_name("posewatch-server");
+  *w.mutable_received() = Positions().received();
+  out_.StatusChanged();
+  return w;
+}
+
+void CaptureIntake::HeardFromCapture(FramedSocket* from) {
+  if (capture_.get() == from) capture_heard_s_ = SteadySeconds();
+}
+
+bool CaptureIntake::DetachCapture(FramedSocket* socket) {
+  if (capture_.get() != socket) return false;
+  {
+    std::lock_guard lock(counters_mutex_);
+    decoded_before_ += socket->decode_seconds();
+  }
+  capture_.reset();
+  paused_ = false;
+  out_.StatusChanged();
+  return true;
+}
+
+void CaptureIntake::PauseReading() {
+  paused_ = true;
+  if (capture_) capture_->PauseReading();
+}
+
+void CaptureIntake::ResumeReading() {
+  paused_ = false;
+  if (capture_) capture_->ResumeReading();
+}
+
+void CaptureIntake::Resume() {
+  // Every recording of this run holds samples that were acknowledged (a run
+  // is split into takes by server restarts): all of them set the positions,
+  // so none is asked for again. The newest folder, if it is this run's and
+  // unfinished, is carried on.
+  std::error_code ec;
+  std::vector<std::filesystem::path> takes;
+  std::filesystem::path newest;
+  for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
+    if (!e.is_directory()) continue;
+    if (e.path().filename() > newest.filename()) newest = e.path();
+    Result<std::string> run = ReadFile(e.path() / "run");
+    if (run && std::strtoull(run->c_str(), nullptr, 10) == run_id_) takes.push_back(e.path());
+  }
+  std::sort(takes.begin(), takes.end());
+  std::optional<SampleLog> last;
+  std::vector<const wire::SensorSample*> valid;  // of the newest take, new to the positions
+  uint64_t skipped = 0, skipped_in_newest = 0;
+  std::string first_bad;
+  for (const std::filesystem::path& take : takes) {
+    Result<SampleLog> log = ReadSampleLog(take / "capture.pwlog");
+    if (!log) {
+      Raise("recording_damaged", AlertSeverity::kWarning,
+            "cannot read " + take.string() + " back: " + log.error().message);
+      continue;
+    }
+    // Made durable now, whatever the last server managed: the welcome will say it is held.
+    if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
+    const bool carried_on = take == newest;
+    if (carried_on) last = std::move(*log);
+    for (const wire::SampleBatch& b : carried_on ? last->batches : log->batches) {
+      for (const wire::SensorSample& s : b.samples()) {
+        if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
+          if (skipped++ == 0) first_bad = "site " + std::to_string(s.site()) + " out of range";
+          continue;
+        }
+        const int site = static_cast<int>(s.site());
+        const bool fresh = s.sequence() > intake_.sequence(site);
+        // Samples that are not valid (written by an older server) keep their
+        // place in the sequence but are never replayed, nor set the clock.
+        Status v = ValidateSample(s);
+        intake_.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
+        stored_.Remember(s);
+        if (!v) {
+          if (skipped++ == 0) first_bad = v.error().message;
+          skipped_in_newest += carried_on;
+        } else if (fresh && carried_on) {
+          valid.push_back(&s);
+        }
+      }
+    }
+  }
+  durable_ = intake_;
+  if (skipped) {
+    log_("session " + id_ + ": skipped " + std::to_string(skipped) +
+         " invalid samples of the run's capture logs (first: " + first_bad + ")");
+  }
+  // Alerted for the take carried on only: older takes were reported when they were resumed.
+  if (skipped_in_newest) {
+    Raise("recording_damaged", AlertSeverity::kWarning,
+          std::to_string(skipped_in_newest) +
+              " invalid samples in the resumed recording were skipped");
+  }
+  if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) return;  // nothing to carry on
+  if (options_.history) {
+    Result<std::optional<RecordingRow>> row = options_.history->FindRecording(newest);
+    if (row && *row) {
+      recording_id_ = (*row)->id;
+      if (Status s = options_.history->ResumeRecording(recording_id_); !s) log_(s.error().message);
+    }
+  }
+  // The take was cut short (the server stopped): carry on recording it, and
+  // rebuild the reconstruction from what it holds, for the BVH only.
+  StartTake(newest);
+  for (const wire::SampleBatch& b : last->batches) take_samples_ += b.samples_size();
+  synced_take_samples_ = take_samples_;
+  for (const wire::SensorSample* s : valid) {
+    merger_->Add(static_cast<int>(s->site()), s->host_time_us(), ReadingFromWire(*s), 0,
+                 HealthFromWire(*s));
+  }
+  merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
+  log_("session " + id_ + ": resumed the take in " + newest.string() + " (" +
+       std::to_string(last->batches.size()) + " batches" +
+       (last->torn_tail ? ", torn tail dropped" : "") + ")");
+}
+
+void CaptureIntake::StartTake(std::filesystem::path dir) {
+  const bool resumed = !dir.empty();
+  take_dir_ = resumed
+                  ? std::move(dir)
+                  : options_.data_dir / id_ / (UtcStamp() + "-" + std::to_string(run_id_ % 100000));
+  // Two takes of one run in the same second get folders of their own.
+  std::error_code exists;
+  for (int n = 2; !resumed && std::filesystem::exists(take_dir_, exists); ++n) {
+    take_dir_ = take_dir_.parent_path() /
+                (take_dir_.filename().string().substr(0, take_dir_.filename().string().rfind('.')) +
+                 "." + std::to_string(n));
+  }
+  if (!resumed && options_.history) {
+    // Known to the history before it exists on disk.
+    Result<int64_t> row =
+        options_.history->BeginRecording(id_, run_id_, take_dir_, WallClockMicros());
+    if (!row) log_(row.error().message);
+    recording_id_ = row ? *row : 0;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(take_dir_, ec);
+  Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
+  if (s) s = capture_log_.Open(take_dir_ / "capture.pwlog", false);
+  // The new folder and log are entries of their folders: synced too, or a
+  // power cut could lose a take whose samples were acknowledged.
+  if (s && !resumed) s = SyncFile(take_dir_);
+  if (s && !resumed) s = SyncFile(take_dir_.parent_path());
+  // Store() tries again with the first batch, and refuses the node until it can.
+  if (!s) log_(s.error().message);
+  merger_ = std::make_unique<StreamMerger>(options_.merger);
+  take_samples_ = synced_take_samples_ = 0;
+  reported_missing_.reset();
+  take_ended_ = false;
+  TakeStart start;
+  start.bvh_path = take_dir_ / "poses.bvh";
+  start.recording_id = recording_id_;
+  std::vector<SensorSite> sites;
+  for (int site = 0; site < kSensorSiteCount; ++site) {
+    if (worn_[site]) sites.push_back(static_cast<SensorSite>(site));
+  }
+  start.worn = SensorSetForSites(std::move(sites));
+  out_.StartTake(std::move(start));
+  log_("session " + id_ + ": take started with " + SiteList(worn_) + ", recording in " +
+       take_dir_.string());
+}
+
+void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
+  if (from != capture_.get()) return;
+  const double arrived = SteadySeconds();
+  if (batch.sent_time_us() < 0 || batch.sent_time_us() > kMaxTimestampUs) {
+    return RefuseCapture(
+        wire::ERROR_MALFORMED,
+        "batch: sent_time_us " + std::to_string(batch.sent_time_us()) + " out of range");
+  }
+  SampleIntake next = intake_;
+  fresh_.Clear();
+  const Admission admission = next.Admit(batch, stored_, &fresh_);
+  const double admitted = SteadySeconds();
+  if (!admission) {
+    {
+      std::lock_guard lock(counters_mutex_);
+      counters_.refused += static_cast<uint64_t>(batch.samples_size());
+    }
+    if (admission.refusal == Admission::Refusal::kInvalid)
+      return RefuseCapture(wire::ERROR_MALFORMED, admission.why);
+    // Not to be taken for a resend, and the clinic must know (once a run:
+    // the impostor could come back again and again).
+    if (!conflict_reported_) {
+      Raise("capture_conflict", AlertSeverity::kWarning,
+            "two devices send under capture credential " + capture_credential_ +
+                ": revoke it (posewatch-server credentials revoke) and give the real device a "
+                "new one; " +
+                admission.why);
+    }
+    conflict_reported_ = true;
+    return RefuseCapture(wire::ERROR_CONFLICT, admission.why);
+  }
+  double stored = admitted, merged = admitted;
+  if (fresh_.samples_size() > 0) {
+    if (!merger_) StartTake({});
+    fresh_.set_sent_time_us(batch.sent_time_us());
+    // Stored before anything else sees it; acknowledged once synced.
+    if (Status s = Store(fresh_); !s) return StorageFailed(s.error());
+    intake_ = next;
+    ScheduleSync();
+    stored = SteadySeconds();
+    const int64_t received_us = static_cast<int64_t>(arrived * 1e6);
+    for (const wire::SensorSample& s : fresh_.samples()) {
+      stored_.Remember(s);
+      merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
+                   batch.sent_time_us(), HealthFromWire(s), received_us);
+    }
+    merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, true); });
+    merged = SteadySeconds();
+  }
+  {
+    std::lock_guard lock(counters_mutex_);
+    counters_.samples += fresh_.samples_size();
+    counters_.duplicates += admission.duplicates;
+    ++counters_.batches;
+    counters_.stages.decode = decoded_before_ + from->decode_seconds();
+    counters_.stages.intake += admitted - arrived;
+    counters_.stages.store += stored - admitted;
+    counters_.stages.merge += merged - stored;
+  }
+  if (batch.end_of_take()) {
+    if (Status s = Sync(); !s) return StorageFailed(s.error());
+    wire::Envelope ack;
+    *ack.mutable_ack() = Positions();
+    // Acknowledged once the last poses are out, so a node that exits on
+    // this acknowledgement leaves complete recordings behind.
+    ack.mutable_ack()->set_end_of_take(true);
+    if (merger_) {
+      EndTake(capture_, &ack);
+      return;
+    }
+    capture_->Send(ack);
+  } else if (fresh_.samples_size() == 0 && !sync_pending_) {
+    SendAck();  // only resends: what they repeat is stored and synced already
+  }
+}
+
+Status CaptureIntake::Store(const wire::SampleBatch& fresh) {
+  if (!capture_log_.is_open()) {
+    // Opening again after a failure appends after the last whole record.
+    std::error_code ec;
+    std::filesystem::create_directories(take_dir_, ec);
+    if (ec) return Error{take_dir_.string() + ": cannot create: " + ec.message()};
+    if (Status s = capture_log_.Open(take_dir_ / "capture.pwlog", false); !s) return s;
+  }
+  if (Status s = capture_log_.Append(fresh); !s) return s;
+  take_samples_ += fresh.samples_size();
+  if (storage_failed_) {
+    storage_failed_ = false;
+    Raise("recording_resumed", AlertSeverity::kInfo, "samples are stored again");
+  }
+  return {};
+}
+
+Status CaptureIntake::Sync() {
+  sync_pending_ = false;
+  const double start = SteadySeconds();
+  Status synced = capture_log_.Sync();
+  {
+    std::lock_guard lock(counters_mutex_);
+    counters_.stages.sync += SteadySeconds() - start;
+  }
+  if (Status s = synced; !s) {
+    // What was written since the last sync may not be on disk: forget it,
+    // so the node (which still holds it) sends it again.
+    capture_log_.Close();
+    intake_ = durable_;
+    take_samples_ = synced_take_samples_;
+    return s;
+  }
+  durable_ = intake_;
+  synced_take_samples_ = take_samples_;
+  return {};
+}
+
+void CaptureIntake::ScheduleSync() {
+  if (sync_pending_) return;
+  sync_pending_ = true;
+  sync_timer_.expires_after(
+      std::chrono::microseconds(static_cast<int64_t>(options_.sync_interval_seconds * 1e6)));
+  sync_timer_.async_wait([this](std::error_code ec) {
+    if (ec || !sync_pending_) return;
+    if (Status s = Sync(); !s) return StorageFailed(s.error());
+    SendAck();
+  });
+}
+
+void CaptureIntake::SendAck() {
+  if (!capture_) return;
+  wire::Envelope ack;
+  *ack.mutable_ack() = Positions();
+  capture_->Send(ack);
+}
+
+void CaptureIntake::StorageFailed(const Error& error) {
+  if (!storage_failed_) {
+    storage_failed_ = true;
+    Raise("recording_failed", AlertSeverity::kCritical,
+          "samples cannot be stored (" + error.message +
+              "); the capture node keeps them until the server can store them again");
+  }
+  log_(error.message);
+  RefuseCapture(wire::ERROR_STORAGE, "the server cannot store samples: " + error.message);
+}
+
+void CaptureIntake::RefuseCapture(wire::ErrorCode code, const std::string& why) {
+  if (!capture_) return;
+  wire::Envelope e;
+  e.mutable_error()->set_code(code);
+  e.mutable_error()->set_message(why);
+  capture_->CloseWith(&e, why);
+}
+
+void CaptureIntake::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack) {
+  merger_->Flush([this](const MergedFrame& f) { out_.PushFrame(f, true); });
+  std::optional<wire::Envelope> send;
+  if (ack) send = *ack;
+  out_.EndTake(take_samples_, [this, to = std::move(ack_to), send = std::move(send)] {
+    take_ended_ = !merger_;  // unless another take has begun meanwhile
+    out_.StatusChanged();
+    if (auto s = to.lock(); s && send) s->Send(*send);
+  });
+  if (Status s = Sync(); !s) log_(s.error().message);
+  capture_log_.Close();
+  merger_.reset();
+}
+
+void CaptureIntake::Tick() {
+  if (paused_ && capture_) {
+    wire::Envelope hb;
+    hb.mutable_heartbeat()->set_time_us(WallClockMicros());
+    capture_->Send(hb);
+  }
+  if (merger_) {
+    const SiteMask missing = merger_->seen() & ~merger_->live();
+    if (const SiteMask lost = missing & ~reported_missing_; lost.any()) {
+      Raise("remote_lost", AlertSeverity::kWarning,
+            "no data from the " + SiteList(lost) + " remote; reconstructing without it");
+    }
+    if (const SiteMask back = reported_missing_ & ~missing; back.any()) {
+      Raise("remote_back", AlertSeverity::kInfo, "the " + SiteList(back) + " remote is back");
+    }
+    reported_missing_ = missing;
+  }
+  // Silence counts, not only a closed link: a link that blackholes stays
+  // open until the idle timeout. A link paused on purpose is not silent.
+  // The steady clock: a wall clock step is not silence.
+  const double now = SteadySeconds();
+  if (capture_ && paused_) capture_heard_s_ = now;
+  const bool quiet =
+      capture_heard_s_ > 0 && now - capture_heard_s_ > options_.offline_alert_seconds;
+  if (quiet && !offline_reported_ && !take_ended_) {
+    Raise("capture_offline", AlertSeverity::kWarning,
+          "no data from the capture node for " +
+              std::to_string(static_cast<int>(options_.offline_alert_seconds)) + " s");
+    offline_reported_ = true;
+  } else if (!quiet && offline_reported_ && capture_) {
+    // The same link speaks again (TCP outlasted the outage): no reconnection tells it.
+    Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
+    offline_reported_ = false;
+  }
+}
+
+bool CaptureIntake::Close() {
+  if (!merger_) return false;
+  EndTake({}, nullptr);
+  return true;
+}
+
+void CaptureIntake::Raise(const std::string& kind, AlertSeverity severity,
+                          const std::string& message) {
+  out_.Alert({kind, severity, newest_seconds(), message, {}});
+}
+
+void CaptureIntake::DescribeCapture(wire::SessionStatus* s) const {
+  s->set_capture_connected(capture_ != nullptr);
+  if (merger_) {
+    const SiteMask live = merger_->live();
+    s->set_present_sites(static_cast<uint32_t>(live.to_ulong()));
+    s->set_missing_sites(static_cast<uint32_t>((merger_->seen() & ~live).to_ulong()));
+  }
+  s->set_take_ended(take_ended_);
+}
+
+void CaptureIntake::AddCounters(SessionCounters* c) const {
+  std::lock_guard lock(counters_mutex_);
+  c->samples = counters_.samples;
+  c->duplicates = counters_.duplicates;
+  c->refused = counters_.refused;
+  c->batches = counters_.batches;
+  c->stages.decode = counters_.stages.decode;
+  c->stages.intake = counters_.stages.intake;
+  c->stages.store = counters_.stages.store;
+  c->stages.sync = counters_.stages.sync;
+  c->stages.merge = counters_.stages.merge;
+}
+
+}  // namespace posewatch

@@ -1,0 +1,136 @@
+#pragma once
+// The capture side of one patient's session: the capture node's link, its
+// sample batches deduplicated by sequence (a resend that differs from what
+// is stored is an impostor), written to the take's capture log and
+// acknowledged once synced, merged into sensor frames, and the takes they
+// make: one per run of the node and set of remotes, carried on after a
+// server restart. What it makes goes, in order, to an IntakeOutput. On the
+// io_context's thread.
+
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "proto/framed_socket.h"
+#include "proto/sample_log.h"
+#include "server/session/session_options.h"
+#include "server/session/stored_samples.h"
+#include "server/session/take_pipeline.h"
+
+namespace posewatch {
+
+class IntakeOutput {
+ public:
+  virtual ~IntakeOutput() = default;
+  virtual void StartTake(TakeStart start) = 0;
+  // LIVE: false for frames rebuilt from a recording after a restart.
+  virtual void PushFrame(const MergedFrame& frame, bool live) = 0;
+  // WRITTEN runs on the io thread once the take's pipeline is done with it.
+  virtual void EndTake(int64_t samples, std::function<void()> written) = 0;
+  virtual void Alert(const AlertEvent& event) = 0;
+  // The capture side's part of the status changed (a link, a take's end).
+  virtual void StatusChanged() = 0;
+};
+
+class CaptureIntake {
+ public:
+  using Logger = std::function<void(const std::string&)>;
+  // DEFAULT_DB: the set a node that does not say its remotes wears. OPTIONS
+  // and OUT outlive the intake.
+  CaptureIntake(asio::io_context& io, std::string session_id, const MotionDatabase& default_db,
+                const SessionOptions& options, IntakeOutput& out, Logger log);
+
+  // Whether a capture node with credential CREDENTIAL must be refused: one
+  // capture node per patient, so another device is refused while the
+  // capture link is open; the same device resuming is not.
+  bool CaptureBusy(const std::string& credential) const;
+  // A capture node said hello: it replaces any earlier link of its device.
+  // WORN: the sites it has remotes at (none: a node from before the hello
+  // said them, which may send any site and is reconstructed as the default
+  // set); a take is of one set, so another set starts a new take.
+  wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
+                              const std::string& credential, SiteMask worn);
+  void OnSamples(FramedSocket* from, const wire::SampleBatch& batch);
+  // Any message from the capture link (samples or heartbeat): it is alive.
+  void HeardFromCapture(FramedSocket* from);
+  // Whether SOCKET was the capture link.
+  bool DetachCapture(FramedSocket* socket);
+  // Backpressure from the pipeline: the link is not read meanwhile (and is
+  // sent heartbeats, so the node does not take the pause for a dead server).
+  void PauseReading();
+  void ResumeReading();
+
+  // Once a second: lost and returning remotes, a silent capture node.
+  void Tick();
+  // Ends the take in progress (server shutdown); false when there is none.
+  bool Close();
+
+  bool in_take() const { return merger_ != nullptr; }
+  // The take's newest sample, seconds since its first (0: no take): alerts' time.
+  double newest_seconds() const { return merger_ ? merger_->newest_seconds() : 0; }
+  // The history's row of the take (0: none), for the alerts raised meanwhile.
+  int64_t recording_id() const { return recording_id_; }
+  // Adds the link, the remotes and whether the take has ended to STATUS.
+  void DescribeCapture(wire::SessionStatus* status) const;
+  // Samples, batches and the capture stages' seconds; the rest is left as it is.
+  void AddCounters(SessionCounters* counters) const;
+
+ private:
+  // A new take in a new folder, or (DIR) one that an earlier server left unfinished.
+  void StartTake(std::filesystem::path dir);
+  // After a server restart: what this run already delivered, from its recordings.
+  void Resume();
+  // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
+  void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
+  // Appends FRESH to the capture log (opening it again after a failure).
+  Status Store(const wire::SampleBatch& fresh);
+  // Makes what is stored durable; then it may be acknowledged.
+  Status Sync();
+  void ScheduleSync();
+  void SendAck();  // what is durable, to the capture node
+  // Storage failed: alert, acknowledge nothing more, tell the node why.
+  void StorageFailed(const Error& error);
+  void RefuseCapture(wire::ErrorCode code, const std::string& why);
+  void Raise(const std::string& kind, AlertSeverity severity, const std::string& message);
+  // What is durably stored, per site.
+  wire::Ack Positions() const;
+
+  const std::string id_;
+  const MotionDatabase& db_;
+  const SessionOptions& options_;
+  IntakeOutput& out_;
+  Logger log_;
+
+  std::shared_ptr<FramedSocket> capture_;
+  uint64_t run_id_ = 0;
+  std::string capture_credential_;  // the device of the capture link
+  StoredSamples stored_;            // the run's newest samples, to tell resends from impostors
+  bool conflict_reported_ = false;  // capture_conflict raised for this run
+  SiteMask worn_;                   // its remotes
+  SampleIntake intake_;             // what the capture log holds
+  SampleIntake durable_;            // what of it is synced: what acknowledgements say
+  wire::SampleBatch fresh_;         // reused for each batch's new samples
+  std::unique_ptr<StreamMerger> merger_;
+  SampleLogWriter capture_log_;
+  asio::steady_timer sync_timer_;
+  bool sync_pending_ = false;
+  bool storage_failed_ = false;      // until a write succeeds again
+  bool paused_ = false;              // the capture link is not read (PauseReading)
+  int64_t take_samples_ = 0;         // samples in this take's capture log
+  int64_t synced_take_samples_ = 0;  // of them, synced
+  std::filesystem::path take_dir_;
+  int64_t recording_id_ = 0;
+  SiteMask reported_missing_;
+  // The last message from a capture link, open or gone since (0: none yet).
+  double capture_heard_s_ = 0;  // SteadySeconds()
+  bool offline_reported_ = false;
+  bool take_ended_ = false;
+
+  // Written here, read by any thread (counters()).
+  mutable std::mutex counters_mutex_;
+  SessionCounters counters_;
+  double decoded_before_ = 0;  // decode seconds of earlier capture links
+};
+
+}  // namespace posewatch

@@ -1,0 +1,237 @@
+#include "server/session/capture_intake.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/support/loopback_link.h"
+#include "tests/support/sample_batches.h"
+#include "tests/support/test_paths.h"
+
+namespace posewatch {
+namespace {
+
+using testing::Chest;
+
+// Everything an intake hands on, as it hands it on.
+struct RecordedIntake : IntakeOutput {
+  std::vector<TakeStart> starts;
+  std::vector<std::pair<MergedFrame, bool>> frames;  // with live
+  std::vector<std::pair<int64_t, std::function<void()>>> ends;
+  std::vector<AlertEvent> alerts;
+  int status_changes = 0;
+
+  void StartTake(TakeStart start) override { starts.push_back(std::move(start)); }
+  void PushFrame(const MergedFrame& frame, bool live) override { frames.emplace_back(frame, live); }
+  void EndTake(int64_t samples, std::function<void()> written) override {
+    ends.emplace_back(samples, std::move(written));
+  }
+  void Alert(const AlertEvent& event) override { alerts.push_back(event); }
+  void StatusChanged() override { ++status_changes; }
+  int Alerted(const std::string& kind) const {
+    int n = 0;
+    for (const AlertEvent& a : alerts) n += a.kind == kind;
+    return n;
+  }
+};
+
+const SiteMask kChestOnly = SiteMask().set(static_cast<int>(SensorSite::kChest));
+
+class CaptureIntakeTest : public ::testing::Test {
+ protected:
+  CaptureIntakeTest() { options_.data_dir = scratch_.path(); }
+  std::unique_ptr<CaptureIntake> MakeIntake() {
+    return std::make_unique<CaptureIntake>(
+        io_, "ward-3", db_, options_, out_,
+        [this](const std::string& line) { log_.push_back(line); });
+  }
+  // The newest acknowledgement the node was sent, or none.
+  const wire::Ack* LastAck(const testing::LoopbackLink& node) const {
+    for (auto it = node.got.rbegin(); it != node.got.rend(); ++it) {
+      if (it->has_ack()) return &it->ack();
+    }
+    return nullptr;
+  }
+  static uint64_t Held(const wire::Ack& ack) {
+    for (const wire::StreamPosition& p : ack.received()) {
+      if (p.site() == static_cast<uint32_t>(SensorSite::kChest)) return p.sequence();
+    }
+    return 0;
+  }
+  static uint64_t Held(const wire::Welcome& w) {
+    wire::Ack a;
+    *a.mutable_received() = w.received();
+    return Held(a);
+  }
+  // Sends BATCH as the node's, and waits for the acknowledgement of its last sample.
+  void SendAndAwaitAck(CaptureIntake& intake, testing::LoopbackLink& node,
+                       const wire::SampleBatch& batch) {
+    intake.OnSamples(node.server_end.get(), batch);
+    const uint64_t last = batch.samples(batch.samples_size() - 1).sequence();
+    ASSERT_TRUE(testing::RunUntil(io_, [&] {
+      const wire::Ack* a = LastAck(node);
+      return a && Held(*a) >= last;
+    }));
+  }
+
+  asio::io_context io_;
+  testing::ScratchDir scratch_;
+  MotionDatabase db_;  // no default set: every node here says what it wears
+  SessionOptions options_;
+  RecordedIntake out_;
+  std::vector<std::string> log_;
+};
+
+TEST_F(CaptureIntakeTest, SamplesAreLoggedAcknowledgedOnceSyncedAndMergedIntoFrames) {
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  const wire::Welcome w = intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  EXPECT_EQ(Held(w), 0u);
+  EXPECT_EQ(w.session_id(), "ward-3");
+  SendAndAwaitAck(*intake, node, Chest(1, 50));
+  ASSERT_EQ(out_.starts.size(), 1u);
+  EXPECT_EQ(out_.starts[0].worn.sites, std::vector<SensorSite>{SensorSite::kChest});
+  // What was acknowledged is in the take's capture log.
+  const std::filesystem::path take = out_.starts[0].bvh_path.parent_path();
+  Result<SampleLog> log = ReadSampleLog(take / "capture.pwlog");
+  ASSERT_TRUE(log) << log.error().message;
+  size_t logged = 0;
+  for (const wire::SampleBatch& b : log->batches) logged += b.samples_size();
+  EXPECT_EQ(logged, 50u);
+  // The frames are the samples' ticks, in order, live.
+  ASSERT_GT(out_.frames.size(), 40u);
+  for (size_t i = 1; i < out_.frames.size(); ++i) {
+    EXPECT_GT(out_.frames[i].first.host_time_us, out_.frames[i - 1].first.host_time_us);
+    EXPECT_TRUE(out_.frames[i].second);
+  }
+  SessionCounters c;
+  intake->AddCounters(&c);
+  EXPECT_EQ(c.samples, 50u);
+  EXPECT_EQ(c.batches, 1u);
+  wire::SessionStatus status;
+  intake->DescribeCapture(&status);
+  EXPECT_TRUE(status.capture_connected());
+  EXPECT_TRUE(intake->in_take());
+}
+
+TEST_F(CaptureIntakeTest, TheEndOfATakeIsAcknowledgedOnlyOnceItIsWritten) {
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  wire::SampleBatch last = Chest(1, 30);
+  last.set_end_of_take(true);
+  intake->OnSamples(node.server_end.get(), last);
+  ASSERT_EQ(out_.ends.size(), 1u);
+  EXPECT_EQ(out_.ends[0].first, 30);
+  EXPECT_FALSE(intake->in_take());
+  io_.run_for(std::chrono::milliseconds(100));
+  for (const wire::Envelope& e : node.got) EXPECT_FALSE(e.ack().end_of_take());
+  out_.ends[0].second();  // the pipeline has written it
+  ASSERT_TRUE(
+      testing::RunUntil(io_, [&] { return LastAck(node) && LastAck(node)->end_of_take(); }));
+  EXPECT_EQ(Held(*LastAck(node)), 30u);
+  wire::SessionStatus status;
+  intake->DescribeCapture(&status);
+  EXPECT_TRUE(status.take_ended());
+}
+
+TEST_F(CaptureIntakeTest, AResendIsAcknowledgedAndAChangedOneIsAnImpostor) {
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  SendAndAwaitAck(*intake, node, Chest(1, 20));
+  SendAndAwaitAck(*intake, node, Chest(1, 20));
+  SessionCounters c;
+  intake->AddCounters(&c);
+  EXPECT_EQ(c.samples, 20u);
+  EXPECT_EQ(c.duplicates, 20u);
+  // The same numbers with other readings: refused, nothing of it stored.
+  intake->OnSamples(node.server_end.get(), Chest(15, 10, 3.0f));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  ASSERT_TRUE(node.got.back().has_error());
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_CONFLICT);
+  EXPECT_EQ(out_.Alerted("capture_conflict"), 1);
+  intake->AddCounters(&c);
+  EXPECT_EQ(c.samples, 20u);
+  EXPECT_EQ(c.refused, 10u);
+}
+
+TEST_F(CaptureIntakeTest, ARestartedServerCarriesTheTakeOnFromItsLog) {
+  std::filesystem::path take;
+  {
+    auto before = MakeIntake();
+    testing::LoopbackLink node(io_);
+    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    SendAndAwaitAck(*before, node, Chest(1, 50));
+    take = out_.starts.at(0).bvh_path.parent_path();
+    // Gone without ending the take, as a killed server is.
+  }
+  out_ = {};
+  auto after = MakeIntake();
+  testing::LoopbackLink node(io_);
+  const wire::Welcome w = after->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  EXPECT_EQ(Held(w), 50u);  // nothing is asked for again
+  ASSERT_EQ(out_.starts.size(), 1u);
+  EXPECT_EQ(out_.starts[0].bvh_path.parent_path(), take);
+  // Its frames are rebuilt for the BVH only.
+  ASSERT_GT(out_.frames.size(), 40u);
+  for (const auto& [frame, live] : out_.frames) EXPECT_FALSE(live);
+  // The node goes on where it was; the take grows in the same log.
+  out_.frames.clear();
+  SendAndAwaitAck(*after, node, Chest(51, 20));
+  EXPECT_FALSE(out_.frames.empty());
+  for (const auto& [frame, live] : out_.frames) EXPECT_TRUE(live);
+  EXPECT_EQ(out_.starts.size(), 1u);
+}
+
+TEST_F(CaptureIntakeTest, AnotherRunOrAnotherSetOfRemotesIsAnotherTake) {
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  SendAndAwaitAck(*intake, node, Chest(1, 20));
+  SiteMask two = kChestOnly;
+  two.set(static_cast<int>(SensorSite::kWaist));
+  intake->AttachCapture(node.server_end, 42, "laptop", two);
+  EXPECT_EQ(out_.ends.size(), 1u);
+  SendAndAwaitAck(*intake, node, Chest(21, 20));
+  ASSERT_EQ(out_.starts.size(), 2u);
+  EXPECT_EQ(out_.starts[1].worn.sites.size(), 2u);
+  const wire::Welcome w = intake->AttachCapture(node.server_end, 43, "laptop", two);
+  EXPECT_EQ(out_.ends.size(), 2u);
+  EXPECT_EQ(Held(w), 0u);  // a new run numbers afresh
+}
+
+TEST_F(CaptureIntakeTest, ASilentNodeIsAlertedOnceAndItsReturnToo) {
+  options_.offline_alert_seconds = 0.05;
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  SendAndAwaitAck(*intake, node, Chest(1, 10));
+  io_.run_for(std::chrono::milliseconds(100));
+  intake->Tick();
+  intake->Tick();
+  EXPECT_EQ(out_.Alerted("capture_offline"), 1);
+  intake->HeardFromCapture(node.server_end.get());
+  intake->Tick();
+  EXPECT_EQ(out_.Alerted("capture_online"), 1);
+  // Paused on purpose (the pipeline is behind) is not silence; the node gets heartbeats.
+  intake->PauseReading();
+  io_.run_for(std::chrono::milliseconds(100));
+  intake->Tick();
+  EXPECT_EQ(out_.Alerted("capture_offline"), 1);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.got.back().has_heartbeat(); }));
+  EXPECT_TRUE(intake->DetachCapture(node.server_end.get()));
+  EXPECT_FALSE(intake->DetachCapture(node.server_end.get()));
+}
+
+TEST_F(CaptureIntakeTest, AnotherDeviceIsRefusedWhileTheLinkIsOpen) {
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  EXPECT_FALSE(intake->CaptureBusy("spare laptop"));
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  EXPECT_TRUE(intake->CaptureBusy("spare laptop"));
+  EXPECT_FALSE(intake->CaptureBusy("laptop"));
+  intake->DetachCapture(node.server_end.get());
+  EXPECT_FALSE(intake->CaptureBusy("spare laptop"));
+}
+
+}  // namespace
+}  // namespace posewatch
