@@ -376,11 +376,15 @@ Result<std::vector<AlertRow>> HistoryStore::Alerts(const std::string& patient, b
   return rows;
 }
 
-Result<std::vector<DailySummary>> HistoryStore::Days(const std::string& patient) {
+Result<std::vector<DailySummary>> HistoryStore::Days(const std::string& patient, int64_t from_us,
+                                                     int64_t to_us) {
   Statement q(db_,
               "SELECT s.label, s.start_s, s.end_s, s.start_us, s.steps FROM segments s JOIN "
-              "recordings r ON s.recording = r.id WHERE r.patient=? ORDER BY s.start_us, s.rowid");
+              "recordings r ON s.recording = r.id WHERE r.patient=? AND s.start_us>=? AND "
+              "s.start_us<? ORDER BY s.start_us, s.rowid");
   q.Bind(1, patient);
+  q.Bind(2, from_us);
+  q.Bind(3, to_us);
   std::map<std::string, DailySummary> days;
   std::string previous;
   for (int rc; (rc = q.Step()) != SQLITE_DONE;) {
@@ -398,15 +402,23 @@ Result<std::vector<DailySummary>> HistoryStore::Days(const std::string& patient)
   }
   Statement p(db_,
               "SELECT s.posture, s.start_s, s.end_s, s.start_us FROM postures s JOIN "
-              "recordings r ON s.recording = r.id WHERE r.patient=?");
+              "recordings r ON s.recording = r.id WHERE r.patient=? AND s.start_us>=? AND "
+              "s.start_us<?");
   p.Bind(1, patient);
+  p.Bind(2, from_us);
+  p.Bind(3, to_us);
   for (int rc; (rc = p.Step()) != SQLITE_DONE;) {
     if (rc != SQLITE_ROW) return p.Failure("summarising postures");
     days[Day(p.Int(3))].posture_seconds[p.Text(0)] += p.Real(2) - p.Real(1);
   }
-  Result<std::vector<AlertRow>> alerts = Alerts(patient, false);
-  if (!alerts) return alerts.error();
-  for (const AlertRow& a : *alerts) ++days[Day(a.raised_us)].alerts;
+  Statement a(db_, "SELECT raised_us FROM alerts WHERE patient=? AND raised_us>=? AND raised_us<?");
+  a.Bind(1, patient);
+  a.Bind(2, from_us);
+  a.Bind(3, to_us);
+  for (int rc; (rc = a.Step()) != SQLITE_DONE;) {
+    if (rc != SQLITE_ROW) return a.Failure("counting alerts");
+    ++days[Day(a.Int(0))].alerts;
+  }
   std::vector<DailySummary> out;
   for (auto& [day, d] : days) {
     d.day = day;

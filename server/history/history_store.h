@@ -84,7 +84,9 @@ class HistoryStore {
 
   Result<std::vector<RecordingRow>> Recordings(const std::string& patient);
   Result<std::vector<AlertRow>> Alerts(const std::string& patient, bool open_only);
-  Result<std::vector<DailySummary>> Days(const std::string& patient);
+  // The days (UTC) of what began in [FROM_US, TO_US), oldest first.
+  Result<std::vector<DailySummary>> Days(const std::string& patient, int64_t from_us = INT64_MIN,
+                                         int64_t to_us = INT64_MAX);
   // CSV exports: the timeline and the alerts of a patient.
   Result<std::string> TimelineCsv(const std::string& patient);
   Result<std::string> AlertsCsv(const std::string& patient);

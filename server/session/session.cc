@@ -11,6 +11,7 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
       db_(dbs.default_db()),
       options_(std::move(options)),
       log_(std::move(log)) {
+  Today(WallClockMicros());  // the day so far, from the history
   SkeletonInfo& info = skeleton_info_;
   info.skeleton = db_.skeleton;
   info.metres_per_unit = db_.mapping.metres_per_unit;
@@ -183,14 +184,43 @@ void Session::OnSegment(int64_t recording_id, const ActivitySegment& segment, in
       log_(s.error().message);
     }
   }
-  asio::post(io_, [this, segment] { room_->RememberSegment(segment); });
+  asio::post(io_, [this, segment, start_us] {
+    room_->RememberSegment(segment);
+    if (Today(start_us)) today_.activity.seconds[segment.label] += segment.end - segment.start;
+  });
 }
 
 void Session::OnPosture(int64_t recording_id, const PostureSegment& posture, int64_t start_us) {
-  if (!options_.history || !recording_id) return;
-  if (Status s = options_.history->AddPosture(recording_id, posture, start_us); !s) {
-    log_(s.error().message);
+  if (options_.history && recording_id) {
+    if (Status s = options_.history->AddPosture(recording_id, posture, start_us); !s) {
+      log_(s.error().message);
+    }
   }
+  asio::post(io_, [this, posture, start_us] {
+    if (Today(start_us)) {
+      today_.posture_seconds[std::string(PostureName(posture.posture))] +=
+          posture.end - posture.start;
+    }
+  });
+}
+
+bool Session::Today(int64_t us) {
+  constexpr int64_t kDayUs = int64_t{86400} * 1'000'000;
+  const int64_t now = WallClockMicros();
+  if (now >= today_start_us_ + kDayUs || now < today_start_us_) {
+    // A new day: what the history holds of it (nothing, unless the server
+    // started today; later the day's rows come here as they are written).
+    const bool first = today_start_us_ == 0;
+    today_start_us_ = now - now % kDayUs;
+    today_ = {};
+    if (first && options_.history) {
+      Result<std::vector<DailySummary>> day =
+          options_.history->Days(id_, today_start_us_, today_start_us_ + kDayUs);
+      if (!day) log_("session " + id_ + ": " + day.error().message);
+      if (day && !day->empty()) today_ = day->front();
+    }
+  }
+  return us >= today_start_us_ && us < today_start_us_ + kDayUs;
 }
 
 void Session::OnProgress(const TakeProgress& p) {
@@ -247,6 +277,18 @@ wire::Envelope Session::MakeStatus() {
         const double seconds = posture_seconds_[static_cast<int>(p)];
         if (seconds > 0) (*s->mutable_posture_seconds())[std::string(PostureName(p))] = seconds;
       }
+    }
+    Today(WallClockMicros());  // a new day starts from nothing
+    auto& activity = *s->mutable_today_activity_seconds();
+    for (const auto& [label, seconds] : today_.activity.seconds) activity[label] = seconds;
+    auto& posture = *s->mutable_today_posture_seconds();
+    for (const auto& [name, seconds] : today_.posture_seconds) posture[name] = seconds;
+    // The ones in progress count too.
+    if (intake_->in_take() && !current_activity_.label().empty()) {
+      activity[current_activity_.label()] += current_activity_.end() - current_activity_.start();
+    }
+    if (intake_->in_take() && posture_.posture != Posture::kUnknown) {
+      posture[std::string(PostureName(posture_.posture))] += posture_.end - posture_.start;
     }
     s->set_reconstruction_lag(lag_s_);
     SessionCounters c = counters_;

@@ -90,6 +90,8 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   void OnPosture(int64_t recording_id, const PostureSegment& posture, int64_t start_us) override;
   void OnProgress(const TakeProgress& progress) override;
   void OnTakeEnded(int64_t recording_id, bool written, int64_t samples, int64_t poses) override;
+  // Whether US (wall clock) is of today, moving today_ on to a new day first.
+  bool Today(int64_t us);
   // The session's status as viewers get it (the room adds its part).
   wire::Envelope MakeStatus();
   void SendStatus(FramedSocket* only);
@@ -108,6 +110,10 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   std::unique_ptr<CaptureIntake> intake_;
   std::unique_ptr<ViewerRoom> room_;
   bool lag_reported_ = false;
+  // Today's (UTC) activity and posture seconds, of the history's takes and
+  // this one's closed segments; from TODAY_START_US_ on.
+  DailySummary today_;
+  int64_t today_start_us_ = 0;
   uint64_t poses_at_last_tick_ = 0;
   double pose_rate_ = 0;
 

@@ -65,6 +65,15 @@ TEST(HistoryStore, KeepsRecordingsSegmentsAndAlertsAcrossReopening) {
   EXPECT_NEAR((*days)[0].posture_seconds.at("sitting"), 600, 1e-9);
   EXPECT_NEAR((*days)[0].posture_seconds.at("lying"), 50, 1e-9);
   EXPECT_EQ((*days)[1].activity.sit_to_stand, 1);  // across midnight: the sit was the day before
+  // One day alone, as a session asks for today's.
+  Result<std::vector<DailySummary>> second =
+      (*h)->Days("ward-3", kNoon + kDay / 2, kNoon + kDay + kDay / 2);
+  ASSERT_TRUE(second.ok());
+  ASSERT_EQ(second->size(), 1u);
+  EXPECT_EQ((*second)[0].day, "2025-12-16");
+  EXPECT_NEAR((*second)[0].activity.seconds.at("walk"), 30, 1e-9);
+  EXPECT_EQ((*second)[0].alerts, 0);
+  EXPECT_TRUE((*second)[0].posture_seconds.empty());
 
   Result<std::string> timeline = (*h)->TimelineCsv("ward-3");
   ASSERT_TRUE(timeline.ok());

@@ -30,6 +30,35 @@ class WornRemotes : public testing::ServerTest {
   }
 };
 
+TEST_F(WornRemotes, TheStatusGivesTodaysTimeInEachPostureAndActivity) {
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  FrameDecoder vd;
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7, {kWaist}));
+  // Stamped now: the day of a segment is its start's on the node's clock.
+  const int64_t t0 = WallClockMicros() - 5'000'000;
+  for (int s = 0; s < 4; ++s) Send(node, Batch(1 + 100 * s, 100, t0, {kWaist}));
+  // The posture in progress counts.
+  std::optional<wire::Envelope> st = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
+    return e.has_status() && e.status().today_posture_seconds().contains("upright");
+  });
+  ASSERT_TRUE(st) << "no day totals in the status";
+  EXPECT_GT(st->status().today_posture_seconds().at("upright"), 0.5);
+  // Once the take has ended its closed segments are what counts.
+  wire::Envelope last = Batch(401, 100, t0, {kWaist});
+  last.mutable_samples()->set_end_of_take(true);
+  Send(node, last);
+  st = ReadUntil(viewer, &vd,
+                 [](const wire::Envelope& e) { return e.has_status() && e.status().take_ended(); });
+  ASSERT_TRUE(st) << "the take did not end";
+  EXPECT_GT(st->status().today_posture_seconds().at("upright"), 3);
+  double activities = 0;
+  for (const auto& [label, seconds] : st->status().today_activity_seconds()) activities += seconds;
+  EXPECT_GT(activities, 3);
+  EXPECT_LE(activities, 5);  // the take's 5 s, once
+}
+
 TEST_F(WornRemotes, ABeltRemoteAloneGetsItsPostureNeverAFailure) {
   asio::ip::tcp::socket viewer = Connect();
   Write(viewer, ViewerHello());

@@ -258,6 +258,18 @@ TEST(ActivityStrip, SpansTheTakesActivitiesWithTheirTotals) {
             "recent:  sit 0:05:00  walk 0:01:40; take: upright 0:01:40, sitting 0:05:00");
 }
 
+TEST(ActivityStrip, TheLegendGivesTodaysTotalsWhenTheServerSendsThem) {
+  wire::SessionStatus st = DayOfActivities();
+  (*st.mutable_today_activity_seconds())["walk"] = 3725;
+  (*st.mutable_today_activity_seconds())["sit"] = 7200;
+  (*st.mutable_today_activity_seconds())["lie"] = NAN;  // from the network: left out
+  (*st.mutable_today_posture_seconds())["lying"] = 600;
+  (*st.mutable_today_posture_seconds())["upright"] = -5;
+  const ActivityStrip strip = MakeActivityStrip(st);
+  ASSERT_EQ(strip.spans.size(), 3u);  // the spans are still the recent ones
+  EXPECT_EQ(strip.legend, "today:  sit 2:00:00  walk 1:02:05; lying 0:10:00");
+}
+
 TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {
   ViewFrame frame;
   frame.lines.Add("posewatch  session ward-3", kWhite);

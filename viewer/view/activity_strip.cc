@@ -43,15 +43,24 @@ ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
     strip.begin = std::min(strip.begin, s.start);
     strip.end = std::max(strip.end, s.end);
   }
-  strip.legend = "recent:";
-  for (const auto& [label, sec] : seconds) strip.legend += "  " + label + " " + Clock(sec);
+  // The day's totals when the server sends them, else the recent ones' and the take's.
+  const bool today = !st.today_activity_seconds().empty() || !st.today_posture_seconds().empty();
+  std::map<std::string, double> activities;
+  for (const auto& [label, sec] : st.today_activity_seconds()) {
+    if (std::isfinite(sec) && sec > 0) activities[label] = sec;
+  }
+  strip.legend = today ? "today:" : "recent:";
+  for (const auto& [label, sec] : today ? activities : seconds) {
+    strip.legend += "  " + label + " " + Clock(sec);
+  }
+  const auto& posture_seconds = today ? st.today_posture_seconds() : st.posture_seconds();
   std::string postures;
   for (const char* p : {"upright", "sitting", "lying"}) {
-    const auto it = st.posture_seconds().find(p);
-    if (it == st.posture_seconds().end()) continue;
+    const auto it = posture_seconds.find(p);
+    if (it == posture_seconds.end() || !std::isfinite(it->second) || it->second <= 0) continue;
     postures += (postures.empty() ? "" : ", ") + std::string(p) + " " + Clock(it->second);
   }
-  if (!postures.empty()) strip.legend += "; take: " + postures;
+  if (!postures.empty()) strip.legend += today ? "; " + postures : "; take: " + postures;
   return strip;
 }
 

@@ -1,8 +1,9 @@
 #pragma once
 // The strip along the bottom of the live view: the recent activities (walk,
 // sit, lie, ...; the server sends the last closed ones and the one in
-// progress) as coloured spans over session time, the time in each of them,
-// and the take's time in each posture.
+// progress) as coloured spans over session time, and today's time in each
+// activity and posture (from a server too old to send them: the recent
+// activities' and the take's).
 
 #include <string>
 #include <vector>
@@ -22,7 +23,7 @@ struct StripSpan {
 struct ActivityStrip {
   double begin = 0, end = 0;  // session time the strip covers
   std::vector<StripSpan> spans;
-  std::string legend;  // "recent: walk 0:05:10  sit 1:10:00; take: upright 1:02:00, ..."
+  std::string legend;  // "today: walk 0:05:10  sit 1:10:00; upright 1:02:00, ..."
 };
 
 // One colour per activity, the same in every viewer.
