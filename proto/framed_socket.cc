@@ -87,7 +87,7 @@ void FramedSocket::SendEncoded(std::shared_ptr<const std::string> frame, bool dr
   Pending p{std::move(frame), droppable};
   if (queue_.size() >= max_queued_) {
     // Drop the oldest droppable message that is not being written.
-    auto it = queue_.begin() + (writing_ ? 1 : 0);
+    auto it = queue_.begin() + static_cast<std::ptrdiff_t>(writing_ ? in_flight_ : 0);
     while (it != queue_.end() && !it->droppable) ++it;
     if (it != queue_.end()) {
       queue_.erase(it);
@@ -106,21 +106,35 @@ void FramedSocket::SendEncoded(std::shared_ptr<const std::string> frame, bool dr
 
 void FramedSocket::Write() {
   writing_ = true;
-  stream_->AsyncWrite(asio::buffer(*queue_.front().bytes),
-                      [self = shared_from_this()](std::error_code ec, size_t) {
-                        self->writing_ = false;
-                        if (self->closed_) return;
-                        if (ec) {
-                          self->Close(ec.message());
-                          return;
-                        }
-                        self->queue_.pop_front();
-                        if (!self->queue_.empty()) {
-                          self->Write();
-                        } else if (self->close_after_write_) {
-                          self->Close(self->close_reason_);
-                        }
-                      });
+  // What waits goes out in one write (one syscall, and over TLS one record
+  // per 16 KiB rather than one per message); a lone message is not copied.
+  constexpr size_t kMaxWriteBytes = 64 * 1024;
+  size_t n = 1, bytes = queue_.front().bytes->size();
+  while (n < queue_.size() && bytes + queue_[n].bytes->size() <= kMaxWriteBytes) {
+    bytes += queue_[n++].bytes->size();
+  }
+  in_flight_ = n;
+  asio::const_buffer out = asio::buffer(*queue_.front().bytes);
+  if (n > 1) {
+    gather_.clear();
+    for (size_t i = 0; i < n; ++i) gather_ += *queue_[i].bytes;
+    out = asio::buffer(gather_);
+  }
+  stream_->AsyncWrite(out, [self = shared_from_this()](std::error_code ec, size_t) {
+    self->writing_ = false;
+    if (self->closed_) return;
+    if (ec) {
+      self->Close(ec.message());
+      return;
+    }
+    self->queue_.erase(self->queue_.begin(), self->queue_.begin() + self->in_flight_);
+    self->in_flight_ = 0;
+    if (!self->queue_.empty()) {
+      self->Write();
+    } else if (self->close_after_write_) {
+      self->Close(self->close_reason_);
+    }
+  });
 }
 
 void FramedSocket::CloseWith(const wire::Envelope* last, const std::string& reason) {

@@ -74,7 +74,9 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   std::array<uint8_t, 16384> read_buffer_;
   double decode_seconds_ = 0;
   std::deque<Pending> queue_;
-  bool ready_ = false;  // the handshake is done
+  size_t in_flight_ = 0;  // the messages at the queue's front being written
+  std::string gather_;    // several of them, as one write
+  bool ready_ = false;    // the handshake is done
   bool writing_ = false;
   bool reading_ = false;  // a read is in flight
   bool paused_ = false;

@@ -96,6 +96,7 @@ posewatch_test(session_tests
 target_link_libraries(session_tests PRIVATE posewatch_live posewatch_eval_lib)
 
 posewatch_test(proto_tests
+  proto/framed_socket_test.cc
   proto/framing_test.cc
   proto/sample_log_test.cc
   proto/wire_convert_test.cc
