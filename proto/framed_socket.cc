@@ -1,5 +1,6 @@
 #include "proto/framed_socket.h"
 
+#include <algorithm>
 #include <chrono>
 
 namespace posewatch {
@@ -108,9 +109,13 @@ void FramedSocket::Write() {
   writing_ = true;
   // What waits goes out in one write (one syscall, and over TLS one record
   // per 16 KiB rather than one per message); a lone message is not copied.
+  // At most a quarter of the queue: what is being written cannot be dropped,
+  // and a stalled peer must still have room to lose old poses in.
   constexpr size_t kMaxWriteBytes = 64 * 1024;
+  const size_t max_messages = std::max<size_t>(1, max_queued_ / 4);
   size_t n = 1, bytes = queue_.front().bytes->size();
-  while (n < queue_.size() && bytes + queue_[n].bytes->size() <= kMaxWriteBytes) {
+  while (n < queue_.size() && n < max_messages &&
+         bytes + queue_[n].bytes->size() <= kMaxWriteBytes) {
     bytes += queue_[n++].bytes->size();
   }
   in_flight_ = n;

@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <optional>
+#include <utility>
 
 #include "common/util/file_io.h"
 #include "common/util/steady_seconds.h"
@@ -61,9 +62,14 @@ bool CaptureIntake::CaptureBusy(const std::string& credential) const {
 wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                                            const std::string& credential, SiteMask worn) {
   if (capture_ && capture_.get() != socket.get()) {
-    std::lock_guard lock(counters_mutex_);
-    decoded_before_ += capture_->decode_seconds();  // its DetachCapture will not count it
-    capture_->Close("replaced by a new link");
+    // Replaced first: closing runs the old link's close handler, whose
+    // DetachCapture then finds it is not the capture link any more.
+    std::shared_ptr<FramedSocket> old = std::exchange(capture_, socket);
+    {
+      std::lock_guard lock(counters_mutex_);
+      decoded_before_ += old->decode_seconds();
+    }
+    old->Close("replaced by a new link");
   }
   capture_ = std::move(socket);
   capture_credential_ = credential;
@@ -185,7 +191,7 @@ void CaptureIntake::Resume() {
   }
   durable_ = intake_;
   if (skipped) {
-    log_("session " + id_ + ": skipped " + std::to_string(skipped) +
+    log_("skipped " + std::to_string(skipped) +
          " invalid samples of the run's capture logs (first: " + first_bad + ")");
   }
   // Alerted for the take carried on only: older takes were reported when they were resumed.
@@ -212,9 +218,8 @@ void CaptureIntake::Resume() {
                  HealthFromWire(*s));
   }
   merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
-  log_("session " + id_ + ": resumed the take in " + newest.string() + " (" +
-       std::to_string(last->batches.size()) + " batches" +
-       (last->torn_tail ? ", torn tail dropped" : "") + ")");
+  log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches.size()) +
+       " batches" + (last->torn_tail ? ", torn tail dropped" : "") + ")");
 }
 
 void CaptureIntake::StartTake(std::filesystem::path dir) {
@@ -259,8 +264,7 @@ void CaptureIntake::StartTake(std::filesystem::path dir) {
   }
   start.worn = SensorSetForSites(std::move(sites));
   out_.StartTake(std::move(start));
-  log_("session " + id_ + ": take started with " + SiteList(worn_) + ", recording in " +
-       take_dir_.string());
+  log_("take started with " + SiteList(worn_) + ", recording in " + take_dir_.string());
 }
 
 void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {

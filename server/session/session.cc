@@ -5,24 +5,21 @@
 namespace posewatch {
 Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, SessionOptions options,
                  Logger log)
-    : io_(io),
-      id_(std::move(id)),
-      dbs_(dbs),
-      db_(dbs.default_db()),
-      options_(std::move(options)),
-      log_(std::move(log)) {
+    : io_(io), id_(std::move(id)), options_(std::move(options)), log_(std::move(log)) {
   Today(WallClockMicros());  // the day so far, from the history
+  // The default set's skeleton is every pose's, whatever the remotes worn.
+  const MotionDatabase& db = dbs.default_db();
   SkeletonInfo& info = skeleton_info_;
-  info.skeleton = db_.skeleton;
-  info.metres_per_unit = db_.mapping.metres_per_unit;
-  info.frame_rate = db_.params.rate;
-  Result<std::unique_ptr<Reconstructor>> probe = Reconstructor::Create(db_, options_.reconstructor);
+  info.skeleton = db.skeleton;
+  info.metres_per_unit = db.mapping.metres_per_unit;
+  info.frame_rate = db.params.rate;
+  Result<std::unique_ptr<Reconstructor>> probe = Reconstructor::Create(db, options_.reconstructor);
   if (probe) {
     info.action_labels = (*probe)->labels();
     info.filter_latency_frames = (*probe)->LatencyFrames();
   }
-  info.name = db_.mapping.name;
-  info.humanoid = db_.joints.humanoid;
+  info.name = db.mapping.name;
+  info.humanoid = db.joints.humanoid;
   wire::Envelope skeleton;
   DescribeSkeleton(info, skeleton.mutable_skeleton());
   const Logger prefixed = [this](const std::string& line) { log_("session " + id_ + ": " + line); };
@@ -32,9 +29,9 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   take.alert_rules = options_.alert_rules;
   take.min_segment_seconds = options_.min_segment_seconds;
   take.labels = info.action_labels;
-  intake_ = std::make_unique<CaptureIntake>(io_, id_, db_, options_,
+  intake_ = std::make_unique<CaptureIntake>(io_, id_, db, options_,
                                             static_cast<IntakeOutput&>(*this), prefixed);
-  pipeline_ = std::make_unique<TakePipeline>(dbs_, std::move(take), static_cast<TakeOutput&>(*this),
+  pipeline_ = std::make_unique<TakePipeline>(dbs, std::move(take), static_cast<TakeOutput&>(*this),
                                              prefixed);
   if (!options_.vmc.empty()) {
     // A numeric address (resolved by the server at start): no lookup here.
@@ -157,7 +154,7 @@ void Session::OnPose(std::shared_ptr<wire::Envelope> pose, int64_t received_us) 
   asio::post(io_, [this, pose = std::move(pose), received_us] {
     const double start = SteadySeconds();
     pose->mutable_pose()->set_server_time_us(WallClockMicros());
-    const uint64_t dropped = room_->Broadcast(*pose, true);
+    room_->Broadcast(*pose, true);
     if (vmc_) {
       if (Status s = vmc_->Send(skeleton_info_, pose->pose()); !s) {
         log_("session " + id_ + ": " + s.error().message);
@@ -165,7 +162,6 @@ void Session::OnPose(std::shared_ptr<wire::Envelope> pose, int64_t received_us) 
     }
     const double end = SteadySeconds();
     std::lock_guard lock(mutex_);
-    counters_.dropped_poses += dropped;
     counters_.stages.broadcast += end - start;
     // Poses flushed at the end of a take complete no received frame.
     if (received_us) counters_.pose_latency.Add(end - received_us * 1e-6);
@@ -186,7 +182,7 @@ void Session::OnSegment(int64_t recording_id, const ActivitySegment& segment, in
   }
   asio::post(io_, [this, segment, start_us] {
     room_->RememberSegment(segment);
-    if (Today(start_us)) today_.activity.seconds[segment.label] += segment.end - segment.start;
+    if (Today(start_us)) today_activity_[segment.label] += segment.end - segment.start;
   });
 }
 
@@ -198,8 +194,7 @@ void Session::OnPosture(int64_t recording_id, const PostureSegment& posture, int
   }
   asio::post(io_, [this, posture, start_us] {
     if (Today(start_us)) {
-      today_.posture_seconds[std::string(PostureName(posture.posture))] +=
-          posture.end - posture.start;
+      today_posture_[std::string(PostureName(posture.posture))] += posture.end - posture.start;
     }
   });
 }
@@ -212,12 +207,16 @@ bool Session::Today(int64_t us) {
     // started today; later the day's rows come here as they are written).
     const bool first = today_start_us_ == 0;
     today_start_us_ = now - now % kDayUs;
-    today_ = {};
+    today_activity_.clear();
+    today_posture_.clear();
     if (first && options_.history) {
       Result<std::vector<DailySummary>> day =
           options_.history->Days(id_, today_start_us_, today_start_us_ + kDayUs);
       if (!day) log_("session " + id_ + ": " + day.error().message);
-      if (day && !day->empty()) today_ = day->front();
+      if (day && !day->empty()) {
+        today_activity_ = day->front().activity.seconds;
+        today_posture_ = day->front().posture_seconds;
+      }
     }
   }
   return us >= today_start_us_ && us < today_start_us_ + kDayUs;
@@ -247,7 +246,9 @@ void Session::OnTakeEnded(int64_t recording_id, bool written, int64_t samples, i
     }
   }
   std::lock_guard lock(mutex_);
-  posture_ = {};  // the next take shows its own
+  // The next take shows its own (these are counted in today's, closed).
+  current_activity_.Clear();
+  posture_ = {};
   posture_seconds_ = {};
 }
 
@@ -280,9 +281,9 @@ wire::Envelope Session::MakeStatus() {
     }
     Today(WallClockMicros());  // a new day starts from nothing
     auto& activity = *s->mutable_today_activity_seconds();
-    for (const auto& [label, seconds] : today_.activity.seconds) activity[label] = seconds;
+    for (const auto& [label, seconds] : today_activity_) activity[label] = seconds;
     auto& posture = *s->mutable_today_posture_seconds();
-    for (const auto& [name, seconds] : today_.posture_seconds) posture[name] = seconds;
+    for (const auto& [name, seconds] : today_posture_) posture[name] = seconds;
     // The ones in progress count too.
     if (intake_->in_take() && !current_activity_.label().empty()) {
       activity[current_activity_.label()] += current_activity_.end() - current_activity_.start();
@@ -340,6 +341,7 @@ SessionCounters Session::counters() const {
   std::lock_guard lock(mutex_);
   SessionCounters c = counters_;
   intake_->AddCounters(&c);
+  c.dropped_poses = room_->dropped();
   return c;
 }
 

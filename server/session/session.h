@@ -12,6 +12,7 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 
@@ -99,8 +100,6 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
 
   asio::io_context& io_;
   const std::string id_;
-  DatabaseSets& dbs_;
-  const MotionDatabase& db_;  // the default set's: the skeleton viewers are told of
   SessionOptions options_;
   Logger log_;
 
@@ -110,9 +109,9 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   std::unique_ptr<CaptureIntake> intake_;
   std::unique_ptr<ViewerRoom> room_;
   bool lag_reported_ = false;
-  // Today's (UTC) activity and posture seconds, of the history's takes and
-  // this one's closed segments; from TODAY_START_US_ on.
-  DailySummary today_;
+  // Today's (UTC) seconds by activity and by posture: the history's takes'
+  // and this one's closed segments, from TODAY_START_US_ on.
+  std::map<std::string, double> today_activity_, today_posture_;
   int64_t today_start_us_ = 0;
   uint64_t poses_at_last_tick_ = 0;
   double pose_rate_ = 0;

@@ -81,10 +81,10 @@ void ViewerRoom::Remove(FramedSocket* socket) {
   }
 }
 
-uint64_t ViewerRoom::Broadcast(const wire::Envelope& message, bool droppable) {
-  if (viewers_.empty()) return 0;  // nobody to encode it for
+void ViewerRoom::Broadcast(const wire::Envelope& message, bool droppable) {
+  if (viewers_.empty()) return;  // nobody to encode it for
   auto frame = std::make_shared<std::string>();
-  if (Status s = AppendFrame(message, frame.get()); !s) return 0;
+  if (Status s = AppendFrame(message, frame.get()); !s) return;
   uint64_t dropped = 0;
   // A copy: a viewer whose queue overflows is closed, and so removed, mid-loop.
   const std::vector<std::shared_ptr<FramedSocket>> viewers(viewers_.begin(), viewers_.end());
@@ -93,7 +93,7 @@ uint64_t ViewerRoom::Broadcast(const wire::Envelope& message, bool droppable) {
     v->SendEncoded(frame, droppable);
     dropped += v->dropped() - before;
   }
-  return dropped;
+  dropped_.fetch_add(dropped, std::memory_order_relaxed);
 }
 
 void ViewerRoom::RememberSegment(const ActivitySegment& seg) {

@@ -4,6 +4,7 @@
 // its bounded queue. Alerts are stored in the history before anyone sees
 // them, and so are acknowledgements. On the io_context's thread.
 
+#include <atomic>
 #include <deque>
 #include <functional>
 #include <map>
@@ -38,9 +39,11 @@ class ViewerRoom {
   // Clinic staff BY acknowledge or close an alert; every viewer sees the
   // change. An error (nothing changed) when the history cannot store it.
   Status Acknowledge(const wire::AlertAck& ack, const std::string& by);
-  // Serialised once for all; returns how many viewers' queues dropped a
-  // (DROPPABLE) message to make room.
-  uint64_t Broadcast(const wire::Envelope& message, bool droppable);
+  // Serialised once for all.
+  void Broadcast(const wire::Envelope& message, bool droppable);
+  // Poses the viewers' full queues dropped to make room, all broadcasts
+  // together (any thread).
+  uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
   // A closed activity, for the status's recent ones.
   void RememberSegment(const ActivitySegment& segment);
   // Adds the room's part (viewers, recent activities) to STATUS and sends it
@@ -59,6 +62,7 @@ class ViewerRoom {
   static constexpr uint64_t kFirstUnstoredAlert = uint64_t{1} << 62;
   uint64_t next_unstored_alert_ = kFirstUnstoredAlert;
   std::deque<wire::ActivitySegment> recent_;
+  std::atomic<uint64_t> dropped_{0};
 };
 
 }  // namespace posewatch

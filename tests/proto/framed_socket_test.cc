@@ -37,5 +37,39 @@ TEST(FramedSocket, MessagesQueuedTogetherArriveWholeAndInOrder) {
   EXPECT_TRUE(link.server_end->open());
 }
 
+// A peer that stops reading: a write stays in flight, and what it holds
+// cannot be dropped. The rest of the queue still takes the session's
+// statuses, old poses making way for them.
+TEST(FramedSocket, AStalledPeerLosesOldPosesAndStillTakesStatuses) {
+  asio::io_context io;
+  asio::ip::tcp::acceptor acceptor(io, {asio::ip::make_address("127.0.0.1"), 0});
+  asio::ip::tcp::socket peer(io, asio::ip::tcp::v4());  // never reads
+  peer.set_option(asio::socket_base::receive_buffer_size(4096));
+  peer.connect(acceptor.local_endpoint());
+  asio::ip::tcp::socket served = acceptor.accept();
+  // Small buffers: a few KB in the kernel and the next write is stuck.
+  served.set_option(asio::socket_base::send_buffer_size(4096));
+  auto server = std::make_shared<FramedSocket>(PlainStream(std::move(served)), 64);
+  bool closed = false;
+  server->Start([](const wire::Envelope&) {}, [&](const std::string&) { closed = true; });
+  wire::Envelope pose;
+  for (int i = 0; i < 250; ++i) pose.mutable_pose()->add_rotations(0.5f);  // 1 KB, as poses are
+  // A full queue of poses; the writes take what waits until one is stuck.
+  for (int i = 0; i < 64; ++i) server->Send(pose, /*droppable=*/true);
+  for (int i = 0; i < 20; ++i) io.poll();
+  for (int i = 0; i < 64; ++i) server->Send(pose, /*droppable=*/true);
+  for (int i = 0; i < 20; ++i) io.poll();
+  ASSERT_GT(server->dropped(), 0u) << "the peer's buffers never filled";
+  wire::Envelope status;
+  status.mutable_status()->set_viewers(1);
+  for (int s = 0; s < 40; ++s) {
+    server->Send(status, /*droppable=*/false);
+    for (int i = 0; i < 10; ++i) server->Send(pose, /*droppable=*/true);
+    io.poll();
+  }
+  EXPECT_FALSE(closed);
+  EXPECT_TRUE(server->open());
+}
+
 }  // namespace
 }  // namespace posewatch

@@ -138,6 +138,7 @@ TEST_F(CaptureIntakeTest, AResendIsAcknowledgedAndAChangedOneIsAnImpostor) {
   testing::LoopbackLink node(io_);
   intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
   SendAndAwaitAck(*intake, node, Chest(1, 20));
+  node.got.clear();  // the resend's own acknowledgement, not the first one's
   SendAndAwaitAck(*intake, node, Chest(1, 20));
   SessionCounters c;
   intake->AddCounters(&c);
@@ -220,6 +221,27 @@ TEST_F(CaptureIntakeTest, ASilentNodeIsAlertedOnceAndItsReturnToo) {
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.got.back().has_heartbeat(); }));
   EXPECT_TRUE(intake->DetachCapture(node.server_end.get()));
   EXPECT_FALSE(intake->DetachCapture(node.server_end.get()));
+}
+
+TEST_F(CaptureIntakeTest, TheSameDeviceReconnectingReplacesItsOpenLink) {
+  auto intake = MakeIntake();
+  // The server detaches a link when it closes, as ReconstructionServer does.
+  const auto detach = [&](FramedSocket* s) { intake->DetachCapture(s); };
+  testing::LoopbackLink first(io_, 64, detach);
+  intake->AttachCapture(first.server_end, 42, "laptop", kChestOnly);
+  SendAndAwaitAck(*intake, first, Chest(1, 20));
+  // The old link (a blackholed one, say) is still open when the node is back.
+  testing::LoopbackLink second(io_, 64, detach);
+  const wire::Welcome w = intake->AttachCapture(second.server_end, 42, "laptop", kChestOnly);
+  EXPECT_EQ(Held(w), 20u);
+  EXPECT_FALSE(first.server_end->open());
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return first.peer_closed; }));
+  // The new link is the capture link: the old one's close did not detach it.
+  EXPECT_TRUE(intake->CaptureBusy("spare laptop"));
+  SendAndAwaitAck(*intake, second, Chest(21, 20));
+  SessionCounters c;
+  intake->AddCounters(&c);
+  EXPECT_EQ(c.samples, 40u);
 }
 
 TEST_F(CaptureIntakeTest, AnotherDeviceIsRefusedWhileTheLinkIsOpen) {

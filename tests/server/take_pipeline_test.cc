@@ -76,17 +76,21 @@ class TakePipelineTest : public ::testing::Test {
     Result<std::vector<SkeletonMapping>> m = LoadMappings(testing::SkeletonDir());
     ASSERT_TRUE(m) << m.error().message;
     mappings_ = new std::vector<SkeletonMapping>(std::move(*m));
+    Result<std::unique_ptr<Reconstructor>> probe =
+        Reconstructor::Create(db_->db, TakePipelineOptions().reconstructor);
+    ASSERT_TRUE(probe) << probe.error().message;
+    labels_ = new std::vector<std::string>((*probe)->labels());
   }
   static void TearDownTestSuite() {
     delete db_;
     delete mappings_;
+    delete labels_;
   }
+  void SetUp() override { ASSERT_TRUE(db_ && mappings_ && labels_) << "no database"; }
 
   TakePipeline MakePipeline() {
     TakePipelineOptions o;
-    Result<std::unique_ptr<Reconstructor>> probe = Reconstructor::Create(db_->db, o.reconstructor);
-    EXPECT_TRUE(probe) << probe.error().message;
-    o.labels = (*probe)->labels();
+    o.labels = *labels_;
     return TakePipeline(sets_, std::move(o), out_,
                         [this](const std::string& line) { log_.push_back(line); });
   }
@@ -127,6 +131,7 @@ class TakePipelineTest : public ::testing::Test {
 
   static OpenedDatabase* db_;
   static std::vector<SkeletonMapping>* mappings_;
+  static std::vector<std::string>* labels_;
   DatabaseSets sets_{db_->db};
   RecordedOutput out_;
   std::vector<std::string> log_;
@@ -134,6 +139,7 @@ class TakePipelineTest : public ::testing::Test {
 };
 OpenedDatabase* TakePipelineTest::db_ = nullptr;
 std::vector<SkeletonMapping>* TakePipelineTest::mappings_ = nullptr;
+std::vector<std::string>* TakePipelineTest::labels_ = nullptr;
 
 TEST_F(TakePipelineTest, FramesBecomePosesInOrderAndTheTakeABvh) {
   const SensorSet& worn = db_->db.layout.sensors;
@@ -226,6 +232,7 @@ TEST_F(TakePipelineTest, ABvhThatCannotBeWrittenIsAnAlertAndNotARecording) {
   TakeStart start = Start(worn);
   start.bvh_path = scratch_.path() / "gone" / "poses.bvh";  // no such folder
   pipeline.Start(start);
+  ASSERT_GE(frames.size(), 200u);
   for (size_t f = 0; f < 200; ++f) pipeline.Push(frames[f], true);
   pipeline.End(200);
   EXPECT_TRUE(out_.Alerted("recording_failed"));

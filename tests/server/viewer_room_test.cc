@@ -36,6 +36,20 @@ class ViewerRoomTest : public ::testing::Test {
     return ViewerRoom("ward-3", skeleton, history,
                       [this](const std::string& line) { log_.push_back(line); });
   }
+  // A fall raised in ROOM and acknowledged by Nurse Jo, as V (joined, with
+  // nothing else sent to it) sees it; returns the acknowledgement.
+  wire::AlertAck RaiseAndAcknowledge(ViewerRoom& room, Viewer& v) {
+    wire::AlertAck ack;
+    room.Raise(Event("fall", AlertSeverity::kCritical), 0);
+    Await(v, 4);
+    if (HasFatalFailure()) return ack;
+    ack.set_id(v.got.back().alert().id());
+    EXPECT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
+    Await(v, 5);
+    if (HasFatalFailure()) return ack;
+    EXPECT_EQ(v.got.back().alert().state(), wire::ALERT_ACKNOWLEDGED);
+    return ack;
+  }
   static AlertEvent Event(const std::string& kind, AlertSeverity severity) {
     return {kind, severity, 12.5, kind + " happened", {{"tilt_deg", 80}}};
   }
@@ -106,22 +120,20 @@ TEST_F(ViewerRoomTest, AnAcknowledgementIsStoredThenShownAndAClosedAlertIsNotSho
   std::unique_ptr<HistoryStore> history = History();
   ViewerRoom room = Room(history.get());
   Viewer& v = Join(room, true);
-  room.Raise(Event("fall", AlertSeverity::kCritical), 0);
-  Await(v, 4);
-  wire::AlertAck ack;
-  ack.set_id(v.got.back().alert().id());
-  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
-  Await(v, 5);
-  EXPECT_EQ(v.got.back().alert().state(), wire::ALERT_ACKNOWLEDGED);
+  const wire::AlertAck ack = RaiseAndAcknowledge(room, v);
+  if (HasFatalFailure()) return;
   EXPECT_EQ(v.got.back().alert().acknowledged_by(), "Nurse Jo");
-  EXPECT_EQ((*history->Alerts("ward-3", true))[0].state, "acknowledged");
-  ack.set_close(true);
-  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
+  Result<std::vector<AlertRow>> stored = history->Alerts("ward-3", true);
+  ASSERT_TRUE(stored && stored->size() == 1u);
+  EXPECT_EQ((*stored)[0].state, "acknowledged");
+  wire::AlertAck close = ack;
+  close.set_close(true);
+  ASSERT_TRUE(room.Acknowledge(close, "Nurse Jo"));
   Await(v, 6);
   EXPECT_EQ(v.got.back().alert().state(), wire::ALERT_CLOSED);
   EXPECT_TRUE(history->Alerts("ward-3", true)->empty());
   // Closed: nothing to do, nothing sent.
-  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
+  ASSERT_TRUE(room.Acknowledge(close, "Nurse Jo"));
   Viewer& late = Join(room, false);
   Await(late, 3);
   EXPECT_TRUE(late.got[2].has_status());
@@ -147,37 +159,34 @@ TEST_F(ViewerRoomTest, AnAcknowledgementTheHistoryCannotStoreChangesNothing) {
   EXPECT_NE(s.error().message.find("could not be stored"), std::string::npos);
   io_.run_for(std::chrono::milliseconds(100));
   EXPECT_EQ(v.got.size(), 4u);  // nobody was shown it
-  EXPECT_EQ((*History()->Alerts("ward-3", true))[0].state, "open");
+  std::unique_ptr<HistoryStore> writer = History();
+  ASSERT_TRUE(writer);
+  Result<std::vector<AlertRow>> stored = writer->Alerts("ward-3", true);
+  ASSERT_TRUE(stored && stored->size() == 1u);
+  EXPECT_EQ((*stored)[0].state, "open");
 }
 
 TEST_F(ViewerRoomTest, WithoutAHistoryAlertsStillReachViewersAndCanBeAcknowledged) {
   ViewerRoom room = Room(nullptr);
   Viewer& v = Join(room, true);
-  room.Raise(Event("fall", AlertSeverity::kCritical), 0);
-  Await(v, 4);
-  wire::AlertAck ack;
-  ack.set_id(v.got.back().alert().id());
-  ASSERT_TRUE(room.Acknowledge(ack, "Nurse Jo"));
-  Await(v, 5);
-  EXPECT_EQ(v.got.back().alert().state(), wire::ALERT_ACKNOWLEDGED);
+  RaiseAndAcknowledge(room, v);
 }
 
 TEST_F(ViewerRoomTest, AViewerThatDoesNotReadLosesOldPosesAndKeepsItsPlace) {
   ViewerRoom room = Room(nullptr);
   Viewer& slow = Join(room, false, /*queue=*/8);
   wire::Envelope pose;
-  uint64_t dropped = 0;
   // Nothing runs the io meanwhile: the queue only fills.
   for (int i = 0; i < 20; ++i) {
     pose.mutable_pose()->set_sequence(i + 1);
-    dropped += room.Broadcast(pose, true);
+    room.Broadcast(pose, true);
   }
-  EXPECT_GT(dropped, 0u);
+  EXPECT_GT(room.dropped(), 0u);
   EXPECT_TRUE(slow.server_end->open());
   EXPECT_EQ(room.size(), 1u);
-  io_.run_for(std::chrono::milliseconds(200));
-  ASSERT_FALSE(slow.got.empty());
-  ASSERT_TRUE(slow.got.back().has_pose());
+  ASSERT_TRUE(testing::RunUntil(io_, [&] {
+    return !slow.got.empty() && slow.got.back().has_pose() && slow.server_end->queued() == 0;
+  }));
   EXPECT_EQ(slow.got.back().pose().sequence(), 20u);  // the newest pose is never the one dropped
 }
 

@@ -38,6 +38,8 @@ TEST_F(WornRemotes, TheStatusGivesTodaysTimeInEachPostureAndActivity) {
   Write(node, CaptureHello(7, {kWaist}));
   // Stamped now: the day of a segment is its start's on the node's clock.
   const int64_t t0 = WallClockMicros() - 5'000'000;
+  constexpr int64_t kDayUs = int64_t{86400} * 1'000'000;
+  if (t0 / kDayUs != (t0 + 20'000'000) / kDayUs) GTEST_SKIP() << "too close to midnight (UTC)";
   for (int s = 0; s < 4; ++s) Send(node, Batch(1 + 100 * s, 100, t0, {kWaist}));
   // The posture in progress counts.
   std::optional<wire::Envelope> st = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {

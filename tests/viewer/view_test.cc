@@ -268,6 +268,19 @@ TEST(ActivityStrip, TheLegendGivesTodaysTotalsWhenTheServerSendsThem) {
   const ActivityStrip strip = MakeActivityStrip(st);
   ASSERT_EQ(strip.spans.size(), 3u);  // the spans are still the recent ones
   EXPECT_EQ(strip.legend, "today:  sit 2:00:00  walk 1:02:05; lying 0:10:00");
+  // Between takes: no spans, and the day's totals still shown.
+  wire::SessionStatus between;
+  (*between.mutable_today_posture_seconds())["sitting"] = 60;
+  const ActivityStrip idle = MakeActivityStrip(between);
+  EXPECT_TRUE(idle.spans.empty());
+  EXPECT_EQ(idle.legend, "today:  sitting 0:01:00");
+  ViewFrame frame;
+  frame.strip = idle;
+  ScreenLayout layout;
+  LayOutScreen(frame, 640, 480, false, &layout);
+  bool shown = false;
+  for (const auto& t : layout.texts) shown |= t.text == idle.legend;
+  EXPECT_TRUE(shown);
 }
 
 TEST(ScreenLayout, BannerOnTopStripAtTheBottomHelpOnAsk) {

@@ -37,21 +37,22 @@ ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
   };
   for (const wire::ActivitySegment& s : st.recent_activities()) add(s);
   if (st.has_current_activity()) add(st.current_activity());
-  if (strip.spans.empty()) return strip;
-  strip.begin = strip.spans.front().start;
+  if (!strip.spans.empty()) strip.begin = strip.spans.front().start;
   for (const StripSpan& s : strip.spans) {
     strip.begin = std::min(strip.begin, s.start);
     strip.end = std::max(strip.end, s.end);
   }
-  // The day's totals when the server sends them, else the recent ones' and the take's.
+  // The day's totals when the server sends them (between takes too), else
+  // the recent ones' and the take's.
   const bool today = !st.today_activity_seconds().empty() || !st.today_posture_seconds().empty();
+  if (!today && strip.spans.empty()) return strip;
   std::map<std::string, double> activities;
   for (const auto& [label, sec] : st.today_activity_seconds()) {
     if (std::isfinite(sec) && sec > 0) activities[label] = sec;
   }
-  strip.legend = today ? "today:" : "recent:";
+  std::string activity_text;
   for (const auto& [label, sec] : today ? activities : seconds) {
-    strip.legend += "  " + label + " " + Clock(sec);
+    activity_text += "  " + label + " " + Clock(sec);
   }
   const auto& posture_seconds = today ? st.today_posture_seconds() : st.posture_seconds();
   std::string postures;
@@ -60,7 +61,11 @@ ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
     if (it == posture_seconds.end() || !std::isfinite(it->second) || it->second <= 0) continue;
     postures += (postures.empty() ? "" : ", ") + std::string(p) + " " + Clock(it->second);
   }
-  if (!postures.empty()) strip.legend += today ? "; " + postures : "; take: " + postures;
+  strip.legend = (today ? "today:" : "recent:") + activity_text;
+  if (!postures.empty()) {
+    strip.legend +=
+        (activity_text.empty() ? "  " : "; ") + std::string(today ? "" : "take: ") + postures;
+  }
   return strip;
 }
 

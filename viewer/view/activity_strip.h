@@ -29,7 +29,7 @@ struct ActivityStrip {
 // One colour per activity, the same in every viewer.
 glm::vec3 ActivityColour(const std::string& label);
 
-// Empty (no spans) before the first activity.
+// No spans before the first activity; a legend once there is a total to give.
 ActivityStrip MakeActivityStrip(const wire::SessionStatus& status);
 
 }  // namespace posewatch

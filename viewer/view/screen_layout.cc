@@ -70,6 +70,11 @@ void LayOutScreen(const ViewFrame& frame, int width, int height, bool help, Scre
     out->texts.push_back({x0, bar_y + bar_h + 4, begin, kGrey, 2.0f});
     out->texts.push_back({x0 + bar_w - 2.0f * kGlyphWidth * static_cast<float>(end.size()),
                           bar_y + bar_h + 4, end, kGrey, 2.0f});
+  } else if (!strip.legend.empty()) {
+    // Today's totals with no activity to draw (between takes).
+    const float legend_y = h - 12 - 2 * kLineHeight;
+    out->texts.push_back({12, legend_y, Fit(strip.legend, 12, 2, w), kGrey, 2});
+    bottom = legend_y - 4;
   }
   if (help) {
     int n = 0;
