@@ -35,6 +35,13 @@ struct LoopbackLink {
     peer_end->Start([this](const wire::Envelope& e) { got.push_back(e); },
                     [this](const std::string&) { peer_closed = true; });
   }
+  // Closed, so that no handler of theirs runs once this is gone.
+  ~LoopbackLink() {
+    server_end->Close("the test is over");
+    peer_end->Close("the test is over");
+  }
+  LoopbackLink(const LoopbackLink&) = delete;
+  LoopbackLink& operator=(const LoopbackLink&) = delete;
 };
 
 // Runs IO until DONE (or 5 s); returns DONE().
