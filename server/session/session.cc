@@ -56,6 +56,17 @@ Session::~Session() {
   options_.pool->Forget(this);
 }
 
+wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
+                                     const std::string& credential, SiteMask worn) {
+  {
+    // A new link starts unpaused (a link it replaces may have been paused):
+    // its reads are throttled afresh.
+    std::lock_guard lock(mutex_);
+    intake_paused_ = false;
+  }
+  return intake_->AttachCapture(std::move(socket), run_id, credential, worn);
+}
+
 void Session::DetachCapture(FramedSocket* socket) {
   if (!intake_->DetachCapture(socket)) return;
   // A new link starts unpaused: its reads are throttled afresh.

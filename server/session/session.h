@@ -40,9 +40,7 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   // The capture link (see CaptureIntake).
   bool CaptureBusy(const std::string& credential) const { return intake_->CaptureBusy(credential); }
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
-                              const std::string& credential, SiteMask worn) {
-    return intake_->AttachCapture(std::move(socket), run_id, credential, worn);
-  }
+                              const std::string& credential, SiteMask worn);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
     intake_->OnSamples(from, batch);
   }
@@ -91,7 +89,7 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   void OnPosture(int64_t recording_id, const PostureSegment& posture, int64_t start_us) override;
   void OnProgress(const TakeProgress& progress) override;
   void OnTakeEnded(int64_t recording_id, bool written, int64_t samples, int64_t poses) override;
-  // Whether US (wall clock) is of today, moving today_ on to a new day first.
+  // Whether US (wall clock) is of today, moving today's totals on to a new day first.
   bool Today(int64_t us);
   // The session's status as viewers get it (the room adds its part).
   wire::Envelope MakeStatus();

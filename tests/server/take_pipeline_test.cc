@@ -86,12 +86,15 @@ class TakePipelineTest : public ::testing::Test {
     delete mappings_;
     delete labels_;
   }
-  void SetUp() override { ASSERT_TRUE(db_ && mappings_ && labels_) << "no database"; }
+  void SetUp() override {
+    ASSERT_TRUE(db_ && mappings_ && labels_) << "no database";
+    sets_ = std::make_unique<DatabaseSets>(db_->db);
+  }
 
   TakePipeline MakePipeline() {
     TakePipelineOptions o;
     o.labels = *labels_;
-    return TakePipeline(sets_, std::move(o), out_,
+    return TakePipeline(*sets_, std::move(o), out_,
                         [this](const std::string& line) { log_.push_back(line); });
   }
   TakeStart Start(SensorSet worn) const {
@@ -132,7 +135,7 @@ class TakePipelineTest : public ::testing::Test {
   static OpenedDatabase* db_;
   static std::vector<SkeletonMapping>* mappings_;
   static std::vector<std::string>* labels_;
-  DatabaseSets sets_{db_->db};
+  std::unique_ptr<DatabaseSets> sets_;
   RecordedOutput out_;
   std::vector<std::string> log_;
   testing::ScratchDir scratch_;

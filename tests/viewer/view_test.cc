@@ -268,6 +268,10 @@ TEST(ActivityStrip, TheLegendGivesTodaysTotalsWhenTheServerSendsThem) {
   const ActivityStrip strip = MakeActivityStrip(st);
   ASSERT_EQ(strip.spans.size(), 3u);  // the spans are still the recent ones
   EXPECT_EQ(strip.legend, "today:  sit 2:00:00  walk 1:02:05; lying 0:10:00");
+  // Nothing but values that are no times: nothing to say.
+  wire::SessionStatus junk;
+  (*junk.mutable_today_activity_seconds())["walk"] = NAN;
+  EXPECT_TRUE(MakeActivityStrip(junk).legend.empty());
   // Between takes: no spans, and the day's totals still shown.
   wire::SessionStatus between;
   (*between.mutable_today_posture_seconds())["sitting"] = 60;

@@ -44,22 +44,30 @@ ActivityStrip MakeActivityStrip(const wire::SessionStatus& st) {
   }
   // The day's totals when the server sends them (between takes too), else
   // the recent ones' and the take's.
-  const bool today = !st.today_activity_seconds().empty() || !st.today_posture_seconds().empty();
-  if (!today && strip.spans.empty()) return strip;
-  std::map<std::string, double> activities;
+  std::map<std::string, double> activities, postures_today;
   for (const auto& [label, sec] : st.today_activity_seconds()) {
     if (std::isfinite(sec) && sec > 0) activities[label] = sec;
   }
+  for (const auto& [name, sec] : st.today_posture_seconds()) {
+    if (std::isfinite(sec) && sec > 0) postures_today[name] = sec;
+  }
+  const bool today = !activities.empty() || !postures_today.empty();
+  if (!today && strip.spans.empty()) return strip;
   std::string activity_text;
   for (const auto& [label, sec] : today ? activities : seconds) {
     activity_text += "  " + label + " " + Clock(sec);
   }
-  const auto& posture_seconds = today ? st.today_posture_seconds() : st.posture_seconds();
   std::string postures;
   for (const char* p : {"upright", "sitting", "lying"}) {
-    const auto it = posture_seconds.find(p);
-    if (it == posture_seconds.end() || !std::isfinite(it->second) || it->second <= 0) continue;
-    postures += (postures.empty() ? "" : ", ") + std::string(p) + " " + Clock(it->second);
+    double sec = 0;
+    if (today) {
+      const auto it = postures_today.find(p);
+      if (it != postures_today.end()) sec = it->second;
+    } else if (const auto it = st.posture_seconds().find(p); it != st.posture_seconds().end()) {
+      sec = it->second;
+    }
+    if (!std::isfinite(sec) || sec <= 0) continue;
+    postures += (postures.empty() ? "" : ", ") + std::string(p) + " " + Clock(sec);
   }
   strip.legend = (today ? "today:" : "recent:") + activity_text;
   if (!postures.empty()) {
