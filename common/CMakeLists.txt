@@ -19,6 +19,7 @@ add_library(posewatch_common
   util/latency_histogram.cc
   util/file_io.cc
   util/log_text.cc
+  util/utc_time.cc
 )
 target_include_directories(posewatch_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posewatch_common PUBLIC glm::glm CLI11::CLI11 PRIVATE tomlplusplus::tomlplusplus)

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/util/file_io.h"
+#include "common/util/utc_time.h"
 
 namespace posewatch {
 namespace {
@@ -103,12 +104,7 @@ Status Done(Statement& s, const std::string& what) {
 }
 
 std::string Day(int64_t us) {
-  const std::time_t t = static_cast<std::time_t>(us / 1000000);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[16];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%d", &tm);
-  return buf;
+  return FormatUtc(static_cast<std::time_t>(us / 1000000), "%Y-%m-%d");
 }
 
 std::string Csv(const std::string& s) {

@@ -14,6 +14,7 @@
 #include "common/util/file_io.h"
 #include "common/util/log_text.h"
 #include "common/util/toml_text.h"
+#include "common/util/utc_time.h"
 
 namespace posewatch {
 namespace {
@@ -41,15 +42,6 @@ bool FromHex(std::string_view hex, unsigned char* out, size_t n) {
 
 void Digest(const unsigned char* secret, const unsigned char* salt, unsigned char* out) {
   crypto_generichash(out, kDigestBytes, secret, kSecretBytes, salt, kSaltBytes);
-}
-
-std::string UtcNow() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
 }
 
 }  // namespace
@@ -219,7 +211,7 @@ Result<std::string> Credentials::Add(const std::string& name, CredentialRole rol
   c.role = role;
   c.sessions = sessions;
   c.hash = "blake2b:" + Hex(salt, sizeof(salt)) + ":" + Hex(digest, sizeof(digest));
-  c.created = UtcNow();
+  c.created = FormatUtc(std::time(nullptr), "%Y-%m-%dT%H:%M:%SZ");
   // The same checks as a file read back: a credential added is one that loads.
   Credentials check = *this;
   check.credentials_.push_back(c);

@@ -7,18 +7,10 @@
 
 #include "common/util/file_io.h"
 #include "common/util/steady_seconds.h"
+#include "common/util/utc_time.h"
 
 namespace posewatch {
 namespace {
-
-std::string UtcStamp() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y%m%dT%H%M%SZ", &tm);
-  return buf;
-}
 
 std::string SiteList(const SiteMask& m) {
   std::string s;
@@ -224,9 +216,10 @@ void CaptureIntake::Resume() {
 
 void CaptureIntake::StartTake(std::filesystem::path dir) {
   const bool resumed = !dir.empty();
-  take_dir_ = resumed
-                  ? std::move(dir)
-                  : options_.data_dir / id_ / (UtcStamp() + "-" + std::to_string(run_id_ % 100000));
+  take_dir_ = resumed ? std::move(dir)
+                      : options_.data_dir / id_ /
+                            (FormatUtc(std::time(nullptr), "%Y%m%dT%H%M%SZ") + "-" +
+                             std::to_string(run_id_ % 100000));
   // Two takes of one run in the same second get folders of their own.
   std::error_code exists;
   for (int n = 2; !resumed && std::filesystem::exists(take_dir_, exists); ++n) {

@@ -5,7 +5,13 @@
 namespace posewatch {
 Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, SessionOptions options,
                  Logger log)
-    : io_(io), id_(std::move(id)), options_(std::move(options)), log_(std::move(log)) {
+    : io_(io),
+      id_(std::move(id)),
+      options_(std::move(options)),
+      // Every line of the session and its parts says whose it is.
+      log_([log = std::move(log), prefix = "session " + id_ + ": "](const std::string& line) {
+        log(prefix + line);
+      }) {
   Today(WallClockMicros());  // the day so far, from the history
   // The default set's skeleton is every pose's, whatever the remotes worn.
   const MotionDatabase& db = dbs.default_db();
@@ -22,23 +28,21 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   info.humanoid = db.joints.humanoid;
   wire::Envelope skeleton;
   DescribeSkeleton(info, skeleton.mutable_skeleton());
-  const Logger prefixed = [this](const std::string& line) { log_("session " + id_ + ": " + line); };
-  room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, prefixed);
+  room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, log_);
   TakePipelineOptions take;
   take.reconstructor = options_.reconstructor;
   take.alert_rules = options_.alert_rules;
   take.min_segment_seconds = options_.min_segment_seconds;
   take.labels = info.action_labels;
   intake_ = std::make_unique<CaptureIntake>(io_, id_, db, options_,
-                                            static_cast<IntakeOutput&>(*this), prefixed);
-  pipeline_ = std::make_unique<TakePipeline>(dbs, std::move(take), static_cast<TakeOutput&>(*this),
-                                             prefixed);
+                                            static_cast<IntakeOutput&>(*this), log_);
+  pipeline_ =
+      std::make_unique<TakePipeline>(dbs, std::move(take), static_cast<TakeOutput&>(*this), log_);
   if (!options_.vmc.empty()) {
     // A numeric address (resolved by the server at start): no lookup here.
     Result<std::unique_ptr<VmcSender>> vmc = VmcSender::Open(options_.vmc);
     if (vmc) vmc_ = std::move(*vmc);
-    log_("session " + id_ + ": " +
-         (vmc ? "poses also go over VMC to " + vmc_->address() : vmc.error().message));
+    log_(vmc ? "poses also go over VMC to " + vmc_->address() : vmc.error().message);
   }
   if (!options_.pool) {
     own_pool_ = std::make_unique<ReconstructionPool>(1);
@@ -58,18 +62,16 @@ Session::~Session() {
 
 wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                                      const std::string& credential, SiteMask worn) {
-  {
-    // A new link starts unpaused (a link it replaces may have been paused):
-    // its reads are throttled afresh.
-    std::lock_guard lock(mutex_);
-    intake_paused_ = false;
-  }
+  ReadAfresh();  // a link it replaces may have been paused
   return intake_->AttachCapture(std::move(socket), run_id, credential, worn);
 }
 
 void Session::DetachCapture(FramedSocket* socket) {
-  if (!intake_->DetachCapture(socket)) return;
-  // A new link starts unpaused: its reads are throttled afresh.
+  if (intake_->DetachCapture(socket)) ReadAfresh();
+}
+
+void Session::ReadAfresh() {
+  // The next link starts unpaused: its reads are throttled afresh.
   std::lock_guard lock(mutex_);
   intake_paused_ = false;
 }
@@ -168,7 +170,7 @@ void Session::OnPose(std::shared_ptr<wire::Envelope> pose, int64_t received_us) 
     room_->Broadcast(*pose, true);
     if (vmc_) {
       if (Status s = vmc_->Send(skeleton_info_, pose->pose()); !s) {
-        log_("session " + id_ + ": " + s.error().message);
+        log_(s.error().message);
       }
     }
     const double end = SteadySeconds();
@@ -223,7 +225,7 @@ bool Session::Today(int64_t us) {
     if (first && options_.history) {
       Result<std::vector<DailySummary>> day =
           options_.history->Days(id_, today_start_us_, today_start_us_ + kDayUs);
-      if (!day) log_("session " + id_ + ": " + day.error().message);
+      if (!day) log_(day.error().message);
       if (day && !day->empty()) {
         today_activity_ = day->front().activity.seconds;
         today_posture_ = day->front().posture_seconds;

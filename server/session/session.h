@@ -78,6 +78,8 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   void Alert(const AlertEvent& event) override { Raise(event); }
   void StatusChanged() override { SendStatus(nullptr); }
   void Enqueue(Item item);
+  // Backpressure starts over for a new capture link.
+  void ReadAfresh();
   // The pool's step: the next queued item, on one of its threads.
   void RunOne() override;
   bool HasWork() const override;
@@ -99,7 +101,7 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   asio::io_context& io_;
   const std::string id_;
   SessionOptions options_;
-  Logger log_;
+  Logger log_;  // prefixed with the session's id
 
   // io thread state
   SkeletonInfo skeleton_info_;      // the skeleton viewers and the VMC sender are told of

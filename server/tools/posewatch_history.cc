@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/util/file_io.h"
+#include "common/util/utc_time.h"
 #include "server/history/history_store.h"
 
 namespace pw = posewatch;
@@ -21,12 +22,7 @@ namespace {
 
 std::string Utc(int64_t us) {
   if (us <= 0) return "-";
-  const std::time_t t = static_cast<std::time_t>(us / 1000000);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%d %H:%M:%SZ", &tm);
-  return buf;
+  return pw::FormatUtc(static_cast<std::time_t>(us / 1000000), "%Y-%m-%d %H:%M:%SZ");
 }
 
 int Fail(const std::string& m) {

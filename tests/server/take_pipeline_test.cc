@@ -97,6 +97,16 @@ class TakePipelineTest : public ::testing::Test {
     return TakePipeline(*sets_, std::move(o), out_,
                         [this](const std::string& line) { log_.push_back(line); });
   }
+  // The whole take FILE through a pipeline, live, as WORN; returns its frames.
+  size_t RunTake(const std::string& file, const SensorSet& worn, int64_t samples) {
+    const std::vector<MergedFrame> frames = Frames(file, worn);
+    TakePipeline pipeline = MakePipeline();
+    pipeline.Start(Start(worn));
+    for (const MergedFrame& f : frames) pipeline.Push(f, true);
+    pipeline.End(samples);
+    EXPECT_FALSE(pipeline.in_take());
+    return frames.size();
+  }
   TakeStart Start(SensorSet worn) const {
     return {scratch_.path() / "poses.bvh", std::move(worn), /*recording_id=*/7};
   }
@@ -145,15 +155,10 @@ std::vector<SkeletonMapping>* TakePipelineTest::mappings_ = nullptr;
 std::vector<std::string>* TakePipelineTest::labels_ = nullptr;
 
 TEST_F(TakePipelineTest, FramesBecomePosesInOrderAndTheTakeABvh) {
-  const SensorSet& worn = db_->db.layout.sensors;
-  const std::vector<MergedFrame> frames = Frames("neutral_01_000.bvh", worn);
-  TakePipeline pipeline = MakePipeline();
-  pipeline.Start(Start(worn));
-  for (const MergedFrame& f : frames) pipeline.Push(f, true);
-  pipeline.End(1234);
+  const size_t frames = RunTake("neutral_01_000.bvh", db_->db.layout.sensors, 1234);
   ASSERT_FALSE(out_.poses.empty());
   // One pose per database frame, late by the temporal filter, all flushed at the end.
-  const double expected = frames.size() * db_->db.params.rate / kRate;
+  const double expected = frames * db_->db.params.rate / kRate;
   EXPECT_NEAR(out_.poses.size(), expected, 2);
   for (size_t i = 0; i < out_.poses.size(); ++i) {
     EXPECT_EQ(out_.poses[i].sequence, i + 1);
@@ -161,7 +166,7 @@ TEST_F(TakePipelineTest, FramesBecomePosesInOrderAndTheTakeABvh) {
   }
   EXPECT_GT(out_.poses.front().received_us, 0);
   EXPECT_EQ(out_.poses.back().received_us, 0);  // flushed: completes no received frame
-  EXPECT_EQ(out_.progress, static_cast<int>(frames.size()));
+  EXPECT_EQ(out_.progress, static_cast<int>(frames));
   ASSERT_EQ(out_.ended.size(), 1u);
   EXPECT_EQ(out_.ended[0].recording_id, 7);
   EXPECT_TRUE(out_.ended[0].written);
@@ -170,7 +175,6 @@ TEST_F(TakePipelineTest, FramesBecomePosesInOrderAndTheTakeABvh) {
   Result<Take> bvh = ReadBvhFile(scratch_.path() / "poses.bvh");
   ASSERT_TRUE(bvh) << bvh.error().message;
   EXPECT_EQ(bvh->frame_count, static_cast<int>(out_.poses.size()));
-  EXPECT_FALSE(pipeline.in_take());
   // Every segment closed, on the capture node's clock, of the take's recording.
   ASSERT_FALSE(out_.segments.empty());
   for (const auto& [segment, start_us] : out_.segments) {
@@ -217,12 +221,7 @@ TEST_F(TakePipelineTest, AFallIsAlertedFromTheStream) {
 }
 
 TEST_F(TakePipelineTest, OneRemoteGivesTheTrunksPostureOnly) {
-  const SensorSet waist = SensorSetForSites({SensorSite::kWaist});
-  const std::vector<MergedFrame> frames = Frames("neutral_01_000.bvh", waist);
-  TakePipeline pipeline = MakePipeline();
-  pipeline.Start(Start(waist));
-  for (const MergedFrame& f : frames) pipeline.Push(f, true);
-  pipeline.End(0);
+  RunTake("neutral_01_000.bvh", SensorSetForSites({SensorSite::kWaist}), 0);
   ASSERT_FALSE(out_.poses.empty());
   for (const auto& p : out_.poses) EXPECT_TRUE(p.trunk_only);
   EXPECT_FALSE(out_.postures.empty());  // the take's one posture, closed at its end

@@ -28,6 +28,7 @@
 
 #include "common/motion/pose_recording.h"
 #include "common/util/install_paths.h"
+#include "common/util/utc_time.h"
 #include "proto/client_options.h"
 #include "proto/vmc/vmc_sender.h"
 #include "viewer/link/viewer_link.h"
@@ -113,11 +114,12 @@ int PrintHistory(ViewerLink* link, double timeout) {
       std::printf("recordings:\n");
       older(h.older_recordings());
       for (const auto& r : h.recordings()) {
-        const std::time_t t = static_cast<std::time_t>(r.started_time_us() / 1000000);
-        char when[32];
-        std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M:%SZ", std::gmtime(&t));
-        std::printf("  #%lld  %s  %-11s %6lld poses  %s\n", static_cast<long long>(r.id()), when,
-                    r.state().c_str(), static_cast<long long>(r.poses()), r.folder().c_str());
+        // From the network: a time gmtime cannot break down prints as "?".
+        const std::string when = FormatUtc(static_cast<std::time_t>(r.started_time_us() / 1000000),
+                                           "%Y-%m-%d %H:%M:%SZ");
+        std::printf("  #%lld  %s  %-11s %6lld poses  %s\n", static_cast<long long>(r.id()),
+                    when.c_str(), r.state().c_str(), static_cast<long long>(r.poses()),
+                    r.folder().c_str());
       }
       std::printf("days:\n");
       older(h.older_days());
