@@ -21,6 +21,7 @@ pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)  # VMC (OSC over UDP) out
+pkg_check_modules(NATS REQUIRED IMPORTED_TARGET libnats)  # the cluster (docs/cluster.md)
 
 # FLANN's C++ API is header-only apart from LZ4 (used by its serialisation);
 # its pkg-config file drags in HDF5 and MPI, which we do not use.

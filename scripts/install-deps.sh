@@ -10,7 +10,8 @@ packages=(
   libasio-dev libssl-dev libprotobuf-dev protobuf-compiler
   libcli11-dev libspdlog-dev libfmt-dev libtomlplusplus-dev nlohmann-json3-dev
   libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libxxhash-dev zlib1g-dev libstb-dev libepoxy-dev libsodium-dev liblo-dev openssl xvfb xauth
+  libxxhash-dev zlib1g-dev libstb-dev libepoxy-dev libsodium-dev liblo-dev libnats-dev nats-server
+  openssl xvfb xauth
   systemd dpkg-dev
 )
 

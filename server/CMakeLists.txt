@@ -74,8 +74,12 @@ add_library(posewatch_live
 target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_surveillance
   posewatch_history posewatch_net posewatch_credentials posewatch_intake posewatch_vmc)
 
+# The cluster's parts on NATS JetStream (docs/cluster.md).
+add_library(posewatch_cluster cluster/jetstream_samples.cc)
+target_link_libraries(posewatch_cluster PUBLIC posewatch_proto PRIVATE PkgConfig::NATS)
+
 add_executable(posewatch-server tools/posewatch_server.cc)
-target_link_libraries(posewatch-server PRIVATE posewatch_live CLI11::CLI11 spdlog::spdlog
+target_link_libraries(posewatch-server PRIVATE posewatch_live posewatch_cluster CLI11::CLI11 spdlog::spdlog
   nlohmann_json::nlohmann_json)
 
 add_executable(posewatch-falls tools/posewatch_falls.cc)

@@ -165,3 +165,9 @@ get_property(posewatch_script_tests DIRECTORY PROPERTY TESTS)
 foreach(t IN LISTS posewatch_script_tests)
   set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT POSEWATCH_DEFAULT_CONFIG=)
 endforeach()
+
+# The cluster's parts against a nats-server of their own (tests/support/nats_server.h).
+posewatch_test(cluster_tests
+  cluster/jetstream_samples_test.cc
+)
+target_link_libraries(cluster_tests PRIVATE posewatch_cluster posewatch_live PkgConfig::NATS)

@@ -34,7 +34,8 @@ CaptureIntake::CaptureIntake(asio::io_context& io, std::string session_id,
       log_(std::move(log)),
       intake_(options_.intake),
       durable_(options_.intake),
-      sync_timer_(io) {}
+      sync_timer_(io),
+      io_(io) {}
 
 wire::Ack CaptureIntake::Positions() const {
   wire::Ack ack;
@@ -82,6 +83,9 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
     run_id_ = run_id;
     worn_ = worn;
     intake_ = durable_ = SampleIntake(options_.intake, admitted);
+    // The last run's batches on their way to the replica are its node's to resend.
+    awaiting_.clear();
+    if (replica_) replica_->Forget();
     stored_.Clear();
     conflict_reported_ = false;
     Resume();
@@ -144,7 +148,18 @@ void CaptureIntake::Resume() {
     if (run && std::strtoull(run->c_str(), nullptr, 10) == run_id_) takes.push_back(e.path());
   }
   std::sort(takes.begin(), takes.end());
+  // Before anything is held again, so that the welcome waits for the replica.
+  if (Status s = OpenReplica(); !s) log_(s.error().message);
+  SitePositions replicated{};
+  if (replica_) {
+    Result<SitePositions> held = replica_->HeldOfRun(run_id_);
+    if (held)
+      replicated = *held;
+    else
+      log_(held.error().message);
+  }
   std::optional<SampleLog> last;
+  SampleIntake intake_before_batch = intake_;
   std::vector<const wire::SensorSample*> valid;  // of the newest take, new to the positions
   uint64_t skipped = 0, skipped_in_newest = 0;
   std::string first_bad;
@@ -159,7 +174,10 @@ void CaptureIntake::Resume() {
     if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
     const bool carried_on = take == newest;
     if (carried_on) last = std::move(*log);
+    int64_t in_take = 0;
     for (const wire::SampleBatch& b : carried_on ? last->batches : log->batches) {
+      bool unreplicated = false;
+      in_take += b.samples_size();
       for (const wire::SensorSample& s : b.samples()) {
         if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
           if (skipped++ == 0) first_bad = "site " + std::to_string(s.site()) + " out of range";
@@ -167,6 +185,7 @@ void CaptureIntake::Resume() {
         }
         const int site = static_cast<int>(s.site());
         const bool fresh = s.sequence() > intake_.sequence(site);
+        unreplicated |= s.sequence() > replicated[site];
         // Samples that are not valid (written by an older server) keep their
         // place in the sequence but are never replayed, nor set the clock.
         Status v = ValidateSample(s);
@@ -179,9 +198,25 @@ void CaptureIntake::Resume() {
           valid.push_back(&s);
         }
       }
+      // The log holds what an earlier server stored and may have died before
+      // replicating: sent again, as the same batch (the replica drops a copy).
+      if (replica_ && unreplicated) {
+        if (awaiting_.empty()) durable_ = intake_before_batch;
+        SitePositions held;
+        for (int site = 0; site < kSensorSiteCount; ++site) held[site] = intake_.sequence(site);
+        published_ = replica_->Publish(run_id_, b, held);
+        awaiting_.push_back(
+            {published_, intake_, carried_on ? in_take : 0, carried_on ? takes_started_ + 1 : 0});
+      }
+      intake_before_batch = intake_;
     }
   }
-  durable_ = intake_;
+  if (awaiting_.empty()) {
+    durable_ = intake_;
+  } else {
+    // The welcome (after this) says what is held: what the replica takes meanwhile.
+    replica_->Wait(options_.replica_wait_seconds);
+  }
   if (skipped) {
     log_("skipped " + std::to_string(skipped) +
          " invalid samples of the run's capture logs (first: " + first_bad + ")");
@@ -245,6 +280,7 @@ void CaptureIntake::StartTake(std::filesystem::path dir) {
   // Store() tries again with the first batch, and refuses the node until it can.
   if (!s) log_(s.error().message);
   merger_ = std::make_unique<StreamMerger>(options_.merger);
+  ++takes_started_;
   take_samples_ = synced_take_samples_ = 0;
   reported_missing_.reset();
   take_ended_ = false;
@@ -295,8 +331,8 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   if (fresh_.samples_size() > 0) {
     if (!merger_) StartTake({});
     fresh_.set_sent_time_us(batch.sent_time_us());
-    // Stored before anything else sees it; acknowledged once synced.
-    if (Status s = Store(fresh_); !s) return StorageFailed(s.error());
+    // Stored before anything else sees it; acknowledged once synced (and replicated).
+    if (Status s = Store(fresh_, next); !s) return StorageFailed(s.error());
     intake_ = next;
     ScheduleSync();
     stored = SteadySeconds();
@@ -321,6 +357,15 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   }
   if (batch.end_of_take()) {
     if (Status s = Sync(); !s) return StorageFailed(s.error());
+    if (!awaiting_.empty()) {
+      replica_->Wait(options_.replica_wait_seconds);
+      if (Status s = Replicated(); !s) return StorageFailed(s.error());
+      if (!awaiting_.empty()) {
+        RollBack();
+        return StorageFailed(Error{"the replica did not hold the take's end within " +
+                                   std::to_string(options_.replica_wait_seconds) + " s"});
+      }
+    }
     wire::Envelope ack;
     *ack.mutable_ack() = Positions();
     // Acknowledged once the last poses are out, so a node that exits on
@@ -336,7 +381,21 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   }
 }
 
-Status CaptureIntake::Store(const wire::SampleBatch& fresh) {
+Status CaptureIntake::OpenReplica() {
+  if (replica_ || !options_.replicas) return {};
+  Result<std::unique_ptr<SampleReplica>> r =
+      options_.replicas->Open(id_, [this, &io = io_, alive = std::weak_ptr<char>(alive_)] {
+        asio::post(io, [this, alive] {
+          if (alive.lock()) OnReplicaChanged();
+        });
+      });
+  if (!r) return r.error();
+  replica_ = std::move(*r);
+  return {};
+}
+
+Status CaptureIntake::Store(const wire::SampleBatch& fresh, const SampleIntake& next) {
+  if (Status s = OpenReplica(); !s) return s;
   if (!capture_log_.is_open()) {
     // Opening again after a failure appends after the last whole record.
     std::error_code ec;
@@ -346,6 +405,12 @@ Status CaptureIntake::Store(const wire::SampleBatch& fresh) {
   }
   if (Status s = capture_log_.Append(fresh); !s) return s;
   take_samples_ += fresh.samples_size();
+  if (replica_) {
+    SitePositions held;
+    for (int site = 0; site < kSensorSiteCount; ++site) held[site] = next.sequence(site);
+    published_ = replica_->Publish(run_id_, fresh, held);
+    awaiting_.push_back({published_, next, take_samples_, takes_started_});
+  }
   if (storage_failed_) {
     storage_failed_ = false;
     Raise("recording_resumed", AlertSeverity::kInfo, "samples are stored again");
@@ -362,16 +427,48 @@ Status CaptureIntake::Sync() {
     counters_.stages.sync += SteadySeconds() - start;
   }
   if (Status s = synced; !s) {
-    // What was written since the last sync may not be on disk: forget it,
-    // so the node (which still holds it) sends it again.
-    capture_log_.Close();
-    intake_ = durable_;
-    take_samples_ = synced_take_samples_;
+    RollBack();  // what was written since the last sync may not be on disk
     return s;
   }
-  durable_ = intake_;
-  synced_take_samples_ = take_samples_;
+  if (!replica_) {
+    durable_ = intake_;
+    synced_take_samples_ = take_samples_;
+    return {};
+  }
+  synced_upto_ = published_;
+  return Replicated();
+}
+
+Status CaptureIntake::Replicated() {
+  Result<uint64_t> held = replica_->Held();
+  if (!held) {
+    RollBack();
+    return held.error();
+  }
+  const uint64_t upto = std::min(*held, synced_upto_);
+  while (!awaiting_.empty() && awaiting_.front().number <= upto) {
+    durable_ = awaiting_.front().intake;
+    if (awaiting_.front().take == takes_started_)
+      synced_take_samples_ = awaiting_.front().take_samples;
+    awaiting_.pop_front();
+  }
   return {};
+}
+
+void CaptureIntake::OnReplicaChanged() {
+  if (awaiting_.empty()) return;
+  const size_t before = awaiting_.size();
+  if (Status s = Replicated(); !s) return StorageFailed(s.error());
+  // Sync's own acknowledgement follows it; this one is for a replica slower than the disk.
+  if (awaiting_.size() < before && !sync_pending_) SendAck();
+}
+
+void CaptureIntake::RollBack() {
+  capture_log_.Close();
+  intake_ = durable_;
+  take_samples_ = synced_take_samples_;
+  awaiting_.clear();
+  if (replica_) replica_->Forget();
 }
 
 void CaptureIntake::ScheduleSync() {

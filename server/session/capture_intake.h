@@ -7,6 +7,7 @@
 // server restart. What it makes goes, in order, to an IntakeOutput. On the
 // io_context's thread.
 
+#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -83,10 +84,20 @@ class CaptureIntake {
   void Resume();
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
-  // Appends FRESH to the capture log (opening it again after a failure).
-  Status Store(const wire::SampleBatch& fresh);
+  // Appends FRESH to the capture log (opening it again after a failure),
+  // and sends it to the replica; NEXT: the intake with it.
+  Status Store(const wire::SampleBatch& fresh, const SampleIntake& next);
   // Makes what is stored durable; then it may be acknowledged.
   Status Sync();
+  // What is durable moves on to what both the synced log and the replica hold.
+  Status Replicated();
+  // The replica said it holds more (io thread): acknowledged, if it moves.
+  void OnReplicaChanged();
+  // The replica of the session's samples, unless it is open or there is none.
+  Status OpenReplica();
+  // What is not durable may be lost: forgotten, so that the node (which
+  // still holds it) sends it again.
+  void RollBack();
   void ScheduleSync();
   void SendAck();  // what is durable, to the capture node
   // Storage failed: alert, acknowledge nothing more, tell the node why.
@@ -114,6 +125,22 @@ class CaptureIntake {
   std::unique_ptr<StreamMerger> merger_;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;
+  asio::io_context& io_;
+  // The replica (SessionOptions::replicas), once open; batches stored and
+  // not yet replicated wait, with what is durable once they are.
+  std::unique_ptr<SampleReplica> replica_;
+  struct Awaiting {
+    uint64_t number;  // the replica's
+    SampleIntake intake;
+    int64_t take_samples;
+    uint64_t take;  // takes_started_ when it was stored (0: an older take's)
+  };
+  std::deque<Awaiting> awaiting_;
+  uint64_t published_ = 0;    // the replica's number of the newest batch stored
+  uint64_t synced_upto_ = 0;  // of them, the newest in the synced log
+  uint64_t takes_started_ = 0;
+  // Posted handlers hold it weakly: none runs once the intake is gone.
+  std::shared_ptr<char> alive_ = std::make_shared<char>();
   bool sync_pending_ = false;
   bool storage_failed_ = false;      // until a write succeeds again
   bool paused_ = false;              // the capture link is not read (PauseReading)

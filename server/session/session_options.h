@@ -10,6 +10,7 @@
 #include "server/reconstruction/reconstructor.h"
 #include "server/session/reconstruction_pool.h"
 #include "server/session/sample_intake.h"
+#include "server/session/sample_replica.h"
 #include "server/session/stream_merger.h"
 #include "server/surveillance/surveillance_monitor.h"
 
@@ -35,6 +36,11 @@ struct SessionOptions {
   // The threads that reconstruct (shared by the server's sessions; none: the
   // session runs a pool of one of its own). Outlives the session.
   ReconstructionPool* pool = nullptr;
+  // Where samples are replicated before they are acknowledged (the
+  // cluster's stream; none: the capture log alone). Outlives the session.
+  SampleReplicas* replicas = nullptr;
+  // How long the end of a take waits for the replica to hold all of it.
+  double replica_wait_seconds = 2;
   // HOST[:PORT] of an avatar tool that gets this session's poses over VMC too.
   std::string vmc;
 };

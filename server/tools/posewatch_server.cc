@@ -23,6 +23,7 @@
 #include "common/util/config_file.h"
 #include "common/util/install_paths.h"
 #include "proto/vmc/vmc_sender.h"
+#include "server/cluster/jetstream_samples.h"
 #include "server/database/database_cache.h"
 #include "server/net/reconstruction_server.h"
 
@@ -191,6 +192,20 @@ int main(int argc, char** argv) {
   app.add_option("--vmc", vmc,
                  "SESSION=HOST[:PORT]: that session's poses also go to an avatar tool over VMC "
                  "(port 39539 when left out); repeat for more sessions");
+  // The cluster (docs/cluster.md): samples replicated in JetStream before they are acknowledged.
+  pw::JetStreamOptions nats;
+  CLI::Option_group* cluster = app.add_option_group("Cluster");
+  cluster->add_option("--nats", nats.urls,
+                      "nats://HOST:PORT of NATS servers with JetStream: every sample is also "
+                      "stored in their stream before the capture node is told it is safe");
+  cluster->add_option("--nats-replicas", nats.replicas, "copies the stream keeps (3 on a cluster)")
+      ->check(CLI::Range(1, 5))
+      ->capture_default_str();
+  cluster
+      ->add_option("--nats-timeout", nats.publish_timeout_seconds,
+                   "seconds a sample may wait for the stream before the node is refused")
+      ->check(CLI::Range(0.1, 60.0))
+      ->capture_default_str();
   CLI::App* creds = app.add_subcommand("credentials", "add, list or revoke credentials");
   creds->require_subcommand(1);
   std::string cred_file, cred_name, cred_role, cred_id;
@@ -282,6 +297,15 @@ int main(int argc, char** argv) {
   options.tls = tls;
   options.session.reconstructor.method = *m;
   options.session.data_dir = data;
+  std::unique_ptr<pw::JetStreamSamples> stream;
+  if (!nats.urls.empty()) {
+    pw::Result<std::unique_ptr<pw::JetStreamSamples>> js = pw::JetStreamSamples::Connect(nats);
+    if (!js) return fail("--nats" + config.Where("nats") + ": " + js.error().message);
+    stream = std::move(*js);
+    options.session.replicas = stream.get();
+    spdlog::info("samples replicated in JetStream at {} ({} copies)", fmt::join(nats.urls, ", "),
+                 nats.replicas);
+  }
   asio::io_context io;
   // Nodes wearing another set of remotes get its database, made on first use.
   pw::DatabaseSets dbs(

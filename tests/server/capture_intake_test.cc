@@ -1,8 +1,11 @@
 #include "server/session/capture_intake.h"
 
+#include <optional>
+
 #include <gtest/gtest.h>
 
 #include "tests/support/loopback_link.h"
+#include "tests/support/recorded_intake.h"
 #include "tests/support/sample_batches.h"
 #include "tests/support/test_paths.h"
 
@@ -10,28 +13,7 @@ namespace posewatch {
 namespace {
 
 using testing::Chest;
-
-// Everything an intake hands on, as it hands it on.
-struct RecordedIntake : IntakeOutput {
-  std::vector<TakeStart> starts;
-  std::vector<std::pair<MergedFrame, bool>> frames;  // with live
-  std::vector<std::pair<int64_t, std::function<void()>>> ends;
-  std::vector<AlertEvent> alerts;
-  int status_changes = 0;
-
-  void StartTake(TakeStart start) override { starts.push_back(std::move(start)); }
-  void PushFrame(const MergedFrame& frame, bool live) override { frames.emplace_back(frame, live); }
-  void EndTake(int64_t samples, std::function<void()> written) override {
-    ends.emplace_back(samples, std::move(written));
-  }
-  void Alert(const AlertEvent& event) override { alerts.push_back(event); }
-  void StatusChanged() override { ++status_changes; }
-  int Alerted(const std::string& kind) const {
-    int n = 0;
-    for (const AlertEvent& a : alerts) n += a.kind == kind;
-    return n;
-  }
-};
+using testing::RecordedIntake;
 
 const SiteMask kChestOnly = SiteMask().set(static_cast<int>(SensorSite::kChest));
 
@@ -253,6 +235,125 @@ TEST_F(CaptureIntakeTest, AnotherDeviceIsRefusedWhileTheLinkIsOpen) {
   EXPECT_FALSE(intake->CaptureBusy("laptop"));
   intake->DetachCapture(node.server_end.get());
   EXPECT_FALSE(intake->CaptureBusy("spare laptop"));
+}
+
+// A replica the test answers for: it holds what the test says.
+struct FakeReplicas : SampleReplicas {
+  struct State {
+    std::vector<wire::SampleBatch> published;
+    uint64_t held = 0;
+    std::optional<Error> failed;
+    bool wait_holds_all = false;  // Wait() makes everything held
+    std::function<void()> changed;
+  };
+  std::shared_ptr<State> state = std::make_shared<State>();
+
+  struct Replica : SampleReplica {
+    std::shared_ptr<State> state;
+    uint64_t Publish(uint64_t, const wire::SampleBatch& fresh, const SitePositions&) override {
+      state->published.push_back(fresh);
+      return state->published.size();
+    }
+    Result<uint64_t> Held() override {
+      if (state->failed) return *state->failed;
+      return state->held;
+    }
+    void Wait(double) override {
+      if (state->wait_holds_all) state->held = state->published.size();
+    }
+    void Forget() override {
+      state->failed.reset();
+      state->held = state->published.size();
+    }
+    Result<SitePositions> HeldOfRun(uint64_t) override { return SitePositions{}; }
+  };
+  Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
+                                              std::function<void()> changed) override {
+    state->changed = std::move(changed);
+    auto r = std::make_unique<Replica>();
+    r->state = state;
+    return std::unique_ptr<SampleReplica>(std::move(r));
+  }
+  // The replica holds its first N batches, and says so.
+  void Hold(uint64_t n) {
+    state->held = n;
+    state->changed();
+  }
+};
+
+TEST_F(CaptureIntakeTest, WithAReplicaSamplesAreAcknowledgedOnceItHoldsThemToo) {
+  FakeReplicas replicas;
+  options_.replicas = &replicas;
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  intake->OnSamples(node.server_end.get(), Chest(1, 20));
+  intake->OnSamples(node.server_end.get(), Chest(21, 20));
+  ASSERT_EQ(replicas.state->published.size(), 2u);
+  EXPECT_EQ(replicas.state->published[1].samples(0).sequence(), 21u);
+  // Synced on disk, but the replica holds nothing yet.
+  io_.run_for(std::chrono::milliseconds(200));
+  EXPECT_TRUE(LastAck(node) == nullptr || Held(*LastAck(node)) == 0);
+  replicas.Hold(1);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return LastAck(node) && Held(*LastAck(node)) == 20; }));
+  replicas.Hold(2);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Held(*LastAck(node)) == 40; }));
+}
+
+TEST_F(CaptureIntakeTest, AFailedReplicaRefusesTheNodeAndWhatItResendsIsReplicated) {
+  FakeReplicas replicas;
+  options_.replicas = &replicas;
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  intake->OnSamples(node.server_end.get(), Chest(1, 20));
+  replicas.Hold(1);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return LastAck(node) && Held(*LastAck(node)) == 20; }));
+  intake->OnSamples(node.server_end.get(), Chest(21, 20));
+  replicas.state->failed = Error{"the stream is gone"};
+  replicas.state->changed();
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  ASSERT_TRUE(node.got.back().has_error());
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
+  EXPECT_EQ(out_.Alerted("recording_failed"), 1);
+  EXPECT_EQ(Held(*LastAck(node)), 20u);
+  // The node comes back and sends again what was not acknowledged: it is
+  // new to the intake (not a duplicate), so it goes to the replica again.
+  testing::LoopbackLink again(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly)), 20u);
+  intake->OnSamples(again.server_end.get(), Chest(21, 20));
+  ASSERT_EQ(replicas.state->published.size(), 3u);
+  EXPECT_EQ(replicas.state->published[2].samples(0).sequence(), 21u);
+  replicas.Hold(3);
+  ASSERT_TRUE(
+      testing::RunUntil(io_, [&] { return LastAck(again) && Held(*LastAck(again)) == 40; }));
+  EXPECT_EQ(out_.Alerted("recording_resumed"), 1);
+}
+
+TEST_F(CaptureIntakeTest, TheEndOfATakeWaitsForTheReplica) {
+  FakeReplicas replicas;
+  options_.replicas = &replicas;
+  options_.replica_wait_seconds = 0.01;
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  wire::SampleBatch last = Chest(1, 30);
+  last.set_end_of_take(true);
+  // A replica that does not take it within the wait: refused, nothing acknowledged.
+  intake->OnSamples(node.server_end.get(), last);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
+  EXPECT_EQ(LastAck(node), nullptr);
+  // One that does: the end is acknowledged once written.
+  replicas.state->wait_holds_all = true;
+  testing::LoopbackLink again(io_);
+  intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly);
+  intake->OnSamples(again.server_end.get(), last);
+  ASSERT_EQ(out_.ends.size(), 1u);
+  out_.ends[0].second();
+  ASSERT_TRUE(
+      testing::RunUntil(io_, [&] { return LastAck(again) && LastAck(again)->end_of_take(); }));
+  EXPECT_EQ(Held(*LastAck(again)), 30u);
 }
 
 }  // namespace

@@ -49,6 +49,7 @@ template <class Done>
 bool RunUntil(asio::io_context& io, Done done) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (!done() && std::chrono::steady_clock::now() < end) {
+    if (io.stopped()) io.restart();  // it ran out of work: posts from other threads may come
     io.run_for(std::chrono::milliseconds(5));
   }
   return done();

@@ -1,0 +1,65 @@
+#pragma once
+// The sessions' samples replicated in a NATS JetStream stream (docs/cluster.md):
+// one subject per session, one message per stored batch, acknowledged by
+// JetStream before the capture node is. The stream is made (or its settings
+// brought up to date) on connecting.
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "server/session/sample_replica.h"
+
+struct __natsConnection;
+struct __jsCtx;
+
+namespace posewatch {
+
+struct JetStreamOptions {
+  std::vector<std::string> urls;  // nats://HOST:PORT, any node of the cluster
+  std::string stream = "PW_SAMPLES";
+  int replicas = 1;  // 3 on a 3-node cluster: a node may die and nothing is lost
+  // A publish not acknowledged in this long failed: the node is refused
+  // with a storage error, keeps its samples and sends them again.
+  double publish_timeout_seconds = 5;
+  // How long JetStream drops a message whose id it has seen.
+  double duplicate_window_seconds = 120;
+  double max_age_days = 7;  // the stream forgets older samples (the capture logs keep them)
+};
+
+class JetStreamSamples : public SampleReplicas {
+ public:
+  // Connects to the first of OPTIONS.urls that answers and makes the stream;
+  // an error names the URLs and why.
+  static Result<std::unique_ptr<JetStreamSamples>> Connect(const JetStreamOptions& options);
+  ~JetStreamSamples() override;
+  JetStreamSamples(const JetStreamSamples&) = delete;
+  JetStreamSamples& operator=(const JetStreamSamples&) = delete;
+
+  Result<std::unique_ptr<SampleReplica>> Open(const std::string& session_id,
+                                              std::function<void()> changed) override;
+
+  // The subject of SESSION_ID's samples: pw.samples.<id>, with the id's
+  // dots (a subject's separator) as '~' (which no id has).
+  static std::string Subject(const std::string& session_id);
+  // The headers each message carries.
+  static constexpr const char* kRunHeader = "pw-run";
+  static constexpr const char* kHeldHeader = "pw-held";      // "SITE:SEQUENCE,..." after this batch
+  static constexpr const char* kNumberHeader = "pw-number";  // the replica's number, for its ack
+
+  class Replica;
+
+ private:
+  struct Callbacks;  // the NATS library's, on its threads
+  explicit JetStreamSamples(JetStreamOptions options) : options_(std::move(options)) {}
+
+  JetStreamOptions options_;
+  __natsConnection* connection_ = nullptr;
+  __jsCtx* js_ = nullptr;
+  std::mutex mutex_;                            // the replicas' state, and this map
+  std::map<std::string, Replica*> by_subject_;  // the open replicas
+};
+
+}  // namespace posewatch

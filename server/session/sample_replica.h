@@ -1,0 +1,51 @@
+#pragma once
+// A second durable store of a session's samples on another machine (the
+// cluster's replicated stream, docs/cluster.md): the capture node is told a
+// sample is safe only once the capture log has it synced and the replica
+// holds it too. No NATS here: server/cluster/ implements it.
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "common/sensors/sensor_input.h"
+#include "common/util/result.h"
+#include "proto/posewatch.pb.h"
+
+namespace posewatch {
+
+// The newest sequence per site (0: none).
+using SitePositions = std::array<uint64_t, kSensorSiteCount>;
+
+class SampleReplica {
+ public:
+  virtual ~SampleReplica() = default;
+  // Sends FRESH (one batch's new samples of run RUN_ID; with them the run
+  // holds HELD); the replica numbers what it is given 1, 2, 3, ... and
+  // returns the number.
+  virtual uint64_t Publish(uint64_t run_id, const wire::SampleBatch& fresh,
+                           const SitePositions& held) = 0;
+  // The highest N such that every batch up to N is held by the replica, or
+  // why one of them is not (it stays an error until Forget).
+  virtual Result<uint64_t> Held() = 0;
+  // Waits up to SECONDS for everything published to be held, or failed.
+  virtual void Wait(double seconds) = 0;
+  // What was published and is not held yet will be sent again under new
+  // numbers: its outcome no longer counts, and Held() is the newest number.
+  virtual void Forget() = 0;
+  // What the replica held of run RUN_ID when it last heard of it (none: all 0).
+  virtual Result<SitePositions> HeldOfRun(uint64_t run_id) = 0;
+};
+
+class SampleReplicas {
+ public:
+  virtual ~SampleReplicas() = default;
+  // The replica of session SESSION_ID's samples. CHANGED is called, on any
+  // thread, whenever Held() may have changed; not after the replica is gone.
+  virtual Result<std::unique_ptr<SampleReplica>> Open(const std::string& session_id,
+                                                      std::function<void()> changed) = 0;
+};
+
+}  // namespace posewatch

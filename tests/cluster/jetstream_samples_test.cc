@@ -1,0 +1,278 @@
+#include "server/cluster/jetstream_samples.h"
+
+#include <nats/nats.h>
+
+#include <map>
+#include <optional>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/loopback_link.h"
+#include "tests/support/nats_server.h"
+#include "tests/support/recorded_intake.h"
+#include "tests/support/sample_batches.h"
+#include "tests/support/test_paths.h"
+
+namespace posewatch {
+namespace {
+
+using testing::Chest;
+
+const SiteMask kChestOnly = SiteMask().set(static_cast<int>(SensorSite::kChest));
+constexpr int kChest = static_cast<int>(SensorSite::kChest);
+
+// What the stream holds on SUBJECT, read with the NATS library itself.
+struct StreamContents {
+  std::vector<wire::SampleBatch> batches;
+  std::vector<std::map<std::string, std::string>> headers;  // pw-* headers, by batch
+};
+
+StreamContents Read(const std::string& url, const std::string& subject) {
+  StreamContents got;
+  natsConnection* nc = nullptr;
+  jsCtx* js = nullptr;
+  jsStreamInfo* info = nullptr;
+  EXPECT_EQ(natsConnection_ConnectTo(&nc, url.c_str()), NATS_OK);
+  EXPECT_EQ(natsConnection_JetStream(&js, nc, nullptr), NATS_OK);
+  EXPECT_EQ(js_GetStreamInfo(&info, js, "PW_SAMPLES", nullptr, nullptr), NATS_OK);
+  for (uint64_t seq = info ? info->State.FirstSeq : 1; info && seq <= info->State.LastSeq; ++seq) {
+    natsMsg* msg = nullptr;
+    if (js_GetMsg(&msg, js, "PW_SAMPLES", seq, nullptr, nullptr) != NATS_OK) continue;
+    if (subject == natsMsg_GetSubject(msg)) {
+      got.batches.emplace_back().ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg));
+      auto& h = got.headers.emplace_back();
+      for (const char* key : {JetStreamSamples::kRunHeader, JetStreamSamples::kHeldHeader}) {
+        const char* value = nullptr;
+        if (natsMsgHeader_Get(msg, key, &value) == NATS_OK) h[key] = value;
+      }
+    }
+    natsMsg_Destroy(msg);
+  }
+  jsStreamInfo_Destroy(info);
+  jsCtx_Destroy(js);
+  natsConnection_Destroy(nc);
+  return got;
+}
+
+// Every chest sequence in BATCHES, with how many times it is there.
+std::map<uint64_t, int> Sequences(const std::vector<wire::SampleBatch>& batches) {
+  std::map<uint64_t, int> seen;
+  for (const wire::SampleBatch& b : batches) {
+    for (const wire::SensorSample& s : b.samples()) ++seen[s.sequence()];
+  }
+  return seen;
+}
+
+class JetStreamSamplesTest : public ::testing::Test {
+ protected:
+  JetStreamSamplesTest() : nats_(scratch_.path() / "nats") {
+    options_.urls = {nats_.url()};
+    options_.publish_timeout_seconds = 0.5;
+  }
+  void SetUp() override { ASSERT_TRUE(nats_.Start()); }
+  std::unique_ptr<JetStreamSamples> Connect() {
+    Result<std::unique_ptr<JetStreamSamples>> js = JetStreamSamples::Connect(options_);
+    EXPECT_TRUE(js) << js.error().message;
+    return js ? std::move(*js) : nullptr;
+  }
+  std::unique_ptr<SampleReplica> Open(JetStreamSamples& js, const std::string& session) {
+    Result<std::unique_ptr<SampleReplica>> r = js.Open(session, [this] { ++changes_; });
+    EXPECT_TRUE(r) << r.error().message;
+    return r ? std::move(*r) : nullptr;
+  }
+
+  testing::ScratchDir scratch_;
+  testing::NatsServer nats_;
+  JetStreamOptions options_;
+  std::atomic<int> changes_{0};
+};
+
+TEST_F(JetStreamSamplesTest, ABatchIsHeldWithItsRunAndWhatTheRunHolds) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  auto replica = Open(*js, "ward.3");  // a dot: not a subject's separator
+  ASSERT_TRUE(replica);
+  SitePositions held{};
+  held[kChest] = 20;
+  EXPECT_EQ(replica->Publish(42, Chest(1, 20), held), 1u);
+  held[kChest] = 50;
+  EXPECT_EQ(replica->Publish(42, Chest(21, 30), held), 2u);
+  replica->Wait(5);
+  Result<uint64_t> n = replica->Held();
+  ASSERT_TRUE(n) << n.error().message;
+  EXPECT_EQ(*n, 2u);
+  EXPECT_GE(changes_.load(), 2);
+  Result<SitePositions> of_run = replica->HeldOfRun(42);
+  ASSERT_TRUE(of_run) << of_run.error().message;
+  EXPECT_EQ((*of_run)[kChest], 50u);
+  EXPECT_EQ((*replica->HeldOfRun(7))[kChest], 0u);  // another run: nothing of it
+
+  EXPECT_EQ(JetStreamSamples::Subject("ward.3"), "pw.samples.ward~3");
+  const StreamContents got = Read(nats_.url(), "pw.samples.ward~3");
+  ASSERT_EQ(got.batches.size(), 2u);
+  EXPECT_EQ(got.batches[1].SerializeAsString(), Chest(21, 30).SerializeAsString());
+  EXPECT_EQ(got.headers[1].at("pw-run"), "42");
+  EXPECT_EQ(got.headers[1].at("pw-held"), std::to_string(kChest) + ":50");
+  // Another session's replica is its own subject; the same session twice is refused.
+  EXPECT_TRUE(Open(*js, "ward-4"));
+  EXPECT_FALSE(js->Open("ward.3", [] {}));
+}
+
+TEST_F(JetStreamSamplesTest, TheSameBatchStoredTwiceIsKeptOnce) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  auto replica = Open(*js, "ward-3");
+  SitePositions held{};
+  held[kChest] = 20;
+  replica->Publish(42, Chest(1, 20), held);
+  replica->Wait(5);
+  // A server that died before it was told, and sends it again after its restart.
+  replica->Publish(42, Chest(1, 20), held);
+  replica->Wait(5);
+  EXPECT_EQ(*replica->Held(), 2u);
+  EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3").batches.size(), 1u);
+}
+
+TEST_F(JetStreamSamplesTest, NoServerIsAnErrorNamingItsUrl) {
+  nats_.Kill(SIGKILL);
+  Result<std::unique_ptr<JetStreamSamples>> js = JetStreamSamples::Connect(options_);
+  ASSERT_FALSE(js);
+  EXPECT_NE(js.error().message.find(nats_.url()), std::string::npos) << js.error().message;
+}
+
+TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  auto replica = Open(*js, "ward-3");
+  nats_.Freeze();
+  replica->Publish(42, Chest(1, 20), SitePositions{});
+  for (int i = 0; i < 500 && replica->Held(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_FALSE(replica->Held()) << "no failure within 5 s of a 0.5 s publish timeout";
+  EXPECT_NE(replica->Held().error().message.find("ward-3"), std::string::npos)
+      << replica->Held().error().message;
+  // Forgotten, it counts no more: what is sent again is what counts.
+  replica->Forget();
+  nats_.Thaw();
+  ASSERT_TRUE(replica->Held());
+  replica->Publish(42, Chest(1, 20), SitePositions{});
+  replica->Wait(5);
+  EXPECT_EQ(*replica->Held(), 2u);
+}
+
+// The capture intake with the stream as its replica, as posewatch-server --nats runs it.
+class JetStreamIntakeTest : public JetStreamSamplesTest {
+ protected:
+  JetStreamIntakeTest() { session_.data_dir = scratch_.path() / "data"; }
+  std::unique_ptr<CaptureIntake> MakeIntake() {
+    return std::make_unique<CaptureIntake>(io_, "ward-3", db_, session_, out_,
+                                           [](const std::string&) {});
+  }
+  static uint64_t Held(const wire::Ack& ack) {
+    for (const wire::StreamPosition& p : ack.received()) {
+      if (p.site() == static_cast<uint32_t>(kChest)) return p.sequence();
+    }
+    return 0;
+  }
+  static uint64_t Held(const wire::Welcome& w) {
+    wire::Ack a;
+    *a.mutable_received() = w.received();
+    return Held(a);
+  }
+  static uint64_t Acked(const testing::LoopbackLink& node) {
+    uint64_t held = 0;
+    for (const wire::Envelope& e : node.got) {
+      if (e.has_ack()) held = std::max(held, Held(e.ack()));
+    }
+    return held;
+  }
+
+  asio::io_context io_;
+  MotionDatabase db_;
+  SessionOptions session_;
+  testing::RecordedIntake out_;
+};
+
+TEST_F(JetStreamIntakeTest, ANodeIsAcknowledgedOnlyOnceTheStreamHoldsItsSamples) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  session_.replicas = js.get();
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  intake->OnSamples(node.server_end.get(), Chest(1, 20));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 20; }));
+  // A stream that is slow to answer: logged and synced here, but not acknowledged.
+  nats_.Freeze();
+  intake->OnSamples(node.server_end.get(), Chest(21, 20));
+  io_.run_for(std::chrono::milliseconds(250));
+  EXPECT_EQ(Acked(node), 20u);
+  nats_.Thaw();
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 40; }));
+  EXPECT_EQ(Sequences(Read(nats_.url(), "pw.samples.ward-3").batches).size(), 40u);
+}
+
+TEST_F(JetStreamIntakeTest, AStreamLostMidTakeRefusesTheNodeAndNothingIsLost) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  session_.replicas = js.get();
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  intake->OnSamples(node.server_end.get(), Chest(1, 20));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 20; }));
+  nats_.Kill(SIGKILL);
+  intake->OnSamples(node.server_end.get(), Chest(21, 20));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
+  EXPECT_EQ(out_.Alerted("recording_failed"), 1);
+  EXPECT_EQ(Acked(node), 20u);
+  // NATS is back on its store; the node reconnects and sends what it still holds.
+  ASSERT_TRUE(nats_.Start());
+  std::optional<testing::LoopbackLink> again;
+  bool acked = false;
+  for (int attempt = 0; attempt < 20 && !acked; ++attempt) {
+    // Refused until the library has reconnected: the node tries again, as it does.
+    again.emplace(io_);
+    EXPECT_EQ(Held(intake->AttachCapture(again->server_end, 42, "laptop", kChestOnly)), 20u);
+    intake->OnSamples(again->server_end.get(), Chest(21, 20));
+    acked = testing::RunUntil(io_, [&] { return Acked(*again) == 40 || again->peer_closed; }) &&
+            Acked(*again) == 40;
+  }
+  ASSERT_TRUE(acked);
+  EXPECT_EQ(out_.Alerted("recording_resumed"), 1);
+  // Every sample in the stream, and each once.
+  const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3").batches);
+  EXPECT_EQ(seen.size(), 40u);
+  for (const auto& [sequence, times] : seen) EXPECT_EQ(times, 1) << "sequence " << sequence;
+}
+
+TEST_F(JetStreamIntakeTest, ARestartedServerGivesTheStreamWhatOnlyItsLogHolds) {
+  {
+    // A server without the stream (or one that died before the stream had these).
+    auto intake = MakeIntake();
+    testing::LoopbackLink node(io_);
+    intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    intake->OnSamples(node.server_end.get(), Chest(1, 20));
+    intake->OnSamples(node.server_end.get(), Chest(21, 20));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 40; }));
+  }
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  session_.replicas = js.get();
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 40u);
+  const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3").batches);
+  EXPECT_EQ(seen.size(), 40u);
+  // Restarted again: the stream has them all, nothing is sent twice.
+  intake.reset();
+  intake = MakeIntake();
+  testing::LoopbackLink later(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(later.server_end, 42, "laptop", kChestOnly)), 40u);
+  EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3").batches.size(), 2u);
+}
+
+}  // namespace
+}  // namespace posewatch

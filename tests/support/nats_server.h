@@ -1,0 +1,74 @@
+#pragma once
+// A nats-server with JetStream on loopback, for the cluster's tests: its
+// store in a folder of the test's, on a port of its own; it can be frozen
+// (SIGSTOP), killed and started again on the same store and port.
+
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <asio.hpp>
+
+extern char** environ;
+
+namespace posewatch::testing {
+
+class NatsServer {
+ public:
+  explicit NatsServer(std::filesystem::path dir) : dir_(std::move(dir)) {
+    asio::io_context io;
+    asio::ip::tcp::acceptor a(io, {asio::ip::make_address("127.0.0.1"), 0});
+    port_ = a.local_endpoint().port();
+  }
+  ~NatsServer() { Kill(SIGKILL); }
+  NatsServer(const NatsServer&) = delete;
+  NatsServer& operator=(const NatsServer&) = delete;
+
+  std::string url() const { return "nats://127.0.0.1:" + std::to_string(port_); }
+
+  // Starts it and waits until it takes connections; false if it does not.
+  bool Start() {
+    std::filesystem::create_directories(dir_ / "store");
+    const std::string port = std::to_string(port_), store = (dir_ / "store").string(),
+                      log = (dir_ / "nats.log").string();
+    const char* argv[] = {"nats-server", "-js",         "-a", "127.0.0.1", "-p",   port.c_str(),
+                          "-sd",         store.c_str(), "-l", log.c_str(), nullptr};
+    if (posix_spawnp(&pid_, "nats-server", nullptr, nullptr, const_cast<char**>(argv), environ)) {
+      ADD_FAILURE() << "cannot run nats-server (Debian package nats-server)";
+      pid_ = 0;
+      return false;
+    }
+    for (int i = 0; i < 100; ++i) {
+      asio::io_context io;
+      asio::ip::tcp::socket s(io);
+      std::error_code ec;
+      s.connect({asio::ip::make_address("127.0.0.1"), port_}, ec);
+      if (!ec) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ADD_FAILURE() << "nats-server did not listen on " << url() << " (see " << log << ")";
+    return false;
+  }
+  void Kill(int signal) {
+    if (pid_ == 0) return;
+    ::kill(pid_, SIGCONT);  // a frozen one too
+    ::kill(pid_, signal);
+    waitpid(pid_, nullptr, 0);
+    pid_ = 0;
+  }
+  void Freeze() { ::kill(pid_, SIGSTOP); }
+  void Thaw() { ::kill(pid_, SIGCONT); }
+
+ private:
+  std::filesystem::path dir_;
+  unsigned short port_ = 0;
+  pid_t pid_ = 0;
+};
+
+}  // namespace posewatch::testing
