@@ -130,6 +130,52 @@ class JetStreamSamples::Replica : public SampleReplica {
     return held;
   }
 
+  Result<std::vector<wire::SampleBatch>> BatchesOfRun(uint64_t run_id) override {
+    // Read up to the subject's newest message, through an ordered consumer of its own.
+    natsMsg* msg = nullptr;
+    jsErrCode code = static_cast<jsErrCode>(0);
+    natsStatus s = js_GetLastMsg(&msg, owner_.js_, kStream, subject_.c_str(), nullptr, &code);
+    if (s != NATS_OK) {
+      if (code == JSNoMessageFoundErr) return std::vector<wire::SampleBatch>{};
+      return Error{"JetStream: cannot read the last message of " + subject_ + ": " + Why(s)};
+    }
+    const uint64_t end = natsMsg_GetSequence(msg);
+    natsMsg_Destroy(msg);
+    jsSubOptions options;
+    jsSubOptions_Init(&options);
+    options.Stream = kStream;
+    options.Ordered = true;
+    natsSubscription* sub = nullptr;
+    s = js_SubscribeSync(&sub, owner_.js_, subject_.c_str(), nullptr, &options, &code);
+    std::vector<wire::SampleBatch> batches;
+    std::string bad;
+    for (uint64_t at = 0; s == NATS_OK && at < end;) {
+      s = natsSubscription_NextMsg(&msg, sub, Millis(owner_.options_.publish_timeout_seconds));
+      if (s != NATS_OK) break;
+      jsMsgMetaData* meta = nullptr;
+      if (natsMsg_GetMetaData(&meta, msg) == NATS_OK) {
+        at = meta->Sequence.Stream;
+        jsMsgMetaData_Destroy(meta);
+      } else {
+        at = end;  // not a stream's message: nothing more to read
+      }
+      const char* run = nullptr;
+      if (natsMsgHeader_Get(msg, kRunHeader, &run) == NATS_OK &&
+          std::strtoull(run, nullptr, 10) == run_id) {
+        if (!batches.emplace_back().ParseFromArray(natsMsg_GetData(msg),
+                                                   natsMsg_GetDataLength(msg))) {
+          batches.pop_back();
+          if (bad.empty()) bad = "message " + std::to_string(at) + " is not a sample batch";
+        }
+      }
+      natsMsg_Destroy(msg);
+    }
+    natsSubscription_Destroy(sub);
+    if (s != NATS_OK) return Error{"JetStream: cannot read " + subject_ + ": " + Why(s)};
+    if (!bad.empty()) return Error{"JetStream: " + subject_ + ": " + bad};
+    return batches;
+  }
+
   // JetStream's answer to publish NUMBER: held, or WHY not. The owner's
   // mutex is held, unless TAKE_LOCK.
   void Acknowledged(uint64_t number, const std::string& why, bool take_lock = false) {

@@ -153,10 +153,14 @@ void CaptureIntake::Resume() {
   SitePositions replicated{};
   if (replica_) {
     Result<SitePositions> held = replica_->HeldOfRun(run_id_);
-    if (held)
-      replicated = *held;
-    else
-      log_(held.error().message);
+    if (!held) log_(held.error().message);
+    replicated = held ? *held : SitePositions{};
+  }
+  // Another server took this run (and is gone): its take goes on here, from the replica.
+  if (takes.empty() && replicated != SitePositions{}) {
+    Result<std::filesystem::path> taken = TakeOver();
+    if (taken) takes.push_back(newest = *taken);
+    if (!taken) Raise("recording_damaged", AlertSeverity::kWarning, taken.error().message);
   }
   std::optional<SampleLog> last;
   SampleIntake intake_before_batch = intake_;
@@ -249,26 +253,50 @@ void CaptureIntake::Resume() {
        " batches" + (last->torn_tail ? ", torn tail dropped" : "") + ")");
 }
 
-void CaptureIntake::StartTake(std::filesystem::path dir) {
-  const bool resumed = !dir.empty();
-  take_dir_ = resumed ? std::move(dir)
-                      : options_.data_dir / id_ /
-                            (FormatUtc(std::time(nullptr), "%Y%m%dT%H%M%SZ") + "-" +
-                             std::to_string(run_id_ % 100000));
+std::filesystem::path CaptureIntake::NewTakeDir() {
+  std::filesystem::path dir =
+      options_.data_dir / id_ /
+      (FormatUtc(std::time(nullptr), "%Y%m%dT%H%M%SZ") + "-" + std::to_string(run_id_ % 100000));
   // Two takes of one run in the same second get folders of their own.
   std::error_code exists;
-  for (int n = 2; !resumed && std::filesystem::exists(take_dir_, exists); ++n) {
-    take_dir_ = take_dir_.parent_path() /
-                (take_dir_.filename().string().substr(0, take_dir_.filename().string().rfind('.')) +
-                 "." + std::to_string(n));
+  for (int n = 2; std::filesystem::exists(dir, exists); ++n) {
+    dir =
+        dir.parent_path() / (dir.filename().string().substr(0, dir.filename().string().rfind('.')) +
+                             "." + std::to_string(n));
   }
-  if (!resumed && options_.history) {
+  if (options_.history) {
     // Known to the history before it exists on disk.
-    Result<int64_t> row =
-        options_.history->BeginRecording(id_, run_id_, take_dir_, WallClockMicros());
+    Result<int64_t> row = options_.history->BeginRecording(id_, run_id_, dir, WallClockMicros());
     if (!row) log_(row.error().message);
     recording_id_ = row ? *row : 0;
   }
+  return dir;
+}
+
+Result<std::filesystem::path> CaptureIntake::TakeOver() {
+  Result<std::vector<wire::SampleBatch>> batches = replica_->BatchesOfRun(run_id_);
+  if (!batches) return batches.error();
+  const std::filesystem::path dir = NewTakeDir();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Error{dir.string() + ": cannot create: " + ec.message()};
+  // Written as this server's own log, which Resume then carries on as after a restart.
+  SampleLogWriter log;
+  Status s = WriteFileAtomically(dir / "run", std::to_string(run_id_));
+  if (s) s = log.Open(dir / "capture.pwlog", true);
+  for (size_t i = 0; s && i < batches->size(); ++i) s = log.Append((*batches)[i]);
+  if (s) s = log.Sync();
+  if (s) s = SyncFile(dir);
+  if (s) s = SyncFile(dir.parent_path());
+  if (!s) return s.error();
+  log_("took the run over from the replica: " + std::to_string(batches->size()) +
+       " batches another server stored, in " + dir.string());
+  return dir;
+}
+
+void CaptureIntake::StartTake(std::filesystem::path dir) {
+  const bool resumed = !dir.empty();
+  take_dir_ = resumed ? std::move(dir) : NewTakeDir();
   std::error_code ec;
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));

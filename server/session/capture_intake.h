@@ -82,6 +82,11 @@ class CaptureIntake {
   void StartTake(std::filesystem::path dir);
   // After a server restart: what this run already delivered, from its recordings.
   void Resume();
+  // A folder for a new take, known to the history.
+  std::filesystem::path NewTakeDir();
+  // The run's take as another server left it in the replica, written as a
+  // take of this server's for Resume to carry on; its folder.
+  Result<std::filesystem::path> TakeOver();
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
   // Appends FRESH to the capture log (opening it again after a failure),

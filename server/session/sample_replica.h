@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "common/sensors/sensor_input.h"
 #include "common/util/result.h"
@@ -37,6 +38,9 @@ class SampleReplica {
   virtual void Forget() = 0;
   // What the replica held of run RUN_ID when it last heard of it (none: all 0).
   virtual Result<SitePositions> HeldOfRun(uint64_t run_id) = 0;
+  // Every batch of run RUN_ID the replica holds, in the order it took them:
+  // another server's take, to carry on where that server left it.
+  virtual Result<std::vector<wire::SampleBatch>> BatchesOfRun(uint64_t run_id) = 0;
 };
 
 class SampleReplicas {

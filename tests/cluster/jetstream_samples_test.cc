@@ -274,5 +274,47 @@ TEST_F(JetStreamIntakeTest, ARestartedServerGivesTheStreamWhatOnlyItsLogHolds) {
   EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3").batches.size(), 2u);
 }
 
+TEST_F(JetStreamIntakeTest, AnotherServerCarriesTheRunOnFromTheStream) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  session_.replicas = js.get();
+  {
+    // Server A stores 40 samples, then its machine is gone with its disk.
+    session_.data_dir = scratch_.path() / "server-a";
+    auto intake = MakeIntake();
+    testing::LoopbackLink node(io_);
+    intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    intake->OnSamples(node.server_end.get(), Chest(1, 20));
+    intake->OnSamples(node.server_end.get(), Chest(21, 20));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 40; }));
+  }
+  std::filesystem::remove_all(scratch_.path() / "server-a");
+  out_ = {};
+  session_.data_dir = scratch_.path() / "server-b";
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  // B knows the run from the stream: what A acknowledged is not asked for again.
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 40u);
+  ASSERT_EQ(out_.starts.size(), 1u);
+  // The take goes on from A's samples: rebuilt, not reported again.
+  ASSERT_GT(out_.frames.size(), 30u);
+  for (const auto& [frame, live] : out_.frames) EXPECT_FALSE(live);
+  const std::filesystem::path take = out_.starts[0].bvh_path.parent_path();
+  EXPECT_EQ(take.parent_path().parent_path(), scratch_.path() / "server-b");
+  intake->OnSamples(node.server_end.get(), Chest(41, 20));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 60; }));
+  EXPECT_TRUE(out_.frames.back().second);
+  // B's recording holds the whole take, each sample once; so does the stream.
+  Result<SampleLog> log = ReadSampleLog(take / "capture.pwlog");
+  ASSERT_TRUE(log) << log.error().message;
+  const std::map<uint64_t, int> logged = Sequences(log->batches);
+  const std::map<uint64_t, int> streamed =
+      Sequences(Read(nats_.url(), "pw.samples.ward-3").batches);
+  EXPECT_EQ(logged.size(), 60u);
+  EXPECT_EQ(streamed.size(), 60u);
+  for (const auto& [sequence, times] : logged) EXPECT_EQ(times, 1) << "sequence " << sequence;
+  for (const auto& [sequence, times] : streamed) EXPECT_EQ(times, 1) << "sequence " << sequence;
+}
+
 }  // namespace
 }  // namespace posewatch

@@ -23,13 +23,16 @@ add_credential() {
 # start_server PORT (0: any free one): in the background, its pid in $server
 # and the port it listens on in ./port; the log is appended to server.log.
 # It listens on $server_host, inside a network namespace when $server_ns
-# holds the "ip netns exec NS" prefix.
+# holds the "ip netns exec NS" prefix; its recordings go to $server_data,
+# and $server_args are added to its command line.
 server_host=127.0.0.1
 server_ns=()
+server_data=data
+server_args=()
 start_server() {
   : > port
   "${server_ns[@]}" "$build"/server/posewatch-server --listen "$server_host:$1" --port-file port \
-    --db "$mocap"/cmu-cc --data data --credentials credentials \
+    --db "$mocap"/cmu-cc --data "$server_data" --credentials credentials "${server_args[@]}" \
     --tls-cert certs/server.pem --tls-key certs/server.key \
     --cache "$work"/db.cache >> server.log 2>&1 &
   server=$!

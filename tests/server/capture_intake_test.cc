@@ -266,6 +266,9 @@ struct FakeReplicas : SampleReplicas {
       state->held = state->published.size();
     }
     Result<SitePositions> HeldOfRun(uint64_t) override { return SitePositions{}; }
+    Result<std::vector<wire::SampleBatch>> BatchesOfRun(uint64_t) override {
+      return std::vector<wire::SampleBatch>{};
+    }
   };
   Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
                                               std::function<void()> changed) override {
