@@ -210,10 +210,9 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
 
   std::vector<std::unique_ptr<pw::ViewerLink>> links;
   for (size_t v = 0; v < viewer_tokens.size(); ++v) {
-    pw::LinkOptions lo{{"127.0.0.1", server->port},
+    pw::LinkOptions lo{{{{"127.0.0.1", server->port}, nullptr}},
                        "p" + std::to_string(v / static_cast<size_t>(viewers_per)),
-                       viewer_tokens[v],
-                       nullptr};
+                       viewer_tokens[v]};
     links.push_back(std::make_unique<pw::ViewerLink>(lo, nullptr));
     links.back()->Start();
   }
@@ -235,7 +234,7 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
       // batches do not all land at the same instant (as they never would).
       std::this_thread::sleep_for(std::chrono::duration<double>(ramp * p / patients));
       pw::UplinkOptions uo;
-      uo.server = {"127.0.0.1", server->port};
+      uo.servers = {{{"127.0.0.1", server->port}, nullptr}};
       uo.session = "p" + std::to_string(p);
       uo.token = node_tokens[p];
       pw::Result<pw::CaptureResult> r = pw::RunCapture(

@@ -103,8 +103,9 @@ int main(int argc, char** argv) {
 
     std::vector<std::unique_ptr<pw::ViewerLink>> links;
     for (int v = 0; v < viewers; ++v) {
-      pw::LinkOptions lo{
-          {"127.0.0.1", port}, "p" + std::to_string(v % patients), viewer_tokens[v], client_tls};
+      pw::LinkOptions lo{{{{"127.0.0.1", port}, client_tls}},
+                         "p" + std::to_string(v % patients),
+                         viewer_tokens[v]};
       links.push_back(std::make_unique<pw::ViewerLink>(lo, nullptr));
       links.back()->Start();
     }
@@ -125,10 +126,9 @@ int main(int argc, char** argv) {
             pw::Spool::Open(work / ("spool" + std::to_string(p)));
         if (!src || !spool) return void(++failures);
         pw::UplinkOptions uo;
-        uo.server = {"127.0.0.1", port};
+        uo.servers = {{{"127.0.0.1", port}, client_tls}};
         uo.session = "p" + std::to_string(p);
         uo.token = capture_tokens[p];
-        uo.tls = client_tls;
         pw::Result<pw::CaptureResult> r = pw::RunCapture(
             src->get(), spool->get(), nullptr, uo, [](const std::string&) {}, &never);
         if (!r || !r->finished) return void(++failures);

@@ -18,6 +18,20 @@ std::chrono::microseconds Seconds(double s) {
 
 }  // namespace
 
+Result<std::vector<ServerAddress>> ParseServers(const std::vector<std::string>& texts,
+                                                const ClientTlsOptions& tls) {
+  if (texts.empty()) return Error{"--server: no server given"};
+  std::vector<ServerAddress> servers;
+  for (const std::string& text : texts) {
+    Result<HostPort> hp = ParseHostPort(text);
+    if (!hp) return Error{"--server '" + text + "': " + hp.error().message};
+    Result<std::shared_ptr<asio::ssl::context>> context = ClientTlsContext(tls, *hp);
+    if (!context) return Error{"--server '" + text + "': " + context.error().message};
+    servers.push_back({*hp, *context});
+  }
+  return servers;
+}
+
 ClientConnection::ClientConnection(asio::io_context& io, ClientOptions options, HelloMaker hello,
                                    FramedSocket::MessageHandler on_message, DownHandler on_down)
     : io_(io),
@@ -36,6 +50,11 @@ ClientConnection::~ClientConnection() {
 }
 
 void ClientConnection::Start() {
+  if (options_.servers.empty()) {
+    stopped_ = true;
+    on_down_("no server to connect to", 0);
+    return;
+  }
   Connect();
   Beat();
 }
@@ -61,21 +80,23 @@ void ClientConnection::Drop(const std::string& why) {
 }
 
 void ClientConnection::Connect() {
+  const ServerAddress& to = server();
   resolver_.async_resolve(
-      options_.server.host, options_.server.port,
+      to.address.host, to.address.port,
       [this, alive = alive_](std::error_code ec, asio::ip::tcp::resolver::results_type results) {
         if (!*alive || stopped_) return;
-        if (ec) return Down("cannot resolve " + options_.server.host + ": " + ec.message());
+        if (ec) return Down("cannot resolve " + server().address.host + ": " + ec.message());
         auto socket = std::make_shared<asio::ip::tcp::socket>(io_);
         asio::async_connect(
             *socket, results,
             [this, alive, socket](std::error_code ec, const asio::ip::tcp::endpoint&) {
               if (!*alive || stopped_) return;
-              if (ec) return Down("cannot connect: " + ec.message());
+              if (ec) return Down("cannot connect to " + server().text() + ": " + ec.message());
+              const ServerAddress& to = server();
               std::unique_ptr<ByteStream> stream =
-                  options_.tls ? TlsStream(std::move(*socket), options_.tls,
-                                           asio::ssl::stream_base::client, options_.server.host)
-                               : PlainStream(std::move(*socket));
+                  to.tls ? TlsStream(std::move(*socket), to.tls, asio::ssl::stream_base::client,
+                                     to.address.host)
+                         : PlainStream(std::move(*socket));
               socket_ = std::make_shared<FramedSocket>(std::move(stream), kMaxQueued);
               ++connections_;
               heard_us_ = WallClockMicros();
@@ -101,6 +122,7 @@ void ClientConnection::Down(const std::string& why) {
     s->Close(why);
   }
   if (!on_down_(why, backoff_)) return;
+  current_ = (current_ + 1) % options_.servers.size();
   retry_timer_.expires_after(Seconds(backoff_));
   backoff_ = std::min(backoff_ * 2, options_.max_backoff_seconds);
   retry_timer_.async_wait([this, alive = alive_](std::error_code ec) {

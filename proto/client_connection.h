@@ -1,22 +1,36 @@
 #pragma once
 // A client's connection to the server that comes back by itself: resolves,
 // connects, says hello and, once welcomed, sends heartbeats; when the link
-// drops it waits (back-off doubling up to a cap) and connects again, unless
-// its owner says to stay down. The capture node's uplink and the viewer's
-// link are both one of these plus what they do with the messages. Runs on
-// the caller's io_context; every handler is called on its thread.
+// drops it waits (back-off doubling up to a cap) and connects again, to the
+// next of its servers, unless its owner says to stay down. The capture node's uplink and the
+// viewer's link are both one of these plus what they do with the messages. Runs on the caller's
+// io_context; every handler is called on its thread.
 
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "proto/framed_socket.h"
+#include "proto/tls_config.h"
 
 namespace posewatch {
 
-struct ClientOptions {
-  HostPort server;
+// A server a client may connect to, and how it is verified.
+struct ServerAddress {
+  HostPort address;
   std::shared_ptr<asio::ssl::context> tls;  // null: plaintext (loopback only, see tls_config.h)
+  std::string text() const { return address.host + ":" + address.port; }
+};
+
+// Each of TEXTS (HOST:PORT), verified as TLS says; an error names the one at fault.
+Result<std::vector<ServerAddress>> ParseServers(const std::vector<std::string>& texts,
+                                                const ClientTlsOptions& tls);
+
+struct ClientOptions {
+  // Tried in turn, from the first: a link that cannot be made, or drops,
+  // goes on to the next (a cluster's edges, docs/cluster.md).
+  std::vector<ServerAddress> servers;
   double heartbeat_seconds = 1.0;
   double dead_after_seconds = 0;  // welcomed, nothing heard for this long: reconnect (0: never)
   double max_backoff_seconds = 4.0;
@@ -49,6 +63,8 @@ class ClientConnection {
 
   // The open connection, or null.
   FramedSocket* socket() const { return socket_ && socket_->open() ? socket_.get() : nullptr; }
+  // The server connected to, or tried next.
+  const ServerAddress& server() const { return options_.servers[current_]; }
   int connections() const { return connections_; }
 
  private:
@@ -69,6 +85,7 @@ class ClientConnection {
   bool stopped_ = false;
   int64_t heard_us_ = 0;
   int connections_ = 0;
+  size_t current_ = 0;  // of options_.servers
   // Handlers still queued on the io_context when this is gone do nothing.
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
 };

@@ -197,11 +197,15 @@ Result<std::vector<Remote>> OpenRealRemotes(const std::string& roles_file) {
 
 int main(int argc, char** argv) {
   CLI::App app{"posewatch capture node: Wii Remotes (or a simulation) to the server"};
-  std::string server = "127.0.0.1:7420", session, token_file, source, spool_dir, record, roles_file;
+  std::vector<std::string> servers = {"127.0.0.1:7420"};
+  std::string session, token_file, source, spool_dir, record, roles_file;
   std::string skeleton_dir = DefaultSkeletonDir(), role = "left_wrist";
   bool fast = false, dump = false, check = false;
   double rest = 2.0;
-  app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
+  app.add_option("--server", servers,
+                 "HOST:PORT of posewatch-server; several (a cluster's edges, docs/cluster.md) are "
+                 "tried in turn")
+      ->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
   ClientTlsOptions tls;
   AddClientOptions(app, &tls, &token_file);
@@ -251,10 +255,8 @@ int main(int argc, char** argv) {
   if (session.empty()) return Fail("--session is required (on the command line or in --config)");
   Result<std::string> token = ReadClientToken(token_file);
   if (!token) return Fail(token.error().message + config.Where("token-file"));
-  Result<HostPort> hp = ParseHostPort(server);
-  if (!hp) return Fail("--server" + config.Where("server") + ": " + hp.error().message);
-  Result<std::shared_ptr<asio::ssl::context>> context = ClientTlsContext(tls, *hp);
-  if (!context) return Fail(context.error().message);
+  Result<std::vector<ServerAddress>> to = ParseServers(servers, tls);
+  if (!to) return Fail(to.error().message + config.Where("server"));
   if (config.check()) {
     std::printf("%s", config.Effective().c_str());
     return 0;
@@ -306,10 +308,9 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   UplinkOptions uo;
-  uo.server = *hp;
+  uo.servers = std::move(*to);
   uo.session = session;
   uo.token = *token;
-  uo.tls = *context;
   uo.sites = (*src)->Sites();
   Result<CaptureResult> run = RunCapture(src->get(), spool->get(), &recorder, uo, log, &g_stop);
   if (!run) return Fail(run.error().message);

@@ -15,7 +15,7 @@ Uplink::Uplink(asio::io_context& io, UplinkOptions options, Spool* spool, Logger
       log_(std::move(log)),
       link_(
           io,
-          {options_.server, options_.tls, options_.heartbeat_seconds, options_.dead_after_seconds,
+          {options_.servers, options_.heartbeat_seconds, options_.dead_after_seconds,
            options_.max_backoff_seconds},
           [this] { return Hello(); }, [this](const wire::Envelope& m) { OnMessage(m); },
           [this](const std::string& why, double retry_in) { return OnDown(why, retry_in); }) {}
@@ -77,8 +77,8 @@ void Uplink::OnMessage(const wire::Envelope& m) {
       // the server compares each with what it stored, so samples another
       // device sent under these numbers are found out (ERROR_CONFLICT)
       // instead of taking the place of these.
-      log_("connected to " + options_.server.host + ":" + options_.server.port + ", session " +
-           options_.session + ", " + std::to_string(spool_->pending().size()) + " samples to send");
+      log_("connected to " + link_.server().text() + ", session " + options_.session + ", " +
+           std::to_string(spool_->pending().size()) + " samples to send");
       Pump();
       break;
     }

@@ -15,8 +15,7 @@
 namespace posewatch {
 
 struct UplinkOptions {
-  HostPort server;
-  std::shared_ptr<asio::ssl::context> tls;  // null: plaintext (loopback only)
+  std::vector<ServerAddress> servers;  // tried in turn (ClientOptions)
   std::string session;
   std::string token;
   std::string client_name = "posewatch-capture";

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# A server's machine dies mid-take (SIGKILL, its data folder gone) and a
-# standby with a data folder of its own takes its address. With the samples
-# replicated in JetStream (--nats), the standby carries the take on from the
-# stream: the capture node is not asked again for what the dead server
-# acknowledged, and the standby's recording holds every sample exactly once.
+# A server's machine dies mid-take (SIGKILL, its data folder gone). The
+# capture node, given both servers' addresses, goes on to the standby, which
+# has a data folder of its own. With the samples replicated in JetStream
+# (--nats), the standby carries the take on from the stream: the node is not
+# asked again for what the dead server acknowledged, and the standby's
+# recording holds every sample exactly once.
 # Usage: run_takeover.sh BUILD_DIR MOCAP_DIR
 source "$(dirname "$0")"/e2e_common.sh
 take=$mocap/cmu-cc/005_08.bvh
@@ -16,23 +17,26 @@ nats_url=$(sed -n 's/.*"\(nats:[^"]*\)".*/\1/p' nats/*.ports)
 [ -n "$nats_url" ] || { cat nats/nats.log; echo "nats-server did not start"; exit 1; }
 
 server_args=(--nats "$nats_url")
+server_data=data-b
+start_server 0
+standby=$server port_b=$(cat port)
 server_data=data-a
 start_server 0
-port=$(cat port)
-"$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port" --session bed-12 \
-  --token-file node.token "${tls[@]}" --source simulate:"$take" --spool spool > capture.log 2>&1 &
+port_a=$(cat port)
+"$build"/capture_node/posewatch-capture --server 127.0.0.1:"$port_a" --server 127.0.0.1:"$port_b" \
+  --session bed-12 --token-file node.token "${tls[@]}" --source simulate:"$take" --spool spool \
+  > capture.log 2>&1 &
 capture=$!
 sleep 3
 kill -KILL $server
 wait $server 2>/dev/null || true
 rm -rf data-a
 echo "server A and its disk gone mid-take"
-server_data=data-b
-start_server "$port"
 wait $capture || { cat capture.log server.log; echo "the capture node failed"; exit 1; }
-kill -TERM $server
-wait $server || true
+kill -TERM $standby
+wait $standby || true
 
+grep -q "connected to 127.0.0.1:$port_b" capture.log || { cat capture.log; exit 1; }
 samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
 [ -n "$samples" ] || { cat capture.log; exit 1; }
 grep -q "took the run over from the replica" server.log || { cat server.log; exit 1; }

@@ -75,7 +75,7 @@ TEST(ClientConnection, SaysHelloAndComesBackAfterTheServerDropsIt) {
   };
   std::vector<std::string> downs;
   ClientConnection link(
-      io, {server.address(), nullptr, 0.05, 0, 0.1}, Hello, [](const wire::Envelope&) {},
+      io, {{{server.address(), nullptr}}, 0.05, 0, 0.1}, Hello, [](const wire::Envelope&) {},
       [&](const std::string& why, double retry_in) {
         downs.push_back(why);
         EXPECT_GT(retry_in, 0);
@@ -96,7 +96,7 @@ TEST(ClientConnection, StaysDownWhenTheOwnerSaysSo) {
   server.on_hello = [](FramedSocket& peer) { peer.Close("refused"); };
   int downs = 0;
   ClientConnection link(
-      io, {server.address(), nullptr, 0.05, 0, 0.05}, Hello, [](const wire::Envelope&) {},
+      io, {{{server.address(), nullptr}}, 0.05, 0, 0.05}, Hello, [](const wire::Envelope&) {},
       [&](const std::string&, double) {
         ++downs;
         return false;
@@ -110,13 +110,43 @@ TEST(ClientConnection, StaysDownWhenTheOwnerSaysSo) {
   EXPECT_EQ(link.socket(), nullptr);
 }
 
+TEST(ClientConnection, GoesOnToTheNextServerWhenOneIsGoneAndBackToItLater) {
+  asio::io_context io;
+  FakeServer first(io), second(io);
+  const HostPort gone = first.address();
+  first.acceptor.close();  // its machine died
+  std::vector<std::string> downs;
+  ClientConnection link(
+      io, {{{gone, nullptr}, {second.address(), nullptr}}, 0.05, 0, 0.05}, Hello,
+      [](const wire::Envelope&) {},
+      [&](const std::string& why, double) {
+        downs.push_back(why);
+        return true;
+      });
+  link.Start();
+  RunUntil(io, [&] { return second.hellos.size() == 1; });
+  ASSERT_EQ(second.hellos.size(), 1u);
+  ASSERT_GE(downs.size(), 1u);
+  EXPECT_NE(downs[0].find("cannot connect to " + gone.host + ":" + gone.port), std::string::npos)
+      << downs[0];
+  EXPECT_EQ(link.server().address.port, second.address().port);
+  // The second drops it too: the first is tried again (it is back, on its port).
+  asio::ip::tcp::acceptor reopened(
+      io, {asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(std::stoi(gone.port))});
+  bool reconnected = false;
+  reopened.async_accept([&](std::error_code ec, asio::ip::tcp::socket) { reconnected = !ec; });
+  second.peers.back()->Close("the second server goes down");
+  RunUntil(io, [&] { return reconnected; });
+  EXPECT_TRUE(reconnected);
+}
+
 TEST(ClientConnection, ASilentServerIsDroppedOnceWelcomed) {
   asio::io_context io;
   FakeServer server(io);
   std::vector<std::string> downs;
   std::unique_ptr<ClientConnection> link;
   link = std::make_unique<ClientConnection>(
-      io, ClientOptions{server.address(), nullptr, 0.05, 0.3, 0.05}, Hello,
+      io, ClientOptions{{{server.address(), nullptr}}, 0.05, 0.3, 0.05}, Hello,
       [&](const wire::Envelope& m) {
         if (m.has_welcome()) link->Welcomed();
       },
@@ -146,7 +176,7 @@ TEST(ClientConnection, NoServerIsReportedAndRetried) {
   }
   std::vector<std::string> downs;
   ClientConnection link(
-      io, {{"127.0.0.1", port}, nullptr, 0.05, 0, 0.05}, Hello, [](const wire::Envelope&) {},
+      io, {{{{"127.0.0.1", port}, nullptr}}, 0.05, 0, 0.05}, Hello, [](const wire::Envelope&) {},
       [&](const std::string& why, double) {
         downs.push_back(why);
         return true;
@@ -154,7 +184,7 @@ TEST(ClientConnection, NoServerIsReportedAndRetried) {
   link.Start();
   RunUntil(io, [&] { return downs.size() >= 2; });
   ASSERT_GE(downs.size(), 2u);
-  EXPECT_EQ(downs[0].rfind("cannot connect: ", 0), 0u) << downs[0];
+  EXPECT_EQ(downs[0].rfind("cannot connect to 127.0.0.1:" + port + ": ", 0), 0u) << downs[0];
   EXPECT_EQ(link.connections(), 0);
 }
 
@@ -189,7 +219,7 @@ class ClientConnectionTls : public ::testing::Test {
     EXPECT_TRUE(ctx) << ctx.error().message;
     std::vector<std::string> downs;
     ClientConnection link(
-        io, {server.address(), ctx ? *ctx : nullptr, 0.05, 0, 0.05}, Hello,
+        io, {{{server.address(), ctx ? *ctx : nullptr}}, 0.05, 0, 0.05}, Hello,
         [](const wire::Envelope&) {},
         [&](const std::string& why, double) {
           downs.push_back(why);
@@ -247,7 +277,7 @@ TEST_F(ClientConnectionTls, PlaintextOnlyOnLoopbackAndOnlyWhenAskedFor) {
   FakeServer server(io, ServerContext());
   std::vector<std::string> downs;
   ClientConnection link(
-      io, {server.address(), nullptr, 0.05, 0, 0.05}, Hello, [](const wire::Envelope&) {},
+      io, {{{server.address(), nullptr}}, 0.05, 0, 0.05}, Hello, [](const wire::Envelope&) {},
       [&](const std::string& why, double) {
         downs.push_back(why);
         return false;

@@ -22,8 +22,7 @@ ViewerLink::ViewerLink(LinkOptions options, PoseSink sink)
       link_(
           io_,
           // Dead after 10 s of silence: the server echoes the heartbeats each second.
-          {options_.server, options_.tls, options_.heartbeat_seconds, 10,
-           options_.max_backoff_seconds},
+          {options_.servers, options_.heartbeat_seconds, 10, options_.max_backoff_seconds},
           [this] { return Hello(); }, [this](const wire::Envelope& m) { OnMessage(m); },
           [this](const std::string& why, double) { return OnDown(why); }) {}
 

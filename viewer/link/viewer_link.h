@@ -17,10 +17,9 @@
 namespace posewatch {
 
 struct LinkOptions {
-  HostPort server;
+  std::vector<ServerAddress> servers;  // tried in turn (ClientOptions)
   std::string session;
   std::string token;
-  std::shared_ptr<asio::ssl::context> tls;  // null: plaintext (loopback only)
   std::string client_name = "posewatch-viewer";
   double max_backoff_seconds = 4;
   double heartbeat_seconds = 1;

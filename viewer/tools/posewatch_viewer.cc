@@ -187,14 +187,17 @@ void OnKey(GLFWwindow* w, int key, int, int action, int) {
 
 int main(int argc, char** argv) {
   CLI::App app{"posewatch-viewer: a session's reconstructed body, live or replayed"};
-  std::string server = "127.0.0.1:7420", session, token_file, screenshot, record, replay_file;
+  std::vector<std::string> servers = {"127.0.0.1:7420"};
+  std::string session, token_file, screenshot, record, replay_file;
   std::string skeletons = DefaultSkeletonDir();
   const char* env_user = std::getenv("USER");
   std::string user = env_user ? env_user : "viewer";
   bool headless = false, exit_when_ended = false, history = false;
   int frames = 0, width = 960, height = 720;
   double timeout = 120, speed = 1;
-  app.add_option("--server", server, "HOST:PORT of posewatch-server")->capture_default_str();
+  app.add_option("--server", servers,
+                 "HOST:PORT of posewatch-server; several (a cluster's edges) are tried in turn")
+      ->capture_default_str();
   app.add_option("--session", session, "session (patient) id");
   ClientTlsOptions tls;
   AddClientOptions(app, &tls, &token_file);
@@ -231,8 +234,6 @@ int main(int argc, char** argv) {
   } else if (session.empty()) {
     return Fail("--session is required (or --replay FILE)");
   }
-  Result<HostPort> hp = ParseHostPort(server);
-  if (!hp) return Fail("--server: " + hp.error().message);
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -254,9 +255,9 @@ int main(int argc, char** argv) {
   if (!source) {
     Result<std::string> token = ReadClientToken(token_file);
     if (!token) return Fail(token.error().message);
-    Result<std::shared_ptr<asio::ssl::context>> context = ClientTlsContext(tls, *hp);
-    if (!context) return Fail(context.error().message);
-    LinkOptions lo{*hp, session, *token, *context};
+    Result<std::vector<ServerAddress>> to = ParseServers(servers, tls);
+    if (!to) return Fail(to.error().message);
+    LinkOptions lo{std::move(*to), session, *token};
     lo.replay_recording = recording;
     lo.replay_speed = speed;
     link = std::make_unique<ViewerLink>(
