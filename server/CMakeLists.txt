@@ -75,7 +75,8 @@ target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_s
   posewatch_history posewatch_net posewatch_credentials posewatch_intake posewatch_vmc)
 
 # The cluster's parts on NATS JetStream (docs/cluster.md).
-add_library(posewatch_cluster cluster/jetstream_samples.cc)
+add_library(posewatch_cluster cluster/jetstream_samples.cc cluster/nats_connection.cc
+  cluster/session_leases.cc)
 target_link_libraries(posewatch_cluster PUBLIC posewatch_proto PRIVATE PkgConfig::NATS)
 
 add_executable(posewatch-server tools/posewatch_server.cc)

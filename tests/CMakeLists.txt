@@ -171,5 +171,6 @@ endforeach()
 # The cluster's parts against a nats-server of their own (tests/support/nats_server.h).
 posewatch_test(cluster_tests
   cluster/jetstream_samples_test.cc
+  cluster/session_leases_test.cc
 )
 target_link_libraries(cluster_tests PRIVATE posewatch_cluster posewatch_live PkgConfig::NATS)

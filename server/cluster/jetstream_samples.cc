@@ -12,14 +12,6 @@ namespace {
 constexpr const char* kStream = "PW_SAMPLES";
 constexpr const char* kSubjects = "pw.samples.>";
 
-std::string Why(natsStatus s) {
-  std::string why = natsStatus_GetText(s);
-  natsStatus last_status;
-  if (const char* last = nats_GetLastError(&last_status); last && *last)
-    why += std::string(": ") + last;
-  return why;
-}
-
 int64_t Millis(double seconds) {
   return static_cast<int64_t>(seconds * 1e3);
 }
@@ -77,7 +69,8 @@ class JetStreamSamples::Replica : public SampleReplica {
     options.MaxWait = Millis(owner_.options_.publish_timeout_seconds);
     if (s == NATS_OK) s = js_PublishMsgAsync(owner_.js_, &msg, &options);
     natsMsg_Destroy(msg);  // nothing, once the library has taken it
-    if (s != NATS_OK) Acknowledged(number, "cannot publish to " + subject_ + ": " + Why(s), true);
+    if (s != NATS_OK)
+      Acknowledged(number, "cannot publish to " + subject_ + ": " + NatsWhy(s), true);
     return number;
   }
 
@@ -107,7 +100,7 @@ class JetStreamSamples::Replica : public SampleReplica {
     natsStatus s = js_GetLastMsg(&msg, owner_.js_, kStream, subject_.c_str(), nullptr, &code);
     if (s != NATS_OK) {
       if (code == JSNoMessageFoundErr) return SitePositions{};
-      return Error{"JetStream: cannot read the last message of " + subject_ + ": " + Why(s)};
+      return Error{"JetStream: cannot read the last message of " + subject_ + ": " + NatsWhy(s)};
     }
     SitePositions held{};
     const char* run = nullptr;
@@ -137,7 +130,7 @@ class JetStreamSamples::Replica : public SampleReplica {
     natsStatus s = js_GetLastMsg(&msg, owner_.js_, kStream, subject_.c_str(), nullptr, &code);
     if (s != NATS_OK) {
       if (code == JSNoMessageFoundErr) return std::vector<wire::SampleBatch>{};
-      return Error{"JetStream: cannot read the last message of " + subject_ + ": " + Why(s)};
+      return Error{"JetStream: cannot read the last message of " + subject_ + ": " + NatsWhy(s)};
     }
     const uint64_t end = natsMsg_GetSequence(msg);
     natsMsg_Destroy(msg);
@@ -171,7 +164,7 @@ class JetStreamSamples::Replica : public SampleReplica {
       natsMsg_Destroy(msg);
     }
     natsSubscription_Destroy(sub);
-    if (s != NATS_OK) return Error{"JetStream: cannot read " + subject_ + ": " + Why(s)};
+    if (s != NATS_OK) return Error{"JetStream: cannot read " + subject_ + ": " + NatsWhy(s)};
     if (!bad.empty()) return Error{"JetStream: " + subject_ + ": " + bad};
     return batches;
   }
@@ -237,35 +230,17 @@ std::string JetStreamSamples::Subject(const std::string& session_id) {
   return subject;
 }
 
-Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Connect(
-    const JetStreamOptions& options) {
+Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(
+    NatsConnection& connection, const JetStreamOptions& options) {
   std::unique_ptr<JetStreamSamples> self(new JetStreamSamples(options));
-  std::string urls;
-  std::vector<const char*> servers;
-  for (const std::string& url : options.urls) {
-    servers.push_back(url.c_str());
-    urls += (urls.empty() ? "" : ", ") + url;
-  }
-  if (servers.empty()) return Error{"NATS: no server URL given"};
-  natsOptions* nats_options = nullptr;
-  natsStatus s = natsOptions_Create(&nats_options);
-  if (s == NATS_OK)
-    s = natsOptions_SetServers(nats_options, servers.data(), static_cast<int>(servers.size()));
-  // Lost mid-take: retried for ever; meanwhile nothing is acknowledged.
-  if (s == NATS_OK) s = natsOptions_SetMaxReconnect(nats_options, -1);
-  if (s == NATS_OK) s = natsOptions_SetReconnectWait(nats_options, 500);
-  if (s == NATS_OK) s = natsOptions_SetTimeout(nats_options, 2000);
-  if (s == NATS_OK) s = natsConnection_Connect(&self->connection_, nats_options);
-  natsOptions_Destroy(nats_options);
-  if (s != NATS_OK) return Error{"NATS at " + urls + ": cannot connect: " + Why(s)};
-
+  const std::string& urls = connection.urls();
   jsOptions js_options;
   jsOptions_Init(&js_options);
   js_options.Wait = Millis(options.publish_timeout_seconds);
   js_options.PublishAsync.AckHandler = &Callbacks::OnAck;
   js_options.PublishAsync.AckHandlerClosure = self.get();
-  s = natsConnection_JetStream(&self->js_, self->connection_, &js_options);
-  if (s != NATS_OK) return Error{"NATS at " + urls + ": no JetStream context: " + Why(s)};
+  natsStatus s = natsConnection_JetStream(&self->js_, connection.get(), &js_options);
+  if (s != NATS_OK) return Error{"NATS at " + urls + ": no JetStream context: " + NatsWhy(s)};
 
   jsStreamConfig config;
   jsStreamConfig_Init(&config);
@@ -286,14 +261,13 @@ Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Connect(
   jsStreamInfo_Destroy(info);
   if (s != NATS_OK) {
     return Error{"NATS at " + urls + ": cannot make stream " + kStream + " (" +
-                 std::to_string(options.replicas) + " replicas): " + Why(s)};
+                 std::to_string(options.replicas) + " replicas): " + NatsWhy(s)};
   }
   return self;
 }
 
 JetStreamSamples::~JetStreamSamples() {
   jsCtx_Destroy(js_);
-  natsConnection_Destroy(connection_);
 }
 
 Result<std::unique_ptr<SampleReplica>> JetStreamSamples::Open(const std::string& session_id,

@@ -10,16 +10,14 @@
 #include <string>
 #include <vector>
 
+#include "server/cluster/nats_connection.h"
 #include "server/session/sample_replica.h"
 
-struct __natsConnection;
 struct __jsCtx;
 
 namespace posewatch {
 
 struct JetStreamOptions {
-  std::vector<std::string> urls;  // nats://HOST:PORT, any node of the cluster
-  std::string stream = "PW_SAMPLES";
   int replicas = 1;  // 3 on a 3-node cluster: a node may die and nothing is lost
   // A publish not acknowledged in this long failed: the node is refused
   // with a storage error, keeps its samples and sends them again.
@@ -31,9 +29,9 @@ struct JetStreamOptions {
 
 class JetStreamSamples : public SampleReplicas {
  public:
-  // Connects to the first of OPTIONS.urls that answers and makes the stream;
-  // an error names the URLs and why.
-  static Result<std::unique_ptr<JetStreamSamples>> Connect(const JetStreamOptions& options);
+  // Makes the stream on CONNECTION (which outlives this); an error names the URLs and why.
+  static Result<std::unique_ptr<JetStreamSamples>> Create(NatsConnection& connection,
+                                                          const JetStreamOptions& options);
   ~JetStreamSamples() override;
   JetStreamSamples(const JetStreamSamples&) = delete;
   JetStreamSamples& operator=(const JetStreamSamples&) = delete;
@@ -56,7 +54,6 @@ class JetStreamSamples : public SampleReplicas {
   explicit JetStreamSamples(JetStreamOptions options) : options_(std::move(options)) {}
 
   JetStreamOptions options_;
-  __natsConnection* connection_ = nullptr;
   __jsCtx* js_ = nullptr;
   std::mutex mutex_;                            // the replicas' state, and this map
   std::map<std::string, Replica*> by_subject_;  // the open replicas

@@ -203,6 +203,16 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     return Refuse(peer, wire::ERROR_TOO_MANY,
                   "this credential has " + std::to_string(open) + " connections open already");
   }
+  // In a cluster one server at a time owns a patient's capture node; the
+  // node is refused (and comes back, or goes on to the owner) until this one does.
+  if (h.role() == wire::ROLE_CAPTURE && options_.owners &&
+      !options_.owners->Holds(h.session_id())) {
+    const std::string owner = options_.owners->Owner(h.session_id());
+    log_(peer->socket->peer() + ": session " + h.session_id() + " is owned by " +
+         (owner.empty() ? "another server, or its lease is being taken" : LogText(owner)));
+    return Refuse(peer, wire::ERROR_BUSY,
+                  "session " + h.session_id() + " is owned by another server for now");
+  }
   std::unique_ptr<Session>& session = sessions_[h.session_id()];
   if (!session) {
     SessionOptions so = options_.session;
@@ -398,6 +408,17 @@ void ReconstructionServer::Tick() {
       } else if ((now - peer->heard_us) * 1e-6 > options_.idle_timeout_seconds) {
         peer->socket->Close("silent for " + std::to_string(int(options_.idle_timeout_seconds)) +
                             " s");
+      }
+    }
+    if (options_.owners) {
+      // A session whose capture node is here stays owned; one another server took is let go.
+      for (auto& [id, session] : sessions_) {
+        if (session->capture_connected()) options_.owners->Holds(id);
+      }
+      for (const std::string& id : options_.owners->Lost()) {
+        if (auto it = sessions_.find(id); it != sessions_.end()) {
+          it->second->GiveUpCapture("another server owns session " + id + " now");
+        }
       }
     }
     for (auto& [id, session] : sessions_) session->Tick();

@@ -11,6 +11,7 @@
 #include "proto/tls_config.h"
 #include "server/net/credentials.h"
 #include "server/net/replay_stream.h"
+#include "server/net/session_owners.h"
 #include "server/session/session.h"
 
 namespace posewatch {
@@ -33,6 +34,9 @@ struct ServerOptions {
   int reconstruction_threads = 0;       // every session's; 0: one per usable core
   // Session -> HOST[:PORT]: its poses also go to an avatar tool over VMC.
   std::map<std::string, std::string> vmc;
+  // In a cluster, which server owns a session's capture node (none: this
+  // one, always). Outlives the server.
+  SessionOwners* owners = nullptr;
 };
 
 class ReconstructionServer {

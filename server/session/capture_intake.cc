@@ -215,6 +215,23 @@ void CaptureIntake::Resume() {
       intake_before_batch = intake_;
     }
   }
+  // The replica holds more of the run than this server's logs: another
+  // server owned it meanwhile (and has those samples). They are not asked
+  // for again; this recording goes on without them.
+  std::string elsewhere;
+  for (int site = 0; site < kSensorSiteCount; ++site) {
+    if (replicated[site] <= intake_.sequence(site)) continue;
+    elsewhere +=
+        (elsewhere.empty() ? "" : ", ") + std::string(SiteName(static_cast<SensorSite>(site))) +
+        " " + std::to_string(intake_.sequence(site) + 1) + "-" + std::to_string(replicated[site]);
+    intake_.Restore(site, replicated[site], -1);
+  }
+  if (!elsewhere.empty()) {
+    Raise("recording_damaged", AlertSeverity::kWarning,
+          "samples " + elsewhere +
+              " of this run were recorded by another server (they are in the cluster's stream), "
+              "not in this recording");
+  }
   if (awaiting_.empty()) {
     durable_ = intake_;
   } else {
@@ -585,6 +602,14 @@ void CaptureIntake::Tick() {
     Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
     offline_reported_ = false;
   }
+}
+
+void CaptureIntake::GiveUp(const std::string& why) {
+  RefuseCapture(wire::ERROR_BUSY, why);
+  Close();
+  // Resumed afresh if the node comes back: from the logs and the replica.
+  run_id_ = 0;
+  log_(why);
 }
 
 bool CaptureIntake::Close() {

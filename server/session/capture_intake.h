@@ -66,8 +66,12 @@ class CaptureIntake {
   void Tick();
   // Ends the take in progress (server shutdown); false when there is none.
   bool Close();
+  // Another server owns the session now: the capture link is refused for
+  // WHY (ERROR_BUSY: the node goes on to that server) and the take ends.
+  void GiveUp(const std::string& why);
 
   bool in_take() const { return merger_ != nullptr; }
+  bool capture_connected() const { return capture_ != nullptr; }
   // The take's newest sample, seconds since its first (0: no take): alerts' time.
   double newest_seconds() const { return merger_ ? merger_->newest_seconds() : 0; }
   // The history's row of the take (0: none), for the alerts raised meanwhile.

@@ -59,6 +59,9 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   void Tick();
   // Ends the take in progress (server shutdown): flushes and writes it.
   void Close();
+  // Another server owns the session now (CaptureIntake::GiveUp).
+  void GiveUpCapture(const std::string& why) { intake_->GiveUp(why); }
+  bool capture_connected() const { return intake_->capture_connected(); }
   SessionCounters counters() const;
 
  private:

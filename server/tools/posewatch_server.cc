@@ -15,6 +15,7 @@
 #include <iostream>
 
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -24,6 +25,7 @@
 #include "common/util/install_paths.h"
 #include "proto/vmc/vmc_sender.h"
 #include "server/cluster/jetstream_samples.h"
+#include "server/cluster/session_leases.h"
 #include "server/database/database_cache.h"
 #include "server/net/reconstruction_server.h"
 
@@ -192,12 +194,16 @@ int main(int argc, char** argv) {
   app.add_option("--vmc", vmc,
                  "SESSION=HOST[:PORT]: that session's poses also go to an avatar tool over VMC "
                  "(port 39539 when left out); repeat for more sessions");
-  // The cluster (docs/cluster.md): samples replicated in JetStream before they are acknowledged.
+  // The cluster (docs/cluster.md): samples replicated in JetStream before
+  // they are acknowledged, and one server at a time owning a session.
+  std::vector<std::string> nats_urls;
   pw::JetStreamOptions nats;
+  pw::LeaseOptions lease;
   CLI::Option_group* cluster = app.add_option_group("Cluster");
-  cluster->add_option("--nats", nats.urls,
+  cluster->add_option("--nats", nats_urls,
                       "nats://HOST:PORT of NATS servers with JetStream: every sample is also "
-                      "stored in their stream before the capture node is told it is safe");
+                      "stored in their stream before the capture node is told it is safe, and "
+                      "one server at a time owns a session");
   cluster->add_option("--nats-replicas", nats.replicas, "copies the stream keeps (3 on a cluster)")
       ->check(CLI::Range(1, 5))
       ->capture_default_str();
@@ -206,6 +212,13 @@ int main(int argc, char** argv) {
                    "seconds a sample may wait for the stream before the node is refused")
       ->check(CLI::Range(0.1, 60.0))
       ->capture_default_str();
+  cluster
+      ->add_option("--nats-lease", lease.lease_seconds,
+                   "seconds after which a dead server's sessions may be taken by another")
+      ->check(CLI::Range(1.0, 60.0))
+      ->capture_default_str();
+  cluster->add_option("--nats-name", lease.owner,
+                      "this server's name in the cluster (default: HOST:PID)");
   CLI::App* creds = app.add_subcommand("credentials", "add, list or revoke credentials");
   creds->require_subcommand(1);
   std::string cred_file, cred_name, cred_role, cred_id;
@@ -297,14 +310,31 @@ int main(int argc, char** argv) {
   options.tls = tls;
   options.session.reconstructor.method = *m;
   options.session.data_dir = data;
+  std::unique_ptr<pw::NatsConnection> nats_connection;
   std::unique_ptr<pw::JetStreamSamples> stream;
-  if (!nats.urls.empty()) {
-    pw::Result<std::unique_ptr<pw::JetStreamSamples>> js = pw::JetStreamSamples::Connect(nats);
+  std::unique_ptr<pw::SessionLeases> leases;
+  if (!nats_urls.empty()) {
+    pw::Result<std::unique_ptr<pw::NatsConnection>> nc = pw::NatsConnection::Connect(nats_urls);
+    if (!nc) return fail("--nats" + config.Where("nats") + ": " + nc.error().message);
+    nats_connection = std::move(*nc);
+    pw::Result<std::unique_ptr<pw::JetStreamSamples>> js =
+        pw::JetStreamSamples::Create(*nats_connection, nats);
     if (!js) return fail("--nats" + config.Where("nats") + ": " + js.error().message);
     stream = std::move(*js);
     options.session.replicas = stream.get();
-    spdlog::info("samples replicated in JetStream at {} ({} copies)", fmt::join(nats.urls, ", "),
-                 nats.replicas);
+    if (lease.owner.empty()) {
+      char host[256] = "";
+      gethostname(host, sizeof host - 1);
+      lease.owner = std::string(host) + ":" + std::to_string(getpid());
+    }
+    lease.replicas = nats.replicas;
+    pw::Result<std::unique_ptr<pw::SessionLeases>> l =
+        pw::SessionLeases::Create(*nats_connection, lease);
+    if (!l) return fail("--nats" + config.Where("nats") + ": " + l.error().message);
+    leases = std::move(*l);
+    options.owners = leases.get();
+    spdlog::info("cluster: samples replicated in JetStream at {} ({} copies); sessions owned as {}",
+                 nats_connection->urls(), nats.replicas, lease.owner);
   }
   asio::io_context io;
   // Nodes wearing another set of remotes get its database, made on first use.

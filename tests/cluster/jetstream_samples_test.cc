@@ -66,12 +66,15 @@ std::map<uint64_t, int> Sequences(const std::vector<wire::SampleBatch>& batches)
 class JetStreamSamplesTest : public ::testing::Test {
  protected:
   JetStreamSamplesTest() : nats_(scratch_.path() / "nats") {
-    options_.urls = {nats_.url()};
     options_.publish_timeout_seconds = 0.5;
   }
   void SetUp() override { ASSERT_TRUE(nats_.Start()); }
   std::unique_ptr<JetStreamSamples> Connect() {
-    Result<std::unique_ptr<JetStreamSamples>> js = JetStreamSamples::Connect(options_);
+    Result<std::unique_ptr<NatsConnection>> nc = NatsConnection::Connect({nats_.url()});
+    EXPECT_TRUE(nc) << nc.error().message;
+    if (!nc) return nullptr;
+    connection_ = std::move(*nc);
+    Result<std::unique_ptr<JetStreamSamples>> js = JetStreamSamples::Create(*connection_, options_);
     EXPECT_TRUE(js) << js.error().message;
     return js ? std::move(*js) : nullptr;
   }
@@ -83,6 +86,7 @@ class JetStreamSamplesTest : public ::testing::Test {
 
   testing::ScratchDir scratch_;
   testing::NatsServer nats_;
+  std::unique_ptr<NatsConnection> connection_;  // outlives what Connect makes on it
   JetStreamOptions options_;
   std::atomic<int> changes_{0};
 };
@@ -135,9 +139,9 @@ TEST_F(JetStreamSamplesTest, TheSameBatchStoredTwiceIsKeptOnce) {
 
 TEST_F(JetStreamSamplesTest, NoServerIsAnErrorNamingItsUrl) {
   nats_.Kill(SIGKILL);
-  Result<std::unique_ptr<JetStreamSamples>> js = JetStreamSamples::Connect(options_);
-  ASSERT_FALSE(js);
-  EXPECT_NE(js.error().message.find(nats_.url()), std::string::npos) << js.error().message;
+  Result<std::unique_ptr<NatsConnection>> nc = NatsConnection::Connect({nats_.url()});
+  ASSERT_FALSE(nc);
+  EXPECT_NE(nc.error().message.find(nats_.url()), std::string::npos) << nc.error().message;
 }
 
 TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
@@ -314,6 +318,33 @@ TEST_F(JetStreamIntakeTest, AnotherServerCarriesTheRunOnFromTheStream) {
   EXPECT_EQ(streamed.size(), 60u);
   for (const auto& [sequence, times] : logged) EXPECT_EQ(times, 1) << "sequence " << sequence;
   for (const auto& [sequence, times] : streamed) EXPECT_EQ(times, 1) << "sequence " << sequence;
+}
+
+TEST_F(JetStreamIntakeTest, ARunBackFromAnotherServerGoesOnAfterWhatThatServerStored) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  session_.replicas = js.get();
+  const std::filesystem::path a = scratch_.path() / "server-a", b = scratch_.path() / "server-b";
+  for (const auto& [dir, first] : {std::pair{a, 1}, std::pair{b, 21}}) {
+    // A takes samples 1-20; its node moves to B, which takes 21-40.
+    session_.data_dir = dir;
+    auto intake = MakeIntake();
+    testing::LoopbackLink node(io_);
+    intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    intake->OnSamples(node.server_end.get(), Chest(first, 20));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 40u - 20 * (first == 1); }));
+  }
+  // Back at A: the node is not asked again for 21-40 (B has them), and the clinic is told.
+  out_ = {};
+  session_.data_dir = a;
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 40u);
+  ASSERT_EQ(out_.Alerted("recording_damaged"), 1);
+  EXPECT_NE(out_.alerts[0].message.find("chest 21-40"), std::string::npos)
+      << out_.alerts[0].message;
+  intake->OnSamples(node.server_end.get(), Chest(41, 20));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 60; }));
 }
 
 }  // namespace

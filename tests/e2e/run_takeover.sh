@@ -4,7 +4,8 @@
 # has a data folder of its own. With the samples replicated in JetStream
 # (--nats), the standby carries the take on from the stream: the node is not
 # asked again for what the dead server acknowledged, and the standby's
-# recording holds every sample exactly once.
+# recording holds every sample exactly once. It takes the session only once
+# the dead server's lease on it has run out (5 s).
 # Usage: run_takeover.sh BUILD_DIR MOCAP_DIR
 source "$(dirname "$0")"/e2e_common.sh
 take=$mocap/cmu-cc/005_08.bvh
@@ -40,6 +41,8 @@ grep -q "connected to 127.0.0.1:$port_b" capture.log || { cat capture.log; exit 
 samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
 [ -n "$samples" ] || { cat capture.log; exit 1; }
 grep -q "took the run over from the replica" server.log || { cat server.log; exit 1; }
+# Until the dead server's lease ran out, the standby did not take the session.
+grep -q "session bed-12 is owned by" server.log || { cat server.log; exit 1; }
 dir=$(ls -d data-b/bed-12/*/)
 [ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
 "$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"

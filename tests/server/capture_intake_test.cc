@@ -237,6 +237,23 @@ TEST_F(CaptureIntakeTest, AnotherDeviceIsRefusedWhileTheLinkIsOpen) {
   EXPECT_FALSE(intake->CaptureBusy("spare laptop"));
 }
 
+TEST_F(CaptureIntakeTest, GivenUpTheLinkIsRefusedBusyTheTakeEndsAndTheRunIsResumedAfresh) {
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  SendAndAwaitAck(*intake, node, Chest(1, 20));
+  intake->GiveUp("another server owns session ward-3 now");
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_BUSY);
+  ASSERT_EQ(out_.ends.size(), 1u);
+  EXPECT_FALSE(intake->in_take());
+  out_.ends[0].second();
+  // The node comes back: what the logs hold is what is held.
+  testing::LoopbackLink again(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly)), 20u);
+  SendAndAwaitAck(*intake, again, Chest(21, 20));
+}
+
 // A replica the test answers for: it holds what the test says.
 struct FakeReplicas : SampleReplicas {
   struct State {

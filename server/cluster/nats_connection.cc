@@ -1,0 +1,42 @@
+#include "server/cluster/nats_connection.h"
+
+#include <nats/nats.h>
+
+namespace posewatch {
+
+std::string NatsWhy(int s) {
+  std::string why = natsStatus_GetText(static_cast<natsStatus>(s));
+  natsStatus last_status;
+  if (const char* last = nats_GetLastError(&last_status); last && *last)
+    why += std::string(": ") + last;
+  return why;
+}
+
+Result<std::unique_ptr<NatsConnection>> NatsConnection::Connect(
+    const std::vector<std::string>& urls) {
+  std::unique_ptr<NatsConnection> self(new NatsConnection);
+  std::vector<const char*> servers;
+  for (const std::string& url : urls) {
+    servers.push_back(url.c_str());
+    self->urls_ += (self->urls_.empty() ? "" : ", ") + url;
+  }
+  if (servers.empty()) return Error{"NATS: no server URL given"};
+  natsOptions* options = nullptr;
+  natsStatus s = natsOptions_Create(&options);
+  if (s == NATS_OK)
+    s = natsOptions_SetServers(options, servers.data(), static_cast<int>(servers.size()));
+  // Lost mid-take: retried for ever; meanwhile nothing is acknowledged.
+  if (s == NATS_OK) s = natsOptions_SetMaxReconnect(options, -1);
+  if (s == NATS_OK) s = natsOptions_SetReconnectWait(options, 500);
+  if (s == NATS_OK) s = natsOptions_SetTimeout(options, 2000);
+  if (s == NATS_OK) s = natsConnection_Connect(&self->connection_, options);
+  natsOptions_Destroy(options);
+  if (s != NATS_OK) return Error{"NATS at " + self->urls_ + ": cannot connect: " + NatsWhy(s)};
+  return self;
+}
+
+NatsConnection::~NatsConnection() {
+  natsConnection_Destroy(connection_);
+}
+
+}  // namespace posewatch
