@@ -2,6 +2,10 @@
 
 #include <nats/nats.h>
 
+#include <xxhash.h>
+
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <optional>
 #include <set>
@@ -18,59 +22,79 @@ int64_t Millis(double seconds) {
 
 }  // namespace
 
+namespace {
+
+// "SITE:SEQUENCE,..." of the sites with a sequence, and back (anything else holds nothing).
+std::string PositionsText(const SitePositions& p) {
+  std::string text;
+  for (int site = 0; site < kSensorSiteCount; ++site) {
+    if (!p[site]) continue;
+    text += (text.empty() ? "" : ",") + std::to_string(site) + ":" + std::to_string(p[site]);
+  }
+  return text;
+}
+
+SitePositions ParsePositions(const char* text) {
+  SitePositions p{};
+  for (const char* at = text; at && *at;) {
+    char* end = nullptr;
+    const unsigned long site = std::strtoul(at, &end, 10);
+    if (*end != ':') break;
+    const unsigned long long sequence = std::strtoull(end + 1, &end, 10);
+    if (site < static_cast<unsigned long>(kSensorSiteCount)) p[site] = sequence;
+    if (*end != ',') break;
+    at = end + 1;
+  }
+  return p;
+}
+
+}  // namespace
+
 class JetStreamSamples::Replica : public SampleReplica {
  public:
-  Replica(JetStreamSamples& owner, std::string session_id, std::function<void()> changed)
-      : owner_(owner),
-        session_id_(std::move(session_id)),
-        subject_(Subject(session_id_)),
-        changed_(std::move(changed)) {}
+  Replica(JetStreamSamples& owner, uint64_t id, std::string session_id,
+          std::function<void()> changed)
+      : owner_(owner), id_(id), session_id_(std::move(session_id)), changed_(std::move(changed)) {}
   ~Replica() override {
     std::lock_guard lock(owner_.mutex_);
-    owner_.by_subject_.erase(subject_);
+    owner_.replicas_.erase(id_);
   }
-  const std::string& subject() const { return subject_; }
+  const std::string& session_id() const { return session_id_; }
 
-  uint64_t Publish(uint64_t run_id, const wire::SampleBatch& fresh,
+  uint64_t Publish(uint64_t run_id, const wire::SampleBatch& fresh, const SitePositions& from,
                    const SitePositions& held) override {
     uint64_t number;
     {
       std::lock_guard lock(owner_.mutex_);
       number = ++published_;
     }
-    fresh.SerializeToString(&data_);
-    // The same batch stored again (a server restarted before it was
-    // replicated) has the same id, so JetStream keeps one copy.
-    std::string id = session_id_ + "/" + std::to_string(run_id);
-    SitePositions first{};
-    for (const wire::SensorSample& s : fresh.samples()) {
-      if (s.site() < static_cast<uint32_t>(kSensorSiteCount) && first[s.site()] == 0)
-        first[s.site()] = s.sequence();
-    }
-    for (int site = 0; site < kSensorSiteCount; ++site) {
-      if (first[site]) id += "/" + std::to_string(site) + ":" + std::to_string(first[site]);
-    }
-    std::string held_text;
-    for (int site = 0; site < kSensorSiteCount; ++site) {
-      if (!held[site]) continue;
-      if (!held_text.empty()) held_text += ",";
-      held_text += std::to_string(site) + ":" + std::to_string(held[site]);
-    }
+    std::string data;
+    fresh.SerializeToString(&data);
+    // By content: the same batch stored again (a server restarted before it
+    // was replicated) is kept once; a resend split otherwise is another message.
+    char hash[17];
+    std::snprintf(hash, sizeof hash, "%016llx",
+                  static_cast<unsigned long long>(XXH3_64bits(data.data(), data.size())));
+    const std::string id = session_id_ + "/" + std::to_string(run_id) + "/" + hash;
+    const std::string subject = Subject(session_id_, run_id);
     natsMsg* msg = nullptr;
-    natsStatus s = natsMsg_Create(&msg, subject_.c_str(), nullptr, data_.data(),
-                                  static_cast<int>(data_.size()));
+    natsStatus s =
+        natsMsg_Create(&msg, subject.c_str(), nullptr, data.data(), static_cast<int>(data.size()));
     if (s == NATS_OK) s = natsMsgHeader_Set(msg, kRunHeader, std::to_string(run_id).c_str());
-    if (s == NATS_OK && !held_text.empty())
-      s = natsMsgHeader_Set(msg, kHeldHeader, held_text.c_str());
-    if (s == NATS_OK) s = natsMsgHeader_Set(msg, kNumberHeader, std::to_string(number).c_str());
+    if (s == NATS_OK) s = natsMsgHeader_Set(msg, kFromHeader, PositionsText(from).c_str());
+    if (s == NATS_OK) s = natsMsgHeader_Set(msg, kHeldHeader, PositionsText(held).c_str());
+    const std::string number_text = std::to_string(id_) + ":" + std::to_string(number);
+    if (s == NATS_OK) s = natsMsgHeader_Set(msg, kNumberHeader, number_text.c_str());
     jsPubOptions options;
     jsPubOptions_Init(&options);
     options.MsgId = id.c_str();
     options.MaxWait = Millis(owner_.options_.publish_timeout_seconds);
     if (s == NATS_OK) s = js_PublishMsgAsync(owner_.js_, &msg, &options);
     natsMsg_Destroy(msg);  // nothing, once the library has taken it
-    if (s != NATS_OK)
-      Acknowledged(number, "cannot publish to " + subject_ + ": " + NatsWhy(s), true);
+    if (s != NATS_OK) {
+      std::lock_guard lock(owner_.mutex_);
+      Acknowledged(number, "cannot publish to " + subject + ": " + NatsWhy(s));
+    }
     return number;
   }
 
@@ -94,43 +118,16 @@ class JetStreamSamples::Replica : public SampleReplica {
     failed_.reset();
   }
 
-  Result<SitePositions> HeldOfRun(uint64_t run_id) override {
+  Result<ReplicatedRun> Run(uint64_t run_id) override {
+    // Read up to the run's newest message, through an ordered consumer of its own.
+    const std::string subject = Subject(session_id_, run_id);
+    ReplicatedRun run;
     natsMsg* msg = nullptr;
     jsErrCode code = static_cast<jsErrCode>(0);
-    natsStatus s = js_GetLastMsg(&msg, owner_.js_, kStream, subject_.c_str(), nullptr, &code);
+    natsStatus s = js_GetLastMsg(&msg, owner_.js_, kStream, subject.c_str(), nullptr, &code);
     if (s != NATS_OK) {
-      if (code == JSNoMessageFoundErr) return SitePositions{};
-      return Error{"JetStream: cannot read the last message of " + subject_ + ": " + NatsWhy(s)};
-    }
-    SitePositions held{};
-    const char* run = nullptr;
-    const char* text = nullptr;
-    const bool same_run = natsMsgHeader_Get(msg, kRunHeader, &run) == NATS_OK &&
-                          std::strtoull(run, nullptr, 10) == run_id;
-    if (same_run && natsMsgHeader_Get(msg, kHeldHeader, &text) == NATS_OK) {
-      // "SITE:SEQUENCE,...", as Publish writes it; anything else holds nothing.
-      for (const char* p = text; *p;) {
-        char* end = nullptr;
-        const unsigned long site = std::strtoul(p, &end, 10);
-        if (*end != ':') break;
-        const unsigned long long sequence = std::strtoull(end + 1, &end, 10);
-        if (site < static_cast<unsigned long>(kSensorSiteCount)) held[site] = sequence;
-        if (*end != ',') break;
-        p = end + 1;
-      }
-    }
-    natsMsg_Destroy(msg);
-    return held;
-  }
-
-  Result<std::vector<wire::SampleBatch>> BatchesOfRun(uint64_t run_id) override {
-    // Read up to the subject's newest message, through an ordered consumer of its own.
-    natsMsg* msg = nullptr;
-    jsErrCode code = static_cast<jsErrCode>(0);
-    natsStatus s = js_GetLastMsg(&msg, owner_.js_, kStream, subject_.c_str(), nullptr, &code);
-    if (s != NATS_OK) {
-      if (code == JSNoMessageFoundErr) return std::vector<wire::SampleBatch>{};
-      return Error{"JetStream: cannot read the last message of " + subject_ + ": " + NatsWhy(s)};
+      if (code == JSNoMessageFoundErr) return run;
+      return Error{"JetStream: cannot read the last message of " + subject + ": " + NatsWhy(s)};
     }
     const uint64_t end = natsMsg_GetSequence(msg);
     natsMsg_Destroy(msg);
@@ -139,41 +136,45 @@ class JetStreamSamples::Replica : public SampleReplica {
     options.Stream = kStream;
     options.Ordered = true;
     natsSubscription* sub = nullptr;
-    s = js_SubscribeSync(&sub, owner_.js_, subject_.c_str(), nullptr, &options, &code);
-    std::vector<wire::SampleBatch> batches;
-    std::string bad;
+    s = js_SubscribeSync(&sub, owner_.js_, subject.c_str(), nullptr, &options, &code);
+    bool gap = false;
     for (uint64_t at = 0; s == NATS_OK && at < end;) {
       s = natsSubscription_NextMsg(&msg, sub, Millis(owner_.options_.publish_timeout_seconds));
       if (s != NATS_OK) break;
       jsMsgMetaData* meta = nullptr;
+      at = end;  // a message without a stream sequence: nothing more to read
       if (natsMsg_GetMetaData(&meta, msg) == NATS_OK) {
         at = meta->Sequence.Stream;
         jsMsgMetaData_Destroy(meta);
-      } else {
-        at = end;  // not a stream's message: nothing more to read
       }
-      const char* run = nullptr;
-      if (natsMsgHeader_Get(msg, kRunHeader, &run) == NATS_OK &&
-          std::strtoull(run, nullptr, 10) == run_id) {
-        if (!batches.emplace_back().ParseFromArray(natsMsg_GetData(msg),
-                                                   natsMsg_GetDataLength(msg))) {
-          batches.pop_back();
-          if (bad.empty()) bad = "message " + std::to_string(at) + " is not a sample batch";
-        }
+      // A batch follows on when it starts at or before what those before it
+      // hold, site by site (a resend may overlap); one that starts after a
+      // gap, and every batch after it, is not held.
+      const char* from_text = nullptr;
+      const char* held_text = nullptr;
+      gap = gap || natsMsgHeader_Get(msg, kFromHeader, &from_text) != NATS_OK ||
+            natsMsgHeader_Get(msg, kHeldHeader, &held_text) != NATS_OK;
+      const SitePositions from = gap ? SitePositions{} : ParsePositions(from_text);
+      for (int site = 0; !gap && site < kSensorSiteCount; ++site) gap = from[site] > run.held[site];
+      if (!gap && !run.batches.emplace_back().ParseFromArray(natsMsg_GetData(msg),
+                                                             natsMsg_GetDataLength(msg))) {
+        run.batches.pop_back();
+        gap = true;
+      }
+      if (!gap) {
+        const SitePositions held = ParsePositions(held_text);
+        for (int site = 0; site < kSensorSiteCount; ++site)
+          run.held[site] = std::max(run.held[site], held[site]);
       }
       natsMsg_Destroy(msg);
     }
     natsSubscription_Destroy(sub);
-    if (s != NATS_OK) return Error{"JetStream: cannot read " + subject_ + ": " + NatsWhy(s)};
-    if (!bad.empty()) return Error{"JetStream: " + subject_ + ": " + bad};
-    return batches;
+    if (s != NATS_OK) return Error{"JetStream: cannot read " + subject + ": " + NatsWhy(s)};
+    return run;
   }
 
-  // JetStream's answer to publish NUMBER: held, or WHY not. The owner's
-  // mutex is held, unless TAKE_LOCK.
-  void Acknowledged(uint64_t number, const std::string& why, bool take_lock = false) {
-    std::unique_lock guard(owner_.mutex_, std::defer_lock);
-    if (take_lock) guard.lock();
+  // JetStream's answer to publish NUMBER: held, or WHY not. Under the owner's mutex.
+  void Acknowledged(uint64_t number, const std::string& why) {
     if (number <= floor_) return;  // forgotten: sent again since
     if (!why.empty()) {
       if (!failed_) failed_ = Error{"JetStream: " + why};
@@ -191,9 +192,9 @@ class JetStreamSamples::Replica : public SampleReplica {
 
  private:
   JetStreamSamples& owner_;
-  const std::string session_id_, subject_;
+  const uint64_t id_;  // in the number header: acknowledgements find their replica by it
+  const std::string session_id_;
   const std::function<void()> changed_;
-  std::string data_;  // the publishing thread's
   // Under the owner's mutex.
   uint64_t published_ = 0;
   uint64_t floor_ = 0;        // numbers up to this no longer count (Forget)
@@ -207,27 +208,30 @@ struct JetStreamSamples::Callbacks {
     auto* self = static_cast<JetStreamSamples*>(closure);
     const char* number = nullptr;
     if (natsMsgHeader_Get(msg, kNumberHeader, &number) == NATS_OK) {
+      // "REPLICA:NUMBER", as Publish writes it.
+      char* end = nullptr;
+      const uint64_t replica = std::strtoull(number, &end, 10);
       std::lock_guard lock(self->mutex_);
-      auto it = self->by_subject_.find(natsMsg_GetSubject(msg));
-      if (it != self->by_subject_.end()) {
+      auto it = self->replicas_.find(replica);
+      if (*end == ':' && it != self->replicas_.end()) {
         std::string why;
         if (error) {
-          why = "the stream did not take a batch of " + it->second->subject() + ": " +
-                (error->ErrText ? error->ErrText : natsStatus_GetText(error->Err));
+          why = "the stream did not take a batch of " + std::string(natsMsg_GetSubject(msg)) +
+                ": " + (error->ErrText ? error->ErrText : natsStatus_GetText(error->Err));
         }
-        it->second->Acknowledged(std::strtoull(number, nullptr, 10), why);
+        it->second->Acknowledged(std::strtoull(end + 1, nullptr, 10), why);
       }
     }
     natsMsg_Destroy(msg);
   }
 };
 
-std::string JetStreamSamples::Subject(const std::string& session_id) {
+std::string JetStreamSamples::Subject(const std::string& session_id, uint64_t run_id) {
   std::string subject = "pw.samples." + session_id;
   for (size_t i = sizeof "pw.samples." - 1; i < subject.size(); ++i) {
     if (subject[i] == '.') subject[i] = '~';
   }
-  return subject;
+  return subject + "." + std::to_string(run_id);
 }
 
 Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(
@@ -273,11 +277,14 @@ JetStreamSamples::~JetStreamSamples() {
 Result<std::unique_ptr<SampleReplica>> JetStreamSamples::Open(const std::string& session_id,
                                                               std::function<void()> changed) {
   std::lock_guard lock(mutex_);
-  if (by_subject_.count(Subject(session_id))) {
-    return Error{"JetStream: session " + session_id + " is replicated already"};
+  for (const auto& [id, open] : replicas_) {
+    if (open->session_id() == session_id) {
+      return Error{"JetStream: session " + session_id + " is replicated already"};
+    }
   }
-  auto replica = std::make_unique<Replica>(*this, session_id, std::move(changed));
-  by_subject_.emplace(replica->subject(), replica.get());
+  auto replica =
+      std::make_unique<Replica>(*this, ++last_replica_id_, session_id, std::move(changed));
+  replicas_.emplace(last_replica_id_, replica.get());
   return std::unique_ptr<SampleReplica>(std::move(replica));
 }
 

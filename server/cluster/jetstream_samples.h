@@ -39,13 +39,14 @@ class JetStreamSamples : public SampleReplicas {
   Result<std::unique_ptr<SampleReplica>> Open(const std::string& session_id,
                                               std::function<void()> changed) override;
 
-  // The subject of SESSION_ID's samples: pw.samples.<id>, with the id's
-  // dots (a subject's separator) as '~' (which no id has).
-  static std::string Subject(const std::string& session_id);
+  // The subject of run RUN_ID of SESSION_ID: pw.samples.<id>.<run>, with
+  // the id's dots (a subject's separator) as '~' (which no id has).
+  static std::string Subject(const std::string& session_id, uint64_t run_id);
   // The headers each message carries.
   static constexpr const char* kRunHeader = "pw-run";
-  static constexpr const char* kHeldHeader = "pw-held";      // "SITE:SEQUENCE,..." after this batch
-  static constexpr const char* kNumberHeader = "pw-number";  // the replica's number, for its ack
+  static constexpr const char* kFromHeader = "pw-from";  // "SITE:SEQUENCE,..." before this batch
+  static constexpr const char* kHeldHeader = "pw-held";  // and with it
+  static constexpr const char* kNumberHeader = "pw-number";  // "REPLICA:NUMBER", for its ack
 
   class Replica;
 
@@ -55,8 +56,9 @@ class JetStreamSamples : public SampleReplicas {
 
   JetStreamOptions options_;
   __jsCtx* js_ = nullptr;
-  std::mutex mutex_;                            // the replicas' state, and this map
-  std::map<std::string, Replica*> by_subject_;  // the open replicas
+  std::mutex mutex_;                       // the replicas' state, and this map
+  std::map<uint64_t, Replica*> replicas_;  // the open ones, by id
+  uint64_t last_replica_id_ = 0;
 };
 
 }  // namespace posewatch

@@ -22,6 +22,12 @@ std::string SiteList(const SiteMask& m) {
   return s;
 }
 
+SitePositions PositionsOf(const SampleIntake& intake) {
+  SitePositions p;
+  for (int site = 0; site < kSensorSiteCount; ++site) p[site] = intake.sequence(site);
+  return p;
+}
+
 }  // namespace
 
 CaptureIntake::CaptureIntake(asio::io_context& io, std::string session_id,
@@ -67,7 +73,8 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
   capture_ = std::move(socket);
   capture_credential_ = credential;
   capture_heard_s_ = SteadySeconds();
-  paused_ = false;  // a new link is read
+  paused_ = false;       // a new link is read
+  end_pending_ = false;  // a take's end not acknowledged is sent again
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
   // A node from before Hello.sites says nothing: any site is taken from it,
@@ -150,15 +157,16 @@ void CaptureIntake::Resume() {
   std::sort(takes.begin(), takes.end());
   // Before anything is held again, so that the welcome waits for the replica.
   if (Status s = OpenReplica(); !s) log_(s.error().message);
-  SitePositions replicated{};
+  ReplicatedRun in_replica;
   if (replica_) {
-    Result<SitePositions> held = replica_->HeldOfRun(run_id_);
-    if (!held) log_(held.error().message);
-    replicated = held ? *held : SitePositions{};
+    Result<ReplicatedRun> r = replica_->Run(run_id_);
+    if (r) in_replica = std::move(*r);
+    if (!r) log_(r.error().message);
   }
+  const SitePositions& replicated = in_replica.held;
   // Another server took this run (and is gone): its take goes on here, from the replica.
-  if (takes.empty() && replicated != SitePositions{}) {
-    Result<std::filesystem::path> taken = TakeOver();
+  if (takes.empty() && !in_replica.batches.empty()) {
+    Result<std::filesystem::path> taken = TakeOver(in_replica.batches);
     if (taken) takes.push_back(newest = *taken);
     if (!taken) Raise("recording_damaged", AlertSeverity::kWarning, taken.error().message);
   }
@@ -206,9 +214,8 @@ void CaptureIntake::Resume() {
       // replicating: sent again, as the same batch (the replica drops a copy).
       if (replica_ && unreplicated) {
         if (awaiting_.empty()) durable_ = intake_before_batch;
-        SitePositions held;
-        for (int site = 0; site < kSensorSiteCount; ++site) held[site] = intake_.sequence(site);
-        published_ = replica_->Publish(run_id_, b, held);
+        published_ =
+            replica_->Publish(run_id_, b, PositionsOf(intake_before_batch), PositionsOf(intake_));
         awaiting_.push_back(
             {published_, intake_, carried_on ? in_take : 0, carried_on ? takes_started_ + 1 : 0});
       }
@@ -290,9 +297,8 @@ std::filesystem::path CaptureIntake::NewTakeDir() {
   return dir;
 }
 
-Result<std::filesystem::path> CaptureIntake::TakeOver() {
-  Result<std::vector<wire::SampleBatch>> batches = replica_->BatchesOfRun(run_id_);
-  if (!batches) return batches.error();
+Result<std::filesystem::path> CaptureIntake::TakeOver(
+    const std::vector<wire::SampleBatch>& batches) {
   const std::filesystem::path dir = NewTakeDir();
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -301,12 +307,12 @@ Result<std::filesystem::path> CaptureIntake::TakeOver() {
   SampleLogWriter log;
   Status s = WriteFileAtomically(dir / "run", std::to_string(run_id_));
   if (s) s = log.Open(dir / "capture.pwlog", true);
-  for (size_t i = 0; s && i < batches->size(); ++i) s = log.Append((*batches)[i]);
+  for (size_t i = 0; s && i < batches.size(); ++i) s = log.Append(batches[i]);
   if (s) s = log.Sync();
   if (s) s = SyncFile(dir);
   if (s) s = SyncFile(dir.parent_path());
   if (!s) return s.error();
-  log_("took the run over from the replica: " + std::to_string(batches->size()) +
+  log_("took the run over from the replica: " + std::to_string(batches.size()) +
        " batches another server stored, in " + dir.string());
   return dir;
 }
@@ -402,28 +408,22 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   }
   if (batch.end_of_take()) {
     if (Status s = Sync(); !s) return StorageFailed(s.error());
-    if (!awaiting_.empty()) {
-      replica_->Wait(options_.replica_wait_seconds);
-      if (Status s = Replicated(); !s) return StorageFailed(s.error());
-      if (!awaiting_.empty()) {
-        RollBack();
-        return StorageFailed(Error{"the replica did not hold the take's end within " +
-                                   std::to_string(options_.replica_wait_seconds) + " s"});
-      }
-    }
-    wire::Envelope ack;
-    *ack.mutable_ack() = Positions();
-    // Acknowledged once the last poses are out, so a node that exits on
-    // this acknowledgement leaves complete recordings behind.
-    ack.mutable_ack()->set_end_of_take(true);
-    if (merger_) {
-      EndTake(capture_, &ack);
-      return;
-    }
-    capture_->Send(ack);
+    // With a replica, once it holds the rest too (OnReplicaChanged).
+    end_pending_ = !awaiting_.empty();
+    if (!end_pending_) AcknowledgeEnd();
   } else if (fresh_.samples_size() == 0 && !sync_pending_) {
     SendAck();  // only resends: what they repeat is stored and synced already
   }
+}
+
+void CaptureIntake::AcknowledgeEnd() {
+  wire::Envelope ack;
+  *ack.mutable_ack() = Positions();
+  // Acknowledged once the last poses are out, so a node that exits on
+  // this acknowledgement leaves complete recordings behind.
+  ack.mutable_ack()->set_end_of_take(true);
+  if (merger_) return EndTake(capture_, &ack);
+  if (capture_) capture_->Send(ack);
 }
 
 Status CaptureIntake::OpenReplica() {
@@ -451,9 +451,7 @@ Status CaptureIntake::Store(const wire::SampleBatch& fresh, const SampleIntake& 
   if (Status s = capture_log_.Append(fresh); !s) return s;
   take_samples_ += fresh.samples_size();
   if (replica_) {
-    SitePositions held;
-    for (int site = 0; site < kSensorSiteCount; ++site) held[site] = next.sequence(site);
-    published_ = replica_->Publish(run_id_, fresh, held);
+    published_ = replica_->Publish(run_id_, fresh, PositionsOf(intake_), PositionsOf(next));
     awaiting_.push_back({published_, next, take_samples_, takes_started_});
   }
   if (storage_failed_) {
@@ -504,11 +502,16 @@ void CaptureIntake::OnReplicaChanged() {
   if (awaiting_.empty()) return;
   const size_t before = awaiting_.size();
   if (Status s = Replicated(); !s) return StorageFailed(s.error());
+  if (end_pending_ && awaiting_.empty()) {
+    end_pending_ = false;
+    return AcknowledgeEnd();
+  }
   // Sync's own acknowledgement follows it; this one is for a replica slower than the disk.
   if (awaiting_.size() < before && !sync_pending_) SendAck();
 }
 
 void CaptureIntake::RollBack() {
+  end_pending_ = false;  // the node sends the end again
   capture_log_.Close();
   intake_ = durable_;
   take_samples_ = synced_take_samples_;

@@ -88,9 +88,9 @@ class CaptureIntake {
   void Resume();
   // A folder for a new take, known to the history.
   std::filesystem::path NewTakeDir();
-  // The run's take as another server left it in the replica, written as a
-  // take of this server's for Resume to carry on; its folder.
-  Result<std::filesystem::path> TakeOver();
+  // The run's take as another server left it in the replica (BATCHES),
+  // written as a take of this server's for Resume to carry on; its folder.
+  Result<std::filesystem::path> TakeOver(const std::vector<wire::SampleBatch>& batches);
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
   // Appends FRESH to the capture log (opening it again after a failure),
@@ -102,6 +102,8 @@ class CaptureIntake {
   Status Replicated();
   // The replica said it holds more (io thread): acknowledged, if it moves.
   void OnReplicaChanged();
+  // The end of the take, all of it durable: written, then acknowledged.
+  void AcknowledgeEnd();
   // The replica of the session's samples, unless it is open or there is none.
   Status OpenReplica();
   // What is not durable may be lost: forgotten, so that the node (which
@@ -148,6 +150,7 @@ class CaptureIntake {
   uint64_t published_ = 0;    // the replica's number of the newest batch stored
   uint64_t synced_upto_ = 0;  // of them, the newest in the synced log
   uint64_t takes_started_ = 0;
+  bool end_pending_ = false;  // the take's end waits for the replica
   // Posted handlers hold it weakly: none runs once the intake is gone.
   std::shared_ptr<char> alive_ = std::make_shared<char>();
   bool sync_pending_ = false;

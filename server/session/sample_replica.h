@@ -20,14 +20,22 @@ namespace posewatch {
 // The newest sequence per site (0: none).
 using SitePositions = std::array<uint64_t, kSensorSiteCount>;
 
+// What a replica holds of one run: its batches in the order it took them,
+// up to the first that does not follow on from those before it (a batch
+// lost while later ones were taken), and what they hold.
+struct ReplicatedRun {
+  std::vector<wire::SampleBatch> batches;
+  SitePositions held{};
+};
+
 class SampleReplica {
  public:
   virtual ~SampleReplica() = default;
-  // Sends FRESH (one batch's new samples of run RUN_ID; with them the run
-  // holds HELD); the replica numbers what it is given 1, 2, 3, ... and
-  // returns the number.
+  // Sends FRESH (one batch's new samples of run RUN_ID; before it the run
+  // held FROM, with it HELD); the replica numbers what it is given 1, 2,
+  // 3, ... and returns the number.
   virtual uint64_t Publish(uint64_t run_id, const wire::SampleBatch& fresh,
-                           const SitePositions& held) = 0;
+                           const SitePositions& from, const SitePositions& held) = 0;
   // The highest N such that every batch up to N is held by the replica, or
   // why one of them is not (it stays an error until Forget).
   virtual Result<uint64_t> Held() = 0;
@@ -36,11 +44,9 @@ class SampleReplica {
   // What was published and is not held yet will be sent again under new
   // numbers: its outcome no longer counts, and Held() is the newest number.
   virtual void Forget() = 0;
-  // What the replica held of run RUN_ID when it last heard of it (none: all 0).
-  virtual Result<SitePositions> HeldOfRun(uint64_t run_id) = 0;
-  // Every batch of run RUN_ID the replica holds, in the order it took them:
-  // another server's take, to carry on where that server left it.
-  virtual Result<std::vector<wire::SampleBatch>> BatchesOfRun(uint64_t run_id) = 0;
+  // What the replica holds of run RUN_ID: another server's take, to carry
+  // on where that server left it, or what a restarted one did not replicate.
+  virtual Result<ReplicatedRun> Run(uint64_t run_id) = 0;
 };
 
 class SampleReplicas {

@@ -41,7 +41,8 @@ StreamContents Read(const std::string& url, const std::string& subject) {
     if (subject == natsMsg_GetSubject(msg)) {
       got.batches.emplace_back().ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg));
       auto& h = got.headers.emplace_back();
-      for (const char* key : {JetStreamSamples::kRunHeader, JetStreamSamples::kHeldHeader}) {
+      for (const char* key : {JetStreamSamples::kRunHeader, JetStreamSamples::kFromHeader,
+                              JetStreamSamples::kHeldHeader}) {
         const char* value = nullptr;
         if (natsMsgHeader_Get(msg, key, &value) == NATS_OK) h[key] = value;
       }
@@ -52,6 +53,13 @@ StreamContents Read(const std::string& url, const std::string& subject) {
   jsCtx_Destroy(js);
   natsConnection_Destroy(nc);
   return got;
+}
+
+// Positions with the chest at SEQUENCE.
+SitePositions ChestAt(uint64_t sequence) {
+  SitePositions p{};
+  p[kChest] = sequence;
+  return p;
 }
 
 // Every chest sequence in BATCHES, with how many times it is there.
@@ -96,45 +104,64 @@ TEST_F(JetStreamSamplesTest, ABatchIsHeldWithItsRunAndWhatTheRunHolds) {
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward.3");  // a dot: not a subject's separator
   ASSERT_TRUE(replica);
-  SitePositions held{};
-  held[kChest] = 20;
-  EXPECT_EQ(replica->Publish(42, Chest(1, 20), held), 1u);
-  held[kChest] = 50;
-  EXPECT_EQ(replica->Publish(42, Chest(21, 30), held), 2u);
+  EXPECT_EQ(replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20)), 1u);
+  EXPECT_EQ(replica->Publish(42, Chest(21, 30), ChestAt(20), ChestAt(50)), 2u);
   replica->Wait(5);
   Result<uint64_t> n = replica->Held();
   ASSERT_TRUE(n) << n.error().message;
   EXPECT_EQ(*n, 2u);
   EXPECT_GE(changes_.load(), 2);
-  Result<SitePositions> of_run = replica->HeldOfRun(42);
-  ASSERT_TRUE(of_run) << of_run.error().message;
-  EXPECT_EQ((*of_run)[kChest], 50u);
-  EXPECT_EQ((*replica->HeldOfRun(7))[kChest], 0u);  // another run: nothing of it
+  Result<ReplicatedRun> run = replica->Run(42);
+  ASSERT_TRUE(run) << run.error().message;
+  EXPECT_EQ(run->held[kChest], 50u);
+  ASSERT_EQ(run->batches.size(), 2u);
+  EXPECT_EQ(run->batches[1].SerializeAsString(), Chest(21, 30).SerializeAsString());
+  EXPECT_TRUE(replica->Run(7)->batches.empty());  // another run: nothing of it
 
-  EXPECT_EQ(JetStreamSamples::Subject("ward.3"), "pw.samples.ward~3");
-  const StreamContents got = Read(nats_.url(), "pw.samples.ward~3");
+  EXPECT_EQ(JetStreamSamples::Subject("ward.3", 42), "pw.samples.ward~3.42");
+  const StreamContents got = Read(nats_.url(), "pw.samples.ward~3.42");
   ASSERT_EQ(got.batches.size(), 2u);
   EXPECT_EQ(got.batches[1].SerializeAsString(), Chest(21, 30).SerializeAsString());
   EXPECT_EQ(got.headers[1].at("pw-run"), "42");
+  EXPECT_EQ(got.headers[1].at("pw-from"), std::to_string(kChest) + ":20");
   EXPECT_EQ(got.headers[1].at("pw-held"), std::to_string(kChest) + ":50");
   // Another session's replica is its own subject; the same session twice is refused.
   EXPECT_TRUE(Open(*js, "ward-4"));
   EXPECT_FALSE(js->Open("ward.3", [] {}));
 }
 
-TEST_F(JetStreamSamplesTest, TheSameBatchStoredTwiceIsKeptOnce) {
+TEST_F(JetStreamSamplesTest, TheSameBatchTwiceIsKeptOnceAndAResendSplitOtherwiseToo) {
   auto js = Connect();
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward-3");
-  SitePositions held{};
-  held[kChest] = 20;
-  replica->Publish(42, Chest(1, 20), held);
+  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
   replica->Wait(5);
   // A server that died before it was told, and sends it again after its restart.
-  replica->Publish(42, Chest(1, 20), held);
+  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
+  // The node's resend split otherwise is kept: it holds samples the first does not.
+  replica->Publish(42, Chest(1, 30), ChestAt(0), ChestAt(30));
   replica->Wait(5);
-  EXPECT_EQ(*replica->Held(), 2u);
-  EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3").batches.size(), 1u);
+  EXPECT_EQ(*replica->Held(), 3u);
+  EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3.42").batches.size(), 2u);
+  EXPECT_EQ(replica->Run(42)->held[kChest], 30u);
+}
+
+TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGap) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  auto replica = Open(*js, "ward-3");
+  // Batch 21-40 was lost (a publish that failed while the next one was taken).
+  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
+  replica->Publish(42, Chest(41, 20), ChestAt(40), ChestAt(60));
+  replica->Wait(5);
+  Result<ReplicatedRun> run = replica->Run(42);
+  ASSERT_TRUE(run) << run.error().message;
+  EXPECT_EQ(run->held[kChest], 20u);
+  EXPECT_EQ(run->batches.size(), 1u);
+  // Its first batch lost: nothing of the run is held.
+  replica->Publish(7, Chest(41, 20), ChestAt(40), ChestAt(60));
+  replica->Wait(5);
+  EXPECT_EQ(replica->Run(7)->held[kChest], 0u);
 }
 
 TEST_F(JetStreamSamplesTest, NoServerIsAnErrorNamingItsUrl) {
@@ -149,7 +176,7 @@ TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward-3");
   nats_.Freeze();
-  replica->Publish(42, Chest(1, 20), SitePositions{});
+  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
   for (int i = 0; i < 500 && replica->Held(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -160,7 +187,7 @@ TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
   replica->Forget();
   nats_.Thaw();
   ASSERT_TRUE(replica->Held());
-  replica->Publish(42, Chest(1, 20), SitePositions{});
+  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
   replica->Wait(5);
   EXPECT_EQ(*replica->Held(), 2u);
 }
@@ -214,7 +241,7 @@ TEST_F(JetStreamIntakeTest, ANodeIsAcknowledgedOnlyOnceTheStreamHoldsItsSamples)
   EXPECT_EQ(Acked(node), 20u);
   nats_.Thaw();
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 40; }));
-  EXPECT_EQ(Sequences(Read(nats_.url(), "pw.samples.ward-3").batches).size(), 40u);
+  EXPECT_EQ(Sequences(Read(nats_.url(), "pw.samples.ward-3.42").batches).size(), 40u);
 }
 
 TEST_F(JetStreamIntakeTest, AStreamLostMidTakeRefusesTheNodeAndNothingIsLost) {
@@ -247,7 +274,7 @@ TEST_F(JetStreamIntakeTest, AStreamLostMidTakeRefusesTheNodeAndNothingIsLost) {
   ASSERT_TRUE(acked);
   EXPECT_EQ(out_.Alerted("recording_resumed"), 1);
   // Every sample in the stream, and each once.
-  const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3").batches);
+  const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3.42").batches);
   EXPECT_EQ(seen.size(), 40u);
   for (const auto& [sequence, times] : seen) EXPECT_EQ(times, 1) << "sequence " << sequence;
 }
@@ -268,14 +295,14 @@ TEST_F(JetStreamIntakeTest, ARestartedServerGivesTheStreamWhatOnlyItsLogHolds) {
   auto intake = MakeIntake();
   testing::LoopbackLink node(io_);
   EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 40u);
-  const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3").batches);
+  const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3.42").batches);
   EXPECT_EQ(seen.size(), 40u);
   // Restarted again: the stream has them all, nothing is sent twice.
   intake.reset();
   intake = MakeIntake();
   testing::LoopbackLink later(io_);
   EXPECT_EQ(Held(intake->AttachCapture(later.server_end, 42, "laptop", kChestOnly)), 40u);
-  EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3").batches.size(), 2u);
+  EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3.42").batches.size(), 2u);
 }
 
 TEST_F(JetStreamIntakeTest, AnotherServerCarriesTheRunOnFromTheStream) {
@@ -313,7 +340,7 @@ TEST_F(JetStreamIntakeTest, AnotherServerCarriesTheRunOnFromTheStream) {
   ASSERT_TRUE(log) << log.error().message;
   const std::map<uint64_t, int> logged = Sequences(log->batches);
   const std::map<uint64_t, int> streamed =
-      Sequences(Read(nats_.url(), "pw.samples.ward-3").batches);
+      Sequences(Read(nats_.url(), "pw.samples.ward-3.42").batches);
   EXPECT_EQ(logged.size(), 60u);
   EXPECT_EQ(streamed.size(), 60u);
   for (const auto& [sequence, times] : logged) EXPECT_EQ(times, 1) << "sequence " << sequence;

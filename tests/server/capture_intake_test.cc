@@ -267,7 +267,8 @@ struct FakeReplicas : SampleReplicas {
 
   struct Replica : SampleReplica {
     std::shared_ptr<State> state;
-    uint64_t Publish(uint64_t, const wire::SampleBatch& fresh, const SitePositions&) override {
+    uint64_t Publish(uint64_t, const wire::SampleBatch& fresh, const SitePositions&,
+                     const SitePositions&) override {
       state->published.push_back(fresh);
       return state->published.size();
     }
@@ -282,10 +283,7 @@ struct FakeReplicas : SampleReplicas {
       state->failed.reset();
       state->held = state->published.size();
     }
-    Result<SitePositions> HeldOfRun(uint64_t) override { return SitePositions{}; }
-    Result<std::vector<wire::SampleBatch>> BatchesOfRun(uint64_t) override {
-      return std::vector<wire::SampleBatch>{};
-    }
+    Result<ReplicatedRun> Run(uint64_t) override { return ReplicatedRun{}; }
   };
   Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
                                               std::function<void()> changed) override {
@@ -353,27 +351,23 @@ TEST_F(CaptureIntakeTest, AFailedReplicaRefusesTheNodeAndWhatItResendsIsReplicat
 TEST_F(CaptureIntakeTest, TheEndOfATakeWaitsForTheReplica) {
   FakeReplicas replicas;
   options_.replicas = &replicas;
-  options_.replica_wait_seconds = 0.01;
   auto intake = MakeIntake();
   testing::LoopbackLink node(io_);
   intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
   wire::SampleBatch last = Chest(1, 30);
   last.set_end_of_take(true);
-  // A replica that does not take it within the wait: refused, nothing acknowledged.
+  // Synced, but not replicated: the take is not ended, nothing acknowledged.
   intake->OnSamples(node.server_end.get(), last);
-  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
-  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
-  EXPECT_EQ(LastAck(node), nullptr);
-  // One that does: the end is acknowledged once written.
-  replicas.state->wait_holds_all = true;
-  testing::LoopbackLink again(io_);
-  intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly);
-  intake->OnSamples(again.server_end.get(), last);
-  ASSERT_EQ(out_.ends.size(), 1u);
+  io_.run_for(std::chrono::milliseconds(150));
+  EXPECT_TRUE(out_.ends.empty());
+  EXPECT_TRUE(LastAck(node) == nullptr || !LastAck(node)->end_of_take());
+  // Replicated: the take is written, then its end acknowledged.
+  replicas.Hold(1);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return !out_.ends.empty(); }));
   out_.ends[0].second();
   ASSERT_TRUE(
-      testing::RunUntil(io_, [&] { return LastAck(again) && LastAck(again)->end_of_take(); }));
-  EXPECT_EQ(Held(*LastAck(again)), 30u);
+      testing::RunUntil(io_, [&] { return LastAck(node) && LastAck(node)->end_of_take(); }));
+  EXPECT_EQ(Held(*LastAck(node)), 30u);
 }
 
 }  // namespace
