@@ -260,7 +260,21 @@ Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(
   jsErrCode code = static_cast<jsErrCode>(0);
   s = js_AddStream(&info, self->js_, &config, nullptr, &code);
   if (s != NATS_OK && code == JSStreamNameExistErr) {
-    s = js_UpdateStream(&info, self->js_, &config, nullptr, &code);
+    // Made by another server with other settings: this one's would change
+    // them for all (one server's default of 1 replica for a cluster's 3).
+    s = js_GetStreamInfo(&info, self->js_, kStream, nullptr, &code);
+    const auto settings = [](const jsStreamConfig& c) {
+      return std::to_string(c.Replicas) + " replicas, samples kept " +
+             std::to_string(c.MaxAge / 1e9 / 86400) + " days, duplicates dropped for " +
+             std::to_string(c.Duplicates / 1e9) + " s";
+    };
+    if (s == NATS_OK && settings(*info->Config) != settings(config)) {
+      const std::string has = settings(*info->Config);
+      jsStreamInfo_Destroy(info);
+      return Error{"NATS at " + urls + ": stream " + kStream + " has " + has +
+                   "; this server asks for " + settings(config) +
+                   ": give every server the same --nats-replicas"};
+    }
   }
   jsStreamInfo_Destroy(info);
   if (s != NATS_OK) {
@@ -271,6 +285,12 @@ Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(
 }
 
 JetStreamSamples::~JetStreamSamples() {
+  // Acknowledgements still on their way are let in first: their callback
+  // uses this object.
+  jsPubOptions options;
+  jsPubOptions_Init(&options);
+  options.MaxWait = 1000;
+  js_PublishAsyncComplete(js_, &options);
   jsCtx_Destroy(js_);
 }
 

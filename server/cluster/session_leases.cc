@@ -2,6 +2,7 @@
 
 #include <nats/nats.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include "common/util/steady_seconds.h"
@@ -11,10 +12,22 @@ namespace {
 
 constexpr const char* kBucket = "pw_owners";
 
+// A key may not start or end with a dot, which an id may: dots become '='
+// (which no id has).
+std::string Key(std::string session) {
+  std::replace(session.begin(), session.end(), '.', '=');
+  return session;
+}
+
 }  // namespace
 
 Result<std::unique_ptr<SessionLeases>> SessionLeases::Create(NatsConnection& connection,
                                                              const LeaseOptions& options) {
+  if (options.lease_seconds < 3 * options.renew_seconds) {
+    return Error{"a lease of " + std::to_string(options.lease_seconds) +
+                 " s is too short to be renewed every " + std::to_string(options.renew_seconds) +
+                 " s (at least three renewals)"};
+  }
   std::unique_ptr<SessionLeases> self(new SessionLeases(options));
   natsStatus s = natsConnection_JetStream(&self->js_, connection.get(), nullptr);
   if (s != NATS_OK) {
@@ -28,11 +41,22 @@ Result<std::unique_ptr<SessionLeases>> SessionLeases::Create(NatsConnection& con
   config.StorageType = js_FileStorage;
   config.Replicas = options.replicas;
   s = js_CreateKeyValue(&self->kv_, self->js_, &config);
-  // Made by another server already: the same settings, or this one's are refused.
-  if (s != NATS_OK) s = js_KeyValue(&self->kv_, self->js_, kBucket);
+  if (s != NATS_OK) s = js_KeyValue(&self->kv_, self->js_, kBucket);  // made by another server
   if (s != NATS_OK) {
     return Error{"NATS at " + connection.urls() + ": cannot make the key-value bucket " + kBucket +
                  ": " + NatsWhy(s)};
+  }
+  // Every server must let a dead one's sessions go after the same time.
+  kvStatus* status = nullptr;
+  if (kvStore_Status(&status, self->kv_) == NATS_OK) {
+    const int64_t ttl = kvStatus_TTL(status);
+    kvStatus_Destroy(status);
+    if (ttl != config.TTL) {
+      return Error{"NATS at " + connection.urls() + ": bucket " + kBucket + " has leases of " +
+                   std::to_string(ttl / 1e9) + " s, this server asks for " +
+                   std::to_string(options.lease_seconds) +
+                   " s: give every server the same --nats-lease"};
+    }
   }
   self->thread_ = std::thread([p = self.get()] { p->Run(); });
   return self;
@@ -52,12 +76,15 @@ SessionLeases::~SessionLeases() {
 bool SessionLeases::Holds(const std::string& session) {
   std::lock_guard lock(mutex_);
   Lease& lease = leases_[session];
-  lease.wanted_until = SteadySeconds() + options_.keep_seconds;
-  if (!lease.held) {
+  const double now = SteadySeconds();
+  lease.wanted_until = now + options_.keep_seconds;
+  // Not renewed in time (NATS slow or gone): another server may own it by now.
+  const bool held = lease.held && now < lease.valid_until;
+  if (!held) {
     asked_ = true;
     wake_.notify_one();
   }
-  return lease.held;
+  return held;
 }
 
 std::string SessionLeases::Owner(const std::string& session) {
@@ -78,36 +105,49 @@ void SessionLeases::Run() {
                    [this] { return stop_ || asked_; });
     if (stop_) break;
     asked_ = false;
-    const double now = SteadySeconds();
     // Decided under the lock, done outside it: the bucket's calls may wait
     // for a NATS that does not answer, and Holds must not.
     std::map<std::string, Lease> work = leases_;
     lock.unlock();
     for (auto& [session, lease] : work) {
+      const double now = SteadySeconds();
       if (now > lease.wanted_until) continue;  // let go: not renewed, it expires
+      const std::string key = Key(session);
+      // Held until a lease after this write began, less a renewal (the TTL
+      // counts from when NATS took it, a little later).
+      const double valid_until = now + options_.lease_seconds - options_.renew_seconds;
       uint64_t revision = 0;
+      bool wrote = false;
       if (lease.held) {
         // At the revision this server wrote: refused when another owner wrote since.
-        lease.held = kvStore_UpdateString(&revision, kv_, session.c_str(), options_.owner.c_str(),
-                                          lease.revision) == NATS_OK;
-      } else if (kvStore_CreateString(&revision, kv_, session.c_str(), options_.owner.c_str()) ==
+        const natsStatus s = kvStore_UpdateString(&revision, kv_, key.c_str(),
+                                                  options_.owner.c_str(), lease.revision);
+        wrote = s == NATS_OK;
+        // Refused (not only unanswered): another owner has it now.
+        if (!wrote && NatsWhy(s).find("wrong last sequence") != std::string::npos) {
+          lease.valid_until = 0;
+        }
+      } else if (kvStore_CreateString(&revision, kv_, key.c_str(), options_.owner.c_str()) ==
                  NATS_OK) {
-        lease.held = true;
+        wrote = true;
       } else {
         kvEntry* entry = nullptr;
-        if (kvStore_Get(&entry, kv_, session.c_str()) == NATS_OK) {
+        if (kvStore_Get(&entry, kv_, key.c_str()) == NATS_OK) {
           lease.owner = kvEntry_ValueString(entry);
           // This server's own, let go and not expired yet: taken back at once.
-          lease.held = lease.owner == options_.owner &&
-                       kvStore_UpdateString(&revision, kv_, session.c_str(), options_.owner.c_str(),
-                                            kvEntry_Revision(entry)) == NATS_OK;
+          wrote = lease.owner == options_.owner &&
+                  kvStore_UpdateString(&revision, kv_, key.c_str(), options_.owner.c_str(),
+                                       kvEntry_Revision(entry)) == NATS_OK;
           kvEntry_Destroy(entry);
         }
-        if (!lease.held) continue;
       }
-      if (lease.held) {
+      if (wrote) {
+        lease.held = true;
         lease.revision = revision;
+        lease.valid_until = valid_until;
         lease.owner = options_.owner;
+      } else if (lease.held && SteadySeconds() >= lease.valid_until) {
+        lease.held = false;
       }
     }
     lock.lock();
@@ -121,6 +161,7 @@ void SessionLeases::Run() {
       if (it->second.held && !lease.held) lost_.push_back(session);
       it->second.held = lease.held;
       it->second.revision = lease.revision;
+      it->second.valid_until = lease.valid_until;
       it->second.owner = lease.owner;
     }
   }

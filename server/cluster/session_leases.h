@@ -53,6 +53,7 @@ class SessionLeases : public SessionOwners {
   struct Lease {
     bool held = false;
     uint64_t revision = 0;    // of the key, as this server last wrote it
+    double valid_until = 0;   // SteadySeconds(): it may have expired after this
     double wanted_until = 0;  // SteadySeconds(): let go after this
     std::string owner;        // as last seen
   };

@@ -454,11 +454,13 @@ Status CaptureIntake::Store(const wire::SampleBatch& fresh, const SampleIntake& 
     published_ = replica_->Publish(run_id_, fresh, PositionsOf(intake_), PositionsOf(next));
     awaiting_.push_back({published_, next, take_samples_, takes_started_});
   }
-  if (storage_failed_) {
-    storage_failed_ = false;
-    Raise("recording_resumed", AlertSeverity::kInfo, "samples are stored again");
-  }
   return {};
+}
+
+void CaptureIntake::StoredAgain() {
+  if (!storage_failed_) return;
+  storage_failed_ = false;
+  Raise("recording_resumed", AlertSeverity::kInfo, "samples are stored again");
 }
 
 Status CaptureIntake::Sync() {
@@ -474,6 +476,7 @@ Status CaptureIntake::Sync() {
     return s;
   }
   if (!replica_) {
+    if (take_samples_ != synced_take_samples_) StoredAgain();
     durable_ = intake_;
     synced_take_samples_ = take_samples_;
     return {};
@@ -494,6 +497,7 @@ Status CaptureIntake::Replicated() {
     if (awaiting_.front().take == takes_started_)
       synced_take_samples_ = awaiting_.front().take_samples;
     awaiting_.pop_front();
+    StoredAgain();
   }
   return {};
 }

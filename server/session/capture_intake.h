@@ -113,6 +113,8 @@ class CaptureIntake {
   void SendAck();  // what is durable, to the capture node
   // Storage failed: alert, acknowledge nothing more, tell the node why.
   void StorageFailed(const Error& error);
+  // What is durable moved on: a storage failure is over (alerted).
+  void StoredAgain();
   void RefuseCapture(wire::ErrorCode code, const std::string& why);
   void Raise(const std::string& kind, AlertSeverity severity, const std::string& message);
   // What is durably stored, per site.

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <random>
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -215,10 +216,10 @@ int main(int argc, char** argv) {
   cluster
       ->add_option("--nats-lease", lease.lease_seconds,
                    "seconds after which a dead server's sessions may be taken by another")
-      ->check(CLI::Range(1.0, 60.0))
+      ->check(CLI::Range(3.0, 60.0))
       ->capture_default_str();
   cluster->add_option("--nats-name", lease.owner,
-                      "this server's name in the cluster (default: HOST:PID)");
+                      "this server's name in the cluster, unique (default: HOST:PID:RANDOM)");
   CLI::App* creds = app.add_subcommand("credentials", "add, list or revoke credentials");
   creds->require_subcommand(1);
   std::string cred_file, cred_name, cred_role, cred_id;
@@ -325,7 +326,9 @@ int main(int argc, char** argv) {
     if (lease.owner.empty()) {
       char host[256] = "";
       gethostname(host, sizeof host - 1);
-      lease.owner = std::string(host) + ":" + std::to_string(getpid());
+      // With a random part: two containers may share a host name and a pid.
+      lease.owner = std::string(host) + ":" + std::to_string(getpid()) + ":" +
+                    std::to_string(std::random_device()() % 100000);
     }
     lease.replicas = nats.replicas;
     pw::Result<std::unique_ptr<pw::SessionLeases>> l =

@@ -192,6 +192,17 @@ TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
   EXPECT_EQ(*replica->Held(), 2u);
 }
 
+TEST_F(JetStreamSamplesTest, AServerAskingForOtherSettingsIsRefusedAndChangesNothing) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  JetStreamOptions other = options_;
+  other.max_age_days = 1;
+  Result<std::unique_ptr<JetStreamSamples>> refused = JetStreamSamples::Create(*connection_, other);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("--nats-replicas"), std::string::npos)
+      << refused.error().message;
+}
+
 // The capture intake with the stream as its replica, as posewatch-server --nats runs it.
 class JetStreamIntakeTest : public JetStreamSamplesTest {
  protected:

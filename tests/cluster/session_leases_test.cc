@@ -57,6 +57,8 @@ TEST_F(SessionLeasesTest, OneServerOwnsASessionAndAnotherOnlyOnceItIsGone) {
   Server a = Start("server-a"), b = Start("server-b");
   ASSERT_TRUE(a.leases && b.leases);
   EXPECT_FALSE(a.leases->Holds("bed.12"));  // asked for: taken on the leases' thread
+  EXPECT_FALSE(a.leases->Holds(".bed"));    // no key may start with a dot: encoded
+  ASSERT_TRUE(Eventually([&] { return a.leases->Holds(".bed"); }, 2));
   ASSERT_TRUE(Eventually([&] { return a.leases->Holds("bed.12"); }, 2));
   // B asks for longer than a lease lasts; A, still asked (its node is
   // there), renews it, and B never gets it.
@@ -108,6 +110,20 @@ TEST_F(SessionLeasesTest, ALeaseTakenOverIsReportedLost) {
   kvStore_Destroy(kv);
   jsCtx_Destroy(js);
   natsConnection_Destroy(nc);
+}
+
+TEST_F(SessionLeasesTest, ServersMustAgreeOnTheLease) {
+  Server a = Start("server-a");
+  ASSERT_TRUE(a.leases);
+  LeaseOptions other;
+  other.owner = "server-b";
+  other.lease_seconds = 7;
+  Result<std::unique_ptr<SessionLeases>> refused = SessionLeases::Create(*a.connection, other);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("--nats-lease"), std::string::npos)
+      << refused.error().message;
+  other.lease_seconds = 2;  // fewer than three renewals
+  EXPECT_FALSE(SessionLeases::Create(*a.connection, other));
 }
 
 }  // namespace

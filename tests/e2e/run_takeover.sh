@@ -17,10 +17,11 @@ for _ in $(seq 100); do ls nats/*.ports > /dev/null 2>&1 && break; sleep 0.1; do
 nats_url=$(sed -n 's/.*"\(nats:[^"]*\)".*/\1/p' nats/*.ports)
 [ -n "$nats_url" ] || { cat nats/nats.log; echo "nats-server did not start"; exit 1; }
 
-server_args=(--nats "$nats_url")
+server_args=(--nats "$nats_url" --nats-name server-b)
 server_data=data-b
 start_server 0
 standby=$server port_b=$(cat port)
+server_args=(--nats "$nats_url" --nats-name server-a)
 server_data=data-a
 start_server 0
 port_a=$(cat port)
@@ -42,7 +43,7 @@ samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
 [ -n "$samples" ] || { cat capture.log; exit 1; }
 grep -q "took the run over from the replica" server.log || { cat server.log; exit 1; }
 # Until the dead server's lease ran out, the standby did not take the session.
-grep -q "session bed-12 is owned by" server.log || { cat server.log; exit 1; }
+grep -q "session bed-12 is owned by server-a" server.log || { cat server.log; exit 1; }
 dir=$(ls -d data-b/bed-12/*/)
 [ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
 "$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
