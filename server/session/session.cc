@@ -145,7 +145,18 @@ void Session::RunOne() {
         intake_paused_ = false;
       }
     }
-    if (resume) asio::post(io_, [this] { intake_->ResumeReading(); });
+    if (resume) {
+      // Unless the io thread paused the link again meanwhile: a stale resume
+      // would leave it read with the flag saying paused, and never paused again.
+      asio::post(io_, [this] {
+        bool paused;
+        {
+          std::lock_guard lock(mutex_);
+          paused = intake_paused_;
+        }
+        if (!paused) intake_->ResumeReading();
+      });
+    }
     wake_.notify_all();
   }
 }

@@ -230,21 +230,31 @@ class JetStreamIntakeTest : public JetStreamSamplesTest {
     return held;
   }
 
+  // A take under way with the stream as the replica: its first 20 samples acknowledged.
+  void StartTake() {
+    js_ = Connect();
+    ASSERT_TRUE(js_);
+    session_.replicas = js_.get();
+    intake_ = MakeIntake();
+    node_.emplace(io_);
+    intake_->AttachCapture(node_->server_end, 42, "laptop", kChestOnly);
+    intake_->OnSamples(node_->server_end.get(), Chest(1, 20));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(*node_) == 20; }));
+  }
+
   asio::io_context io_;
   MotionDatabase db_;
   SessionOptions session_;
   testing::RecordedIntake out_;
+  std::unique_ptr<JetStreamSamples> js_;  // StartTake's
+  std::unique_ptr<CaptureIntake> intake_;
+  std::optional<testing::LoopbackLink> node_;
 };
 
 TEST_F(JetStreamIntakeTest, ANodeIsAcknowledgedOnlyOnceTheStreamHoldsItsSamples) {
-  auto js = Connect();
-  ASSERT_TRUE(js);
-  session_.replicas = js.get();
-  auto intake = MakeIntake();
-  testing::LoopbackLink node(io_);
-  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
-  intake->OnSamples(node.server_end.get(), Chest(1, 20));
-  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 20; }));
+  ASSERT_NO_FATAL_FAILURE(StartTake());
+  CaptureIntake* intake = intake_.get();
+  testing::LoopbackLink& node = *node_;
   // A stream that is slow to answer: logged and synced here, but not acknowledged.
   nats_.Freeze();
   intake->OnSamples(node.server_end.get(), Chest(21, 20));
@@ -256,14 +266,9 @@ TEST_F(JetStreamIntakeTest, ANodeIsAcknowledgedOnlyOnceTheStreamHoldsItsSamples)
 }
 
 TEST_F(JetStreamIntakeTest, AStreamLostMidTakeRefusesTheNodeAndNothingIsLost) {
-  auto js = Connect();
-  ASSERT_TRUE(js);
-  session_.replicas = js.get();
-  auto intake = MakeIntake();
-  testing::LoopbackLink node(io_);
-  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
-  intake->OnSamples(node.server_end.get(), Chest(1, 20));
-  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 20; }));
+  ASSERT_NO_FATAL_FAILURE(StartTake());
+  CaptureIntake* intake = intake_.get();
+  testing::LoopbackLink& node = *node_;
   nats_.Kill(SIGKILL);
   intake->OnSamples(node.server_end.get(), Chest(21, 20));
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
