@@ -137,7 +137,13 @@ class JetStreamSamples::Replica : public SampleReplica {
     options.Ordered = true;
     natsSubscription* sub = nullptr;
     s = js_SubscribeSync(&sub, owner_.js_, subject.c_str(), nullptr, &options, &code);
-    bool gap = false;
+    // Every well-formed message of the run, in the stream's order.
+    struct Stored {
+      wire::SampleBatch batch;
+      SitePositions from, held;
+      bool taken = false;
+    };
+    std::vector<Stored> stored;
     for (uint64_t at = 0; s == NATS_OK && at < end;) {
       s = natsSubscription_NextMsg(&msg, sub, Millis(owner_.options_.publish_timeout_seconds));
       if (s != NATS_OK) break;
@@ -147,26 +153,35 @@ class JetStreamSamples::Replica : public SampleReplica {
         at = meta->Sequence.Stream;
         jsMsgMetaData_Destroy(meta);
       }
-      // A batch follows on when it starts at or before what those before it
-      // hold, site by site (a resend may overlap); one that starts after a
-      // gap, and every batch after it, is not held.
-      const char* from_text = nullptr;
-      const char* held_text = nullptr;
-      gap = gap || natsMsgHeader_Get(msg, kFromHeader, &from_text) != NATS_OK ||
-            natsMsgHeader_Get(msg, kHeldHeader, &held_text) != NATS_OK;
-      const SitePositions from = gap ? SitePositions{} : ParsePositions(from_text);
-      for (int site = 0; !gap && site < kSensorSiteCount; ++site) gap = from[site] > run.held[site];
-      if (!gap && !run.batches.emplace_back().ParseFromArray(natsMsg_GetData(msg),
-                                                             natsMsg_GetDataLength(msg))) {
-        run.batches.pop_back();
-        gap = true;
-      }
-      if (!gap) {
-        const SitePositions held = ParsePositions(held_text);
-        for (int site = 0; site < kSensorSiteCount; ++site)
-          run.held[site] = std::max(run.held[site], held[site]);
+      const char* from = nullptr;
+      const char* held = nullptr;
+      Stored m;
+      if (natsMsgHeader_Get(msg, kFromHeader, &from) == NATS_OK &&
+          natsMsgHeader_Get(msg, kHeldHeader, &held) == NATS_OK &&
+          m.batch.ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg))) {
+        m.from = ParsePositions(from);
+        m.held = ParsePositions(held);
+        stored.push_back(std::move(m));
       }
       natsMsg_Destroy(msg);
+    }
+    // A batch follows on when it starts at or before what the batches taken
+    // hold, site by site (a resend may overlap). One stored after a gap
+    // waits until the gap is filled (the resend of a lost publish comes
+    // after the batches that followed it); what never follows on is not held.
+    for (bool took = true; took;) {
+      took = false;
+      for (Stored& m : stored) {
+        if (m.taken) continue;
+        bool follows = true;
+        for (int site = 0; site < kSensorSiteCount; ++site)
+          follows = follows && m.from[site] <= run.held[site];
+        if (!follows) continue;
+        m.taken = took = true;
+        for (int site = 0; site < kSensorSiteCount; ++site)
+          run.held[site] = std::max(run.held[site], m.held[site]);
+        run.batches.push_back(std::move(m.batch));
+      }
     }
     natsSubscription_Destroy(sub);
     if (s != NATS_OK) return Error{"JetStream: cannot read " + subject + ": " + NatsWhy(s)};
@@ -273,7 +288,8 @@ Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(
       jsStreamInfo_Destroy(info);
       return Error{"NATS at " + urls + ": stream " + kStream + " has " + has +
                    "; this server asks for " + settings(config) +
-                   ": give every server the same --nats-replicas"};
+                   ": every server must ask for the same (--nats-replicas, and the same "
+                   "posewatch version)"};
     }
   }
   jsStreamInfo_Destroy(info);

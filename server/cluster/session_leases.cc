@@ -123,9 +123,15 @@ void SessionLeases::Run() {
         const natsStatus s = kvStore_UpdateString(&revision, kv_, key.c_str(),
                                                   options_.owner.c_str(), lease.revision);
         wrote = s == NATS_OK;
-        // Refused (not only unanswered): another owner has it now.
         if (!wrote && NatsWhy(s).find("wrong last sequence") != std::string::npos) {
-          lease.valid_until = 0;
+          // Refused: another owner wrote since, unless the write was this
+          // server's own, applied though its answer was lost.
+          kvEntry* entry = nullptr;
+          const bool ours = kvStore_Get(&entry, kv_, key.c_str()) == NATS_OK &&
+                            kvEntry_ValueString(entry) == options_.owner;
+          if (ours) lease.revision = kvEntry_Revision(entry);
+          if (!ours) lease.valid_until = 0;
+          kvEntry_Destroy(entry);
         }
       } else if (kvStore_CreateString(&revision, kv_, key.c_str(), options_.owner.c_str()) ==
                  NATS_OK) {

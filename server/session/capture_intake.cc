@@ -95,7 +95,11 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
     if (replica_) replica_->Forget();
     stored_.Clear();
     conflict_reported_ = false;
-    Resume();
+    if (Status s = Resume(); !s) {
+      // Not known yet what is held: refused, and resumed again when the node comes back.
+      run_id_ = 0;
+      StorageFailed(s.error());
+    }
   } else if (worn != worn_) {
     // The same run with other remotes: a take of the new set.
     if (merger_) EndTake({}, nullptr);
@@ -140,7 +144,7 @@ void CaptureIntake::ResumeReading() {
   if (capture_) capture_->ResumeReading();
 }
 
-void CaptureIntake::Resume() {
+Status CaptureIntake::Resume() {
   // Every recording of this run holds samples that were acknowledged (a run
   // is split into takes by server restarts): all of them set the positions,
   // so none is asked for again. The newest folder, if it is this run's and
@@ -156,12 +160,12 @@ void CaptureIntake::Resume() {
   }
   std::sort(takes.begin(), takes.end());
   // Before anything is held again, so that the welcome waits for the replica.
-  if (Status s = OpenReplica(); !s) log_(s.error().message);
+  if (Status s = OpenReplica(); !s) return s;
   ReplicatedRun in_replica;
   if (replica_) {
     Result<ReplicatedRun> r = replica_->Run(run_id_);
-    if (r) in_replica = std::move(*r);
-    if (!r) log_(r.error().message);
+    if (!r) return r.error();  // it may hold what the node was told is safe
+    in_replica = std::move(*r);
   }
   const SitePositions& replicated = in_replica.held;
   // Another server took this run (and is gone): its take goes on here, from the replica.
@@ -255,7 +259,7 @@ void CaptureIntake::Resume() {
           std::to_string(skipped_in_newest) +
               " invalid samples in the resumed recording were skipped");
   }
-  if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) return;  // nothing to carry on
+  if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) return {};  // nothing to carry on
   if (options_.history) {
     Result<std::optional<RecordingRow>> row = options_.history->FindRecording(newest);
     if (row && *row) {
@@ -275,6 +279,7 @@ void CaptureIntake::Resume() {
   merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
   log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches.size()) +
        " batches" + (last->torn_tail ? ", torn tail dropped" : "") + ")");
+  return {};
 }
 
 std::filesystem::path CaptureIntake::NewTakeDir() {
@@ -503,15 +508,20 @@ Status CaptureIntake::Replicated() {
 }
 
 void CaptureIntake::OnReplicaChanged() {
-  if (awaiting_.empty()) return;
   const size_t before = awaiting_.size();
-  if (Status s = Replicated(); !s) return StorageFailed(s.error());
-  if (end_pending_ && awaiting_.empty()) {
-    end_pending_ = false;
-    return AcknowledgeEnd();
+  if (before > 0) {
+    if (Status s = Replicated(); !s) return StorageFailed(s.error());
   }
+  if (EndIfDurable()) return;
   // Sync's own acknowledgement follows it; this one is for a replica slower than the disk.
   if (awaiting_.size() < before && !sync_pending_) SendAck();
+}
+
+bool CaptureIntake::EndIfDurable() {
+  if (!end_pending_ || !awaiting_.empty()) return false;
+  end_pending_ = false;
+  AcknowledgeEnd();
+  return true;
 }
 
 void CaptureIntake::RollBack() {
@@ -531,7 +541,7 @@ void CaptureIntake::ScheduleSync() {
   sync_timer_.async_wait([this](std::error_code ec) {
     if (ec || !sync_pending_) return;
     if (Status s = Sync(); !s) return StorageFailed(s.error());
-    SendAck();
+    if (!EndIfDurable()) SendAck();
   });
 }
 
@@ -613,6 +623,10 @@ void CaptureIntake::Tick() {
 
 void CaptureIntake::GiveUp(const std::string& why) {
   RefuseCapture(wire::ERROR_BUSY, why);
+  // Nothing more is acknowledged here: what the replica still answers is the new owner's.
+  awaiting_.clear();
+  end_pending_ = false;
+  if (replica_) replica_->Forget();
   Close();
   // Resumed afresh if the node comes back: from the logs and the replica.
   run_id_ = 0;

@@ -85,7 +85,8 @@ class CaptureIntake {
   // A new take in a new folder, or (DIR) one that an earlier server left unfinished.
   void StartTake(std::filesystem::path dir);
   // After a server restart: what this run already delivered, from its recordings.
-  void Resume();
+  // An error: what the replica holds cannot be read (the node is refused).
+  Status Resume();
   // A folder for a new take, known to the history.
   std::filesystem::path NewTakeDir();
   // The run's take as another server left it in the replica (BATCHES),
@@ -104,6 +105,8 @@ class CaptureIntake {
   void OnReplicaChanged();
   // The end of the take, all of it durable: written, then acknowledged.
   void AcknowledgeEnd();
+  // AcknowledgeEnd, if the take's end waits and all of it is durable now.
+  bool EndIfDurable();
   // The replica of the session's samples, unless it is open or there is none.
   Status OpenReplica();
   // What is not durable may be lost: forgotten, so that the node (which

@@ -146,7 +146,7 @@ TEST_F(JetStreamSamplesTest, TheSameBatchTwiceIsKeptOnceAndAResendSplitOtherwise
   EXPECT_EQ(replica->Run(42)->held[kChest], 30u);
 }
 
-TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGap) {
+TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   auto js = Connect();
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward-3");
@@ -158,6 +158,13 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGap) {
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 20u);
   EXPECT_EQ(run->batches.size(), 1u);
+  // The lost batch sent again, after those that followed it: the gap is filled.
+  replica->Publish(42, Chest(21, 20), ChestAt(20), ChestAt(40));
+  replica->Wait(5);
+  run = replica->Run(42);
+  ASSERT_TRUE(run) << run.error().message;
+  EXPECT_EQ(run->held[kChest], 60u);
+  EXPECT_EQ(run->batches.size(), 3u);
   // Its first batch lost: nothing of the run is held.
   replica->Publish(7, Chest(41, 20), ChestAt(40), ChestAt(60));
   replica->Wait(5);

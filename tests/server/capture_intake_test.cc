@@ -261,6 +261,7 @@ struct FakeReplicas : SampleReplicas {
     uint64_t held = 0;
     std::optional<Error> failed;
     bool wait_holds_all = false;  // Wait() makes everything held
+    bool unreadable = false;      // Run() fails
     std::function<void()> changed;
   };
   std::shared_ptr<State> state = std::make_shared<State>();
@@ -283,7 +284,10 @@ struct FakeReplicas : SampleReplicas {
       state->failed.reset();
       state->held = state->published.size();
     }
-    Result<ReplicatedRun> Run(uint64_t) override { return ReplicatedRun{}; }
+    Result<ReplicatedRun> Run(uint64_t) override {
+      if (state->unreadable) return Error{"the stream cannot be read"};
+      return ReplicatedRun{};
+    }
   };
   Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
                                               std::function<void()> changed) override {
@@ -368,6 +372,26 @@ TEST_F(CaptureIntakeTest, TheEndOfATakeWaitsForTheReplica) {
   ASSERT_TRUE(
       testing::RunUntil(io_, [&] { return LastAck(node) && LastAck(node)->end_of_take(); }));
   EXPECT_EQ(Held(*LastAck(node)), 30u);
+}
+
+TEST_F(CaptureIntakeTest, AReplicaThatCannotBeReadRefusesTheNodeUntilItCan) {
+  FakeReplicas replicas;
+  replicas.state->unreadable = true;
+  options_.replicas = &replicas;
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  // It may hold what another server told the node is safe: nothing is assumed.
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
+  EXPECT_TRUE(out_.starts.empty());
+  replicas.state->unreadable = false;
+  testing::LoopbackLink again(io_);
+  intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly);
+  intake->OnSamples(again.server_end.get(), Chest(1, 20));
+  replicas.Hold(1);
+  ASSERT_TRUE(
+      testing::RunUntil(io_, [&] { return LastAck(again) && Held(*LastAck(again)) == 20; }));
 }
 
 }  // namespace
