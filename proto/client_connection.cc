@@ -79,6 +79,10 @@ void ClientConnection::Drop(const std::string& why) {
   Down(why);
 }
 
+void ClientConnection::RetrySoon() {
+  backoff_ = std::min(backoff_, 0.5);
+}
+
 void ClientConnection::Connect() {
   const ServerAddress& to = server();
   resolver_.async_resolve(
@@ -124,7 +128,8 @@ void ClientConnection::Down(const std::string& why) {
   if (!on_down_(why, backoff_)) return;
   current_ = (current_ + 1) % options_.servers.size();
   retry_timer_.expires_after(Seconds(backoff_));
-  backoff_ = std::min(backoff_ * 2, options_.max_backoff_seconds);
+  // Doubled once every server has been tried: a dead one does not slow the way to the next.
+  if (current_ == 0) backoff_ = std::min(backoff_ * 2, options_.max_backoff_seconds);
   retry_timer_.async_wait([this, alive = alive_](std::error_code ec) {
     if (!ec && *alive && !stopped_) Connect();
   });

@@ -60,6 +60,10 @@ class ClientConnection {
   void Welcomed();
   // Closes the connection for WHY and goes down (ON_DOWN decides the retry).
   void Drop(const std::string& why);
+  // The server is busy for a moment (another owns the session until its
+  // lease runs out): the next try comes within half a second, not after
+  // the back-off's cap.
+  void RetrySoon();
 
   // The open connection, or null.
   FramedSocket* socket() const { return socket_ && socket_->open() ? socket_.get() : nullptr; }

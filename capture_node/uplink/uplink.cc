@@ -103,6 +103,8 @@ void Uplink::OnMessage(const wire::Envelope& m) {
       } else if (m.error().code() == wire::ERROR_STORAGE || m.error().code() == wire::ERROR_BUSY ||
                  m.error().code() == wire::ERROR_TOO_MANY) {
         // The server cannot take the samples now: they stay in the spool.
+        // Busy is for a moment (a lease running out, a link being replaced).
+        if (m.error().code() == wire::ERROR_BUSY) link_.RetrySoon();
         link_.Drop(m.error().message() + " (" + std::to_string(spool_->pending().size()) +
                    " samples kept in the spool)");
       } else {
