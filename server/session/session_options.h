@@ -39,7 +39,8 @@ struct SessionOptions {
   // Where samples are replicated before they are acknowledged (the
   // cluster's stream; none: the capture log alone). Outlives the session.
   SampleReplicas* replicas = nullptr;
-  // How long the end of a take waits for the replica to hold all of it.
+  // How long a resumed run waits for the replica to take what its logs
+  // hold and the replica did not (the welcome says what is held).
   double replica_wait_seconds = 2;
   // HOST[:PORT] of an avatar tool that gets this session's poses over VMC too.
   std::string vmc;
