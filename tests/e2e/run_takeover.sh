@@ -12,7 +12,8 @@ take=$mocap/cmu-cc/005_08.bvh
 add_credential node.token capture bed-12 "bed-12 laptop"
 
 mkdir nats
-nats-server -js -a 127.0.0.1 -p -1 -sd nats/store --ports_file_dir nats -l nats/nats.log &
+# Debian puts it in /usr/sbin, which a user's PATH may not have.
+"$(command -v nats-server || echo /usr/sbin/nats-server)" -js -a 127.0.0.1 -p -1 -sd nats/store --ports_file_dir nats -l nats/nats.log &
 for _ in $(seq 100); do ls nats/*.ports > /dev/null 2>&1 && break; sleep 0.1; done
 nats_url=$(sed -n 's/.*"\(nats:[^"]*\)".*/\1/p' nats/*.ports)
 [ -n "$nats_url" ] || { cat nats/nats.log; echo "nats-server did not start"; exit 1; }

@@ -39,7 +39,10 @@ class NatsServer {
                       log = (dir_ / "nats.log").string();
     const char* argv[] = {"nats-server", "-js",         "-a", "127.0.0.1", "-p",   port.c_str(),
                           "-sd",         store.c_str(), "-l", log.c_str(), nullptr};
-    if (posix_spawnp(&pid_, "nats-server", nullptr, nullptr, const_cast<char**>(argv), environ)) {
+    // Debian puts it in /usr/sbin, which a user's PATH may not have.
+    const char* program =
+        std::filesystem::exists("/usr/sbin/nats-server") ? "/usr/sbin/nats-server" : "nats-server";
+    if (posix_spawnp(&pid_, program, nullptr, nullptr, const_cast<char**>(argv), environ)) {
       ADD_FAILURE() << "cannot run nats-server (Debian package nats-server)";
       pid_ = 0;
       return false;
