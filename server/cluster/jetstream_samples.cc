@@ -20,18 +20,15 @@ int64_t Millis(double seconds) {
   return static_cast<int64_t>(seconds * 1e3);
 }
 
-}  // namespace
-
-namespace {
-
-// "SITE:SEQUENCE,..." of the sites with a sequence, and back (anything else holds nothing).
+// "SITE:SEQUENCE,..." of the sites with a sequence ("-": none), and back
+// (anything else holds nothing).
 std::string PositionsText(const SitePositions& p) {
   std::string text;
   for (int site = 0; site < kSensorSiteCount; ++site) {
     if (!p[site]) continue;
     text += (text.empty() ? "" : ",") + std::to_string(site) + ":" + std::to_string(p[site]);
   }
-  return text;
+  return text.empty() ? "-" : text;  // a header's value is never empty
 }
 
 SitePositions ParsePositions(const char* text) {
@@ -61,8 +58,8 @@ class JetStreamSamples::Replica : public SampleReplica {
   }
   const std::string& session_id() const { return session_id_; }
 
-  uint64_t Publish(uint64_t run_id, const wire::SampleBatch& fresh, const SitePositions& from,
-                   const SitePositions& held) override {
+  uint64_t Publish(uint64_t run_id, const wire::SampleBatch& fresh,
+                   const SitePositions& from) override {
     uint64_t number;
     {
       std::lock_guard lock(owner_.mutex_);
@@ -82,7 +79,6 @@ class JetStreamSamples::Replica : public SampleReplica {
         natsMsg_Create(&msg, subject.c_str(), nullptr, data.data(), static_cast<int>(data.size()));
     if (s == NATS_OK) s = natsMsgHeader_Set(msg, kRunHeader, std::to_string(run_id).c_str());
     if (s == NATS_OK) s = natsMsgHeader_Set(msg, kFromHeader, PositionsText(from).c_str());
-    if (s == NATS_OK) s = natsMsgHeader_Set(msg, kHeldHeader, PositionsText(held).c_str());
     const std::string number_text = std::to_string(id_) + ":" + std::to_string(number);
     if (s == NATS_OK) s = natsMsgHeader_Set(msg, kNumberHeader, number_text.c_str());
     jsPubOptions options;
@@ -137,7 +133,8 @@ class JetStreamSamples::Replica : public SampleReplica {
     options.Ordered = true;
     natsSubscription* sub = nullptr;
     s = js_SubscribeSync(&sub, owner_.js_, subject.c_str(), nullptr, &options, &code);
-    // Every well-formed message of the run, in the stream's order.
+    // Every usable message of the run, in the stream's order: what it
+    // holds is its samples' own sequences, not anything a header says.
     struct Stored {
       wire::SampleBatch batch;
       SitePositions from, held;
@@ -154,15 +151,17 @@ class JetStreamSamples::Replica : public SampleReplica {
         jsMsgMetaData_Destroy(meta);
       }
       const char* from = nullptr;
-      const char* held = nullptr;
       Stored m;
-      if (natsMsgHeader_Get(msg, kFromHeader, &from) == NATS_OK &&
-          natsMsgHeader_Get(msg, kHeldHeader, &held) == NATS_OK &&
-          m.batch.ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg))) {
-        m.from = ParsePositions(from);
-        m.held = ParsePositions(held);
-        stored.push_back(std::move(m));
+      bool usable = natsMsgHeader_Get(msg, kFromHeader, &from) == NATS_OK &&
+                    m.batch.ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg));
+      if (usable) m.held = m.from = ParsePositions(from);
+      for (int i = 0; usable && i < m.batch.samples_size(); ++i) {
+        const wire::SensorSample& sample = m.batch.samples(i);
+        usable = sample.site() < static_cast<uint32_t>(kSensorSiteCount);
+        if (usable) m.held[sample.site()] = std::max(m.held[sample.site()], sample.sequence());
       }
+      if (usable) stored.push_back(std::move(m));
+      run.unusable += !usable;
       natsMsg_Destroy(msg);
     }
     // A batch follows on when it starts at or before what the batches taken
@@ -183,6 +182,7 @@ class JetStreamSamples::Replica : public SampleReplica {
         run.batches.push_back(std::move(m.batch));
       }
     }
+    run.after_gap = stored.size() - run.batches.size();
     natsSubscription_Destroy(sub);
     if (s != NATS_OK) return Error{"JetStream: cannot read " + subject + ": " + NatsWhy(s)};
     return run;

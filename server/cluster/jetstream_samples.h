@@ -45,7 +45,6 @@ class JetStreamSamples : public SampleReplicas {
   // The headers each message carries.
   static constexpr const char* kRunHeader = "pw-run";
   static constexpr const char* kFromHeader = "pw-from";  // "SITE:SEQUENCE,..." before this batch
-  static constexpr const char* kHeldHeader = "pw-held";  // and with it
   static constexpr const char* kNumberHeader = "pw-number";  // "REPLICA:NUMBER", for its ack
 
   class Replica;

@@ -167,6 +167,13 @@ Status CaptureIntake::Resume() {
     if (!r) return r.error();  // it may hold what the node was told is safe
     in_replica = std::move(*r);
   }
+  if (in_replica.after_gap || in_replica.unusable) {
+    Raise("recording_damaged", AlertSeverity::kWarning,
+          "the cluster's stream holds " + std::to_string(in_replica.after_gap) +
+              " batches of this run after one it lacks, and " +
+              std::to_string(in_replica.unusable) +
+              " unusable messages: they are not counted as stored");
+  }
   const SitePositions& replicated = in_replica.held;
   // Another server took this run (and is gone): its take goes on here, from the replica.
   if (takes.empty() && !in_replica.batches.empty()) {
@@ -218,8 +225,7 @@ Status CaptureIntake::Resume() {
       // replicating: sent again, as the same batch (the replica drops a copy).
       if (replica_ && unreplicated) {
         if (awaiting_.empty()) durable_ = intake_before_batch;
-        published_ =
-            replica_->Publish(run_id_, b, PositionsOf(intake_before_batch), PositionsOf(intake_));
+        published_ = replica_->Publish(run_id_, b, PositionsOf(intake_before_batch));
         awaiting_.push_back(
             {published_, intake_, carried_on ? in_take : 0, carried_on ? takes_started_ + 1 : 0});
       }
@@ -236,6 +242,7 @@ Status CaptureIntake::Resume() {
         (elsewhere.empty() ? "" : ", ") + std::string(SiteName(static_cast<SensorSite>(site))) +
         " " + std::to_string(intake_.sequence(site) + 1) + "-" + std::to_string(replicated[site]);
     intake_.Restore(site, replicated[site], -1);
+    for (Awaiting& a : awaiting_) a.intake.Restore(site, replicated[site], -1);
   }
   if (!elsewhere.empty()) {
     Raise("recording_damaged", AlertSeverity::kWarning,
@@ -456,7 +463,7 @@ Status CaptureIntake::Store(const wire::SampleBatch& fresh, const SampleIntake& 
   if (Status s = capture_log_.Append(fresh); !s) return s;
   take_samples_ += fresh.samples_size();
   if (replica_) {
-    published_ = replica_->Publish(run_id_, fresh, PositionsOf(intake_), PositionsOf(next));
+    published_ = replica_->Publish(run_id_, fresh, PositionsOf(intake_));
     awaiting_.push_back({published_, next, take_samples_, takes_started_});
   }
   return {};

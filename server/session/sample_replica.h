@@ -26,16 +26,18 @@ using SitePositions = std::array<uint64_t, kSensorSiteCount>;
 struct ReplicatedRun {
   std::vector<wire::SampleBatch> batches;
   SitePositions held{};
+  size_t after_gap = 0;  // batches left out: they follow a batch the replica lacks
+  size_t unusable = 0;   // messages that are no batch of this run (left out)
 };
 
 class SampleReplica {
  public:
   virtual ~SampleReplica() = default;
   // Sends FRESH (one batch's new samples of run RUN_ID; before it the run
-  // held FROM, with it HELD); the replica numbers what it is given 1, 2,
-  // 3, ... and returns the number.
+  // held FROM); the replica numbers what it is given 1, 2, 3, ... and
+  // returns the number.
   virtual uint64_t Publish(uint64_t run_id, const wire::SampleBatch& fresh,
-                           const SitePositions& from, const SitePositions& held) = 0;
+                           const SitePositions& from) = 0;
   // The highest N such that every batch up to N is held by the replica, or
   // why one of them is not (it stays an error until Forget).
   virtual Result<uint64_t> Held() = 0;

@@ -41,8 +41,7 @@ StreamContents Read(const std::string& url, const std::string& subject) {
     if (subject == natsMsg_GetSubject(msg)) {
       got.batches.emplace_back().ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg));
       auto& h = got.headers.emplace_back();
-      for (const char* key : {JetStreamSamples::kRunHeader, JetStreamSamples::kFromHeader,
-                              JetStreamSamples::kHeldHeader}) {
+      for (const char* key : {JetStreamSamples::kRunHeader, JetStreamSamples::kFromHeader}) {
         const char* value = nullptr;
         if (natsMsgHeader_Get(msg, key, &value) == NATS_OK) h[key] = value;
       }
@@ -104,8 +103,8 @@ TEST_F(JetStreamSamplesTest, ABatchIsHeldWithItsRunAndWhatTheRunHolds) {
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward.3");  // a dot: not a subject's separator
   ASSERT_TRUE(replica);
-  EXPECT_EQ(replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20)), 1u);
-  EXPECT_EQ(replica->Publish(42, Chest(21, 30), ChestAt(20), ChestAt(50)), 2u);
+  EXPECT_EQ(replica->Publish(42, Chest(1, 20), ChestAt(0)), 1u);
+  EXPECT_EQ(replica->Publish(42, Chest(21, 30), ChestAt(20)), 2u);
   replica->Wait(5);
   Result<uint64_t> n = replica->Held();
   ASSERT_TRUE(n) << n.error().message;
@@ -124,7 +123,6 @@ TEST_F(JetStreamSamplesTest, ABatchIsHeldWithItsRunAndWhatTheRunHolds) {
   EXPECT_EQ(got.batches[1].SerializeAsString(), Chest(21, 30).SerializeAsString());
   EXPECT_EQ(got.headers[1].at("pw-run"), "42");
   EXPECT_EQ(got.headers[1].at("pw-from"), std::to_string(kChest) + ":20");
-  EXPECT_EQ(got.headers[1].at("pw-held"), std::to_string(kChest) + ":50");
   // Another session's replica is its own subject; the same session twice is refused.
   EXPECT_TRUE(Open(*js, "ward-4"));
   EXPECT_FALSE(js->Open("ward.3", [] {}));
@@ -134,12 +132,12 @@ TEST_F(JetStreamSamplesTest, TheSameBatchTwiceIsKeptOnceAndAResendSplitOtherwise
   auto js = Connect();
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward-3");
-  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
+  replica->Publish(42, Chest(1, 20), ChestAt(0));
   replica->Wait(5);
   // A server that died before it was told, and sends it again after its restart.
-  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
+  replica->Publish(42, Chest(1, 20), ChestAt(0));
   // The node's resend split otherwise is kept: it holds samples the first does not.
-  replica->Publish(42, Chest(1, 30), ChestAt(0), ChestAt(30));
+  replica->Publish(42, Chest(1, 30), ChestAt(0));
   replica->Wait(5);
   EXPECT_EQ(*replica->Held(), 3u);
   EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3.42").batches.size(), 2u);
@@ -151,24 +149,62 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward-3");
   // Batch 21-40 was lost (a publish that failed while the next one was taken).
-  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
-  replica->Publish(42, Chest(41, 20), ChestAt(40), ChestAt(60));
+  replica->Publish(42, Chest(1, 20), ChestAt(0));
+  replica->Publish(42, Chest(41, 20), ChestAt(40));
   replica->Wait(5);
   Result<ReplicatedRun> run = replica->Run(42);
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 20u);
   EXPECT_EQ(run->batches.size(), 1u);
+  EXPECT_EQ(run->after_gap, 1u);
   // The lost batch sent again, after those that followed it: the gap is filled.
-  replica->Publish(42, Chest(21, 20), ChestAt(20), ChestAt(40));
+  replica->Publish(42, Chest(21, 20), ChestAt(20));
   replica->Wait(5);
   run = replica->Run(42);
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 60u);
   EXPECT_EQ(run->batches.size(), 3u);
+  EXPECT_EQ(run->after_gap, 0u);
   // Its first batch lost: nothing of the run is held.
-  replica->Publish(7, Chest(41, 20), ChestAt(40), ChestAt(60));
+  replica->Publish(7, Chest(41, 20), ChestAt(40));
   replica->Wait(5);
   EXPECT_EQ(replica->Run(7)->held[kChest], 0u);
+  EXPECT_EQ(replica->Run(7)->after_gap, 1u);
+}
+
+TEST_F(JetStreamSamplesTest, WhatARunHoldsIsItsSamplesNotWhatAMessageClaims) {
+  auto js = Connect();
+  ASSERT_TRUE(js);
+  auto replica = Open(*js, "ward-3");
+  replica->Publish(42, Chest(1, 20), ChestAt(0));
+  replica->Wait(5);
+  // Other writers of the stream: a message that is no batch, one with no
+  // pw-from, one with a site out of range.
+  natsConnection* nc = nullptr;
+  jsCtx* raw = nullptr;
+  ASSERT_EQ(natsConnection_ConnectTo(&nc, nats_.url().c_str()), NATS_OK);
+  ASSERT_EQ(natsConnection_JetStream(&raw, nc, nullptr), NATS_OK);
+  wire::SampleBatch far = Chest(21, 1);
+  far.mutable_samples(0)->set_site(99);
+  const std::string far_data = far.SerializeAsString(), chest = Chest(21, 5).SerializeAsString();
+  const std::pair<std::string, bool> others[] = {
+      {"\xff\xff not a batch", true}, {chest, false}, {far_data, true}};
+  for (const auto& [data, with_from] : others) {
+    natsMsg* msg = nullptr;
+    ASSERT_EQ(natsMsg_Create(&msg, "pw.samples.ward-3.42", nullptr, data.data(),
+                             static_cast<int>(data.size())),
+              NATS_OK);
+    if (with_from) natsMsgHeader_Set(msg, JetStreamSamples::kFromHeader, "0:20");
+    ASSERT_EQ(js_PublishMsg(nullptr, raw, msg, nullptr, nullptr), NATS_OK);
+    natsMsg_Destroy(msg);
+  }
+  jsCtx_Destroy(raw);
+  natsConnection_Destroy(nc);
+  Result<ReplicatedRun> run = replica->Run(42);
+  ASSERT_TRUE(run) << run.error().message;
+  EXPECT_EQ(run->held[kChest], 20u);
+  EXPECT_EQ(run->batches.size(), 1u);
+  EXPECT_EQ(run->unusable, 3u);
 }
 
 TEST_F(JetStreamSamplesTest, NoServerIsAnErrorNamingItsUrl) {
@@ -183,7 +219,7 @@ TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
   ASSERT_TRUE(js);
   auto replica = Open(*js, "ward-3");
   nats_.Freeze();
-  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
+  replica->Publish(42, Chest(1, 20), ChestAt(0));
   for (int i = 0; i < 500 && replica->Held(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -194,7 +230,7 @@ TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
   replica->Forget();
   nats_.Thaw();
   ASSERT_TRUE(replica->Held());
-  replica->Publish(42, Chest(1, 20), ChestAt(0), ChestAt(20));
+  replica->Publish(42, Chest(1, 20), ChestAt(0));
   replica->Wait(5);
   EXPECT_EQ(*replica->Held(), 2u);
 }

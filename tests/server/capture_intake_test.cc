@@ -268,8 +268,7 @@ struct FakeReplicas : SampleReplicas {
 
   struct Replica : SampleReplica {
     std::shared_ptr<State> state;
-    uint64_t Publish(uint64_t, const wire::SampleBatch& fresh, const SitePositions&,
-                     const SitePositions&) override {
+    uint64_t Publish(uint64_t, const wire::SampleBatch& fresh, const SitePositions&) override {
       state->published.push_back(fresh);
       return state->published.size();
     }
