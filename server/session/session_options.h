@@ -28,7 +28,9 @@ struct SessionOptions {
   IntakeLimits intake;
   // Samples are acknowledged once fsynced: the capture log is synced this
   // long after the first unsynced batch, and every batch since is acknowledged.
-  double sync_interval_seconds = 0.05;
+  // Each fsync costs the server's core (docs/benchmarks.md); the node keeps
+  // what is not acknowledged, so a longer interval loses nothing.
+  double sync_interval_seconds = 0.5;
   // Frames waiting for the reconstruction; beyond this the capture node's
   // link stops being read until half of them are done (the node is sent
   // heartbeats meanwhile, so it does not take the pause for a dead server).

@@ -186,6 +186,11 @@ int main(int argc, char** argv) {
         3600.0);
   limit("--viewer-queue", &options.viewer_queue,
         "poses a slow viewer may fall behind before it is dropped", size_t{1}, size_t{100000});
+  app.add_option("--sync-interval", options.session.sync_interval_seconds,
+                 "seconds a stored sample may wait for the fsync that makes it safe, and so its "
+                 "acknowledgement; one fsync covers every sample of the session since the last")
+      ->check(CLI::Range(0.001, 5.0))
+      ->capture_default_str();
   app.add_option("--reconstruction-threads", options.reconstruction_threads,
                  "threads reconstructing every session's frames in turn (0: one per core the "
                  "server may use)")
