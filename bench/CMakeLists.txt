@@ -32,12 +32,13 @@ target_link_libraries(posewatch-bench-capacity PRIVATE posewatch_capture posewat
 target_include_directories(posewatch-bench-capacity PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(posewatch-bench-capacity PRIVATE
   POSEWATCH_SERVER_BIN="$<TARGET_FILE:posewatch-server>"
+  POSEWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   POSEWATCH_MOCAP_DIR="${POSEWATCH_MOCAP_DIR}"
   POSEWATCH_SKELETON_DIR="${POSEWATCH_SKELETON_DIR}")
 add_dependencies(posewatch-bench-capacity posewatch-server)
 if(POSEWATCH_BUILD_TESTS)
   add_test(NAME bench_capacity_smoke
-    COMMAND posewatch-bench-capacity --patients 2 --viewers-per-patient 1
+    COMMAND posewatch-bench-capacity --patients 2 --viewers-per-patient 1 --compare-tls
             --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
   set_tests_properties(bench_capacity_smoke PROPERTIES SKIP_RETURN_CODE 77)
 endif()

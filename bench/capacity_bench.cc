@@ -6,12 +6,15 @@
 //   - every sample acknowledged,
 //   - the reconstruction never more than 0.2 s behind the stream,
 //   - p99 of the server's pose latency (batch arrival to pose out) < 10 ms.
+// With --tls every link is TLS; with --compare-tls each level runs in
+// plaintext and then over TLS, and the p99 ratio is reported.
 // Per level it reports those, the server's CPU, its memory per patient, and
 // where the core's time went by stage (the sessions' own counters, read
 // from the server's --stats file).
 //
 //   posewatch-bench-capacity [--patients 10,20,...] [--viewers-per-patient V]
 //                            [--server-cpu 0] [--load-cpu 1] [--take T.bvh] [--json OUT]
+//                            [--tls | --compare-tls]
 
 #include <fcntl.h>
 #include <sched.h>
@@ -25,6 +28,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -35,6 +39,7 @@
 #include "capture_node/sources/simulated_source.h"
 #include "capture_node/uplink/capture_loop.h"
 #include "common/util/file_io.h"
+#include "proto/tls_config.h"
 #include "server/net/credentials.h"
 #include "viewer/link/viewer_link.h"
 
@@ -86,9 +91,27 @@ struct Server {
   std::string port;
 };
 
-// posewatch-server on CPU, plaintext on loopback, its log in WORK/server.log.
+// The certificates of a TLS run: the server's files, and the context every
+// client verifies it with.
+struct Tls {
+  std::string cert, key;
+  std::shared_ptr<asio::ssl::context> client;
+};
+
+pw::Result<Tls> MakeTls(const fs::path& dir) {
+  const std::string command =
+      std::string(POSEWATCH_SOURCE_DIR) + "/scripts/make-certs.sh " + dir.string() + " > /dev/null";
+  if (std::system(command.c_str()) != 0) return pw::Error{"scripts/make-certs.sh failed"};
+  pw::Result<std::shared_ptr<asio::ssl::context>> client =
+      pw::ClientTlsContext({(dir / "ca.pem").string(), "", false}, {"127.0.0.1", "0"});
+  if (!client) return client.error();
+  return Tls{(dir / "server.pem").string(), (dir / "server.key").string(), *client};
+}
+
+// posewatch-server on CPU, on loopback (plaintext without TLS), its log in
+// WORK/server.log.
 pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::path& work,
-                               const std::string& db, const std::string& cache) {
+                               const std::string& db, const std::string& cache, const Tls* tls) {
   const fs::path port_file = work / "port";
   std::vector<std::string> args = {binary,
                                    "--listen",
@@ -104,8 +127,12 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
                                    "--credentials",
                                    (work / "credentials").string(),
                                    "--stats",
-                                   (work / "stats.json").string(),
-                                   "--insecure-loopback"};
+                                   (work / "stats.json").string()};
+  if (tls) {
+    args.insert(args.end(), {"--tls-cert", tls->cert, "--tls-key", tls->key});
+  } else {
+    args.push_back("--insecure-loopback");
+  }
   // Made before the fork: the child only calls what is safe after it. The
   // server reads no /etc/posewatch/server.toml (POSEWATCH_DEFAULT_CONFIG empty).
   std::vector<std::string> env_text = {"POSEWATCH_DEFAULT_CONFIG="};
@@ -151,6 +178,7 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
 
 struct Level {
   int patients = 0, viewers = 0;
+  bool tls = false;
   bool held = false;
   std::string why;  // what was not held
   double take_s = 0, wall_s = 0;
@@ -165,8 +193,8 @@ struct Level {
 
 pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int patients,
                            int viewers_per, double ramp, const fs::path& work,
-                           const std::string& db, const std::string& cache,
-                           const std::string& take) {
+                           const std::string& db, const std::string& cache, const std::string& take,
+                           const Tls* tls) {
   std::error_code ec;
   fs::remove_all(work, ec);
   fs::create_directories(work);
@@ -204,13 +232,14 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
     spools.push_back(std::move(*spool));
   }
 
-  pw::Result<Server> server = StartServer(server_bin, server_cpu, work, db, cache);
+  pw::Result<Server> server = StartServer(server_bin, server_cpu, work, db, cache, tls);
   if (!server) return server.error();
   const double idle_rss = ResidentBytes(server->pid);
 
+  const std::shared_ptr<asio::ssl::context> client_tls = tls ? tls->client : nullptr;
   std::vector<std::unique_ptr<pw::ViewerLink>> links;
   for (size_t v = 0; v < viewer_tokens.size(); ++v) {
-    pw::LinkOptions lo{{{{"127.0.0.1", server->port}, nullptr}},
+    pw::LinkOptions lo{{{{"127.0.0.1", server->port}, client_tls}},
                        "p" + std::to_string(v / static_cast<size_t>(viewers_per)),
                        viewer_tokens[v]};
     links.push_back(std::make_unique<pw::ViewerLink>(lo, nullptr));
@@ -221,6 +250,7 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   Level level;
   level.patients = patients;
   level.viewers = viewers_per;
+  level.tls = tls != nullptr;
   std::vector<pw::CaptureResult> results(patients);
   std::vector<std::string> failures(patients);
   volatile std::sig_atomic_t never = 0;
@@ -234,7 +264,7 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
       // batches do not all land at the same instant (as they never would).
       std::this_thread::sleep_for(std::chrono::duration<double>(ramp * p / patients));
       pw::UplinkOptions uo;
-      uo.servers = {{{"127.0.0.1", server->port}, nullptr}};
+      uo.servers = {{{"127.0.0.1", server->port}, client_tls}};
       uo.session = "p" + std::to_string(p);
       uo.token = node_tokens[p];
       pw::Result<pw::CaptureResult> r = pw::RunCapture(
@@ -332,7 +362,7 @@ int main(int argc, char** argv) {
   std::string db = std::string(POSEWATCH_MOCAP_DIR) + "/cmu-cc";
   std::string take = std::string(POSEWATCH_MOCAP_DIR) + "/cmu-cc/001_01.bvh";
   std::string server_bin = POSEWATCH_SERVER_BIN, json_path;
-  bool keep_going = false;
+  bool keep_going = false, tls_only = false, compare_tls = false;
   double ramp = 1;
   app.add_option("--patients", levels, "the levels of N tried, in order")->delimiter(',');
   app.add_option("--viewers-per-patient", viewers_per)->capture_default_str();
@@ -348,6 +378,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 60.0))
       ->capture_default_str();
   app.add_flag("--keep-going", keep_going, "run every level, not only up to the first not held");
+  app.add_flag("--tls", tls_only, "TLS on every link");
+  app.add_flag("--compare-tls", compare_tls,
+               "each level in plaintext, then over TLS; a level is held when both are")
+      ->excludes("--tls");
   CLI11_PARSE(app, argc, argv);
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
   if (cpus < 2) {
@@ -365,61 +399,83 @@ int main(int argc, char** argv) {
       fs::temp_directory_path() / ("posewatch-bench-capacity-" + std::to_string(::getpid()));
   const std::string cache = (base / "db.cache").string();
   fs::create_directories(base);
+  std::optional<Tls> tls;
+  if (tls_only || compare_tls) {
+    pw::Result<Tls> t = MakeTls(base / "certs");
+    if (!t) return std::fprintf(stderr, "%s\n", t.error().message.c_str()), 1;
+    tls = std::move(*t);
+  }
+  std::vector<const Tls*> links = {tls_only ? &*tls : nullptr};
+  if (compare_tls) links.push_back(&*tls);
   nlohmann::ordered_json report = nlohmann::ordered_json::array();
   int held = 0, rc = 0;
-  std::printf("%-8s %-7s %-5s %8s %8s %8s %8s %9s %9s %8s %8s  %s\n", "patients", "viewers", "held",
-              "lag_s", "p50_ms", "p99_ms", "view_p99", "srv_cores", "load_core", "MB/pat",
-              "batch/s", "seconds of the server core per second, by stage");
+  std::printf("%-8s %-7s %-9s %-5s %8s %8s %8s %8s %9s %9s %8s %8s  %s\n", "patients", "viewers",
+              "link", "held", "lag_s", "p50_ms", "p99_ms", "view_p99", "srv_cores", "load_core",
+              "MB/pat", "batch/s", "seconds of the server core per second, by stage");
   for (int n : levels) {
-    pw::Result<Level> r =
-        RunLevel(server_bin, server_cpu, n, viewers_per, ramp, base / "run", db, cache, take);
-    if (!r) {
-      std::fprintf(stderr, "N = %d: %s\n", n, r.error().message.c_str());
-      rc = 1;
-      break;
+    bool level_held = true;
+    std::vector<double> p99s, view_p99s;
+    for (const Tls* link : links) {
+      pw::Result<Level> r = RunLevel(server_bin, server_cpu, n, viewers_per, ramp, base / "run", db,
+                                     cache, take, link);
+      if (!r) {
+        std::fprintf(stderr, "N = %d: %s\n", n, r.error().message.c_str());
+        rc = 1;
+        break;
+      }
+      std::string stages;
+      for (const auto& [stage, share] : r->stage_share) {
+        char buf[64];
+        std::snprintf(buf, sizeof(buf), "%s%s %.3f", stages.empty() ? "" : ", ", stage.c_str(),
+                      share);
+        stages += buf;
+      }
+      std::printf("%-8d %-7d %-9s %-5s %8.3f %8.2f %8.2f %8.2f %9.2f %9.2f %8.2f %8.1f  %s\n", n,
+                  viewers_per, r->tls ? "TLS" : "plaintext", r->held ? "yes" : "no", r->worst_lag_s,
+                  r->p50_ms, r->p99_ms, r->viewer_p99_ms, r->server_cpu, r->load_cpu,
+                  r->memory_per_patient_mb, r->batches / r->wall_s / n, stages.c_str());
+      if (!r->held) std::printf("         not held: %s\n", r->why.c_str());
+      if (r->load_cpu > 0.9) {
+        std::printf("         the load core was %.0f%% busy: the load, not the server, may limit\n",
+                    r->load_cpu * 100);
+      }
+      std::fflush(stdout);
+      nlohmann::ordered_json j;
+      j["patients"] = n;
+      j["viewers_per_patient"] = viewers_per;
+      j["link"] = r->tls ? "tls" : "plaintext";
+      j["held"] = r->held;
+      j["not_held"] = r->why;
+      j["take_s"] = r->take_s;
+      j["wall_s"] = r->wall_s;
+      j["samples_sent"] = r->sent;
+      j["samples_stored"] = r->stored;
+      j["batches_per_patient_s"] = r->batches / r->wall_s / n;
+      j["unfinished_nodes"] = r->unfinished;
+      j["worst_lag_s"] = r->worst_lag_s;
+      j["pose_latency_p50_ms"] = r->p50_ms;
+      j["pose_latency_p99_ms"] = r->p99_ms;
+      j["viewer_latency_p99_ms"] = r->viewer_p99_ms;
+      j["poses"] = r->poses;
+      j["poses_received"] = r->poses_received;
+      j["dropped_poses"] = r->dropped;
+      j["server_cores"] = r->server_cpu;
+      j["load_core"] = r->load_cpu;
+      j["memory_per_patient_mb"] = r->memory_per_patient_mb;
+      j["stage_cores"] = r->stage_share;
+      report.push_back(j);
+      level_held = level_held && r->held;
+      p99s.push_back(r->p99_ms);
+      view_p99s.push_back(r->viewer_p99_ms);
     }
-    std::string stages;
-    for (const auto& [stage, share] : r->stage_share) {
-      char buf[64];
-      std::snprintf(buf, sizeof(buf), "%s%s %.3f", stages.empty() ? "" : ", ", stage.c_str(),
-                    share);
-      stages += buf;
+    if (rc != 0) break;
+    if (p99s.size() == 2 && p99s[0] > 0) {
+      std::printf("         p99 TLS / plaintext: %.2f (pose)", p99s[1] / p99s[0]);
+      if (view_p99s[0] > 0) std::printf(", %.2f (viewer)", view_p99s[1] / view_p99s[0]);
+      std::printf("\n");
     }
-    std::printf("%-8d %-7d %-5s %8.3f %8.2f %8.2f %8.2f %9.2f %9.2f %8.2f %8.1f  %s\n", n,
-                viewers_per, r->held ? "yes" : "no", r->worst_lag_s, r->p50_ms, r->p99_ms,
-                r->viewer_p99_ms, r->server_cpu, r->load_cpu, r->memory_per_patient_mb,
-                r->batches / r->wall_s / n, stages.c_str());
-    if (!r->held) std::printf("         not held: %s\n", r->why.c_str());
-    if (r->load_cpu > 0.9) {
-      std::printf("         the load core was %.0f%% busy: the load, not the server, may limit\n",
-                  r->load_cpu * 100);
-    }
-    std::fflush(stdout);
-    nlohmann::ordered_json j;
-    j["patients"] = n;
-    j["viewers_per_patient"] = viewers_per;
-    j["held"] = r->held;
-    j["not_held"] = r->why;
-    j["take_s"] = r->take_s;
-    j["wall_s"] = r->wall_s;
-    j["samples_sent"] = r->sent;
-    j["samples_stored"] = r->stored;
-    j["batches_per_patient_s"] = r->batches / r->wall_s / n;
-    j["unfinished_nodes"] = r->unfinished;
-    j["worst_lag_s"] = r->worst_lag_s;
-    j["pose_latency_p50_ms"] = r->p50_ms;
-    j["pose_latency_p99_ms"] = r->p99_ms;
-    j["viewer_latency_p99_ms"] = r->viewer_p99_ms;
-    j["poses"] = r->poses;
-    j["poses_received"] = r->poses_received;
-    j["dropped_poses"] = r->dropped;
-    j["server_cores"] = r->server_cpu;
-    j["load_core"] = r->load_cpu;
-    j["memory_per_patient_mb"] = r->memory_per_patient_mb;
-    j["stage_cores"] = r->stage_share;
-    report.push_back(j);
-    if (r->held) held = std::max(held, n);
-    if (!r->held && !keep_going) break;
+    if (level_held) held = std::max(held, n);
+    if (!level_held && !keep_going) break;
   }
   std::printf("largest N held: %d patients on one server core (%d viewers each)\n", held,
               viewers_per);
