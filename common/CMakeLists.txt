@@ -12,6 +12,7 @@ add_library(posewatch_common
   sensors/virtual_sensors.cc
   skeleton/forward_kinematics.cc
   skeleton/humanoid_bones.cc
+  skeleton/t_pose.cc
   skeleton/skeleton.cc
   skeleton/skeleton_mapping.cc
   util/config_file.cc

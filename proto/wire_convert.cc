@@ -119,6 +119,10 @@ void DescribeSkeleton(const SkeletonInfo& info, wire::SkeletonDescription* out) 
     w->set_channels(channels);
     w->set_end_site(j.is_end_site);
     if (i < info.humanoid.size()) w->set_humanoid(info.humanoid[i]);
+    if (i < info.t_pose.size()) {
+      const glm::dquat& q = info.t_pose[i];
+      for (double v : {q.w, q.x, q.y, q.z}) w->add_t_pose(static_cast<float>(v));
+    }
   }
   out->set_metres_per_unit(info.metres_per_unit);
   out->set_frame_rate(info.frame_rate);
@@ -161,6 +165,19 @@ Result<SkeletonInfo> SkeletonFromWire(const wire::SkeletonDescription& desc) {
     }
     sk.channel_count += static_cast<int>(j.channels.size());
     sk.joints.push_back(std::move(j));
+    const bool t_pose = w.t_pose_size() > 0;
+    if ((t_pose && w.t_pose_size() != 4) || (i > 0 && t_pose == info.t_pose.empty())) {
+      return Error{where + ": t_pose has " + std::to_string(w.t_pose_size()) +
+                   " values; 4 on every joint, or none on any"};
+    }
+    if (t_pose) {
+      const glm::dquat q(w.t_pose(0), w.t_pose(1), w.t_pose(2), w.t_pose(3));
+      const double norm = glm::length(q);
+      if (!std::isfinite(norm) || std::abs(norm - 1) > 1e-3) {
+        return Error{where + ": t_pose is not a unit rotation"};
+      }
+      info.t_pose.push_back(q / norm);
+    }
     if (w.humanoid().empty()) continue;
     if (!IsHumanoidBone(w.humanoid())) {
       return Error{where + ": humanoid '" + LogText(w.humanoid()) +

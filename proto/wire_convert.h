@@ -54,10 +54,12 @@ struct SkeletonInfo {
   int filter_latency_frames = 0;
   std::string name;
   std::vector<std::string> humanoid;  // per joint: its Unity bone name, or empty (or none)
+  std::vector<glm::dquat> t_pose;     // per joint: local rotation in the T-pose (or none)
 };
 void DescribeSkeleton(const SkeletonInfo& info, wire::SkeletonDescription* out);
 // Parents before children, known channel names, finite offsets, a unit and
-// rate, humanoid bone names that Unity knows, each at most once.
+// rate, humanoid bone names that Unity knows, each at most once, and a
+// T-pose of unit rotations on every joint or on none.
 Result<SkeletonInfo> SkeletonFromWire(const wire::SkeletonDescription& desc);
 
 // Pose frames carry local rotations as w, x, y, z per joint.

@@ -22,6 +22,7 @@ posewatch_test(common_tests
   common/rotation_test.cc
   common/sisfall_file_test.cc
   common/skeleton_mapping_test.cc
+  common/t_pose_test.cc
   common/utc_time_test.cc
   common/virtual_sensors_test.cc
 )

@@ -12,6 +12,7 @@
 #include "common/motion/body_kinematics.h"
 #include "common/motion/prepared_take.h"
 #include "common/sensors/virtual_sensors.h"
+#include "common/skeleton/t_pose.h"
 #include "server/database/action_labels.h"
 
 namespace posewatch {
@@ -295,18 +296,16 @@ Status BuildClipIndex(MotionDatabase* db) {
 
 void ComputeMeanPose(MotionDatabase* db) {
   const int J = db->joint_count();
-  db->mean_pose.assign(J, glm::dquat(0, 0, 0, 0));
+  PoseAverage mean;
+  std::vector<glm::dquat> pose(J);
   db->mean_height = 0;
   for (int f = 0; f < db->frame_count; ++f) {
-    for (int j = 0; j < J; ++j) {
-      glm::dquat q = db->LocalRotation(f, j);
-      if (j == 0) q = glm::inverse(db->Quat(db->root_heading, f)) * q;
-      if (glm::dot(q, db->mean_pose[j]) < 0) q = -q;
-      db->mean_pose[j] += q;
-    }
+    for (int j = 0; j < J; ++j) pose[j] = db->LocalRotation(f, j);
+    pose[0] = glm::inverse(db->Quat(db->root_heading, f)) * pose[0];
+    mean.Add(pose);
     db->mean_height += db->root_height[f];
   }
-  for (glm::dquat& q : db->mean_pose) q = glm::normalize(q);
+  db->mean_pose = mean.Mean();
   if (db->frame_count > 0) db->mean_height /= db->frame_count;
 }
 

@@ -1,5 +1,6 @@
 #include "server/session/session.h"
 
+#include "common/skeleton/t_pose.h"
 #include "common/util/steady_seconds.h"
 
 namespace posewatch {
@@ -26,6 +27,12 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   }
   info.name = db.mapping.name;
   info.humanoid = db.joints.humanoid;
+  // Avatar tools (VMC) take rotations from it; made from the database's mean pose.
+  if (Result<std::vector<glm::dquat>> t = MakeTPose(db.skeleton, info.humanoid, db.mean_pose)) {
+    info.t_pose = std::move(*t);
+  } else if (!options_.vmc.empty()) {
+    log_(t.error().message);
+  }
   wire::Envelope skeleton;
   DescribeSkeleton(info, skeleton.mutable_skeleton());
   room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, log_);

@@ -2,11 +2,15 @@
 
 #include <lo/lo.h>
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 
 #include <gtest/gtest.h>
 
+#include "common/motion/body_kinematics.h"
 #include "common/motion/prepared_take.h"
+#include "common/skeleton/t_pose.h"
 #include "tests/support/osc_args.h"
 #include "tests/support/test_paths.h"
 
@@ -40,26 +44,54 @@ int OnMessage(const char* path, const char* types, lo_arg** argv, int argc, lo_m
   return 0;
 }
 
+// The skeleton a server sends, with the T-pose it makes from its database's
+// mean pose; here the mean pose of NEUTRAL, another take of the same rig.
+SkeletonInfo InfoOf(const PreparedTake& take, const PreparedTake& neutral) {
+  SkeletonInfo info;
+  info.skeleton = take.take.skeleton;
+  info.metres_per_unit = take.mapping->metres_per_unit;
+  info.name = take.mapping->name;
+  info.humanoid = take.joints.humanoid;
+  PoseAverage mean;
+  std::vector<glm::dquat> pose;
+  for (int f = 0; f < neutral.track.frame_count; ++f) {
+    const std::span<const glm::dquat> r = neutral.track.Rotations(f);
+    pose.assign(r.begin(), r.end());
+    const glm::dquat heading =
+        HeadingOf(neutral.global.Position(f, neutral.joints.left_hip),
+                  neutral.global.Position(f, neutral.joints.right_hip), neutral.mapping->up);
+    pose[0] = glm::inverse(heading) * pose[0];
+    mean.Add(pose);
+  }
+  Result<std::vector<glm::dquat>> t_pose = MakeTPose(info.skeleton, info.humanoid, mean.Mean());
+  if (t_pose) info.t_pose = std::move(*t_pose);
+  return info;
+}
+
+glm::dquat Unity(const glm::dquat& q) {
+  return {q.w, q.x, -q.y, -q.z};
+}
+
 class Vmc : public ::testing::Test {
  protected:
   void SetUp() override {
     Result<std::vector<SkeletonMapping>> mappings = LoadMappings(testing::SkeletonDir());
     ASSERT_TRUE(mappings.ok()) << mappings.error().message;
     mappings_ = std::move(*mappings);
-    Result<PreparedTake> take =
-        PrepareTake(testing::MocapDir() / "xia" / "old_13_000.bvh", mappings_, 30);
-    ASSERT_TRUE(take.ok()) << take.error().message;
-    take_ = std::move(*take);
-    info_.skeleton = take_.take.skeleton;
-    info_.metres_per_unit = take_.mapping->metres_per_unit;
-    info_.name = take_.mapping->name;
-    info_.humanoid = take_.joints.humanoid;
+    take_ = Prepare("xia/old_13_000.bvh");
+    info_ = InfoOf(take_, Prepare("xia/depressed_13_000.bvh"));
+    ASSERT_FALSE(info_.t_pose.empty());
     server_ = lo_server_new(nullptr, nullptr);  // any free UDP port
     ASSERT_NE(server_, nullptr);
     lo_server_add_method(server_, nullptr, nullptr, OnMessage, &received_);
   }
   void TearDown() override {
     if (server_) lo_server_free(server_);
+  }
+  PreparedTake Prepare(const char* file) {
+    Result<PreparedTake> take = PrepareTake(testing::MocapDir() / file, mappings_, 30);
+    EXPECT_TRUE(take.ok()) << file << ": " << take.error().message;
+    return take ? std::move(*take) : PreparedTake{};
   }
   // By name: resolved once, to IPv4, where the receiver listens.
   std::string Address() const { return "localhost:" + std::to_string(lo_server_get_port(server_)); }
@@ -99,15 +131,18 @@ TEST_F(Vmc, APoseArrivesAsUnityHumanoidBonesRelativeToTheirHumanoidParents) {
     EXPECT_EQ(bones.count(bone), 1u) << bone;
 
   // Composing the received local rotations down the humanoid chain gives each
-  // bone's rotation in the room, as the take has it (in Unity's frame), the
-  // joints between humanoid bones (LowerBack's parent Hips, LHipJoint) folded in.
+  // bone's rotation in the room from its T-pose, as the take has it (in
+  // Unity's frame), the joints between humanoid bones (LowerBack's parent
+  // Hips, LHipJoint) folded in.
   const auto quat = [&](const std::string& bone) {
     const std::vector<float>& v = bones.at(bone);
     return glm::dquat(v[6], v[3], v[4], v[5]);
   };
-  const auto unity = [](const glm::dquat& q) { return glm::dquat(q.w, q.x, -q.y, -q.z); };
+  Result<VmcPose> reference = VmcPose::Create(info_);
+  ASSERT_TRUE(reference.ok()) << reference.error().message;
   const auto global = [&](const char* joint) {
-    return unity(take_.global.Rotation(f, take_.take.skeleton.Find(joint)));
+    const int j = take_.take.skeleton.Find(joint);
+    return Unity(take_.global.Rotation(f, j) * glm::inverse(reference->t_pose(j)));
   };
   const auto near = [](const glm::dquat& a, const glm::dquat& b) {
     return std::abs(glm::dot(a, b)) > 1 - 1e-5;
@@ -153,21 +188,89 @@ TEST_F(Vmc, ASkeletonWithoutHumanoidBonesIsNamedAndBadAddressesRefused) {
   }
 }
 
-// The cc-base rig (shared/mocap/cmu-cc) has every bone along local +Y at
-// rest: rotations from there would lay an avatar down. It is refused, named.
-TEST_F(Vmc, ARigThatIsNotInATPoseAtRestIsRefused) {
-  Result<PreparedTake> cc =
-      PrepareTake(testing::MocapDir() / "cmu-cc" / "005_01.bvh", mappings_, 30);
-  ASSERT_TRUE(cc.ok()) << cc.error().message;
-  SkeletonInfo info;
-  info.skeleton = cc->take.skeleton;
-  info.name = cc->mapping->name;
-  info.humanoid = cc->joints.humanoid;
-  Result<VmcPose> pose = VmcPose::Create(info);
+// Each rig's T-pose is made from its mean pose, whatever its rest is: cmu31
+// stands in a T-pose at rest, cc-base and bandai have every bone along one
+// axis, each bone turned its own way. In a walk, an avatar driven from any
+// of them stands: the trunk up, the legs down with the knees to the front,
+// the feet near flat, the arms down.
+TEST_F(Vmc, APersonWalkingStandsUpInEveryRig) {
+  for (const auto& [file, neutral] : std::vector<std::pair<const char*, const char*>>{
+           {"xia/neutral_01_000.bvh", "xia/neutral_16_000.bvh"},
+           {"cmu-cc/002_01.bvh", "cmu-cc/002_05.bvh"},
+           {"bandai/dataset-1/dataset-1_walk_normal_001.bvh",
+            "bandai/dataset-1/dataset-1_walk_active_002.bvh"}}) {
+    SCOPED_TRACE(file);
+    const PreparedTake take = Prepare(file);
+    const SkeletonInfo info = InfoOf(take, Prepare(neutral));
+    ASSERT_FALSE(info.t_pose.empty());
+    Result<VmcPose> vmc = VmcPose::Create(info);
+    ASSERT_TRUE(vmc.ok()) << vmc.error().message;
+    // Each bone's humanoid parent, as a receiver composes them.
+    std::map<std::string, std::string> parent;
+    for (size_t j = 0; j < info.humanoid.size(); ++j) {
+      if (info.humanoid[j].empty()) continue;
+      int p = info.skeleton.joints[j].parent;
+      while (p >= 0 && info.humanoid[p].empty()) p = info.skeleton.joints[p].parent;
+      if (p >= 0) parent[info.humanoid[j]] = info.humanoid[p];
+    }
+    // Per check, over every frame: how far the bone's direction is from where a standing person has
+    // it.
+    std::map<std::string, std::vector<double>> degrees;
+    for (int f = 0; f < take.track.frame_count; ++f) {
+      const std::vector<VmcBone>& bones =
+          vmc->Compute(take.global.Position(f, 0) * info.metres_per_unit, take.track.Rotations(f));
+      ASSERT_FALSE(bones.empty());
+      std::map<std::string, glm::dquat> room;  // Unity's frame, from the T-pose
+      for (const VmcBone& b : bones) {
+        const auto p = parent.find(b.name);
+        room[b.name] = (p == parent.end() ? glm::dquat(1, 0, 0, 0) : room.at(p->second)) *
+                       glm::dquat(b.rotation);
+      }
+      // Facing +z: the hips' turn about up taken out.
+      const glm::dvec3 facing = room.at("Hips") * glm::dvec3(0, 0, 1);
+      const glm::dquat turn = glm::angleAxis(-std::atan2(facing.x, facing.z), glm::dvec3(0, 1, 0));
+      const auto angle = [&](const char* bone, const char* what, glm::dvec3 axis,
+                             glm::dvec3 expected) {
+        if (!room.count(bone)) return;
+        const glm::dvec3 d = turn * room.at(bone) * axis;
+        degrees[std::string(bone) + " " + what].push_back(
+            glm::degrees(std::acos(std::clamp(glm::dot(d, expected), -1.0, 1.0))));
+      };
+      const glm::dvec3 up(0, 1, 0), down(0, -1, 0), front(0, 0, 1);
+      for (const char* trunk : {"Hips", "Spine", "Chest", "Neck", "Head"}) {
+        angle(trunk, "up", up, up);
+      }
+      for (const char* leg : {"LeftUpperLeg", "RightUpperLeg", "LeftLowerLeg", "RightLowerLeg"}) {
+        angle(leg, "down", down, down);
+        angle(leg, "front", front, front);  // a leg turned half round fails here
+      }
+      for (const char* foot : {"LeftFoot", "RightFoot"}) angle(foot, "top", up, up);
+      // Unity's x is the body's right: the left arm's T-pose points -x.
+      angle("LeftUpperArm", "arm", {-1, 0, 0}, down);
+      angle("RightUpperArm", "arm", {1, 0, 0}, down);
+    }
+    ASSERT_FALSE(degrees.empty());
+    for (auto& [check, values] : degrees) {
+      std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+      const double median = values[values.size() / 2];
+      // A walk swings the limbs by 20-30 degrees, the feet more, the trunk
+      // little; a bone turned the wrong way is 90-180 off.
+      const bool limb =
+          check.find("Leg") != std::string::npos || check.find("Arm") != std::string::npos;
+      const double limit = limb ? 40 : check.find("Foot") != std::string::npos ? 35 : 20;
+      EXPECT_LT(median, limit) << check;
+    }
+  }
+}
+
+// A skeleton from an older server has no T-pose: said, not guessed.
+TEST_F(Vmc, ASkeletonWithoutATPoseIsRefusedNamed) {
+  SkeletonInfo old = info_;
+  old.t_pose.clear();
+  Result<VmcPose> pose = VmcPose::Create(old);
   ASSERT_FALSE(pose.ok());
-  EXPECT_NE(pose.error().message.find("'cc-base' is not in a T-pose at rest"), std::string::npos)
+  EXPECT_NE(pose.error().message.find("without a T-pose"), std::string::npos)
       << pose.error().message;
-  EXPECT_TRUE(VmcPose::Create(info_).ok());  // cmu31 is
 }
 
 }  // namespace

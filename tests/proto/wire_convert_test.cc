@@ -83,6 +83,36 @@ TEST(WireConvert, SkeletonRoundTripsThroughTheWire) {
   bad = desc;
   bad.mutable_joints(2)->set_humanoid("Hips");
   EXPECT_FALSE(SkeletonFromWire(bad).ok());
+
+  // The T-pose travels with the joints: unit rotations on every joint, or on none.
+  info.t_pose.assign(info.skeleton.joints.size(), glm::angleAxis(0.25, glm::dvec3(0, 0, 1)));
+  DescribeSkeleton(info, &desc);
+  back = SkeletonFromWire(desc);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  ASSERT_EQ(back->t_pose.size(), info.t_pose.size());
+  EXPECT_NEAR(std::abs(glm::dot(back->t_pose[7], info.t_pose[7])), 1.0, 1e-6);
+  const auto refused = [&](const wire::SkeletonDescription& d, const std::string& why) {
+    Result<SkeletonInfo> r = SkeletonFromWire(d);
+    ASSERT_FALSE(r.ok()) << why;
+    EXPECT_NE(r.error().message.find(why), std::string::npos) << r.error().message;
+  };
+  bad = desc;
+  bad.mutable_joints(4)->clear_t_pose();
+  refused(bad, "joint 4 ('" + desc.joints(4).name() + "'): t_pose has 0 values");
+  bad = desc;
+  bad.mutable_joints(4)->add_t_pose(0);
+  refused(bad, "t_pose has 5 values");
+  bad = desc;
+  bad.mutable_joints(0)->set_t_pose(0, 3);
+  refused(bad, "t_pose is not a unit rotation");
+  bad = desc;
+  bad.mutable_joints(2)->set_t_pose(1, std::numeric_limits<float>::quiet_NaN());
+  refused(bad, "t_pose is not a unit rotation");
+  bad = desc;
+  for (wire::SkeletonJoint& j : *bad.mutable_joints()) j.clear_t_pose();
+  back = SkeletonFromWire(bad);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_TRUE(back->t_pose.empty());  // an older server's
 }
 
 TEST(WireConvert, PoseRoundTripAndValidation) {

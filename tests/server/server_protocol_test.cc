@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <map>
 
+#include "proto/vmc/vmc_pose.h"
 #include "tests/server/server_fixture.h"
 #include "tests/support/osc_args.h"
 
@@ -295,7 +296,8 @@ TEST_F(ServerProtocol, ASessionsPosesGoToItsAvatarToolOverVmc) {
       EXPECT_EQ(bones.count(h), 1u) << h;
     }
   }
-  // Down the humanoid chain, they compose to the viewer's pose (x mirrored).
+  // Down the humanoid chain, they compose to the viewer's pose from the
+  // rig's T-pose (x mirrored).
   glm::dvec3 root;
   std::vector<glm::dquat> local;
   PoseFromWire(pose->pose(), &root, &local);
@@ -304,7 +306,10 @@ TEST_F(ServerProtocol, ASessionsPosesGoToItsAvatarToolOverVmc) {
   for (size_t j = 0; j < sk.joints.size(); ++j) {
     global[j] = sk.joints[j].parent < 0 ? local[j] : global[sk.joints[j].parent] * local[j];
   }
-  const glm::dquat g = global[sk.Find("LeftLeg")];
+  Result<VmcPose> reference = VmcPose::Create(*info);
+  ASSERT_TRUE(reference.ok()) << reference.error().message;
+  const glm::dquat g =
+      global[sk.Find("LeftLeg")] * glm::inverse(reference->t_pose(sk.Find("LeftLeg")));
   const glm::dquat chain = bones.at("Hips") * bones.at("LeftUpperLeg") * bones.at("LeftLowerLeg");
   EXPECT_GT(std::abs(glm::dot(chain, glm::dquat(g.w, g.x, -g.y, -g.z))), 1 - 1e-4);
 }
