@@ -176,6 +176,28 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
   return pw::Error{"posewatch-server did not start within 60 s"};
 }
 
+// The database cache is made before the first level, so that every level's
+// server loads it alike: one that builds it starts with the builder's freed
+// memory in its heap, one that loads it grows its heap while measured.
+pw::Status MakeCache(const std::string& binary, int cpu, const fs::path& work,
+                     const std::string& db, const std::string& cache) {
+  std::error_code ec;
+  fs::remove_all(work, ec);
+  fs::create_directories(work);
+  pw::Credentials credentials;
+  if (pw::Result<std::string> t = credentials.Add("warm-up", pw::CredentialRole::kCapture, {"p0"});
+      !t) {
+    return t.error();
+  }
+  if (pw::Status s = credentials.Save(work / "credentials"); !s) return s;
+  pw::Result<Server> server = StartServer(binary, cpu, work, db, cache, nullptr);
+  if (!server) return server.error();
+  kill(server->pid, SIGTERM);
+  waitpid(server->pid, nullptr, 0);
+  fs::remove_all(work, ec);
+  return {};
+}
+
 struct Level {
   int patients = 0, viewers = 0;
   bool tls = false;
@@ -404,6 +426,9 @@ int main(int argc, char** argv) {
     pw::Result<Tls> t = MakeTls(base / "certs");
     if (!t) return std::fprintf(stderr, "%s\n", t.error().message.c_str()), 1;
     tls = std::move(*t);
+  }
+  if (pw::Status s = MakeCache(server_bin, server_cpu, base / "run", db, cache); !s) {
+    return std::fprintf(stderr, "making the database cache: %s\n", s.error().message.c_str()), 1;
   }
   std::vector<const Tls*> links = {tls_only ? &*tls : nullptr};
   if (compare_tls) links.push_back(&*tls);
