@@ -22,7 +22,7 @@ struct UplinkOptions {
   SiteMask sites;  // the remotes worn (none: the server's default set)
   size_t batch_samples = 50;
   // Samples sent and not yet acknowledged; the server acknowledges what it
-  // has synced to disk, a few times a second.
+  // has synced to disk, twice a second by default (its --sync-interval).
   size_t samples_in_flight = 4000;
   double heartbeat_seconds = 1.0;
   double dead_after_seconds = 5.0;  // nothing heard for this long: reconnect

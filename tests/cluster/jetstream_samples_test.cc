@@ -249,7 +249,10 @@ TEST_F(JetStreamSamplesTest, AServerAskingForOtherSettingsIsRefusedAndChangesNot
 // The capture intake with the stream as its replica, as posewatch-server --nats runs it.
 class JetStreamIntakeTest : public JetStreamSamplesTest {
  protected:
-  JetStreamIntakeTest() { session_.data_dir = scratch_.path() / "data"; }
+  JetStreamIntakeTest() {
+    session_.data_dir = scratch_.path() / "data";
+    session_.sync_interval_seconds = 0.05;  // the tests wait longer than this for a sync
+  }
   std::unique_ptr<CaptureIntake> MakeIntake() {
     return std::make_unique<CaptureIntake>(io_, "ward-3", db_, session_, out_,
                                            [](const std::string&) {});

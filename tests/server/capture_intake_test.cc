@@ -19,7 +19,10 @@ const SiteMask kChestOnly = SiteMask().set(static_cast<int>(SensorSite::kChest))
 
 class CaptureIntakeTest : public ::testing::Test {
  protected:
-  CaptureIntakeTest() { options_.data_dir = scratch_.path(); }
+  CaptureIntakeTest() {
+    options_.data_dir = scratch_.path();
+    options_.sync_interval_seconds = 0.05;  // the tests wait longer than this for a sync
+  }
   std::unique_ptr<CaptureIntake> MakeIntake() {
     return std::make_unique<CaptureIntake>(
         io_, "ward-3", db_, options_, out_,
