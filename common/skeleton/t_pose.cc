@@ -4,6 +4,7 @@
 #include <string_view>
 
 #include <glm/gtc/constants.hpp>
+#define GLM_ENABLE_EXPERIMENTAL
 #include <glm/gtx/quaternion.hpp>
 
 #include "common/skeleton/forward_kinematics.h"
@@ -48,14 +49,16 @@ std::optional<glm::dvec3> TPoseDirection(std::string_view bone) {
 
 Result<std::vector<glm::dquat>> MakeTPose(const Skeleton& skeleton,
                                           const std::vector<std::string>& humanoid,
-                                          std::vector<glm::dquat> neutral) {
+                                          std::vector<glm::dquat> neutral, const glm::dvec3& up) {
+  if (up != glm::dvec3(0, 1, 0)) return Error{"T-pose: the rig's up axis is not y, as VMC's is"};
   const size_t n = skeleton.joints.size();
   if (neutral.size() != n) return Error{"T-pose: the neutral pose has another joint count"};
   const auto bone = [&](size_t j) {
     return j < humanoid.size() ? std::string_view(humanoid[j]) : std::string_view();
   };
   // Each humanoid bone's humanoid children: a limb bone points toward the
-  // one that carries its line on, else its only one, else its children's mean.
+  // one that carries its line on, else its only one, else the mean of all
+  // its children in the rig (a hand's fingers).
   std::vector<std::vector<int>> below(n);
   int hips = -1, head = -1;
   for (size_t j = 0; j < n; ++j) {

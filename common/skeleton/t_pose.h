@@ -38,9 +38,10 @@ class PoseAverage {
 
 // The T-pose's local rotations (the root's in the room) from NEUTRAL, the
 // rig's neutral pose facing +z; HUMANOID names each joint's Unity bone (or
-// is empty). An error when the rig names no Hips.
+// is empty); UP is the rig's up axis. An error when the rig names no Hips,
+// or its up is not y (VMC's is; a z-up rig would be sent lying down).
 Result<std::vector<glm::dquat>> MakeTPose(const Skeleton& skeleton,
                                           const std::vector<std::string>& humanoid,
-                                          std::vector<glm::dquat> neutral);
+                                          std::vector<glm::dquat> neutral, const glm::dvec3& up);
 
 }  // namespace posewatch

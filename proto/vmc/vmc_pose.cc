@@ -36,8 +36,8 @@ Result<VmcPose> VmcPose::Create(const SkeletonInfo& info) {
   if (!hips) return Error{"skeleton '" + info.name + "': no joint is the humanoid Hips"};
   if (info.t_pose.size() != n) {
     return Error{"skeleton '" + info.name +
-                 "' comes without a T-pose (from a server older than this program), which VMC "
-                 "sends rotations from"};
+                 "' comes without a T-pose, which VMC sends rotations from (the server is older "
+                 "than this program, or could not make one for this rig: its log says why)"};
   }
   // The T-pose's rotations in the room; its positions are not needed.
   std::vector<glm::dvec3> offsets(n, glm::dvec3(0)), positions(n);

@@ -108,10 +108,11 @@ Status VmcSender::Send(const SkeletonInfo& skeleton, const wire::PoseFrame& pose
 
 Status VmcSender::SendPose(const SkeletonInfo& skeleton, const wire::PoseFrame& pose) {
   if (skeleton.name != skeleton_name_ || skeleton.skeleton.joints.size() != skeleton_joints_ ||
-      skeleton.humanoid.size() != skeleton_humanoid_) {
+      skeleton.humanoid.size() != skeleton_humanoid_ || skeleton.t_pose != skeleton_t_pose_) {
     skeleton_name_ = skeleton.name;
     skeleton_joints_ = skeleton.skeleton.joints.size();
     skeleton_humanoid_ = skeleton.humanoid.size();
+    skeleton_t_pose_ = skeleton.t_pose;
     Result<VmcPose> made = VmcPose::Create(skeleton);
     if (made) {
       pose_ = std::move(*made);

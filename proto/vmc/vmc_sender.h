@@ -47,7 +47,8 @@ class VmcSender {
   // The skeleton POSE_ was made for.
   std::string skeleton_name_;
   size_t skeleton_joints_ = 0, skeleton_humanoid_ = 0;
-  std::string skeleton_error_;  // why no pose can be sent for it
+  std::vector<glm::dquat> skeleton_t_pose_;  // a restarted server's may differ
+  std::string skeleton_error_;               // why no pose can be sent for it
   std::optional<VmcPose> pose_;
   std::string last_error_;
   glm::dvec3 root_{};

@@ -261,7 +261,7 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
     db.features = std::move(projected);
   }
   if (Status s = BuildIndex(&db); !s) return s.error();
-  ComputeMeanPose(&db);
+  ComputeMeanPoseAndTPose(&db);
   local.index_s = Seconds(t_index);
   if (timings != nullptr) *timings = local;
   return db;
@@ -294,7 +294,7 @@ Status BuildClipIndex(MotionDatabase* db) {
   return db->clip_index.Build(db->clip_features.data(), db->clip_start.size(), dim, exact);
 }
 
-void ComputeMeanPose(MotionDatabase* db) {
+void ComputeMeanPoseAndTPose(MotionDatabase* db) {
   const int J = db->joint_count();
   PoseAverage mean;
   std::vector<glm::dquat> pose(J);
@@ -307,6 +307,10 @@ void ComputeMeanPose(MotionDatabase* db) {
   }
   db->mean_pose = mean.Mean();
   if (db->frame_count > 0) db->mean_height /= db->frame_count;
+  Result<std::vector<glm::dquat>> t_pose =
+      MakeTPose(db->skeleton, db->joints.humanoid, db->mean_pose, db->mapping.up);
+  db->t_pose = t_pose ? std::move(*t_pose) : std::vector<glm::dquat>();
+  db->t_pose_error = t_pose ? "" : t_pose.error().message;
 }
 
 }  // namespace posewatch

@@ -30,7 +30,7 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
 Status BuildIndex(MotionDatabase* db);
 // The clip index alone (a few milliseconds: rebuilt rather than cached).
 Status BuildClipIndex(MotionDatabase* db);
-// Fills DB's mean_pose and mean_height.
-void ComputeMeanPose(MotionDatabase* db);
+// Fills DB's mean_pose, mean_height and t_pose.
+void ComputeMeanPoseAndTPose(MotionDatabase* db);
 
 }  // namespace posewatch

@@ -264,7 +264,7 @@ Result<MotionDatabase> LoadDatabaseCache(const std::filesystem::path& path,
     return Error{where + s.error().message};
   }
   if (Status s = BuildClipIndex(&db); !s) return Error{where + s.error().message};
-  ComputeMeanPose(&db);
+  ComputeMeanPoseAndTPose(&db);
   return db;
 }
 

@@ -92,6 +92,10 @@ struct MotionDatabase {
   // from them; made once, not once per patient.
   std::vector<glm::dquat> mean_pose;
   double mean_height = 0;
+  // The rig's T-pose, made from the mean pose, for avatar tools (VMC); empty,
+  // with the reason, when the rig cannot have one.
+  std::vector<glm::dquat> t_pose;
+  std::string t_pose_error;
 
   int joint_count() const { return static_cast<int>(skeleton.joints.size()); }
   int search_dim() const { return projection.output_dim; }

@@ -53,7 +53,7 @@ Result<std::unique_ptr<Reconstructor>> Reconstructor::Create(const MotionDatabas
     return Error{"the database has no search index"};
   }
   if (db.mean_pose.size() != static_cast<size_t>(db.joint_count())) {
-    return Error{"the database has no mean pose (ComputeMeanPose)"};
+    return Error{"the database has no mean pose (ComputeMeanPoseAndTPose)"};
   }
   return std::unique_ptr<Reconstructor>(new Reconstructor(db, o));
 }

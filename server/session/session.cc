@@ -1,6 +1,5 @@
 #include "server/session/session.h"
 
-#include "common/skeleton/t_pose.h"
 #include "common/util/steady_seconds.h"
 
 namespace posewatch {
@@ -27,12 +26,8 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   }
   info.name = db.mapping.name;
   info.humanoid = db.joints.humanoid;
-  // Avatar tools (VMC) take rotations from it; made from the database's mean pose.
-  if (Result<std::vector<glm::dquat>> t = MakeTPose(db.skeleton, info.humanoid, db.mean_pose)) {
-    info.t_pose = std::move(*t);
-  } else if (!options_.vmc.empty()) {
-    log_(t.error().message);
-  }
+  info.t_pose = db.t_pose;  // avatar tools (VMC) take rotations from it
+  if (info.t_pose.empty()) log_("no VMC for this rig: " + db.t_pose_error);
   wire::Envelope skeleton;
   DescribeSkeleton(info, skeleton.mutable_skeleton());
   room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, log_);

@@ -10,8 +10,10 @@
 namespace posewatch {
 namespace {
 
+constexpr glm::dvec3 kUp(0, 1, 0);
+
 // A small rig laid out as cc-base and bandai are at rest: every bone along
-// +y, the legs too, and one leg's frame turned half round about its bone.
+// +y, the legs too.
 struct Rig {
   Skeleton skeleton;
   std::vector<std::string> humanoid;
@@ -46,18 +48,18 @@ Rig LineRig() {
   return r;
 }
 
-// Its neutral pose: the legs turned down, the left one about x, the right
-// one half round about its bone and then about z (two ways to the same
-// rotation: each leg's own z ends up pointing back, as the rigs' do); the
-// arms hanging.
+// Its neutral pose, nothing where a T-pose has it: the trunk leaning 20
+// degrees forward; both legs turned down and 29 degrees forward about x,
+// the right one first a quarter turn about its own bone (another twist);
+// the arms hanging.
 std::vector<glm::dquat> Neutral(const Rig& r) {
   std::vector<glm::dquat> q(r.skeleton.joints.size(), glm::dquat(1, 0, 0, 0));
   const double pi = glm::pi<double>();
+  const glm::dquat leg = glm::angleAxis(pi - 0.5, glm::dvec3(1, 0, 0));
+  q[0] = glm::angleAxis(0.35, glm::dvec3(1, 0, 0));
   for (size_t j = 0; j < q.size(); ++j) {
-    if (r.humanoid[j] == "LeftUpperLeg") q[j] = glm::angleAxis(pi, glm::dvec3(1, 0, 0));
-    if (r.humanoid[j] == "RightUpperLeg") {
-      q[j] = glm::angleAxis(pi, glm::dvec3(0, 0, 1)) * glm::angleAxis(pi, glm::dvec3(0, 1, 0));
-    }
+    if (r.humanoid[j] == "LeftUpperLeg") q[j] = leg;
+    if (r.humanoid[j] == "RightUpperLeg") q[j] = leg * glm::angleAxis(pi / 2, glm::dvec3(0, 1, 0));
     if (r.humanoid[j] == "LeftUpperArm") q[j] = glm::angleAxis(0.95 * pi, glm::dvec3(0, 0, 1));
     if (r.humanoid[j] == "RightUpperArm") q[j] = glm::angleAxis(-0.95 * pi, glm::dvec3(0, 0, 1));
   }
@@ -66,7 +68,7 @@ std::vector<glm::dquat> Neutral(const Rig& r) {
 
 TEST(TPose, EveryBonePointsWhereATPoseHasItAndKeepsItsTwist) {
   const Rig rig = LineRig();
-  Result<std::vector<glm::dquat>> t = MakeTPose(rig.skeleton, rig.humanoid, Neutral(rig));
+  Result<std::vector<glm::dquat>> t = MakeTPose(rig.skeleton, rig.humanoid, Neutral(rig), kUp);
   ASSERT_TRUE(t.ok()) << t.error().message;
   const size_t n = rig.skeleton.joints.size();
   std::vector<glm::dvec3> offsets(n), positions(n);
@@ -87,22 +89,27 @@ TEST(TPose, EveryBonePointsWhereATPoseHasItAndKeepsItsTwist) {
   EXPECT_TRUE(near(direction("RightUpperArm", "RightLowerArm"), {-1, 0, 0}));
   EXPECT_TRUE(near(direction("LeftUpperLeg", "LeftLowerLeg"), {0, -1, 0}));
   EXPECT_TRUE(near(direction("RightLowerLeg", "RightFoot"), {0, -1, 0}));
-  // The twist is the neutral pose's: the right leg's own z still points
-  // where the neutral pose had it (backward after its half turn), not where
-  // the rig's rest has it.
+  // Each bone keeps the neutral pose's twist, turned only in the plane of its
+  // swing: the left leg's own z points back, the right leg's (a quarter turn
+  // more) to the left, and the arm's stays to the front.
   const auto global = [&](const char* bone) {
     return globals[std::find(rig.humanoid.begin(), rig.humanoid.end(), bone) -
                    rig.humanoid.begin()];
   };
-  EXPECT_TRUE(near(global("RightUpperLeg") * glm::dvec3(0, 0, 1), {0, 0, -1}));
   EXPECT_TRUE(near(global("LeftUpperLeg") * glm::dvec3(0, 0, 1), {0, 0, -1}));
+  EXPECT_TRUE(near(global("RightUpperLeg") * glm::dvec3(0, 0, 1), {1, 0, 0}));
+  EXPECT_TRUE(near(global("LeftUpperArm") * glm::dvec3(0, 0, 1), {0, 0, 1}));
 }
 
-TEST(TPose, ARigWithoutHipsOrWithAnotherJointCountIsAnError) {
+TEST(TPose, ARigWithoutHipsOrNotYUpOrWithAnotherJointCountIsAnError) {
   Rig rig = LineRig();
-  EXPECT_FALSE(MakeTPose(rig.skeleton, rig.humanoid, {}).ok());
+  EXPECT_FALSE(MakeTPose(rig.skeleton, rig.humanoid, {}, kUp).ok());
+  Result<std::vector<glm::dquat>> t =
+      MakeTPose(rig.skeleton, rig.humanoid, Neutral(rig), glm::dvec3(0, 0, 1));
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.error().message.find("up axis is not y"), std::string::npos) << t.error().message;
   rig.humanoid[0].clear();
-  Result<std::vector<glm::dquat>> t = MakeTPose(rig.skeleton, rig.humanoid, Neutral(rig));
+  t = MakeTPose(rig.skeleton, rig.humanoid, Neutral(rig), kUp);
   ASSERT_FALSE(t.ok());
   EXPECT_NE(t.error().message.find("Hips"), std::string::npos) << t.error().message;
 }

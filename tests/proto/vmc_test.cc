@@ -48,6 +48,7 @@ int OnMessage(const char* path, const char* types, lo_arg** argv, int argc, lo_m
 // mean pose; here the mean pose of NEUTRAL, another take of the same rig.
 SkeletonInfo InfoOf(const PreparedTake& take, const PreparedTake& neutral) {
   SkeletonInfo info;
+  if (!take.mapping || !neutral.mapping) return info;  // not prepared: said by Prepare
   info.skeleton = take.take.skeleton;
   info.metres_per_unit = take.mapping->metres_per_unit;
   info.name = take.mapping->name;
@@ -63,7 +64,8 @@ SkeletonInfo InfoOf(const PreparedTake& take, const PreparedTake& neutral) {
     pose[0] = glm::inverse(heading) * pose[0];
     mean.Add(pose);
   }
-  Result<std::vector<glm::dquat>> t_pose = MakeTPose(info.skeleton, info.humanoid, mean.Mean());
+  Result<std::vector<glm::dquat>> t_pose =
+      MakeTPose(info.skeleton, info.humanoid, mean.Mean(), take.mapping->up);
   if (t_pose) info.t_pose = std::move(*t_pose);
   return info;
 }

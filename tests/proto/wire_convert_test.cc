@@ -100,6 +100,9 @@ TEST(WireConvert, SkeletonRoundTripsThroughTheWire) {
   bad.mutable_joints(4)->clear_t_pose();
   refused(bad, "joint 4 ('" + desc.joints(4).name() + "'): t_pose has 0 values");
   bad = desc;
+  bad.mutable_joints(0)->clear_t_pose();
+  refused(bad, "joint 1 ('" + desc.joints(1).name() + "'): t_pose has 4 values");
+  bad = desc;
   bad.mutable_joints(4)->add_t_pose(0);
   refused(bad, "t_pose has 5 values");
   bad = desc;
