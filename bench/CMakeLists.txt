@@ -38,7 +38,7 @@ target_compile_definitions(posewatch-bench-capacity PRIVATE
 add_dependencies(posewatch-bench-capacity posewatch-server)
 if(POSEWATCH_BUILD_TESTS)
   add_test(NAME bench_capacity_smoke
-    COMMAND posewatch-bench-capacity --patients 2 --viewers-per-patient 1 --compare-tls
+    COMMAND posewatch-bench-capacity --patients 1 --viewers-per-patient 1 --compare-tls
             --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
   set_tests_properties(bench_capacity_smoke PROPERTIES SKIP_RETURN_CODE 77)
 endif()

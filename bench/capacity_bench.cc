@@ -6,8 +6,9 @@
 //   - every sample acknowledged,
 //   - the reconstruction never more than 0.2 s behind the stream,
 //   - p99 of the server's pose latency (batch arrival to pose out) < 10 ms.
-// With --tls every link is TLS; with --compare-tls each level runs in
-// plaintext and then over TLS, and the p99 ratio is reported.
+// With --tls every link is TLS; with --compare-tls each level runs four
+// times, plaintext, TLS, TLS, plaintext (so that neither has the first or
+// the last run to itself), and the ratio of their mean p99s is reported.
 // Per level it reports those, the server's CPU, its memory per patient, and
 // where the core's time went by stage (the sessions' own counters, read
 // from the server's --stats file).
@@ -375,6 +376,53 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   return level;
 }
 
+// One row of the table, and why a level was not held.
+void Print(const Level& r) {
+  std::string stages;
+  for (const auto& [stage, share] : r.stage_share) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%s%s %.3f", stages.empty() ? "" : ", ", stage.c_str(), share);
+    stages += buf;
+  }
+  std::printf("%-8d %-7d %-9s %-5s %8.3f %8.2f %8.2f %8.2f %9.2f %9.2f %8.2f %8.1f  %s\n",
+              r.patients, r.viewers, r.tls ? "TLS" : "plaintext", r.held ? "yes" : "no",
+              r.worst_lag_s, r.p50_ms, r.p99_ms, r.viewer_p99_ms, r.server_cpu, r.load_cpu,
+              r.memory_per_patient_mb, r.batches / r.wall_s / r.patients, stages.c_str());
+  if (!r.held) std::printf("         not held: %s\n", r.why.c_str());
+  if (r.load_cpu > 0.9) {
+    std::printf("         the load core was %.0f%% busy: the load, not the server, may limit\n",
+                r.load_cpu * 100);
+  }
+  std::fflush(stdout);
+}
+
+nlohmann::ordered_json ToJson(const Level& r) {
+  nlohmann::ordered_json j;
+  j["patients"] = r.patients;
+  j["viewers_per_patient"] = r.viewers;
+  j["link"] = r.tls ? "tls" : "plaintext";
+  j["held"] = r.held;
+  j["not_held"] = r.why;
+  j["take_s"] = r.take_s;
+  j["wall_s"] = r.wall_s;
+  j["samples_sent"] = r.sent;
+  j["samples_stored"] = r.stored;
+  j["batches_per_patient_s"] = r.batches / r.wall_s / r.patients;
+  j["unfinished_nodes"] = r.unfinished;
+  j["worst_lag_s"] = r.worst_lag_s;
+  j["pose_latency_p50_ms"] = r.p50_ms;
+  j["pose_latency_p99_ms"] = r.p99_ms;
+  j["viewer_latency_p99_ms"] = r.viewer_p99_ms;
+  j["poses"] = r.poses;
+  j["poses_received"] = r.poses_received;
+  j["dropped_poses"] = r.dropped;
+  j["server_cores"] = r.server_cpu;
+  j["load_core"] = r.load_cpu;
+  j["memory_per_patient_mb"] = r.memory_per_patient_mb;
+  j["stage_cores"] = r.stage_share;
+  return j;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -402,7 +450,7 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-going", keep_going, "run every level, not only up to the first not held");
   app.add_flag("--tls", tls_only, "TLS on every link");
   app.add_flag("--compare-tls", compare_tls,
-               "each level in plaintext, then over TLS; a level is held when both are")
+               "each level in plaintext, TLS, TLS, plaintext; held when all four are")
       ->excludes("--tls");
   CLI11_PARSE(app, argc, argv);
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
@@ -431,7 +479,7 @@ int main(int argc, char** argv) {
     return std::fprintf(stderr, "making the database cache: %s\n", s.error().message.c_str()), 1;
   }
   std::vector<const Tls*> links = {tls_only ? &*tls : nullptr};
-  if (compare_tls) links.push_back(&*tls);
+  if (compare_tls) links = {nullptr, &*tls, &*tls, nullptr};
   nlohmann::ordered_json report = nlohmann::ordered_json::array();
   int held = 0, rc = 0;
   std::printf("%-8s %-7s %-9s %-5s %8s %8s %8s %8s %9s %9s %8s %8s  %s\n", "patients", "viewers",
@@ -439,7 +487,8 @@ int main(int argc, char** argv) {
               "MB/pat", "batch/s", "seconds of the server core per second, by stage");
   for (int n : levels) {
     bool level_held = true;
-    std::vector<double> p99s, view_p99s;
+    // Mean p99s, plaintext [0] and TLS [1].
+    double p99s[2] = {0, 0}, view_p99s[2] = {0, 0};
     for (const Tls* link : links) {
       pw::Result<Level> r = RunLevel(server_bin, server_cpu, n, viewers_per, ramp, base / "run", db,
                                      cache, take, link);
@@ -448,53 +497,14 @@ int main(int argc, char** argv) {
         rc = 1;
         break;
       }
-      std::string stages;
-      for (const auto& [stage, share] : r->stage_share) {
-        char buf[64];
-        std::snprintf(buf, sizeof(buf), "%s%s %.3f", stages.empty() ? "" : ", ", stage.c_str(),
-                      share);
-        stages += buf;
-      }
-      std::printf("%-8d %-7d %-9s %-5s %8.3f %8.2f %8.2f %8.2f %9.2f %9.2f %8.2f %8.1f  %s\n", n,
-                  viewers_per, r->tls ? "TLS" : "plaintext", r->held ? "yes" : "no", r->worst_lag_s,
-                  r->p50_ms, r->p99_ms, r->viewer_p99_ms, r->server_cpu, r->load_cpu,
-                  r->memory_per_patient_mb, r->batches / r->wall_s / n, stages.c_str());
-      if (!r->held) std::printf("         not held: %s\n", r->why.c_str());
-      if (r->load_cpu > 0.9) {
-        std::printf("         the load core was %.0f%% busy: the load, not the server, may limit\n",
-                    r->load_cpu * 100);
-      }
-      std::fflush(stdout);
-      nlohmann::ordered_json j;
-      j["patients"] = n;
-      j["viewers_per_patient"] = viewers_per;
-      j["link"] = r->tls ? "tls" : "plaintext";
-      j["held"] = r->held;
-      j["not_held"] = r->why;
-      j["take_s"] = r->take_s;
-      j["wall_s"] = r->wall_s;
-      j["samples_sent"] = r->sent;
-      j["samples_stored"] = r->stored;
-      j["batches_per_patient_s"] = r->batches / r->wall_s / n;
-      j["unfinished_nodes"] = r->unfinished;
-      j["worst_lag_s"] = r->worst_lag_s;
-      j["pose_latency_p50_ms"] = r->p50_ms;
-      j["pose_latency_p99_ms"] = r->p99_ms;
-      j["viewer_latency_p99_ms"] = r->viewer_p99_ms;
-      j["poses"] = r->poses;
-      j["poses_received"] = r->poses_received;
-      j["dropped_poses"] = r->dropped;
-      j["server_cores"] = r->server_cpu;
-      j["load_core"] = r->load_cpu;
-      j["memory_per_patient_mb"] = r->memory_per_patient_mb;
-      j["stage_cores"] = r->stage_share;
-      report.push_back(j);
+      Print(*r);
+      report.push_back(ToJson(*r));
       level_held = level_held && r->held;
-      p99s.push_back(r->p99_ms);
-      view_p99s.push_back(r->viewer_p99_ms);
+      p99s[r->tls] += r->p99_ms / 2;
+      view_p99s[r->tls] += r->viewer_p99_ms / 2;
     }
     if (rc != 0) break;
-    if (p99s.size() == 2 && p99s[0] > 0) {
+    if (compare_tls && p99s[0] > 0) {
       std::printf("         p99 TLS / plaintext: %.2f (pose)", p99s[1] / p99s[0]);
       if (view_p99s[0] > 0) std::printf(", %.2f (viewer)", view_p99s[1] / view_p99s[0]);
       std::printf("\n");
