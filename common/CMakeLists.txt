@@ -1,5 +1,6 @@
 add_library(posewatch_common
   bvh/bvh_reader.cc
+  bvh/bvh_stream.cc
   bvh/bvh_writer.cc
   math/rotation.cc
   motion/body_kinematics.cc

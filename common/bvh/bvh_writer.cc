@@ -5,14 +5,15 @@
 #include "common/util/file_io.h"
 
 namespace posewatch {
-namespace {
 
-void AppendNumber(double v, std::string* out) {
+void AppendBvhNumber(double v, std::string* out) {
   if (v == 0) v = 0;  // no "-0"
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof(buf), v);
   out->append(buf, r.ptr);
 }
+
+namespace {
 
 void AppendJoint(const Skeleton& s, int index, int depth, std::string* out) {
   const Joint& j = s.joints[index];
@@ -25,7 +26,7 @@ void AppendJoint(const Skeleton& s, int index, int depth, std::string* out) {
   *out += indent + "{\n" + indent + "\tOFFSET";
   for (int a = 0; a < 3; ++a) {
     *out += ' ';
-    AppendNumber(j.offset[a], out);
+    AppendBvhNumber(j.offset[a], out);
   }
   *out += '\n';
   if (!j.is_end_site) {
@@ -53,7 +54,7 @@ std::string FormatBvhHierarchy(const Skeleton& skeleton) {
 void AppendBvhFrame(std::span<const double> values, std::string* out) {
   for (size_t i = 0; i < values.size(); ++i) {
     if (i > 0) *out += ' ';
-    AppendNumber(values[i], out);
+    AppendBvhNumber(values[i], out);
   }
   *out += '\n';
 }
@@ -61,7 +62,7 @@ void AppendBvhFrame(std::span<const double> values, std::string* out) {
 std::string FormatBvh(const Take& take) {
   std::string out = FormatBvhHierarchy(take.skeleton);
   out += "MOTION\nFrames: " + std::to_string(take.frame_count) + "\nFrame Time: ";
-  AppendNumber(take.frame_time, &out);
+  AppendBvhNumber(take.frame_time, &out);
   out += '\n';
   for (int f = 0; f < take.frame_count; ++f) AppendBvhFrame(take.Frame(f), &out);
   return out;

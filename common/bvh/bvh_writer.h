@@ -12,6 +12,8 @@
 namespace posewatch {
 
 std::string FormatBvhHierarchy(const Skeleton& skeleton);
+// A number in its shortest exact form.
+void AppendBvhNumber(double v, std::string* out);
 // One MOTION line: channel values separated by spaces, ending in '\n'.
 void AppendBvhFrame(std::span<const double> values, std::string* out);
 

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <span>
+#include <vector>
 
 #include <glm/gtc/quaternion.hpp>
 
@@ -12,6 +13,21 @@
 #include "common/util/result.h"
 
 namespace posewatch {
+
+// A pose as the BVH channel values of a skeleton, the root from metres into
+// the skeleton's unit. Allocates nothing after it is made.
+class PoseChannels {
+ public:
+  PoseChannels(Skeleton skeleton, double metres_per_unit);
+  std::span<const double> operator()(const glm::dvec3& root_metres,
+                                     std::span<const glm::dquat> rotations);
+
+ private:
+  Skeleton skeleton_;
+  double metres_per_unit_;
+  std::vector<glm::dvec3> translations_;
+  std::vector<double> values_;
+};
 
 class PoseRecording {
  public:
@@ -25,8 +41,7 @@ class PoseRecording {
 
  private:
   Take take_;
-  double metres_per_unit_;
-  std::vector<glm::dvec3> translations_;
+  PoseChannels channels_;
 };
 
 }  // namespace posewatch

@@ -30,8 +30,11 @@ void TakePipeline::Start(const TakeStart& start) {
   }
   trunk_ = std::move(*r);
   trunk_pose_ = trunk_->MakePose();
-  recording_ = std::make_unique<PoseRecording>(db_.skeleton, db_.mapping.metres_per_unit,
-                                               1.0 / db_.params.rate);
+  channels_ = std::make_unique<PoseChannels>(db_.skeleton, db_.mapping.metres_per_unit);
+  bvh_ = std::make_unique<BvhStream>();
+  poses_ = 0;
+  Status opened = bvh_->Open(bvh_path_, db_.skeleton, 1.0 / db_.params.rate);
+  bvh_error_ = opened ? "" : opened.error().message;
   monitor_ = std::make_unique<SurveillanceMonitor>(options_.alert_rules, options_.labels,
                                                    options_.min_segment_seconds);
 }
@@ -75,7 +78,11 @@ void TakePipeline::Emit(const PoseFrame& p, const MergedFrame& from, bool live) 
   w->set_trunk_only(rec_ == nullptr);
   // Recorded as the viewers receive it (through the wire's floats).
   PoseFromWire(*w, &root_, &rotations_);
-  recording_->Append(root_, rotations_);
+  ++poses_;
+  if (bvh_error_.empty()) {
+    if (Status s = bvh_->Append((*channels_)(root_, rotations_)); !s)
+      bvh_error_ = s.error().message;
+  }
   if (live) out_.OnPose(std::move(env), from.received_us);
 }
 
@@ -141,8 +148,9 @@ void TakePipeline::End(int64_t samples) {
     if (monitor_->posture().segments().size() > held) {
       ReportPosture(monitor_->posture().segments().back());
     }
-    poses = static_cast<int64_t>(recording_->frames());
-    if (Status s = recording_->Write(bvh_path_); !s) {
+    poses = poses_;
+    Status s = bvh_error_.empty() ? bvh_->Finish() : Status(Error{bvh_error_});
+    if (!s) {
       log_(s.error().message);
       // The capture log still holds every sample: the take can be rebuilt from it.
       out_.OnAlert({"recording_failed",
@@ -158,7 +166,8 @@ void TakePipeline::End(int64_t samples) {
   }
   rec_.reset();
   trunk_.reset();
-  recording_.reset();
+  channels_.reset();
+  bvh_.reset();
   monitor_.reset();
   out_.OnTakeEnded(recording_id_, written, samples, poses);
 }

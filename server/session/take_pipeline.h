@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "common/bvh/bvh_stream.h"
 #include "common/motion/pose_recording.h"
 #include "proto/wire_convert.h"
 #include "server/database/database_sets.h"
@@ -99,7 +100,12 @@ class TakePipeline {
   std::unique_ptr<Reconstructor> rec_, trunk_;
   SensorSet worn_;
   bool reconstruct_ = false;  // the worn set can be reconstructed (and rec_ is not made yet)
-  std::unique_ptr<PoseRecording> recording_;
+  // The take's BVH, written as it goes (a take lasts hours); what went wrong
+  // with it, said at the take's end.
+  std::unique_ptr<PoseChannels> channels_;
+  std::unique_ptr<BvhStream> bvh_;
+  std::string bvh_error_;
+  int64_t poses_ = 0;
   std::unique_ptr<SurveillanceMonitor> monitor_;
   std::filesystem::path bvh_path_;
   int64_t recording_id_ = 0;
