@@ -30,7 +30,7 @@ Result<MotionDatabase> BuildDatabase(const std::vector<std::filesystem::path>& f
 Status BuildIndex(MotionDatabase* db);
 // The clip index alone (a few milliseconds: rebuilt rather than cached).
 Status BuildClipIndex(MotionDatabase* db);
-// Fills DB's mean_pose, mean_height and t_pose.
+// Fills DB's mean_pose, mean_height, t_pose and t_pose_error.
 void ComputeMeanPoseAndTPose(MotionDatabase* db);
 
 }  // namespace posewatch

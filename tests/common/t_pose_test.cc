@@ -101,6 +101,24 @@ TEST(TPose, EveryBonePointsWhereATPoseHasItAndKeepsItsTwist) {
   EXPECT_TRUE(near(global("LeftUpperArm") * glm::dvec3(0, 0, 1), {0, 0, 1}));
 }
 
+// A leg pointing straight up (the line rig at rest) turns down by half a
+// turn in the plane of the body, so that its front stays in front.
+TEST(TPose, ABoneOppositeItsTPoseTurnsInThePlaneOfTheBody) {
+  const Rig rig = LineRig();
+  const size_t n = rig.skeleton.joints.size();
+  Result<std::vector<glm::dquat>> t = MakeTPose(
+      rig.skeleton, rig.humanoid, std::vector<glm::dquat>(n, glm::dquat(1, 0, 0, 0)), kUp);
+  ASSERT_TRUE(t.ok()) << t.error().message;
+  std::vector<glm::dvec3> offsets(n), positions(n);
+  std::vector<glm::dquat> globals(n);
+  for (size_t j = 0; j < n; ++j) offsets[j] = rig.skeleton.joints[j].offset;
+  ASSERT_TRUE((ForwardKinematicsJob{&rig.skeleton, *t, offsets, positions, globals}.Run()));
+  const size_t thigh =
+      std::find(rig.humanoid.begin(), rig.humanoid.end(), "LeftUpperLeg") - rig.humanoid.begin();
+  EXPECT_LT(glm::length(globals[thigh] * glm::dvec3(0, 1, 0) - glm::dvec3(0, -1, 0)), 1e-9);
+  EXPECT_LT(glm::length(globals[thigh] * glm::dvec3(0, 0, 1) - glm::dvec3(0, 0, 1)), 1e-9);
+}
+
 TEST(TPose, ARigWithoutHipsOrNotYUpOrWithAnotherJointCountIsAnError) {
   Rig rig = LineRig();
   EXPECT_FALSE(MakeTPose(rig.skeleton, rig.humanoid, {}, kUp).ok());

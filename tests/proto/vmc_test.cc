@@ -273,6 +273,16 @@ TEST_F(Vmc, ASkeletonWithoutATPoseIsRefusedNamed) {
   ASSERT_FALSE(pose.ok());
   EXPECT_NE(pose.error().message.find("without a T-pose"), std::string::npos)
       << pose.error().message;
+  // A viewer's sender takes the T-pose up once the server sends one (a
+  // server upgraded under a running viewer).
+  Result<std::unique_ptr<VmcSender>> vmc = VmcSender::Open(Address());
+  ASSERT_TRUE(vmc.ok()) << vmc.error().message;
+  wire::PoseFrame frame;
+  PoseToWire({0, 1, 0}, take_.track.Rotations(0), &frame);
+  EXPECT_FALSE((*vmc)->Send(old, frame).ok());
+  EXPECT_TRUE((*vmc)->Send(info_, frame).ok());
+  Receive();
+  EXPECT_EQ(received_.bones.size(), take_.mapping->humanoid.size());
 }
 
 }  // namespace
