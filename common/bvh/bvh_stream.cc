@@ -34,6 +34,7 @@ Status BvhStream::Fail(const std::string& what) {
 
 Status BvhStream::Open(const std::filesystem::path& path, const Skeleton& skeleton,
                        double frame_time) {
+  if (file_ != nullptr) return Error{part_.string() + ": already open"};
   path_ = path;
   part_ = path.string() + ".part";
   frames_ = 0;

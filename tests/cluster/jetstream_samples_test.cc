@@ -90,10 +90,18 @@ class JetStreamSamplesTest : public ::testing::Test {
     EXPECT_TRUE(r) << r.error().message;
     return r ? std::move(*r) : nullptr;
   }
+  // The stream and SESSION's replica on it, kept by the test; null on failure.
+  SampleReplica* OpenReplica(const std::string& session) {
+    stream_ = Connect();
+    if (stream_) replica_ = Open(*stream_, session);
+    return replica_.get();
+  }
 
   testing::ScratchDir scratch_;
   testing::NatsServer nats_;
   std::unique_ptr<NatsConnection> connection_;  // outlives what Connect makes on it
+  std::unique_ptr<JetStreamSamples> stream_;    // OpenReplica's, then its replica
+  std::unique_ptr<SampleReplica> replica_;
   JetStreamOptions options_;
   std::atomic<int> changes_{0};
 };
@@ -129,9 +137,8 @@ TEST_F(JetStreamSamplesTest, ABatchIsHeldWithItsRunAndWhatTheRunHolds) {
 }
 
 TEST_F(JetStreamSamplesTest, TheSameBatchTwiceIsKeptOnceAndAResendSplitOtherwiseToo) {
-  auto js = Connect();
-  ASSERT_TRUE(js);
-  auto replica = Open(*js, "ward-3");
+  SampleReplica* replica = OpenReplica("ward-3");
+  ASSERT_TRUE(replica);
   replica->Publish(42, Chest(1, 20), ChestAt(0));
   replica->Wait(5);
   // A server that died before it was told, and sends it again after its restart.
@@ -145,9 +152,8 @@ TEST_F(JetStreamSamplesTest, TheSameBatchTwiceIsKeptOnceAndAResendSplitOtherwise
 }
 
 TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
-  auto js = Connect();
-  ASSERT_TRUE(js);
-  auto replica = Open(*js, "ward-3");
+  SampleReplica* replica = OpenReplica("ward-3");
+  ASSERT_TRUE(replica);
   // Batch 21-40 was lost (a publish that failed while the next one was taken).
   replica->Publish(42, Chest(1, 20), ChestAt(0));
   replica->Publish(42, Chest(41, 20), ChestAt(40));
@@ -173,9 +179,8 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
 }
 
 TEST_F(JetStreamSamplesTest, WhatARunHoldsIsItsSamplesNotWhatAMessageClaims) {
-  auto js = Connect();
-  ASSERT_TRUE(js);
-  auto replica = Open(*js, "ward-3");
+  SampleReplica* replica = OpenReplica("ward-3");
+  ASSERT_TRUE(replica);
   replica->Publish(42, Chest(1, 20), ChestAt(0));
   replica->Wait(5);
   // Other writers of the stream: a message that is no batch, one with no
@@ -215,9 +220,8 @@ TEST_F(JetStreamSamplesTest, NoServerIsAnErrorNamingItsUrl) {
 }
 
 TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
-  auto js = Connect();
-  ASSERT_TRUE(js);
-  auto replica = Open(*js, "ward-3");
+  SampleReplica* replica = OpenReplica("ward-3");
+  ASSERT_TRUE(replica);
   nats_.Freeze();
   replica->Publish(42, Chest(1, 20), ChestAt(0));
   for (int i = 0; i < 500 && replica->Held(); ++i) {
