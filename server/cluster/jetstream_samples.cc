@@ -242,11 +242,7 @@ struct JetStreamSamples::Callbacks {
 };
 
 std::string JetStreamSamples::Subject(const std::string& session_id, uint64_t run_id) {
-  std::string subject = "pw.samples." + session_id;
-  for (size_t i = sizeof "pw.samples." - 1; i < subject.size(); ++i) {
-    if (subject[i] == '.') subject[i] = '~';
-  }
-  return subject + "." + std::to_string(run_id);
+  return "pw.samples." + SubjectToken(session_id) + "." + std::to_string(run_id);
 }
 
 Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(

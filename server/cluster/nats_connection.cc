@@ -2,6 +2,8 @@
 
 #include <nats/nats.h>
 
+#include <algorithm>
+
 namespace posewatch {
 
 std::string NatsWhy(int s) {
@@ -10,6 +12,11 @@ std::string NatsWhy(int s) {
   if (const char* last = nats_GetLastError(&last_status); last && *last)
     why += std::string(": ") + last;
   return why;
+}
+
+std::string SubjectToken(std::string session_id) {
+  std::replace(session_id.begin(), session_id.end(), '.', '~');
+  return session_id;
 }
 
 Result<std::unique_ptr<NatsConnection>> NatsConnection::Connect(

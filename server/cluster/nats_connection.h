@@ -33,4 +33,8 @@ class NatsConnection {
 // The NATS library's words for status S, with its last error's.
 std::string NatsWhy(int s);
 
+// SESSION_ID as one token of a subject: its dots (a subject's separator) as
+// '~', which no id has.
+std::string SubjectToken(std::string session_id);
+
 }  // namespace posewatch

@@ -31,6 +31,12 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   wire::Envelope skeleton;
   DescribeSkeleton(info, skeleton.mutable_skeleton());
   room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, log_);
+  if (options_.relay) {
+    room_->RelayTo([this](const wire::Envelope& e) {
+      // A server without the capture node says nothing of it.
+      if (!e.has_status() || LiveHere()) options_.relay->Publish(id_, e);
+    });
+  }
   TakePipelineOptions take;
   take.reconstructor = options_.reconstructor;
   take.alert_rules = options_.alert_rules;
@@ -53,6 +59,7 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
 }
 
 Session::~Session() {
+  relayed_.reset();  // nothing relayed is delivered after this
   Close();
   {
     // What is queued still runs: a take that ended is written.
@@ -64,8 +71,11 @@ Session::~Session() {
 
 wire::Welcome Session::AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                                      const std::string& credential, SiteMask worn) {
-  ReadAfresh();  // a link it replaces may have been paused
-  return intake_->AttachCapture(std::move(socket), run_id, credential, worn);
+  ReadAfresh();           // a link it replaces may have been paused
+  room_->StopRelaying();  // the session is shown from here now
+  wire::Welcome welcome = intake_->AttachCapture(std::move(socket), run_id, credential, worn);
+  FollowRelay();
+  return welcome;
 }
 
 void Session::DetachCapture(FramedSocket* socket) {
@@ -281,6 +291,7 @@ void Session::OnTakeEnded(int64_t recording_id, bool written, int64_t samples, i
 void Session::AddViewer(std::shared_ptr<FramedSocket> socket, bool may_acknowledge) {
   wire::Envelope status = MakeStatus();
   room_->Add(std::move(socket), may_acknowledge, &status);
+  FollowRelay();
 }
 
 void Session::RemoveViewer(FramedSocket* socket) {
@@ -338,7 +349,42 @@ void Session::SendStatus(FramedSocket* only) {
 }
 
 Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
+  // Raised at the capture node's server, and stored in its history: acknowledged
+  // there, and the change comes back relayed (nobody is shown it before it is stored).
+  if (options_.relay && room_->RelayedAlert(ack.id())) {
+    options_.relay->Acknowledge(id_, ack, by);
+    return {};
+  }
   return room_->Acknowledge(ack, by);
+}
+
+void Session::FollowRelay() {
+  if (!options_.relay) return;
+  if (room_->size() == 0 && !LiveHere()) {
+    relayed_.reset();
+    return;
+  }
+  if (relayed_) return;
+  Result<std::unique_ptr<SessionRelay::Feed>> feed =
+      options_.relay->Follow(id_, [this, alive = std::weak_ptr<char>(alive_)](Relayed r) {
+        asio::post(io_, [this, alive, r = std::move(r)]() mutable {
+          if (alive.lock()) OnRelayed(std::move(r));
+        });
+      });
+  if (!feed) return log_(feed.error().message);  // tried again at the next tick
+  relayed_ = std::move(*feed);
+}
+
+void Session::OnRelayed(Relayed r) {
+  if (!r.by.empty()) {
+    // Made at another server's viewer. Only the capture node's server
+    // applies it: another server's history numbers its own alerts.
+    if (!LiveHere()) return;
+    if (Status s = room_->Acknowledge(r.message.alert_ack(), r.by); !s) log_(s.error().message);
+    return;
+  }
+  if (LiveHere()) return;  // this server's viewers see its own
+  room_->ShowRelayed(r.message);
 }
 
 void Session::Tick() {
@@ -350,6 +396,7 @@ void Session::Tick() {
     lag = lag_s_;
   }
   intake_->Tick();
+  FollowRelay();
   if (lag > options_.lag_alert_seconds && !lag_reported_) {
     lag_reported_ = true;
     Raise({"reconstruction_behind",

@@ -100,6 +100,13 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   wire::Envelope MakeStatus();
   void SendStatus(FramedSocket* only);
   void Raise(const AlertEvent& event) { room_->Raise(event, intake_->recording_id()); }
+  // Whether the capture node is here (or its take still ends here): what
+  // the session shows comes from this server, not from the relay.
+  bool LiveHere() const { return intake_->capture_connected() || intake_->in_take(); }
+  // Follows the relay while there are viewers here or the capture node is
+  // (for the acknowledgements made elsewhere), and lets it go otherwise.
+  void FollowRelay();
+  void OnRelayed(Relayed relayed);  // io thread
 
   asio::io_context& io_;
   const std::string id_;
@@ -118,6 +125,9 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   int64_t today_start_us_ = 0;
   uint64_t poses_at_last_tick_ = 0;
   double pose_rate_ = 0;
+  std::unique_ptr<SessionRelay::Feed> relayed_;  // while followed (FollowRelay)
+  // Posted handlers hold it weakly: none runs once the session is gone.
+  std::shared_ptr<char> alive_ = std::make_shared<char>();
 
   // Used by one pool thread at a time.
   std::unique_ptr<TakePipeline> pipeline_;

@@ -11,6 +11,7 @@
 #include "server/session/reconstruction_pool.h"
 #include "server/session/sample_intake.h"
 #include "server/session/sample_replica.h"
+#include "server/session/session_relay.h"
 #include "server/session/stream_merger.h"
 #include "server/surveillance/surveillance_monitor.h"
 
@@ -44,6 +45,9 @@ struct SessionOptions {
   // How long a resumed run waits for the replica to take what its logs
   // hold and the replica did not (the welcome says what is held).
   double replica_wait_seconds = 2;
+  // Where what this session shows its viewers goes for the cluster's other
+  // servers' viewers, and whence theirs comes (none: one server). Outlives the session.
+  SessionRelay* relay = nullptr;
   // HOST[:PORT] of an avatar tool that gets this session's poses over VMC too.
   std::string vmc;
 };

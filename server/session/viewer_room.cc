@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "common/util/log_text.h"
+#include "common/util/steady_seconds.h"
 #include "proto/wire_convert.h"
 
 namespace posewatch {
@@ -10,6 +11,12 @@ namespace {
 
 constexpr size_t kAlertsOnJoin = 32;  // well inside a viewer's send queue
 constexpr size_t kRecentActivities = 5;
+// Relayed alerts kept for viewers that join: a flood from a server gone
+// wrong cannot grow the room without bound.
+constexpr size_t kRelayedAlerts = 1024;
+// A relayed status older than this: the capture server stopped sending
+// (it died, or the node left it), and the room's own status counts again.
+constexpr double kRelayedStatusSeconds = 3;
 
 }  // namespace
 
@@ -58,14 +65,12 @@ void ViewerRoom::Add(std::shared_ptr<FramedSocket> socket, bool may_acknowledge,
   socket->Send(skeleton_);
   // The newest open alerts, as many as leave room in the viewer's queue (the
   // rest are in the history): a flapping remote's warnings cannot shut viewers out.
-  size_t skip = alerts_.size() > kAlertsOnJoin ? alerts_.size() - kAlertsOnJoin : 0;
-  for (const auto& [id, a] : alerts_) {
-    if (skip > 0) {
-      --skip;
-      continue;
-    }
-    socket->Send(a);
+  std::vector<const wire::Envelope*> open;
+  for (const auto* alerts : {&alerts_, &relayed_alerts_}) {
+    for (const auto& [id, a] : *alerts) open.push_back(&a);
   }
+  const size_t skip = open.size() > kAlertsOnJoin ? open.size() - kAlertsOnJoin : 0;
+  for (size_t i = skip; i < open.size(); ++i) socket->Send(*open[i]);
   if (!socket->open()) return;
   FramedSocket* joined = socket.get();
   viewers_.insert(std::move(socket));
@@ -82,6 +87,41 @@ void ViewerRoom::Remove(FramedSocket* socket) {
 }
 
 void ViewerRoom::Broadcast(const wire::Envelope& message, bool droppable) {
+  if (relay_to_) relay_to_(message);
+  Send(message, droppable);
+}
+
+void ViewerRoom::ShowRelayed(const wire::Envelope& message) {
+  switch (message.body_case()) {
+    case wire::Envelope::kPose:
+      return Send(message, true);
+    case wire::Envelope::kStatus: {
+      relayed_status_ = message;
+      relayed_status_s_ = SteadySeconds();
+      wire::Envelope status = message;
+      status.mutable_status()->set_viewers(static_cast<int>(viewers_.size()));
+      return Send(status, false);
+    }
+    case wire::Envelope::kAlert: {
+      const wire::Alert& a = message.alert();
+      if (a.state() == wire::ALERT_CLOSED || a.severity() == wire::SEVERITY_INFO) {
+        relayed_alerts_.erase(a.id());
+      } else {
+        relayed_alerts_[a.id()] = message;
+        if (relayed_alerts_.size() > kRelayedAlerts) relayed_alerts_.erase(relayed_alerts_.begin());
+      }
+      return Send(message, false);
+    }
+    default:
+      return;  // the relay carries nothing else
+  }
+}
+
+bool ViewerRoom::relaying() const {
+  return relayed_status_ && SteadySeconds() - relayed_status_s_ < kRelayedStatusSeconds;
+}
+
+void ViewerRoom::Send(const wire::Envelope& message, bool droppable) {
   if (viewers_.empty()) return;  // nobody to encode it for
   auto frame = std::make_shared<std::string>();
   if (Status s = AppendFrame(message, frame.get()); !s) return;
@@ -108,6 +148,14 @@ void ViewerRoom::RememberSegment(const ActivitySegment& seg) {
 }
 
 void ViewerRoom::SendStatus(wire::Envelope* e, FramedSocket* only) {
+  if (relaying()) {
+    // The capture server's status is what viewers see, not this one's.
+    if (!only) return;
+    wire::Envelope relayed = *relayed_status_;
+    relayed.mutable_status()->set_viewers(static_cast<int>(viewers_.size()));
+    only->Send(relayed);
+    return;
+  }
   wire::SessionStatus* s = e->mutable_status();
   s->set_viewers(static_cast<int>(viewers_.size()));
   for (const wire::ActivitySegment& seg : recent_) *s->add_recent_activities() = seg;

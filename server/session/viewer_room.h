@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -41,6 +42,19 @@ class ViewerRoom {
   Status Acknowledge(const wire::AlertAck& ack, const std::string& by);
   // Serialised once for all.
   void Broadcast(const wire::Envelope& message, bool droppable);
+  // Every message the room broadcasts of its own (poses, alerts and their
+  // acknowledgements, status) is handed to OUT too: the cluster's relay.
+  void RelayTo(std::function<void(const wire::Envelope&)> out) { relay_to_ = std::move(out); }
+  // A pose, status or alert of the session from the server with its capture
+  // node (SessionRelay), shown as it came. Its status stands in for the
+  // room's own while such statuses keep coming.
+  void ShowRelayed(const wire::Envelope& message);
+  // Whether the session's status is relayed (one came in the last seconds).
+  bool relaying() const;
+  // The capture node is here now: the room's own status counts again.
+  void StopRelaying() { relayed_status_.reset(); }
+  // Whether alert ID came relayed, and was not raised here.
+  bool RelayedAlert(uint64_t id) const { return !alerts_.count(id) && relayed_alerts_.count(id); }
   // Poses the viewers' full queues dropped to make room, all broadcasts
   // together (any thread).
   uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
@@ -51,6 +65,7 @@ class ViewerRoom {
   void SendStatus(wire::Envelope* status, FramedSocket* only);
 
  private:
+  void Send(const wire::Envelope& message, bool droppable);  // to every viewer
   const std::string id_;
   const wire::Envelope skeleton_;
   HistoryStore* history_;
@@ -63,6 +78,12 @@ class ViewerRoom {
   uint64_t next_unstored_alert_ = kFirstUnstoredAlert;
   std::deque<wire::ActivitySegment> recent_;
   std::atomic<uint64_t> dropped_{0};
+  std::function<void(const wire::Envelope&)> relay_to_;
+  // Relayed: open and acknowledged alerts, by the ids of the capture
+  // server's history (which may be this one's ids of other alerts).
+  std::map<uint64_t, wire::Envelope> relayed_alerts_;
+  std::optional<wire::Envelope> relayed_status_;
+  double relayed_status_s_ = 0;  // SteadySeconds() when it came
 };
 
 }  // namespace posewatch

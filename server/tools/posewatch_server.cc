@@ -26,6 +26,7 @@
 #include "common/util/install_paths.h"
 #include "proto/vmc/vmc_sender.h"
 #include "server/cluster/jetstream_samples.h"
+#include "server/cluster/nats_relay.h"
 #include "server/cluster/session_leases.h"
 #include "server/database/database_cache.h"
 #include "server/net/reconstruction_server.h"
@@ -319,6 +320,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<pw::NatsConnection> nats_connection;
   std::unique_ptr<pw::JetStreamSamples> stream;
   std::unique_ptr<pw::SessionLeases> leases;
+  std::unique_ptr<pw::NatsRelay> relay;
   if (!nats_urls.empty()) {
     pw::Result<std::unique_ptr<pw::NatsConnection>> nc = pw::NatsConnection::Connect(nats_urls);
     if (!nc) return fail("--nats" + config.Where("nats") + ": " + nc.error().message);
@@ -341,6 +343,10 @@ int main(int argc, char** argv) {
     if (!l) return fail("--nats" + config.Where("nats") + ": " + l.error().message);
     leases = std::move(*l);
     options.owners = leases.get();
+    // Viewers of a session may be on any server: they see the capture server's.
+    relay = std::make_unique<pw::NatsRelay>(*nats_connection, lease.owner,
+                                            [](const std::string& s) { spdlog::warn("{}", s); });
+    options.session.relay = relay.get();
     spdlog::info("cluster: samples replicated in JetStream at {} ({} copies); sessions owned as {}",
                  nats_connection->urls(), nats.replicas, lease.owner);
   }

@@ -1,0 +1,162 @@
+#include "server/cluster/nats_relay.h"
+
+#include <nats/nats.h>
+
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "common/util/log_text.h"
+#include "proto/framing.h"
+
+namespace posewatch {
+namespace {
+
+constexpr size_t kMaxBy = 128;  // a credential's name, as the server that checked it sent it
+// What waits for a follower that falls behind; beyond it the library drops
+// (poses: a viewer loses old poses, not its place).
+constexpr int kPendingMessages = 4096, kPendingBytes = 16 << 20;
+
+std::string OutSubject(const std::string& session) {
+  return "pw.out." + SubjectToken(session);
+}
+std::string AckSubject(const std::string& session) {
+  return "pw.ack." + SubjectToken(session);
+}
+
+}  // namespace
+
+// One Follow: its two subscriptions, and what they deliver to. The library
+// holds a reference per subscription until it has delivered its last message.
+class NatsRelay::Subscription : public SessionRelay::Feed {
+ public:
+  struct Target {
+    NatsRelay* relay;
+    std::function<void(Relayed)> on;
+    std::mutex mutex;  // held while ON runs: once the feed is gone, it never does
+    bool gone = false;
+  };
+  explicit Subscription(std::shared_ptr<Target> target) : target_(std::move(target)) {}
+  ~Subscription() override {
+    {
+      std::lock_guard lock(target_->mutex);
+      target_->gone = true;
+    }
+    for (natsSubscription* sub : subs_) {
+      natsSubscription_Unsubscribe(sub);
+      natsSubscription_Destroy(sub);
+    }
+  }
+
+  Status Add(natsConnection* nc, const std::string& subject, bool acks) {
+    // One reference for the library, given back once it delivers no more.
+    auto* held = new std::shared_ptr<Target>(target_);
+    natsSubscription* sub = nullptr;
+    natsStatus s = natsConnection_Subscribe(&sub, nc, subject.c_str(),
+                                            acks ? &OnMessage<true> : &OnMessage<false>, held);
+    if (s != NATS_OK) {
+      delete held;
+      return Error{"NATS: cannot follow " + subject + ": " + NatsWhy(s)};
+    }
+    subs_.push_back(sub);
+    s = natsSubscription_SetOnCompleteCB(sub, &OnComplete, held);
+    if (s == NATS_OK) s = natsSubscription_SetPendingLimits(sub, kPendingMessages, kPendingBytes);
+    if (s != NATS_OK) return Error{"NATS: cannot follow " + subject + ": " + NatsWhy(s)};
+    return {};
+  }
+
+ private:
+  static void OnComplete(void* closure) { delete static_cast<std::shared_ptr<Target>*>(closure); }
+
+  template <bool kAcks>
+  static void OnMessage(natsConnection*, natsSubscription*, natsMsg* msg, void* closure) {
+    Target& t = **static_cast<std::shared_ptr<Target>*>(closure);
+    Result<std::optional<Relayed>> r = Check(*t.relay, msg, kAcks);
+    natsMsg_Destroy(msg);
+    if (!r) {
+      // The first of each thousand: a publisher gone wrong does not fill the log.
+      if (t.relay->refused_.fetch_add(1) % 1000 == 0) t.relay->log_(r.error().message);
+      return;
+    }
+    if (!*r) return;
+    std::lock_guard lock(t.mutex);
+    if (!t.gone) t.on(std::move(**r));
+  }
+
+  // What MSG relays (none: this server's own, not relayed back), or why it is refused.
+  static Result<std::optional<Relayed>> Check(const NatsRelay& relay, natsMsg* msg, bool acks) {
+    const char* server = nullptr;
+    if (natsMsgHeader_Get(msg, kServerHeader, &server) == NATS_OK && relay.name_ == server) {
+      return std::optional<Relayed>();
+    }
+    const std::string where = std::string("NATS: a message on ") + natsMsg_GetSubject(msg) +
+                              " from " + LogText(server ? server : "no server", 64);
+    Relayed r;
+    const int size = natsMsg_GetDataLength(msg);
+    if (static_cast<size_t>(size) > kMaxFrameBytes) {
+      return Error{where + " refused: " + std::to_string(size) + " bytes"};
+    }
+    if (!r.message.ParseFromArray(natsMsg_GetData(msg), size)) {
+      return Error{where + " refused: not a posewatch envelope"};
+    }
+    const auto kind = r.message.body_case();
+    if (acks) {
+      const char* by = nullptr;
+      if (kind != wire::Envelope::kAlertAck || natsMsgHeader_Get(msg, kByHeader, &by) != NATS_OK ||
+          !*by || std::string_view(by).size() > kMaxBy) {
+        return Error{where + " refused: not an alert acknowledgement with who made it"};
+      }
+      r.by = by;
+    } else if (kind != wire::Envelope::kPose && kind != wire::Envelope::kStatus &&
+               kind != wire::Envelope::kAlert) {
+      return Error{where + " refused: message " + std::to_string(kind) +
+                   " is not a pose, status or alert"};
+    }
+    return std::optional<Relayed>(std::move(r));
+  }
+
+  std::shared_ptr<Target> target_;
+  std::vector<natsSubscription*> subs_;
+};
+
+NatsRelay::NatsRelay(NatsConnection& connection, std::string name, Logger log)
+    : connection_(connection), name_(std::move(name)), log_(std::move(log)) {}
+
+void NatsRelay::Send(const std::string& subject, const wire::Envelope& message,
+                     const std::string& by) {
+  std::string data;
+  message.SerializeToString(&data);
+  natsMsg* msg = nullptr;
+  natsStatus s =
+      natsMsg_Create(&msg, subject.c_str(), nullptr, data.data(), static_cast<int>(data.size()));
+  if (s == NATS_OK) s = natsMsgHeader_Set(msg, kServerHeader, name_.c_str());
+  if (s == NATS_OK && !by.empty()) s = natsMsgHeader_Set(msg, kByHeader, by.c_str());
+  // Buffered by the library (and kept while it reconnects): never waits.
+  if (s == NATS_OK) s = natsConnection_PublishMsg(connection_.get(), msg);
+  natsMsg_Destroy(msg);
+  if (s != NATS_OK) log_("NATS: cannot relay to " + subject + ": " + NatsWhy(s));
+}
+
+void NatsRelay::Publish(const std::string& session, const wire::Envelope& message) {
+  Send(OutSubject(session), message, "");
+}
+
+void NatsRelay::Acknowledge(const std::string& session, const wire::AlertAck& ack,
+                            const std::string& by) {
+  wire::Envelope e;
+  *e.mutable_alert_ack() = ack;
+  Send(AckSubject(session), e, by.substr(0, kMaxBy));
+}
+
+Result<std::unique_ptr<SessionRelay::Feed>> NatsRelay::Follow(const std::string& session,
+                                                              std::function<void(Relayed)> on) {
+  auto target = std::make_shared<Subscription::Target>();
+  target->relay = this;
+  target->on = std::move(on);
+  auto feed = std::make_unique<Subscription>(target);
+  if (Status s = feed->Add(connection_.get(), OutSubject(session), false); !s) return s.error();
+  if (Status s = feed->Add(connection_.get(), AckSubject(session), true); !s) return s.error();
+  return std::unique_ptr<Feed>(std::move(feed));
+}
+
+}  // namespace posewatch

@@ -1,0 +1,47 @@
+#pragma once
+// The session relay on core NATS (docs/cluster.md, "Viewers on any server"):
+// what a session's capture server shows its viewers goes to
+// pw.out.<session>, and acknowledgements made elsewhere to pw.ack.<session>.
+// Poses are not kept: a viewer that was not listening missed them, as on
+// one server. Each message carries its server's name, so none comes back to it.
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "server/cluster/nats_connection.h"
+#include "server/session/session_relay.h"
+
+namespace posewatch {
+
+class NatsRelay : public SessionRelay {
+ public:
+  using Logger = std::function<void(const std::string&)>;
+  // NAME: this server's (--nats-name). CONNECTION outlives the relay; LOG
+  // is told of messages refused (on the library's threads).
+  NatsRelay(NatsConnection& connection, std::string name, Logger log);
+
+  void Publish(const std::string& session, const wire::Envelope& message) override;
+  void Acknowledge(const std::string& session, const wire::AlertAck& ack,
+                   const std::string& by) override;
+  Result<std::unique_ptr<Feed>> Follow(const std::string& session,
+                                       std::function<void(Relayed)> on) override;
+
+  // Messages followed and refused: not an envelope, or not one a relay carries.
+  uint64_t refused() const { return refused_.load(); }
+
+  static constexpr const char* kServerHeader = "pw-server";  // the publishing server's name
+  static constexpr const char* kByHeader = "pw-by";          // who acknowledged, on pw.ack
+
+ private:
+  class Subscription;
+  void Send(const std::string& subject, const wire::Envelope& message, const std::string& by);
+
+  NatsConnection& connection_;
+  const std::string name_;
+  Logger log_;
+  std::atomic<uint64_t> refused_{0};
+};
+
+}  // namespace posewatch

@@ -1,0 +1,44 @@
+#pragma once
+// What the server with a patient's capture node shows its viewers, relayed
+// to the viewers of that patient on the cluster's other servers, and their
+// alert acknowledgements back (docs/cluster.md, "Viewers on any server").
+// No NATS here: server/cluster/nats_relay.* implements it.
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "common/util/result.h"
+#include "proto/posewatch.pb.h"
+
+namespace posewatch {
+
+// One relayed message: a pose, a status or an alert of the session, or (BY
+// set) an alert acknowledgement made by BY at another server.
+struct Relayed {
+  wire::Envelope message;
+  std::string by;
+};
+
+class SessionRelay {
+ public:
+  virtual ~SessionRelay() = default;
+  // To the other servers' viewers of SESSION: a pose, a status or an alert.
+  virtual void Publish(const std::string& session, const wire::Envelope& message) = 0;
+  // To the server with SESSION's capture node: clinic staff BY acknowledged
+  // or closed an alert it raised.
+  virtual void Acknowledge(const std::string& session, const wire::AlertAck& ack,
+                           const std::string& by) = 0;
+
+  // What other servers relay of one session, while it is open.
+  class Feed {
+   public:
+    virtual ~Feed() = default;  // nothing is delivered once it is gone
+  };
+  // Delivers what the other servers relay of SESSION to ON, on any thread,
+  // checked: only the kinds above, and never this server's own.
+  virtual Result<std::unique_ptr<Feed>> Follow(const std::string& session,
+                                               std::function<void(Relayed)> on) = 0;
+};
+
+}  // namespace posewatch

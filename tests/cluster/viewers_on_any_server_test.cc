@@ -1,0 +1,153 @@
+// Two servers of a cluster on one NATS: a patient's capture node on one,
+// a viewer of the patient on the other. The viewer sees the capture
+// server's poses, status and alerts, and acknowledges its alerts there.
+
+#include <nats/nats.h>
+
+#include <gtest/gtest.h>
+
+#include "server/cluster/nats_relay.h"
+#include "tests/server/server_fixture.h"
+#include "tests/support/nats_server.h"
+
+namespace posewatch::testing {
+namespace {
+
+class ViewersOnAnyServer : public ServerTest {
+ protected:
+  ViewersOnAnyServer() : nats_(scratch_.path() / "nats") {}
+  void SetUp() override {
+    ASSERT_TRUE(nats_.Start());
+    for (auto* c : {&a_connection_, &b_connection_}) {
+      Result<std::unique_ptr<NatsConnection>> nc = NatsConnection::Connect({nats_.url()});
+      ASSERT_TRUE(nc) << nc.error().message;
+      *c = std::move(*nc);
+    }
+    auto log = [this](const std::string& line) {
+      std::lock_guard lock(log_mutex_);
+      log_.push_back(line);
+    };
+    relay_a_ = std::make_unique<NatsRelay>(*a_connection_, "server-a", log);
+    relay_b_ = std::make_unique<NatsRelay>(*b_connection_, "server-b", log);
+    for (auto [history, dir] : {std::pair{&history_a_, "a"}, {&history_b_, "b"}}) {
+      Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(scratch_.path() / dir);
+      ASSERT_TRUE(h) << h.error().message;
+      *history = std::move(*h);
+    }
+    // Server A (the fixture's), which gets the capture node.
+    ServerOptions a = DefaultOptions();
+    a.session.data_dir = scratch_.path() / "a";
+    a.session.history = history_a_.get();
+    a.session.relay = relay_a_.get();
+    a.session.offline_alert_seconds = 1;
+    StartServer(a);
+    // Server B, which gets the viewer.
+    ServerOptions b = DefaultOptions();
+    b.session.data_dir = scratch_.path() / "b";
+    b.session.history = history_b_.get();
+    b.session.relay = relay_b_.get();
+    server_b_ = std::make_unique<ReconstructionServer>(io_b_, *dbs_, credentials_, b, log);
+    ASSERT_TRUE(server_b_->Start().ok());
+    thread_b_ = std::thread([this] { io_b_.run(); });
+  }
+  void TearDown() override {
+    if (server_b_) {
+      asio::post(io_b_, [this] { server_b_->Stop(); });
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      io_b_.stop();
+      thread_b_.join();
+      server_b_.reset();
+    }
+    ServerTest::TearDown();
+  }
+  asio::ip::tcp::socket ConnectToB() {
+    asio::ip::tcp::socket s(client_io_);
+    s.connect({asio::ip::make_address("127.0.0.1"), server_b_->port()});
+    timeval tv{5, 0};
+    setsockopt(s.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+    return s;
+  }
+
+  NatsServer nats_;
+  std::unique_ptr<NatsConnection> a_connection_, b_connection_;
+  std::unique_ptr<NatsRelay> relay_a_, relay_b_;
+  std::unique_ptr<HistoryStore> history_a_, history_b_;
+  asio::io_context io_b_;
+  std::unique_ptr<ReconstructionServer> server_b_;
+  std::thread thread_b_;
+};
+
+TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesItsAlertsThere) {
+  asio::ip::tcp::socket viewer = ConnectToB();
+  FrameDecoder vd;
+  Write(viewer, ViewerHello());
+  std::optional<wire::Envelope> own =
+      ReadUntil(viewer, &vd, [](const wire::Envelope& e) { return e.has_status(); });
+  ASSERT_TRUE(own);
+  EXPECT_FALSE(own->status().capture_connected()) << "B has no capture node, and says so";
+  // B follows the relay once its viewer is in; poses published before that are missed.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  natsConnection_Flush(b_connection_->get());
+
+  asio::ip::tcp::socket capture = Connect();
+  FrameDecoder cd;
+  Write(capture, CaptureHello());
+  ASSERT_TRUE(ReadUntil(capture, &cd, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  for (uint64_t first = 1; first < 300; first += 20) Send(capture, Batch(first, 20));
+  ASSERT_TRUE(AwaitAck(capture, &cd, 299));
+
+  std::optional<wire::Envelope> pose =
+      ReadUntil(viewer, &vd, [](const wire::Envelope& e) { return e.has_pose(); });
+  ASSERT_TRUE(pose) << "no pose relayed from A";
+  EXPECT_GT(pose->pose().server_time_us(), 0);
+  EXPECT_TRUE(ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
+    return e.has_status() && e.status().capture_connected() && e.status().viewers() == 1;
+  })) << "A's status, with B's own viewer count";
+
+  // The node goes silent mid-take: A raises capture_offline, stored in A's history.
+  capture.close();
+  std::optional<wire::Envelope> alert = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().kind() == "capture_offline";
+  });
+  ASSERT_TRUE(alert) << "no alert relayed from A";
+  Result<std::vector<AlertRow>> at_a = history_a_->Alerts("ward-3", true);
+  ASSERT_TRUE(at_a);
+  ASSERT_EQ(at_a->size(), 1u);
+  EXPECT_EQ(static_cast<uint64_t>(at_a->front().id), alert->alert().id());
+  Result<std::vector<AlertRow>> at_b = history_b_->Alerts("ward-3", false);
+  ASSERT_TRUE(at_b);
+  EXPECT_TRUE(at_b->empty()) << "B stores nothing of A's alerts";
+
+  // Acknowledged at B's viewer: stored in A's history, then shown.
+  wire::Envelope ack;
+  ack.mutable_alert_ack()->set_id(alert->alert().id());
+  Send(viewer, ack);
+  std::optional<wire::Envelope> update = ReadUntil(viewer, &vd, [&](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().id() == alert->alert().id() &&
+           e.alert().state() == wire::ALERT_ACKNOWLEDGED;
+  });
+  ASSERT_TRUE(update) << "the acknowledgement did not come back from A";
+  EXPECT_EQ(update->alert().acknowledged_by(), "Nurse Jo");
+  at_a = history_a_->Alerts("ward-3", false);
+  ASSERT_TRUE(at_a);
+  ASSERT_EQ(at_a->size(), 1u);
+  EXPECT_EQ(at_a->front().state, "acknowledged");
+  EXPECT_EQ(at_a->front().acknowledged_by, "Nurse Jo");
+
+  // A viewer joining B later is shown the open alert and A's status.
+  asio::ip::tcp::socket late = ConnectToB();
+  FrameDecoder ld;
+  Write(late, ViewerHello());
+  EXPECT_TRUE(ReadUntil(late, &ld, [&](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().id() == alert->alert().id();
+  }));
+  std::optional<wire::Envelope> status =
+      ReadUntil(late, &ld, [](const wire::Envelope& e) { return e.has_status(); });
+  ASSERT_TRUE(status);
+  EXPECT_FALSE(status->status().take_ended()) << "A's take goes on";
+  EXPECT_EQ(status->status().viewers(), 2);
+  EXPECT_EQ(relay_a_->refused() + relay_b_->refused(), 0u);
+}
+
+}  // namespace
+}  // namespace posewatch::testing
