@@ -41,6 +41,11 @@ if(POSEWATCH_BUILD_TESTS)
     COMMAND posewatch-bench-capacity --patients 1 --viewers-per-patient 1 --compare-tls
             --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
   set_tests_properties(bench_capacity_smoke PROPERTIES SKIP_RETURN_CODE 77)
+  # The cluster's relay: a nats-server, and a second server for half the viewers.
+  add_test(NAME bench_capacity_relay_smoke
+    COMMAND posewatch-bench-capacity --patients 1 --viewers-per-patient 2 --relay
+            --take ${POSEWATCH_MOCAP_DIR}/cmu-cc/002_03.bvh)
+  set_tests_properties(bench_capacity_relay_smoke PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
 add_executable(posewatch-bench-hid hid_timing_bench.cc)

@@ -12,10 +12,16 @@
 // Per level it reports those, the server's CPU, its memory per patient, and
 // where the core's time went by stage (the sessions' own counters, read
 // from the server's --stats file).
+// With --relay the servers are a cluster (docs/cluster.md): a nats-server
+// (on the load's core) and a second posewatch-server, B (on the server's
+// core, so that both paths' fan-out to viewers shares one core; or
+// --relay-cpu), both servers with --nats, and every other viewer watches
+// on B, which gets the poses through NATS. The viewers' latency is then
+// reported direct and relayed, and their ratio.
 //
 //   posewatch-bench-capacity [--patients 10,20,...] [--viewers-per-patient V]
 //                            [--server-cpu 0] [--load-cpu 1] [--take T.bvh] [--json OUT]
-//                            [--tls | --compare-tls]
+//                            [--tls | --compare-tls] [--relay]
 
 #include <fcntl.h>
 #include <sched.h>
@@ -109,11 +115,46 @@ pw::Result<Tls> MakeTls(const fs::path& dir) {
   return Tls{(dir / "server.pem").string(), (dir / "server.key").string(), *client};
 }
 
-// posewatch-server on CPU, on loopback (plaintext without TLS), its log in
-// WORK/server.log.
+// Runs ARGS pinned to CPU, its output in LOG, without this process's
+// POSEWATCH_DEFAULT_CONFIG (a server reads no /etc/posewatch/server.toml).
+pw::Result<pid_t> Spawn(std::vector<std::string> args, int cpu, const fs::path& log) {
+  // Made before the fork: the child only calls what is safe after it.
+  std::vector<std::string> env_text = {"POSEWATCH_DEFAULT_CONFIG="};
+  for (char** e = environ; *e; ++e) {
+    if (std::string_view(*e).rfind("POSEWATCH_DEFAULT_CONFIG=", 0) != 0) env_text.push_back(*e);
+  }
+  std::vector<char*> env;
+  for (std::string& e : env_text) env.push_back(e.data());
+  env.push_back(nullptr);
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const std::string log_path = log.string();
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  std::fflush(nullptr);  // the child must not print this process's buffered output again
+  const pid_t pid = fork();
+  if (pid < 0) return pw::Error{std::string("fork: ") + std::strerror(errno)};
+  if (pid == 0) {
+    const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd < 0 || dup2(fd, STDOUT_FILENO) < 0 || dup2(fd, STDERR_FILENO) < 0) _exit(125);
+    if (sched_setaffinity(0, sizeof(set), &set) != 0) _exit(126);
+    execve(argv[0], argv.data(), env.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// posewatch-server on CPU, on loopback (plaintext without TLS), with the
+// credentials in WORK/credentials (or CREDENTIALS) and EXTRA arguments; its
+// log in WORK/server.log.
 pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::path& work,
-                               const std::string& db, const std::string& cache, const Tls* tls) {
+                               const std::string& db, const std::string& cache, const Tls* tls,
+                               const std::vector<std::string>& extra = {},
+                               fs::path credentials = {}) {
   const fs::path port_file = work / "port";
+  if (credentials.empty()) credentials = work / "credentials";
   std::vector<std::string> args = {binary,
                                    "--listen",
                                    "127.0.0.1:0",
@@ -126,7 +167,7 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
                                    "--data",
                                    (work / "data").string(),
                                    "--credentials",
-                                   (work / "credentials").string(),
+                                   credentials.string(),
                                    "--stats",
                                    (work / "stats.json").string()};
   if (tls) {
@@ -134,32 +175,11 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
   } else {
     args.push_back("--insecure-loopback");
   }
-  // Made before the fork: the child only calls what is safe after it. The
-  // server reads no /etc/posewatch/server.toml (POSEWATCH_DEFAULT_CONFIG empty).
-  std::vector<std::string> env_text = {"POSEWATCH_DEFAULT_CONFIG="};
-  for (char** e = environ; *e; ++e) {
-    if (std::string_view(*e).rfind("POSEWATCH_DEFAULT_CONFIG=", 0) != 0) env_text.push_back(*e);
-  }
-  std::vector<char*> env;
-  for (std::string& e : env_text) env.push_back(e.data());
-  env.push_back(nullptr);
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const std::string log = (work / "server.log").string();
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  std::fflush(nullptr);  // the child must not print this process's buffered output again
-  const pid_t pid = fork();
-  if (pid < 0) return pw::Error{std::string("fork: ") + std::strerror(errno)};
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd < 0 || dup2(fd, STDOUT_FILENO) < 0 || dup2(fd, STDERR_FILENO) < 0) _exit(125);
-    if (sched_setaffinity(0, sizeof(set), &set) != 0) _exit(126);
-    execve(binary.c_str(), argv.data(), env.data());
-    _exit(127);
-  }
+  args.insert(args.end(), extra.begin(), extra.end());
+  fs::create_directories(work);
+  pw::Result<pid_t> spawned = Spawn(std::move(args), cpu, work / "server.log");
+  if (!spawned) return spawned.error();
+  const pid_t pid = *spawned;
   for (int i = 0; i < 600; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     pw::Result<std::string> port = pw::ReadFile(port_file);
@@ -175,6 +195,40 @@ pw::Result<Server> StartServer(const std::string& binary, int cpu, const fs::pat
   kill(pid, SIGKILL);
   waitpid(pid, nullptr, 0);
   return pw::Error{"posewatch-server did not start within 60 s"};
+}
+
+// A nats-server with JetStream on loopback (--relay), pinned to CPU, its store in WORK.
+struct Nats {
+  pid_t pid = -1;
+  std::string url;
+};
+
+pw::Result<Nats> StartNats(int cpu, const fs::path& work) {
+  fs::create_directories(work);
+  // Debian puts it in /usr/sbin.
+  const std::string program =
+      fs::exists("/usr/sbin/nats-server") ? "/usr/sbin/nats-server" : "/usr/bin/nats-server";
+  pw::Result<pid_t> pid = Spawn({program, "-js", "-a", "127.0.0.1", "-p", "-1", "-sd",
+                                 (work / "store").string(), "--ports_file_dir", work.string()},
+                                cpu, work / "nats.log");
+  if (!pid) return pid.error();
+  for (int i = 0; i < 100; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::error_code ec;
+    for (const fs::directory_entry& e : fs::directory_iterator(work, ec)) {
+      if (e.path().extension() != ".ports") continue;
+      pw::Result<std::string> text = pw::ReadFile(e.path());
+      const nlohmann::json ports =
+          text ? nlohmann::json::parse(*text, nullptr, false) : nlohmann::json();
+      if (ports.is_object() && ports.contains("nats") && ports["nats"].is_array() &&
+          !ports["nats"].empty() && ports["nats"][0].is_string()) {
+        return Nats{*pid, ports["nats"][0].get<std::string>()};
+      }
+    }
+  }
+  kill(*pid, SIGKILL);
+  waitpid(*pid, nullptr, 0);
+  return pw::Error{program + " did not start within 10 s; see " + (work / "nats.log").string()};
 }
 
 // The database cache is made before the first level, so that every level's
@@ -207,17 +261,22 @@ struct Level {
   double take_s = 0, wall_s = 0;
   uint64_t sent = 0, stored = 0, batches = 0;
   int unfinished = 0;  // nodes whose samples were not all acknowledged
-  double worst_lag_s = 0, p99_ms = 0, p50_ms = 0, viewer_p99_ms = 0;
+  double worst_lag_s = 0, p99_ms = 0, p50_ms = 0, viewer_p50_ms = 0, viewer_p99_ms = 0;
+  // --relay: the viewers on the second server, through NATS (the others are direct).
+  bool relay = false;
+  double relayed_p50_ms = 0, relayed_p99_ms = 0;
+  uint64_t relayed_poses_received = 0;
+  double relay_server_cpu = 0;          // B's cores busy
   double server_cpu = 0, load_cpu = 0;  // cores busy
   double memory_per_patient_mb = 0;
   uint64_t poses = 0, poses_received = 0, dropped = 0;
   std::map<std::string, double> stage_share;  // cores busy, by stage
 };
 
-pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int patients,
-                           int viewers_per, double ramp, const fs::path& work,
+pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int relay_cpu,
+                           int patients, int viewers_per, double ramp, const fs::path& work,
                            const std::string& db, const std::string& cache, const std::string& take,
-                           const Tls* tls) {
+                           const Tls* tls, const std::string& nats_url) {
   std::error_code ec;
   fs::remove_all(work, ec);
   fs::create_directories(work);
@@ -255,14 +314,35 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
     spools.push_back(std::move(*spool));
   }
 
-  pw::Result<Server> server = StartServer(server_bin, server_cpu, work, db, cache, tls);
+  const bool relay = !nats_url.empty();
+  const auto cluster = [&](const char* name) {
+    return relay ? std::vector<std::string>{"--nats", nats_url, "--nats-name", name}
+                 : std::vector<std::string>{};
+  };
+  pw::Result<Server> server =
+      StartServer(server_bin, server_cpu, work, db, cache, tls, cluster("bench-a"));
   if (!server) return server.error();
   const double idle_rss = ResidentBytes(server->pid);
+  // B, which only has viewers.
+  std::optional<Server> viewers_server;
+  if (relay) {
+    pw::Result<Server> b = StartServer(server_bin, relay_cpu, work / "b", db, cache, tls,
+                                       cluster("bench-b"), work / "credentials");
+    if (!b) {
+      kill(server->pid, SIGKILL);
+      waitpid(server->pid, nullptr, 0);
+      return b.error();
+    }
+    viewers_server = *b;
+  }
+  // With --relay every other viewer is B's.
+  const auto relayed = [&](size_t v) { return relay && v % 2 == 1; };
 
   const std::shared_ptr<asio::ssl::context> client_tls = tls ? tls->client : nullptr;
   std::vector<std::unique_ptr<pw::ViewerLink>> links;
   for (size_t v = 0; v < viewer_tokens.size(); ++v) {
-    pw::LinkOptions lo{{{{"127.0.0.1", server->port}, client_tls}},
+    const std::string& port = relayed(v) ? viewers_server->port : server->port;
+    pw::LinkOptions lo{{{{"127.0.0.1", port}, client_tls}},
                        "p" + std::to_string(v / static_cast<size_t>(viewers_per)),
                        viewer_tokens[v]};
     links.push_back(std::make_unique<pw::ViewerLink>(lo, nullptr));
@@ -278,6 +358,7 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   std::vector<std::string> failures(patients);
   volatile std::sig_atomic_t never = 0;
   const double cpu0 = CpuSeconds(), server_cpu0 = ProcessCpuSeconds(server->pid);
+  const double relay_cpu0 = viewers_server ? ProcessCpuSeconds(viewers_server->pid) : 0;
   const auto t0 = std::chrono::steady_clock::now();
   std::atomic<int> running{patients};
   std::vector<std::thread> nodes;
@@ -310,14 +391,26 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   level.load_cpu = (CpuSeconds() - cpu0) / level.wall_s;
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the last poses reach viewers
 
-  std::vector<double> latencies;
-  for (auto& l : links) {
-    const std::vector<double> lat = l->Latencies();
-    latencies.insert(latencies.end(), lat.begin(), lat.end());
-    level.poses_received += l->Snapshot().poses;
-    l->Stop();
+  std::vector<double> latencies[2];  // direct, relayed
+  for (size_t v = 0; v < links.size(); ++v) {
+    const std::vector<double> lat = links[v]->Latencies();
+    latencies[relayed(v)].insert(latencies[relayed(v)].end(), lat.begin(), lat.end());
+    (relayed(v) ? level.relayed_poses_received : level.poses_received) +=
+        links[v]->Snapshot().poses;
+    links[v]->Stop();
   }
-  level.viewer_p99_ms = pw::Percentile(latencies, 0.99);
+  level.viewer_p50_ms = pw::Percentile(latencies[0], 0.5);
+  level.viewer_p99_ms = pw::Percentile(latencies[0], 0.99);
+  level.relay = relay;
+  if (viewers_server) {
+    level.relay_server_cpu = (ProcessCpuSeconds(viewers_server->pid) - relay_cpu0) / level.wall_s;
+  }
+  level.relayed_p50_ms = pw::Percentile(latencies[1], 0.5);
+  level.relayed_p99_ms = pw::Percentile(latencies[1], 0.99);
+  if (viewers_server) {
+    kill(viewers_server->pid, SIGTERM);
+    waitpid(viewers_server->pid, nullptr, 0);
+  }
   level.server_cpu = (ProcessCpuSeconds(server->pid) - server_cpu0) / level.wall_s;
   // The server writes its counters as it stops (read with at(): a missing
   // field is an error, not a default).
@@ -362,6 +455,11 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   // What no stage counts: the event loop, the sockets, timers, the kernel.
   level.stage_share["other"] = std::max(0.0, level.server_cpu - staged);
   level.memory_per_patient_mb = (peak_rss - idle_rss) / patients / 1e6;
+  // Not a level not held: the relay is broken.
+  if (relay && viewers_per > 0 && level.relayed_poses_received == 0) {
+    return pw::Error{"no pose reached the viewers on the second server through NATS; see " +
+                     (work / "b" / "server.log").string()};
+  }
 
   std::ostringstream why;
   if (level.unfinished) why << level.unfinished << " nodes not fully acknowledged; ";
@@ -370,6 +468,7 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int pa
   }
   if (level.worst_lag_s >= kMaxLagSeconds) why << "lag " << level.worst_lag_s << " s; ";
   if (level.p99_ms >= kMaxP99Ms) why << "p99 " << level.p99_ms << " ms; ";
+
   level.why = why.str();
   level.held = level.why.empty();
   fs::remove_all(work, ec);
@@ -388,6 +487,15 @@ void Print(const Level& r) {
               r.patients, r.viewers, r.tls ? "TLS" : "plaintext", r.held ? "yes" : "no",
               r.worst_lag_s, r.p50_ms, r.p99_ms, r.viewer_p99_ms, r.server_cpu, r.load_cpu,
               r.memory_per_patient_mb, r.batches / r.wall_s / r.patients, stages.c_str());
+  if (r.relay) {
+    std::printf(
+        "         viewers direct: p50 %.2f, p99 %.2f ms (%llu poses); through NATS: p50 "
+        "%.2f, p99 %.2f ms (%llu poses); p99 ratio %.2f; B busy %.2f cores\n",
+        r.viewer_p50_ms, r.viewer_p99_ms, static_cast<unsigned long long>(r.poses_received),
+        r.relayed_p50_ms, r.relayed_p99_ms,
+        static_cast<unsigned long long>(r.relayed_poses_received),
+        r.viewer_p99_ms > 0 ? r.relayed_p99_ms / r.viewer_p99_ms : 0.0, r.relay_server_cpu);
+  }
   if (!r.held) std::printf("         not held: %s\n", r.why.c_str());
   if (r.load_cpu > 0.9) {
     std::printf("         the load core was %.0f%% busy: the load, not the server, may limit\n",
@@ -412,7 +520,14 @@ nlohmann::ordered_json ToJson(const Level& r) {
   j["worst_lag_s"] = r.worst_lag_s;
   j["pose_latency_p50_ms"] = r.p50_ms;
   j["pose_latency_p99_ms"] = r.p99_ms;
+  j["viewer_latency_p50_ms"] = r.viewer_p50_ms;
   j["viewer_latency_p99_ms"] = r.viewer_p99_ms;
+  if (r.relay) {
+    j["relayed_viewer_latency_p50_ms"] = r.relayed_p50_ms;
+    j["relayed_viewer_latency_p99_ms"] = r.relayed_p99_ms;
+    j["relayed_poses_received"] = r.relayed_poses_received;
+    j["relay_server_cores"] = r.relay_server_cpu;
+  }
   j["poses"] = r.poses;
   j["poses_received"] = r.poses_received;
   j["dropped_poses"] = r.dropped;
@@ -428,11 +543,11 @@ nlohmann::ordered_json ToJson(const Level& r) {
 int main(int argc, char** argv) {
   CLI::App app{"capacity benchmark: patients one server core holds in real time"};
   std::vector<int> levels = {10, 20, 30, 40, 50, 60, 70, 80};
-  int viewers_per = 0, server_cpu = 0, load_cpu = 1;
+  int viewers_per = 0, server_cpu = 0, load_cpu = 1, relay_cpu = -1;
   std::string db = std::string(POSEWATCH_MOCAP_DIR) + "/cmu-cc";
   std::string take = std::string(POSEWATCH_MOCAP_DIR) + "/cmu-cc/001_01.bvh";
   std::string server_bin = POSEWATCH_SERVER_BIN, json_path;
-  bool keep_going = false, tls_only = false, compare_tls = false;
+  bool keep_going = false, tls_only = false, compare_tls = false, relay = false;
   double ramp = 1;
   app.add_option("--patients", levels, "the levels of N tried, in order")->delimiter(',');
   app.add_option("--viewers-per-patient", viewers_per)->capture_default_str();
@@ -452,7 +567,13 @@ int main(int argc, char** argv) {
   app.add_flag("--compare-tls", compare_tls,
                "each level in plaintext, TLS, TLS, plaintext; held when all four are")
       ->excludes("--tls");
+  app.add_flag("--relay", relay,
+               "a cluster: nats-server and a second server on the load core, with every other "
+               "viewer, which gets the poses through NATS");
+  app.add_option("--relay-cpu", relay_cpu,
+                 "the core of the second server (--relay; default: the server's)");
   CLI11_PARSE(app, argc, argv);
+  if (relay_cpu < 0) relay_cpu = server_cpu;
   const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
   if (cpus < 2) {
     std::fprintf(stderr, "the server and the load need a core each; this machine has %ld\n", cpus);
@@ -478,6 +599,12 @@ int main(int argc, char** argv) {
   if (pw::Status s = MakeCache(server_bin, server_cpu, base / "run", db, cache); !s) {
     return std::fprintf(stderr, "making the database cache: %s\n", s.error().message.c_str()), 1;
   }
+  std::optional<Nats> nats;
+  if (relay) {
+    pw::Result<Nats> n = StartNats(load_cpu, base / "nats");
+    if (!n) return std::fprintf(stderr, "%s\n", n.error().message.c_str()), 1;
+    nats = *n;
+  }
   std::vector<const Tls*> links = {tls_only ? &*tls : nullptr};
   if (compare_tls) links = {nullptr, &*tls, &*tls, nullptr};
   nlohmann::ordered_json report = nlohmann::ordered_json::array();
@@ -490,8 +617,8 @@ int main(int argc, char** argv) {
     // Mean p99s, plaintext [0] and TLS [1].
     double p99s[2] = {0, 0}, view_p99s[2] = {0, 0};
     for (const Tls* link : links) {
-      pw::Result<Level> r = RunLevel(server_bin, server_cpu, n, viewers_per, ramp, base / "run", db,
-                                     cache, take, link);
+      pw::Result<Level> r = RunLevel(server_bin, server_cpu, relay_cpu, n, viewers_per, ramp,
+                                     base / "run", db, cache, take, link, nats ? nats->url : "");
       if (!r) {
         std::fprintf(stderr, "N = %d: %s\n", n, r.error().message.c_str());
         rc = 1;
@@ -515,6 +642,10 @@ int main(int argc, char** argv) {
   std::printf("largest N held: %d patients on one server core (%d viewers each)\n", held,
               viewers_per);
   if (!json_path.empty()) std::ofstream(json_path) << report.dump(2) << "\n";
+  if (nats) {
+    kill(nats->pid, SIGTERM);
+    waitpid(nats->pid, nullptr, 0);
+  }
   std::error_code ec;
   fs::remove_all(base, ec);
   return rc;
