@@ -126,11 +126,17 @@ void SessionLeases::Run() {
         if (!wrote && NatsWhy(s).find("wrong last sequence") != std::string::npos) {
           // Refused: another owner wrote since, unless the write was this
           // server's own, applied though its answer was lost.
+          // A key not read (NATS slow) is neither: it is read again next time.
           kvEntry* entry = nullptr;
-          const bool ours = kvStore_Get(&entry, kv_, key.c_str()) == NATS_OK &&
-                            kvEntry_ValueString(entry) == options_.owner;
-          if (ours) lease.revision = kvEntry_Revision(entry);
-          if (!ours) lease.valid_until = 0;
+          const natsStatus got = kvStore_Get(&entry, kv_, key.c_str());
+          if (got == NATS_OK && kvEntry_ValueString(entry) == options_.owner) {
+            lease.revision = kvEntry_Revision(entry);
+          } else if (got == NATS_OK) {
+            lease.valid_until = 0;
+            lease.lost = true;
+          } else if (got == NATS_NOT_FOUND) {
+            lease.valid_until = 0;  // expired: lapsed, and taken again if it is still free
+          }
           kvEntry_Destroy(entry);
         }
       } else if (kvStore_CreateString(&revision, kv_, key.c_str(), options_.owner.c_str()) ==
@@ -144,17 +150,25 @@ void SessionLeases::Run() {
           wrote = lease.owner == options_.owner &&
                   kvStore_UpdateString(&revision, kv_, key.c_str(), options_.owner.c_str(),
                                        kvEntry_Revision(entry)) == NATS_OK;
+          // Lapsed, and another server took it meanwhile.
+          lease.lost = lease.lapsed && lease.owner != options_.owner;
           kvEntry_Destroy(entry);
         }
       }
       if (wrote) {
         lease.held = true;
+        lease.lapsed = false;
         lease.revision = revision;
         lease.valid_until = valid_until;
         lease.owner = options_.owner;
       } else if (lease.held && SteadySeconds() >= lease.valid_until) {
+        // Not renewed in time: no new capture link is taken on it. The one
+        // there stays (a node has one link: it is not at another server), unless
+        // another server is found to own the session.
         lease.held = false;
+        lease.lapsed = !lease.lost;
       }
+      if (lease.lost) lease.lapsed = false;
     }
     lock.lock();
     for (auto& [session, lease] : work) {
@@ -164,8 +178,9 @@ void SessionLeases::Run() {
         leases_.erase(it);
         continue;
       }
-      if (it->second.held && !lease.held) lost_.push_back(session);
+      if (lease.lost) lost_.push_back(session);
       it->second.held = lease.held;
+      it->second.lapsed = lease.lapsed;
       it->second.revision = lease.revision;
       it->second.valid_until = lease.valid_until;
       it->second.owner = lease.owner;

@@ -56,6 +56,10 @@ class SessionLeases : public SessionOwners {
     double valid_until = 0;   // SteadySeconds(): it may have expired after this
     double wanted_until = 0;  // SteadySeconds(): let go after this
     std::string owner;        // as last seen
+    // Held, then not renewed in time (NATS slow or away): not held, but not
+    // lost either until another server is found to own it.
+    bool lapsed = false;
+    bool lost = false;  // found owned by another server (in Run's copy)
   };
 
   const LeaseOptions options_;

@@ -112,6 +112,21 @@ TEST_F(SessionLeasesTest, ALeaseTakenOverIsReportedLost) {
   natsConnection_Destroy(nc);
 }
 
+// NATS away for longer than a lease: no new capture link is taken on it,
+// but the session is not given up (its node's one link is here, so at no
+// other server), and once NATS answers the lease is taken back.
+TEST_F(SessionLeasesTest, ALeaseNotRenewedInTimeLapsesAndIsTakenBackNotLost) {
+  Server a = Start("server-a");
+  ASSERT_TRUE(a.leases);
+  ASSERT_TRUE(Eventually([&] { return a.leases->Holds("bed-12"); }, 2));
+  nats_.Freeze();
+  EXPECT_TRUE(Eventually([&] { return !a.leases->Holds("bed-12"); }, 3)) << "it lapsed";
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  nats_.Thaw();
+  EXPECT_TRUE(Eventually([&] { return a.leases->Holds("bed-12"); }, 5)) << "taken back";
+  EXPECT_TRUE(a.leases->Lost().empty());
+}
+
 TEST_F(SessionLeasesTest, ServersMustAgreeOnTheLease) {
   Server a = Start("server-a");
   ASSERT_TRUE(a.leases);
