@@ -1,5 +1,6 @@
 #include "server/session/capture_intake.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <ctime>
 #include <optional>
@@ -95,10 +96,12 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
     if (replica_) replica_->Forget();
     stored_.Clear();
     conflict_reported_ = false;
-    if (Status s = Resume(); !s) {
+    const Status resumed = Resume();
+    logged_ = PositionsOf(intake_);
+    if (!resumed) {
       // Not known yet what is held: refused, and resumed again when the node comes back.
       run_id_ = 0;
-      StorageFailed(s.error());
+      StorageFailed(resumed.error());
     }
   } else if (worn != worn_) {
     // The same run with other remotes: a take of the new set.
@@ -394,14 +397,28 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   if (fresh_.samples_size() > 0) {
     if (!merger_) StartTake({});
     fresh_.set_sent_time_us(batch.sent_time_us());
+    // A resend of what the log holds (the replica failed): logged and merged once.
+    const wire::SampleBatch* unlogged = &fresh_;
+    const auto logged = [&](const wire::SensorSample& s) {
+      return s.sequence() <= logged_[s.site()];
+    };
+    if (std::any_of(fresh_.samples().begin(), fresh_.samples().end(), logged)) {
+      unlogged_.Clear();
+      unlogged_.set_sent_time_us(fresh_.sent_time_us());
+      for (const wire::SensorSample& s : fresh_.samples()) {
+        if (!logged(s)) *unlogged_.add_samples() = s;
+      }
+      unlogged = &unlogged_;
+    }
     // Stored before anything else sees it; acknowledged once synced (and replicated).
-    if (Status s = Store(fresh_, next); !s) return StorageFailed(s.error());
+    if (Status s = Store(*unlogged, fresh_, next); !s) return StorageFailed(s.error());
     intake_ = next;
     ScheduleSync();
     stored = SteadySeconds();
     const int64_t received_us = static_cast<int64_t>(arrived * 1e6);
-    for (const wire::SensorSample& s : fresh_.samples()) {
+    for (const wire::SensorSample& s : unlogged->samples()) {
       stored_.Remember(s);
+      logged_[s.site()] = std::max(logged_[s.site()], s.sequence());
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s),
                    batch.sent_time_us(), HealthFromWire(s), received_us);
     }
@@ -451,17 +468,20 @@ Status CaptureIntake::OpenReplica() {
   return {};
 }
 
-Status CaptureIntake::Store(const wire::SampleBatch& fresh, const SampleIntake& next) {
+Status CaptureIntake::Store(const wire::SampleBatch& unlogged, const wire::SampleBatch& fresh,
+                            const SampleIntake& next) {
   if (Status s = OpenReplica(); !s) return s;
-  if (!capture_log_.is_open()) {
+  if (unlogged.samples_size() > 0 && !capture_log_.is_open()) {
     // Opening again after a failure appends after the last whole record.
     std::error_code ec;
     std::filesystem::create_directories(take_dir_, ec);
     if (ec) return Error{take_dir_.string() + ": cannot create: " + ec.message()};
     if (Status s = capture_log_.Open(take_dir_ / "capture.pwlog", false); !s) return s;
   }
-  if (Status s = capture_log_.Append(fresh); !s) return s;
-  take_samples_ += fresh.samples_size();
+  if (unlogged.samples_size() > 0) {
+    if (Status s = capture_log_.Append(unlogged); !s) return s;
+    take_samples_ += unlogged.samples_size();
+  }
   if (replica_) {
     published_ = replica_->Publish(run_id_, fresh, PositionsOf(intake_));
     awaiting_.push_back({published_, next, take_samples_, takes_started_});
@@ -484,7 +504,7 @@ Status CaptureIntake::Sync() {
     counters_.stages.sync += SteadySeconds() - start;
   }
   if (Status s = synced; !s) {
-    RollBack();  // what was written since the last sync may not be on disk
+    RollBack(false);  // what was written since the last sync may not be on disk
     return s;
   }
   if (!replica_) {
@@ -500,7 +520,7 @@ Status CaptureIntake::Sync() {
 Status CaptureIntake::Replicated() {
   Result<uint64_t> held = replica_->Held();
   if (!held) {
-    RollBack();
+    RollBack(true);
     return held.error();
   }
   const uint64_t upto = std::min(*held, synced_upto_);
@@ -531,11 +551,14 @@ bool CaptureIntake::EndIfDurable() {
   return true;
 }
 
-void CaptureIntake::RollBack() {
+void CaptureIntake::RollBack(bool log_intact) {
   end_pending_ = false;  // the node sends the end again
-  capture_log_.Close();
   intake_ = durable_;
-  take_samples_ = synced_take_samples_;
+  if (!log_intact) {
+    capture_log_.Close();
+    take_samples_ = synced_take_samples_;
+    logged_ = PositionsOf(durable_);
+  }
   awaiting_.clear();
   if (replica_) replica_->Forget();
 }

@@ -94,9 +94,11 @@ class CaptureIntake {
   Result<std::filesystem::path> TakeOver(const std::vector<wire::SampleBatch>& batches);
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
-  // Appends FRESH to the capture log (opening it again after a failure),
-  // and sends it to the replica; NEXT: the intake with it.
-  Status Store(const wire::SampleBatch& fresh, const SampleIntake& next);
+  // Appends UNLOGGED (FRESH less what the log holds already) to the capture
+  // log (opening it again after a failure), and sends FRESH to the replica;
+  // NEXT: the intake with it.
+  Status Store(const wire::SampleBatch& unlogged, const wire::SampleBatch& fresh,
+               const SampleIntake& next);
   // Makes what is stored durable; then it may be acknowledged.
   Status Sync();
   // What is durable moves on to what both the synced log and the replica hold.
@@ -110,8 +112,9 @@ class CaptureIntake {
   // The replica of the session's samples, unless it is open or there is none.
   Status OpenReplica();
   // What is not durable may be lost: forgotten, so that the node (which
-  // still holds it) sends it again.
-  void RollBack();
+  // still holds it) sends it again. LOG_INTACT: only the replica failed, so
+  // what the capture log holds is not logged (nor merged) again.
+  void RollBack(bool log_intact);
   void ScheduleSync();
   void SendAck();  // what is durable, to the capture node
   // Storage failed: alert, acknowledge nothing more, tell the node why.
@@ -138,6 +141,10 @@ class CaptureIntake {
   SampleIntake intake_;             // what the capture log holds
   SampleIntake durable_;            // what of it is synced: what acknowledgements say
   wire::SampleBatch fresh_;         // reused for each batch's new samples
+  wire::SampleBatch unlogged_;      // of them, those the log lacks (when not all)
+  // The newest sample per site in the run's capture logs: after the replica
+  // failed, the node resends what they hold (to be replicated).
+  SitePositions logged_{};
   std::unique_ptr<StreamMerger> merger_;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;
