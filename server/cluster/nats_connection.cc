@@ -42,6 +42,18 @@ Result<std::unique_ptr<NatsConnection>> NatsConnection::Connect(
   return self;
 }
 
+Status NatsConnection::JetStreamAnswers() const {
+  jsCtx* js = nullptr;
+  jsAccountInfo* info = nullptr;
+  jsErrCode code = static_cast<jsErrCode>(0);
+  natsStatus s = natsConnection_JetStream(&js, connection_, nullptr);
+  if (s == NATS_OK) s = js_GetAccountInfo(&info, js, nullptr, &code);
+  jsAccountInfo_Destroy(info);
+  jsCtx_Destroy(js);
+  if (s != NATS_OK) return Error{"NATS at " + urls_ + ": JetStream does not answer: " + NatsWhy(s)};
+  return {};
+}
+
 NatsConnection::~NatsConnection() {
   natsConnection_Destroy(connection_);
 }

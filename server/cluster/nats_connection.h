@@ -21,6 +21,10 @@ class NatsConnection {
   NatsConnection(const NatsConnection&) = delete;
   NatsConnection& operator=(const NatsConnection&) = delete;
 
+  // Whether JetStream answers on it: not yet while a new cluster elects its
+  // leader, or when the node has no JetStream.
+  Status JetStreamAnswers() const;
+
   __natsConnection* get() const { return connection_; }
   const std::string& urls() const { return urls_; }  // for messages
 

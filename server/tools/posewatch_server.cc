@@ -9,11 +9,13 @@
 // SIGHUP reloads the credentials: connections whose credential was revoked
 // are closed, everyone else stays.
 
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <random>
+#include <thread>
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -210,7 +212,9 @@ int main(int argc, char** argv) {
   cluster->add_option("--nats", nats_urls,
                       "nats://HOST:PORT of NATS servers with JetStream: every sample is also "
                       "stored in their stream before the capture node is told it is safe, and "
-                      "one server at a time owns a session");
+                      "one server at a time owns a session (several: another option, or "
+                      "URL,URL,...)")
+      ->delimiter(',');
   cluster->add_option("--nats-replicas", nats.replicas, "copies the stream keeps (3 on a cluster)")
       ->check(CLI::Range(1, 5))
       ->capture_default_str();
@@ -322,9 +326,35 @@ int main(int argc, char** argv) {
   std::unique_ptr<pw::SessionLeases> leases;
   std::unique_ptr<pw::NatsRelay> relay;
   if (!nats_urls.empty()) {
-    pw::Result<std::unique_ptr<pw::NatsConnection>> nc = pw::NatsConnection::Connect(nats_urls);
-    if (!nc) return fail("--nats" + config.Where("nats") + ": " + nc.error().message);
-    nats_connection = std::move(*nc);
+    // NATS not there yet, or its JetStream not answering (a new cluster
+    // electing its leader): said, and tried again every second, with nothing
+    // listened to meanwhile. Once it answers, settings that differ from this
+    // server's stop it.
+    for (const std::string& url : nats_urls) {
+      // Waited for below: a mistyped address must not look like a NATS that is away.
+      const size_t scheme = url.find("://"), port = url.rfind(':');
+      const std::string protocol = url.substr(0, scheme);
+      if (scheme == std::string::npos || (protocol != "nats" && protocol != "tls") ||
+          port <= scheme + 3 || port + 1 >= url.size() ||
+          url.find_first_not_of("0123456789", port + 1) != std::string::npos) {
+        return fail("--nats" + config.Where("nats") + ": '" + url +
+                    "' is not nats://HOST:PORT (or tls://HOST:PORT)");
+      }
+    }
+    for (int tries = 0; !nats_connection; ++tries) {
+      pw::Result<std::unique_ptr<pw::NatsConnection>> nc = pw::NatsConnection::Connect(nats_urls);
+      pw::Status ready = nc ? (*nc)->JetStreamAnswers() : pw::Status(nc.error());
+      if (ready) {
+        nats_connection = std::move(*nc);
+      } else {
+        if (tries % 30 == 0) {
+          spdlog::warn("--nats{}: {}; trying again every second, accepting no one meanwhile",
+                       config.Where("nats"), ready.error().message);
+        }
+        std::this_thread::sleep_for(std::chrono::seconds(1));
+      }
+    }
+    spdlog::info("NATS: connected to {}", nats_connection->urls());
     pw::Result<std::unique_ptr<pw::JetStreamSamples>> js =
         pw::JetStreamSamples::Create(*nats_connection, nats);
     if (!js) return fail("--nats" + config.Where("nats") + ": " + js.error().message);

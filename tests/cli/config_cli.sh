@@ -61,6 +61,16 @@ grep -qF "number.toml" <<< "$out" && fail "blamed the file for the command line:
 out=$("$server" --config missing.toml 2>&1) && fail "a missing --config file was taken"
 grep -qF "missing.toml" <<< "$out" || fail "said: $out"
 
+# NATS: several servers in one value or several; a mistyped one stops the
+# server at once (only a NATS that is away is waited for).
+out=$("$server" --config server.toml --nats nats://a:4222,nats://b:4222 --nats nats://c:4222 \
+  --check-config) || fail "$out"
+grep -qxF 'nats=["nats://a:4222", "nats://b:4222", "nats://c:4222"]' <<< "$out" || fail "said: $out"
+for url in localhost:4222 nats://host http://host:4222 nats://host:42x; do
+  out=$(timeout 20 "$server" --config server.toml --nats "$url" 2>&1) && fail "took --nats $url"
+  grep -qF "'$url' is not nats://HOST:PORT" <<< "$out" || fail "--nats $url: $out"
+done
+
 cat > capture.toml <<TOML
 server = "127.0.0.1:PORT"
 session = "p1"
