@@ -148,8 +148,10 @@ add_test(NAME e2e_server_killed_and_restarted
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_restart.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
 add_test(NAME e2e_server_taken_over_from_the_stream
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_takeover.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
+add_test(NAME e2e_nats_node_lost_mid_take
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_nats_cluster.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
 set_tests_properties(e2e_server_capture_two_viewers e2e_server_killed_and_restarted e2e_sisfall_fall_live
-  e2e_server_taken_over_from_the_stream PROPERTIES TIMEOUT 300 DEPENDS "")
+  e2e_server_taken_over_from_the_stream e2e_nats_node_lost_mid_take PROPERTIES TIMEOUT 300 DEPENDS "")
 
 # Faults on the link and the disk mid-take (root: the disk test mounts a tmpfs,
 # the route tests make network namespaces).
