@@ -2,8 +2,12 @@
 
 #include <nats/nats.h>
 
+#include <algorithm>
+#include <chrono>
+#include <fstream>
 #include <map>
 #include <optional>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -292,6 +296,20 @@ class JetStreamIntakeTest : public JetStreamSamplesTest {
     ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(*node_) == 20; }));
   }
 
+  // The take's capture log holds samples 1 to COUNT, each once.
+  void ExpectEachOnceInTheLog(uint64_t count) {
+    std::vector<std::filesystem::path> logs;
+    for (const auto& e : std::filesystem::directory_iterator(session_.data_dir / "ward-3")) {
+      logs.push_back(e.path() / "capture.pwlog");
+    }
+    ASSERT_EQ(logs.size(), 1u) << "one take";
+    Result<SampleLog> log = ReadSampleLog(logs[0]);
+    ASSERT_TRUE(log) << log.error().message;
+    const std::map<uint64_t, int> seen = Sequences(log->batches);
+    EXPECT_EQ(seen.size(), count);
+    for (const auto& [sequence, times] : seen) EXPECT_EQ(times, 1) << "sequence " << sequence;
+  }
+
   asio::io_context io_;
   MotionDatabase db_;
   SessionOptions session_;
@@ -343,6 +361,8 @@ TEST_F(JetStreamIntakeTest, AStreamLostMidTakeRefusesTheNodeAndNothingIsLost) {
   const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3.42").batches);
   EXPECT_EQ(seen.size(), 40u);
   for (const auto& [sequence, times] : seen) EXPECT_EQ(times, 1) << "sequence " << sequence;
+  // And in the capture log, which had them before the stream failed: each once too.
+  ExpectEachOnceInTheLog(40);
 }
 
 TEST_F(JetStreamIntakeTest, ARestartedServerGivesTheStreamWhatOnlyItsLogHolds) {
@@ -438,6 +458,122 @@ TEST_F(JetStreamIntakeTest, ARunBackFromAnotherServerGoesOnAfterWhatThatServerSt
       << out_.alerts[0].message;
   intake->OnSamples(node.server_end.get(), Chest(41, 20));
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(node) == 60; }));
+}
+
+// NATS out of room for the stream (the limit of its store, as on a full
+// disk): the publish is refused, which is a storage failure like any other,
+// never a silent drop.
+TEST_F(JetStreamIntakeTest, AStreamWithoutRoomRefusesTheNodeAndAcknowledgesOnlyWhatItHolds) {
+  const std::filesystem::path dir = scratch_.path() / "small";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "nats.conf") << "jetstream { max_file_store: 65536 }\n";
+  testing::NatsServer small(dir, {"-c", (dir / "nats.conf").string()});
+  ASSERT_TRUE(small.Start());
+  Result<std::unique_ptr<NatsConnection>> nc = NatsConnection::Connect({small.url()});
+  ASSERT_TRUE(nc) << nc.error().message;
+  connection_ = std::move(*nc);
+  Result<std::unique_ptr<JetStreamSamples>> js = JetStreamSamples::Create(*connection_, {});
+  ASSERT_TRUE(js) << js.error().message;
+  js_ = std::move(*js);
+  session_.replicas = js_.get();
+  intake_ = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake_->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  uint64_t sent = 0;
+  while (!node.peer_closed && sent < 20000) {
+    intake_->OnSamples(node.server_end.get(), Chest(sent + 1, 20));
+    sent += 20;
+    io_.run_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; })) << "never full";
+  ASSERT_TRUE(node.got.back().has_error());
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
+  EXPECT_NE(node.got.back().error().message().find("insufficient resources"), std::string::npos)
+      << node.got.back().error().message();
+  EXPECT_EQ(out_.Alerted("recording_failed"), 1);
+  const std::map<uint64_t, int> held = Sequences(Read(small.url(), "pw.samples.ward-3.42").batches);
+  ASSERT_FALSE(held.empty());
+  EXPECT_LT(held.size(), sent) << "it was full";
+  // Every sample acknowledged is in the stream.
+  for (uint64_t s = 1; s <= Acked(node); ++s) EXPECT_EQ(held.count(s), 1u) << "sample " << s;
+}
+
+// The stream replicated three times on a 3-node NATS cluster: the node the
+// server is connected to dies mid-take, and nothing is lost.
+class JetStreamClusterTest : public JetStreamIntakeTest {
+ protected:
+  JetStreamClusterTest() : cluster_(scratch_.path() / "cluster") {}
+  void SetUp() override { ASSERT_TRUE(cluster_.Start()); }
+  testing::NatsCluster cluster_;
+};
+
+TEST_F(JetStreamClusterTest, ANatsNodeLostMidTakeLosesNothingOfAStreamReplicatedThrice) {
+  Result<std::unique_ptr<NatsConnection>> nc = NatsConnection::Connect(cluster_.urls());
+  ASSERT_TRUE(nc) << nc.error().message;
+  connection_ = std::move(*nc);  // the fixture's: it outlives the intake, as in a server
+  JetStreamOptions options;
+  options.replicas = 3;
+  options.publish_timeout_seconds = 2;
+  // The cluster elects its JetStream leader first: until then no stream is made.
+  Result<std::unique_ptr<JetStreamSamples>> js = Error{"not tried"};
+  for (int i = 0; i < 100 && !js; ++i) {
+    js = JetStreamSamples::Create(*connection_, options);
+    if (!js) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(js) << js.error().message;
+  js_ = std::move(*js);
+  session_.replicas = js_.get();
+  intake_ = MakeIntake();
+  CaptureIntake* intake = intake_.get();
+  std::optional<testing::LoopbackLink> node(std::in_place, io_);
+  intake->AttachCapture(node->server_end, 42, "laptop", kChestOnly);
+  intake->OnSamples(node->server_end.get(), Chest(1, 20));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return Acked(*node) == 20; }));
+
+  // The node this server is connected to dies.
+  char url[256] = "";
+  ASSERT_EQ(natsConnection_GetConnectedUrl(connection_->get(), url, sizeof url), NATS_OK);
+  int dead = -1;
+  for (int i = 0; i < 3; ++i) {
+    if (cluster_.node(i).url() == url) dead = i;
+  }
+  ASSERT_GE(dead, 0) << url;
+  cluster_.node(dead).Kill(SIGKILL);
+
+  // The take goes on: the node sends on, and when refused comes back and
+  // sends what was not acknowledged, as it does, until all 200 are.
+  constexpr uint64_t kSamples = 200;
+  uint64_t held = 20;
+  std::string refusals;  // while the cluster elects a new leader: "no responders"
+  for (int attempt = 0; attempt < 60 && held < kSamples; ++attempt) {
+    if (attempt > 0) {
+      // The node's back-off; meanwhile the cluster elects the stream's new leader.
+      testing::RunUntil(io_,
+                        [end = std::chrono::steady_clock::now() + std::chrono::milliseconds(250)] {
+                          return std::chrono::steady_clock::now() >= end;
+                        });
+      if (!node->got.empty() && node->got.back().has_error()) {
+        refusals += node->got.back().error().message() + "\n";
+      }
+      node.emplace(io_);
+      held = Held(intake->AttachCapture(node->server_end, 42, "laptop", kChestOnly));
+    }
+    for (uint64_t first = held + 1; first <= kSamples; first += 20) {
+      intake->OnSamples(
+          node->server_end.get(),
+          Chest(first, static_cast<int>(std::min<uint64_t>(20, kSamples + 1 - first))));
+      io_.run_for(std::chrono::milliseconds(20));
+    }
+    testing::RunUntil(io_, [&] { return Acked(*node) == kSamples || node->peer_closed; });
+    held = std::max(held, Acked(*node));
+  }
+  ASSERT_EQ(held, kSamples) << refusals;
+  // What a surviving node's stream holds: every sample, each once.
+  const std::map<uint64_t, int> seen =
+      Sequences(Read(cluster_.node((dead + 1) % 3).url(), "pw.samples.ward-3.42").batches);
+  EXPECT_EQ(seen.size(), kSamples);
+  for (const auto& [sequence, times] : seen) EXPECT_EQ(times, 1) << "sequence " << sequence;
+  ExpectEachOnceInTheLog(kSamples);
 }
 
 }  // namespace
