@@ -93,6 +93,7 @@ target_link_libraries(live_tests PRIVATE posewatch_live PkgConfig::LIBLO)
 # sockets on loopback, the take's pipeline fed frames.
 posewatch_test(session_tests
   server/capture_intake_test.cc
+  server/relay_inbox_test.cc
   server/take_pipeline_test.cc
   server/viewer_room_test.cc
 )

@@ -36,6 +36,8 @@ Result<std::unique_ptr<NatsConnection>> NatsConnection::Connect(
   if (s == NATS_OK) s = natsOptions_SetMaxReconnect(options, -1);
   if (s == NATS_OK) s = natsOptions_SetReconnectWait(options, 500);
   if (s == NATS_OK) s = natsOptions_SetTimeout(options, 2000);
+  // A server's own relayed poses would come back to it only to be dropped.
+  if (s == NATS_OK) s = natsOptions_SetNoEcho(options, true);
   if (s == NATS_OK) s = natsConnection_Connect(&self->connection_, options);
   natsOptions_Destroy(options);
   if (s != NATS_OK) return Error{"NATS at " + self->urls_ + ": cannot connect: " + NatsWhy(s)};

@@ -71,6 +71,10 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
   template <bool kAcks>
   static void OnMessage(natsConnection*, natsSubscription*, natsMsg* msg, void* closure) {
     Target& t = **static_cast<std::shared_ptr<Target>*>(closure);
+    // Held throughout: once the feed is gone, neither ON nor the relay (which
+    // may be gone after it) is used.
+    std::lock_guard lock(t.mutex);
+    if (t.gone) return natsMsg_Destroy(msg);
     Result<std::optional<Relayed>> r = Check(*t.relay, msg, kAcks);
     natsMsg_Destroy(msg);
     if (!r) {
@@ -78,9 +82,7 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
       if (t.relay->refused_.fetch_add(1) % 1000 == 0) t.relay->log_(r.error().message);
       return;
     }
-    if (!*r) return;
-    std::lock_guard lock(t.mutex);
-    if (!t.gone) t.on(std::move(**r));
+    if (*r) t.on(std::move(**r));
   }
 
   // What MSG relays (none: this server's own, not relayed back), or why it is refused.
@@ -89,9 +91,20 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
     if (natsMsgHeader_Get(msg, kServerHeader, &server) == NATS_OK && relay.name_ == server) {
       return std::optional<Relayed>();
     }
+    if (acks) {
+      // For another server (which raised the alert): not this one's to apply.
+      const char* to = nullptr;
+      if (natsMsgHeader_Get(msg, kToHeader, &to) == NATS_OK && relay.name_ != to) {
+        return std::optional<Relayed>();
+      }
+    }
     const std::string where = std::string("NATS: a message on ") + natsMsg_GetSubject(msg) +
                               " from " + LogText(server ? server : "no server", 64);
+    if (!server || !*server || std::string_view(server).size() > kMaxBy) {
+      return Error{where + " refused: no server name"};
+    }
     Relayed r;
+    r.from = server;
     const int size = natsMsg_GetDataLength(msg);
     if (static_cast<size_t>(size) > kMaxFrameBytes) {
       return Error{where + " refused: " + std::to_string(size) + " bytes"};
@@ -102,9 +115,11 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
     const auto kind = r.message.body_case();
     if (acks) {
       const char* by = nullptr;
+      const char* to = nullptr;
       if (kind != wire::Envelope::kAlertAck || natsMsgHeader_Get(msg, kByHeader, &by) != NATS_OK ||
-          !*by || std::string_view(by).size() > kMaxBy) {
-        return Error{where + " refused: not an alert acknowledgement with who made it"};
+          !*by || std::string_view(by).size() > kMaxBy ||
+          natsMsgHeader_Get(msg, kToHeader, &to) != NATS_OK) {
+        return Error{where + " refused: not an alert acknowledgement with who made it, for whom"};
       }
       r.by = by;
     } else if (kind != wire::Envelope::kPose && kind != wire::Envelope::kStatus &&
@@ -123,29 +138,34 @@ NatsRelay::NatsRelay(NatsConnection& connection, std::string name, Logger log)
     : connection_(connection), name_(std::move(name)), log_(std::move(log)) {}
 
 void NatsRelay::Send(const std::string& subject, const wire::Envelope& message,
-                     const std::string& by) {
+                     const std::string& to, const std::string& by) {
   std::string data;
   message.SerializeToString(&data);
   natsMsg* msg = nullptr;
   natsStatus s =
       natsMsg_Create(&msg, subject.c_str(), nullptr, data.data(), static_cast<int>(data.size()));
   if (s == NATS_OK) s = natsMsgHeader_Set(msg, kServerHeader, name_.c_str());
+  if (s == NATS_OK && !to.empty()) s = natsMsgHeader_Set(msg, kToHeader, to.c_str());
   if (s == NATS_OK && !by.empty()) s = natsMsgHeader_Set(msg, kByHeader, by.c_str());
-  // Buffered by the library (and kept while it reconnects): never waits.
+  // Buffered by the library, and kept while it reconnects; it writes from a
+  // thread of its own unless its buffer is full.
   if (s == NATS_OK) s = natsConnection_PublishMsg(connection_.get(), msg);
   natsMsg_Destroy(msg);
-  if (s != NATS_OK) log_("NATS: cannot relay to " + subject + ": " + NatsWhy(s));
+  // The first of each thousand: a NATS away for long does not fill the log.
+  if (s != NATS_OK && unsent_.fetch_add(1) % 1000 == 0) {
+    log_("NATS: cannot relay to " + subject + ": " + NatsWhy(s));
+  }
 }
 
 void NatsRelay::Publish(const std::string& session, const wire::Envelope& message) {
-  Send(OutSubject(session), message, "");
+  Send(OutSubject(session), message, "", "");
 }
 
-void NatsRelay::Acknowledge(const std::string& session, const wire::AlertAck& ack,
-                            const std::string& by) {
+void NatsRelay::Acknowledge(const std::string& session, const std::string& to,
+                            const wire::AlertAck& ack, const std::string& by) {
   wire::Envelope e;
   *e.mutable_alert_ack() = ack;
-  Send(AckSubject(session), e, by.substr(0, kMaxBy));
+  Send(AckSubject(session), e, to, by.substr(0, kMaxBy));
 }
 
 Result<std::unique_ptr<SessionRelay::Feed>> NatsRelay::Follow(const std::string& session,

@@ -23,7 +23,7 @@ class NatsRelay : public SessionRelay {
   NatsRelay(NatsConnection& connection, std::string name, Logger log);
 
   void Publish(const std::string& session, const wire::Envelope& message) override;
-  void Acknowledge(const std::string& session, const wire::AlertAck& ack,
+  void Acknowledge(const std::string& session, const std::string& to, const wire::AlertAck& ack,
                    const std::string& by) override;
   Result<std::unique_ptr<Feed>> Follow(const std::string& session,
                                        std::function<void(Relayed)> on) override;
@@ -33,15 +33,19 @@ class NatsRelay : public SessionRelay {
 
   static constexpr const char* kServerHeader = "pw-server";  // the publishing server's name
   static constexpr const char* kByHeader = "pw-by";          // who acknowledged, on pw.ack
+  static constexpr const char* kToHeader = "pw-to";          // the server it is for, on pw.ack
 
  private:
   class Subscription;
-  void Send(const std::string& subject, const wire::Envelope& message, const std::string& by);
+  // TO and BY: an acknowledgement's headers (none elsewhere).
+  void Send(const std::string& subject, const wire::Envelope& message, const std::string& to,
+            const std::string& by);
 
   NatsConnection& connection_;
   const std::string name_;
   Logger log_;
   std::atomic<uint64_t> refused_{0};
+  std::atomic<uint64_t> unsent_{0};  // publishes the library refused (logged: the first of 1,000)
 };
 
 }  // namespace posewatch

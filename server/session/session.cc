@@ -33,8 +33,16 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, log_);
   if (options_.relay) {
     room_->RelayTo([this](const wire::Envelope& e) {
-      // A server without the capture node says nothing of it.
-      if (!e.has_status() || LiveHere()) options_.relay->Publish(id_, e);
+      // The status only from the server with the capture node: a take stays
+      // open for a node that went elsewhere, and its "no capture node" would
+      // stand beside the new server's. Its alerts (a node gone silent), the
+      // poses its pipeline still makes, and changes to alerts raised here
+      // (acknowledged from elsewhere) from any.
+      const bool change = e.has_alert() && e.alert().state() != wire::ALERT_OPEN;
+      if (intake_->capture_connected() || e.has_pose() || change ||
+          (e.has_alert() && intake_->in_take())) {
+        options_.relay->Publish(id_, e);
+      }
     });
   }
   TakePipelineOptions take;
@@ -283,6 +291,7 @@ void Session::OnTakeEnded(int64_t recording_id, bool written, int64_t samples, i
   }
   std::lock_guard lock(mutex_);
   // The next take shows its own (these are counted in today's, closed).
+  lag_s_ = 0;
   current_activity_.Clear();
   posture_ = {};
   posture_seconds_ = {};
@@ -349,10 +358,19 @@ void Session::SendStatus(FramedSocket* only) {
 }
 
 Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
-  // Raised at the capture node's server, and stored in its history: acknowledged
-  // there, and the change comes back relayed (nobody is shown it before it is stored).
-  if (options_.relay && room_->RelayedAlert(ack.id())) {
-    options_.relay->Acknowledge(id_, ack, by);
+  // Raised at another server, and stored in its history: acknowledged there,
+  // and the change comes back relayed (nobody is shown it before it is stored).
+  if (std::optional<ViewerRoom::AlertOrigin> origin = room_->RelayedAlert(ack.id());
+      origin && options_.relay) {
+    // Told, not sent into silence: that server may be gone.
+    if (origin->silent_seconds > kOriginSilentSeconds) {
+      return Error{"the alert was raised by server " + origin->server + ", not heard from for " +
+                   std::to_string(static_cast<int>(origin->silent_seconds)) +
+                   " s: acknowledge it there when it is back"};
+    }
+    wire::AlertAck there = ack;
+    there.set_id(origin->id);
+    options_.relay->Acknowledge(id_, origin->server, there, by);
     return {};
   }
   return room_->Acknowledge(ack, by);
@@ -360,31 +378,37 @@ Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
 
 void Session::FollowRelay() {
   if (!options_.relay) return;
-  if (room_->size() == 0 && !LiveHere()) {
+  // With a take open, acknowledgements of its alerts may come from elsewhere.
+  if (room_->size() == 0 && !intake_->capture_connected() && !intake_->in_take()) {
     relayed_.reset();
     return;
   }
   if (relayed_) return;
-  Result<std::unique_ptr<SessionRelay::Feed>> feed =
-      options_.relay->Follow(id_, [this, alive = std::weak_ptr<char>(alive_)](Relayed r) {
-        asio::post(io_, [this, alive, r = std::move(r)]() mutable {
-          if (alive.lock()) OnRelayed(std::move(r));
+  Result<std::unique_ptr<SessionRelay::Feed>> feed = options_.relay->Follow(
+      id_, [this, inbox = relay_inbox_, alive = std::weak_ptr<char>(alive_)](Relayed r) {
+        if (!inbox->Push(std::move(r))) return;
+        asio::post(io_, [this, inbox, alive] {
+          if (!alive.lock()) return;
+          for (Relayed& taken : inbox->Take()) OnRelayed(std::move(taken));
         });
       });
-  if (!feed) return log_(feed.error().message);  // tried again at the next tick
+  if (!feed) {
+    if (!follow_failed_) log_(feed.error().message + " (tried again every second)");
+    follow_failed_ = true;
+    return;
+  }
+  follow_failed_ = false;
   relayed_ = std::move(*feed);
 }
 
 void Session::OnRelayed(Relayed r) {
   if (!r.by.empty()) {
-    // Made at another server's viewer. Only the capture node's server
-    // applies it: another server's history numbers its own alerts.
-    if (!LiveHere()) return;
+    // Made at another server's viewer, of an alert raised here (its id here).
     if (Status s = room_->Acknowledge(r.message.alert_ack(), r.by); !s) log_(s.error().message);
     return;
   }
-  if (LiveHere()) return;  // this server's viewers see its own
-  room_->ShowRelayed(r.message);
+  if (intake_->capture_connected()) return;  // this server's viewers see its own
+  room_->ShowRelayed(r.message, r.from);
 }
 
 void Session::Tick() {
@@ -414,7 +438,7 @@ SessionCounters Session::counters() const {
   std::lock_guard lock(mutex_);
   SessionCounters c = counters_;
   intake_->AddCounters(&c);
-  c.dropped_poses = room_->dropped();
+  c.dropped_poses = room_->dropped() + relay_inbox_->dropped();
   return c;
 }
 

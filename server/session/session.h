@@ -21,6 +21,7 @@
 #include "server/database/database_sets.h"
 #include "server/session/capture_intake.h"
 #include "server/session/reconstruction_pool.h"
+#include "server/session/relay_inbox.h"
 #include "server/session/session_options.h"
 #include "server/session/take_pipeline.h"
 #include "server/session/viewer_room.h"
@@ -100,13 +101,14 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   wire::Envelope MakeStatus();
   void SendStatus(FramedSocket* only);
   void Raise(const AlertEvent& event) { room_->Raise(event, intake_->recording_id()); }
-  // Whether the capture node is here (or its take still ends here): what
-  // the session shows comes from this server, not from the relay.
-  bool LiveHere() const { return intake_->capture_connected() || intake_->in_take(); }
-  // Follows the relay while there are viewers here or the capture node is
-  // (for the acknowledgements made elsewhere), and lets it go otherwise.
+  // Follows the relay while there are viewers here, or the capture node or
+  // a take of it (for the acknowledgements made elsewhere), and lets it go otherwise.
   void FollowRelay();
-  void OnRelayed(Relayed relayed);  // io thread
+  // What the relay brought (io thread): shown, unless the capture node is
+  // here, whose server's own is what viewers see.
+  void OnRelayed(Relayed relayed);
+  // An alert whose server has been silent this long is not acknowledged through it.
+  static constexpr double kOriginSilentSeconds = 10;
 
   asio::io_context& io_;
   const std::string id_;
@@ -126,6 +128,9 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   uint64_t poses_at_last_tick_ = 0;
   double pose_rate_ = 0;
   std::unique_ptr<SessionRelay::Feed> relayed_;  // while followed (FollowRelay)
+  bool follow_failed_ = false;                   // said once
+  // What it delivered, for the io thread: 4,096 messages are 40 s of poses.
+  std::shared_ptr<RelayInbox> relay_inbox_ = std::make_shared<RelayInbox>(4096);
   // Posted handlers hold it weakly: none runs once the session is gone.
   std::shared_ptr<char> alive_ = std::make_shared<char>();
 

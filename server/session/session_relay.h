@@ -13,10 +13,12 @@
 
 namespace posewatch {
 
-// One relayed message: a pose, a status or an alert of the session, or (BY
-// set) an alert acknowledgement made by BY at another server.
+// One relayed message from server FROM: a pose, a status or an alert of the
+// session, or (BY set) an acknowledgement made by BY at FROM of an alert this
+// server raised (its id here).
 struct Relayed {
   wire::Envelope message;
+  std::string from;
   std::string by;
 };
 
@@ -25,10 +27,10 @@ class SessionRelay {
   virtual ~SessionRelay() = default;
   // To the other servers' viewers of SESSION: a pose, a status or an alert.
   virtual void Publish(const std::string& session, const wire::Envelope& message) = 0;
-  // To the server with SESSION's capture node: clinic staff BY acknowledged
-  // or closed an alert it raised.
-  virtual void Acknowledge(const std::string& session, const wire::AlertAck& ack,
-                           const std::string& by) = 0;
+  // To server TO, which raised the alert (ACK has its id there): clinic
+  // staff BY acknowledged or closed it.
+  virtual void Acknowledge(const std::string& session, const std::string& to,
+                           const wire::AlertAck& ack, const std::string& by) = 0;
 
   // What other servers relay of one session, while it is open.
   class Feed {
@@ -36,7 +38,8 @@ class SessionRelay {
     virtual ~Feed() = default;  // nothing is delivered once it is gone
   };
   // Delivers what the other servers relay of SESSION to ON, on any thread,
-  // checked: only the kinds above, and never this server's own.
+  // checked: only the kinds above, never this server's own, and only the
+  // acknowledgements meant for it.
   virtual Result<std::unique_ptr<Feed>> Follow(const std::string& session,
                                                std::function<void(Relayed)> on) = 0;
 };

@@ -1,5 +1,6 @@
 #include "server/session/viewer_room.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "common/util/log_text.h"
@@ -63,12 +64,12 @@ void ViewerRoom::Add(std::shared_ptr<FramedSocket> socket, bool may_acknowledge,
   welcome.mutable_welcome()->set_may_acknowledge(may_acknowledge);
   socket->Send(welcome);
   socket->Send(skeleton_);
-  // The newest open alerts, as many as leave room in the viewer's queue (the
-  // rest are in the history): a flapping remote's warnings cannot shut viewers out.
+  // The newest open alerts (this server's, then the relayed ones), as many as
+  // leave room in the viewer's queue (the rest are in the histories): a
+  // flapping remote's warnings cannot shut viewers out.
   std::vector<const wire::Envelope*> open;
-  for (const auto* alerts : {&alerts_, &relayed_alerts_}) {
-    for (const auto& [id, a] : *alerts) open.push_back(&a);
-  }
+  for (const auto& [id, a] : alerts_) open.push_back(&a);
+  for (const auto& [id, a] : relayed_alerts_) open.push_back(&a.shown);
   const size_t skip = open.size() > kAlertsOnJoin ? open.size() - kAlertsOnJoin : 0;
   for (size_t i = skip; i < open.size(); ++i) socket->Send(*open[i]);
   if (!socket->open()) return;
@@ -91,7 +92,10 @@ void ViewerRoom::Broadcast(const wire::Envelope& message, bool droppable) {
   Send(message, droppable);
 }
 
-void ViewerRoom::ShowRelayed(const wire::Envelope& message) {
+void ViewerRoom::ShowRelayed(const wire::Envelope& message, const std::string& from) {
+  if (auto heard = relayed_heard_.find(from); heard != relayed_heard_.end()) {
+    heard->second = SteadySeconds();
+  }
   switch (message.body_case()) {
     case wire::Envelope::kPose:
       return Send(message, true);
@@ -104,16 +108,51 @@ void ViewerRoom::ShowRelayed(const wire::Envelope& message) {
     }
     case wire::Envelope::kAlert: {
       const wire::Alert& a = message.alert();
+      const std::pair<std::string, uint64_t> origin(from, a.id());
+      auto known = relayed_ids_.find(origin);
+      // A change to an alert this room never showed: nothing its viewers know.
+      if (known == relayed_ids_.end() && a.state() != wire::ALERT_OPEN) return;
+      const uint64_t id = known != relayed_ids_.end() ? known->second : next_relayed_alert_++;
+      wire::Envelope shown = message;
+      shown.mutable_alert()->set_id(id);
       if (a.state() == wire::ALERT_CLOSED || a.severity() == wire::SEVERITY_INFO) {
-        relayed_alerts_.erase(a.id());
+        relayed_alerts_.erase(id);
+        relayed_ids_.erase(origin);
+        ForgetOriginsWithoutAlerts();
       } else {
-        relayed_alerts_[a.id()] = message;
-        if (relayed_alerts_.size() > kRelayedAlerts) relayed_alerts_.erase(relayed_alerts_.begin());
+        relayed_alerts_[id] = {{from, a.id(), 0}, shown};
+        relayed_ids_[origin] = id;
+        relayed_heard_[from] = SteadySeconds();
+        if (relayed_alerts_.size() > kRelayedAlerts) {
+          const RelayedAlertShown& oldest = relayed_alerts_.begin()->second;
+          relayed_ids_.erase({oldest.origin.server, oldest.origin.id});
+          relayed_alerts_.erase(relayed_alerts_.begin());
+          ForgetOriginsWithoutAlerts();
+        }
       }
-      return Send(message, false);
+      return Send(shown, false);
     }
     default:
       return;  // the relay carries nothing else
+  }
+}
+
+std::optional<ViewerRoom::AlertOrigin> ViewerRoom::RelayedAlert(uint64_t id) const {
+  auto it = relayed_alerts_.find(id);
+  if (it == relayed_alerts_.end()) return std::nullopt;
+  AlertOrigin origin = it->second.origin;
+  auto heard = relayed_heard_.find(origin.server);
+  origin.silent_seconds = heard == relayed_heard_.end() ? 1e9 : SteadySeconds() - heard->second;
+  return origin;
+}
+
+void ViewerRoom::ForgetOriginsWithoutAlerts() {
+  // Only the servers of alerts still shown: the map stays as small as they are few.
+  for (auto it = relayed_heard_.begin(); it != relayed_heard_.end();) {
+    const bool shown =
+        std::any_of(relayed_alerts_.begin(), relayed_alerts_.end(),
+                    [&](const auto& a) { return a.second.origin.server == it->first; });
+    it = shown ? std::next(it) : relayed_heard_.erase(it);
   }
 }
 

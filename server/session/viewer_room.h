@@ -45,16 +45,23 @@ class ViewerRoom {
   // Every message the room broadcasts of its own (poses, alerts and their
   // acknowledgements, status) is handed to OUT too: the cluster's relay.
   void RelayTo(std::function<void(const wire::Envelope&)> out) { relay_to_ = std::move(out); }
-  // A pose, status or alert of the session from the server with its capture
-  // node (SessionRelay), shown as it came. Its status stands in for the
-  // room's own while such statuses keep coming.
-  void ShowRelayed(const wire::Envelope& message);
+  // A pose, status or alert of the session from server FROM, the one with
+  // its capture node (SessionRelay), shown as it came. Its status stands in
+  // for the room's own while such statuses keep coming. Its alerts get ids
+  // of this room's: another server's history numbers its own.
+  void ShowRelayed(const wire::Envelope& message, const std::string& from);
   // Whether the session's status is relayed (one came in the last seconds).
   bool relaying() const;
   // The capture node is here now: the room's own status counts again.
   void StopRelaying() { relayed_status_.reset(); }
-  // Whether alert ID came relayed, and was not raised here.
-  bool RelayedAlert(uint64_t id) const { return !alerts_.count(id) && relayed_alerts_.count(id); }
+  // Where the relayed alert this room's viewers know as ID was raised: the
+  // server, and the alert's id there (none: not a relayed alert).
+  struct AlertOrigin {
+    std::string server;
+    uint64_t id = 0;
+    double silent_seconds = 0;  // since the room last heard from that server
+  };
+  std::optional<AlertOrigin> RelayedAlert(uint64_t id) const;
   // Poses the viewers' full queues dropped to make room, all broadcasts
   // together (any thread).
   uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
@@ -66,6 +73,7 @@ class ViewerRoom {
 
  private:
   void Send(const wire::Envelope& message, bool droppable);  // to every viewer
+  void ForgetOriginsWithoutAlerts();  // the servers no relayed alert shown is from
   const std::string id_;
   const wire::Envelope skeleton_;
   HistoryStore* history_;
@@ -79,9 +87,17 @@ class ViewerRoom {
   std::deque<wire::ActivitySegment> recent_;
   std::atomic<uint64_t> dropped_{0};
   std::function<void(const wire::Envelope&)> relay_to_;
-  // Relayed: open and acknowledged alerts, by the ids of the capture
-  // server's history (which may be this one's ids of other alerts).
-  std::map<uint64_t, wire::Envelope> relayed_alerts_;
+  // Relayed alerts, open and acknowledged, by this room's ids for them
+  // (from kFirstRelayedAlert), and the ids by where they were raised.
+  struct RelayedAlertShown {
+    AlertOrigin origin;
+    wire::Envelope shown;  // with this room's id
+  };
+  std::map<uint64_t, RelayedAlertShown> relayed_alerts_;
+  std::map<std::pair<std::string, uint64_t>, uint64_t> relayed_ids_;
+  std::map<std::string, double> relayed_heard_;  // SteadySeconds(), by the servers of those alerts
+  static constexpr uint64_t kFirstRelayedAlert = uint64_t{1} << 63;
+  uint64_t next_relayed_alert_ = kFirstRelayedAlert;
   std::optional<wire::Envelope> relayed_status_;
   double relayed_status_s_ = 0;  // SteadySeconds() when it came
 };

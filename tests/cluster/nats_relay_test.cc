@@ -9,8 +9,8 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/support/nats_server.h"
 #include "tests/support/test_paths.h"
+#include "tests/support/two_relays.h"
 
 namespace posewatch {
 namespace {
@@ -41,34 +41,29 @@ struct Received {
 
 class NatsRelayTest : public ::testing::Test {
  protected:
-  NatsRelayTest() : nats_(scratch_.path() / "nats") {}
+  NatsRelayTest() : relays_(scratch_.path() / "nats") {}
   void SetUp() override {
-    ASSERT_TRUE(nats_.Start());
-    for (auto* c : {&a_connection_, &b_connection_}) {
-      Result<std::unique_ptr<NatsConnection>> nc = NatsConnection::Connect({nats_.url()});
-      ASSERT_TRUE(nc) << nc.error().message;
-      *c = std::move(*nc);
-    }
-    auto log = [this](const std::string& line) {
-      std::lock_guard lock(log_mutex_);
-      log_.push_back(line);
-    };
-    a_ = std::make_unique<NatsRelay>(*a_connection_, "server-a", log);
-    b_ = std::make_unique<NatsRelay>(*b_connection_, "server-b", log);
+    ASSERT_NO_FATAL_FAILURE(relays_.Start());
+    a_ = relays_.a.get();
+    b_ = relays_.b.get();
   }
   // Everything published so far has reached the NATS server and come back.
   void Flush() {
-    natsConnection_Flush(a_connection_->get());
-    natsConnection_Flush(b_connection_->get());
+    natsConnection_Flush(relays_.a_connection->get());
+    natsConnection_Flush(relays_.b_connection->get());
   }
-  // A raw message on SUBJECT from a publisher that is no posewatch server's relay.
-  void PublishRaw(const std::string& subject, const std::string& data, const char* by = nullptr) {
+  // A raw message on SUBJECT from a publisher that is no posewatch server's
+  // relay, with the headers given (none where null).
+  void PublishRaw(const std::string& subject, const std::string& data, const char* by = nullptr,
+                  const char* to = "server-b", const char* server = "intruder") {
     natsMsg* msg = nullptr;
     ASSERT_EQ(
         natsMsg_Create(&msg, subject.c_str(), nullptr, data.data(), static_cast<int>(data.size())),
         NATS_OK);
     if (by) natsMsgHeader_Set(msg, NatsRelay::kByHeader, by);
-    ASSERT_EQ(natsConnection_PublishMsg(a_connection_->get(), msg), NATS_OK);
+    if (to) natsMsgHeader_Set(msg, NatsRelay::kToHeader, to);
+    if (server) natsMsgHeader_Set(msg, NatsRelay::kServerHeader, server);
+    ASSERT_EQ(natsConnection_PublishMsg(relays_.a_connection->get(), msg), NATS_OK);
     natsMsg_Destroy(msg);
   }
   static wire::Envelope Pose(uint64_t frame) {
@@ -78,11 +73,9 @@ class NatsRelayTest : public ::testing::Test {
   }
 
   testing::ScratchDir scratch_;
-  testing::NatsServer nats_;
-  std::unique_ptr<NatsConnection> a_connection_, b_connection_;
-  std::unique_ptr<NatsRelay> a_, b_;
-  std::mutex log_mutex_;
-  std::vector<std::string> log_;
+  testing::TwoRelays relays_;
+  NatsRelay* a_ = nullptr;
+  NatsRelay* b_ = nullptr;
 };
 
 TEST_F(NatsRelayTest, ASessionsPosesStatusAndAlertsReachTheOtherServersNotItsOwn) {
@@ -108,12 +101,15 @@ TEST_F(NatsRelayTest, ASessionsPosesStatusAndAlertsReachTheOtherServersNotItsOwn
   EXPECT_EQ(at_b.got[0].message.pose().sequence(), 41u);
   EXPECT_TRUE(at_b.got[1].message.status().capture_connected());
   EXPECT_EQ(at_b.got[2].message.alert().kind(), "fall");
-  for (const Relayed& r : at_b.got) EXPECT_TRUE(r.by.empty());
+  for (const Relayed& r : at_b.got) {
+    EXPECT_TRUE(r.by.empty());
+    EXPECT_EQ(r.from, "server-a");
+  }
   EXPECT_EQ(at_a.size(), 0u) << "a server's own messages do not come back to it";
   EXPECT_EQ(b_->refused(), 0u);
 }
 
-TEST_F(NatsRelayTest, AnAcknowledgementGoesToTheOtherServersWithWhoMadeIt) {
+TEST_F(NatsRelayTest, AnAcknowledgementGoesToTheServerThatRaisedTheAlertOnlyWithWhoMadeIt) {
   Received at_a;
   Result<std::unique_ptr<SessionRelay::Feed>> feed = a_->Follow("ward-3", at_a.Sink());
   ASSERT_TRUE(feed);
@@ -121,12 +117,17 @@ TEST_F(NatsRelayTest, AnAcknowledgementGoesToTheOtherServersWithWhoMadeIt) {
   wire::AlertAck ack;
   ack.set_id(12);
   ack.set_close(true);
-  b_->Acknowledge("ward-3", ack, "Nurse Jo");
+  b_->Acknowledge("ward-3", "server-c", ack, "Nurse Jo");  // another server's alert 12
+  b_->Acknowledge("ward-3", "server-a", ack, "Nurse Jo");
   Flush();
   ASSERT_TRUE(at_a.Await(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(at_a.size(), 1u) << "server-c's is not server-a's to apply";
   EXPECT_EQ(at_a.got[0].by, "Nurse Jo");
+  EXPECT_EQ(at_a.got[0].from, "server-b");
   EXPECT_EQ(at_a.got[0].message.alert_ack().id(), 12u);
   EXPECT_TRUE(at_a.got[0].message.alert_ack().close());
+  EXPECT_EQ(a_->refused(), 0u);
 }
 
 TEST_F(NatsRelayTest, WhatARelayDoesNotCarryIsRefusedCountedAndLogged) {
@@ -150,19 +151,25 @@ TEST_F(NatsRelayTest, WhatARelayDoesNotCarryIsRefusedCountedAndLogged) {
   ack.SerializeToString(&bytes);
   PublishRaw("pw.ack.ward-3", bytes);                                 // without who made it
   PublishRaw("pw.ack.ward-3", bytes, std::string(200, 'x').c_str());  // a name too long
+  PublishRaw("pw.ack.ward-3", bytes, "Nurse Jo", nullptr);            // for no one
   Pose(1).SerializeToString(&bytes);
-  PublishRaw("pw.ack.ward-3", bytes, "Nurse Jo");  // a pose is no acknowledgement
-  PublishRaw("pw.out.ward-3", bytes);              // but is relayed on pw.out
+  PublishRaw("pw.ack.ward-3", bytes, "Nurse Jo");                 // a pose is no acknowledgement
+  PublishRaw("pw.out.ward-3", bytes, nullptr, nullptr, nullptr);  // from no server
+  PublishRaw("pw.out.ward-3", bytes);                             // relayed on pw.out
   Flush();
   ASSERT_TRUE(at_b.Await(1));
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  // The two subjects are delivered on threads of their own: waited for, not slept on.
+  for (int i = 0; i < 500 && b_->refused() < 7; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(b_->refused(), 7u);
   EXPECT_EQ(at_b.size(), 1u);
   EXPECT_TRUE(at_b.got[0].message.has_pose());
-  EXPECT_EQ(b_->refused(), 5u);
-  std::lock_guard lock(log_mutex_);
-  ASSERT_FALSE(log_.empty()) << "the first refusal is logged";
-  EXPECT_NE(log_[0].find("pw.out.ward-3"), std::string::npos) << log_[0];
-  EXPECT_NE(log_[0].find("not a posewatch envelope"), std::string::npos) << log_[0];
+  EXPECT_EQ(at_b.got[0].from, "intruder");
+  const std::vector<std::string> log = relays_.Log();
+  ASSERT_FALSE(log.empty()) << "the first refusal is logged";
+  EXPECT_NE(log[0].find("pw.out.ward-3"), std::string::npos) << log[0];
+  EXPECT_NE(log[0].find("not a posewatch envelope"), std::string::npos) << log[0];
 }
 
 TEST_F(NatsRelayTest, NothingIsDeliveredOnceTheFeedIsGone) {

@@ -8,27 +8,18 @@
 
 #include "server/cluster/nats_relay.h"
 #include "tests/server/server_fixture.h"
-#include "tests/support/nats_server.h"
+#include "tests/support/two_relays.h"
 
 namespace posewatch::testing {
 namespace {
 
 class ViewersOnAnyServer : public ServerTest {
  protected:
-  ViewersOnAnyServer() : nats_(scratch_.path() / "nats") {}
+  ViewersOnAnyServer() : relays_(scratch_.path() / "nats") {}
   void SetUp() override {
-    ASSERT_TRUE(nats_.Start());
-    for (auto* c : {&a_connection_, &b_connection_}) {
-      Result<std::unique_ptr<NatsConnection>> nc = NatsConnection::Connect({nats_.url()});
-      ASSERT_TRUE(nc) << nc.error().message;
-      *c = std::move(*nc);
-    }
-    auto log = [this](const std::string& line) {
-      std::lock_guard lock(log_mutex_);
-      log_.push_back(line);
-    };
-    relay_a_ = std::make_unique<NatsRelay>(*a_connection_, "server-a", log);
-    relay_b_ = std::make_unique<NatsRelay>(*b_connection_, "server-b", log);
+    ASSERT_NO_FATAL_FAILURE(relays_.Start());
+    relay_a_ = relays_.a.get();
+    relay_b_ = relays_.b.get();
     for (auto [history, dir] : {std::pair{&history_a_, "a"}, {&history_b_, "b"}}) {
       Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(scratch_.path() / dir);
       ASSERT_TRUE(h) << h.error().message;
@@ -38,15 +29,19 @@ class ViewersOnAnyServer : public ServerTest {
     ServerOptions a = DefaultOptions();
     a.session.data_dir = scratch_.path() / "a";
     a.session.history = history_a_.get();
-    a.session.relay = relay_a_.get();
+    a.session.relay = relay_a_;
     a.session.offline_alert_seconds = 1;
     StartServer(a);
     // Server B, which gets the viewer.
     ServerOptions b = DefaultOptions();
     b.session.data_dir = scratch_.path() / "b";
     b.session.history = history_b_.get();
-    b.session.relay = relay_b_.get();
-    server_b_ = std::make_unique<ReconstructionServer>(io_b_, *dbs_, credentials_, b, log);
+    b.session.relay = relay_b_;
+    server_b_ = std::make_unique<ReconstructionServer>(io_b_, *dbs_, credentials_, b,
+                                                       [this](const std::string& line) {
+                                                         std::lock_guard lock(log_mutex_);
+                                                         log_.push_back(line);
+                                                       });
     ASSERT_TRUE(server_b_->Start().ok());
     thread_b_ = std::thread([this] { io_b_.run(); });
   }
@@ -68,9 +63,9 @@ class ViewersOnAnyServer : public ServerTest {
     return s;
   }
 
-  NatsServer nats_;
-  std::unique_ptr<NatsConnection> a_connection_, b_connection_;
-  std::unique_ptr<NatsRelay> relay_a_, relay_b_;
+  TwoRelays relays_;
+  NatsRelay* relay_a_ = nullptr;
+  NatsRelay* relay_b_ = nullptr;
   std::unique_ptr<HistoryStore> history_a_, history_b_;
   asio::io_context io_b_;
   std::unique_ptr<ReconstructionServer> server_b_;
@@ -78,6 +73,11 @@ class ViewersOnAnyServer : public ServerTest {
 };
 
 TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesItsAlertsThere) {
+  // B's own history has an open alert of the patient, with the id A's first will have.
+  Result<int64_t> own_alert = history_b_->AddAlert(
+      0, "ward-3", {"remote_lost", AlertSeverity::kWarning, 1.0, "from before", {}}, 1);
+  ASSERT_TRUE(own_alert) << own_alert.error().message;
+  ASSERT_EQ(*own_alert, 1);
   asio::ip::tcp::socket viewer = ConnectToB();
   FrameDecoder vd;
   Write(viewer, ViewerHello());
@@ -87,7 +87,7 @@ TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesIts
   EXPECT_FALSE(own->status().capture_connected()) << "B has no capture node, and says so";
   // B follows the relay once its viewer is in; poses published before that are missed.
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  natsConnection_Flush(b_connection_->get());
+  natsConnection_Flush(relays_.b_connection->get());
 
   asio::ip::tcp::socket capture = Connect();
   FrameDecoder cd;
@@ -113,10 +113,11 @@ TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesIts
   Result<std::vector<AlertRow>> at_a = history_a_->Alerts("ward-3", true);
   ASSERT_TRUE(at_a);
   ASSERT_EQ(at_a->size(), 1u);
-  EXPECT_EQ(static_cast<uint64_t>(at_a->front().id), alert->alert().id());
+  EXPECT_EQ(at_a->front().id, 1) << "the id B's own alert has";
+  EXPECT_NE(alert->alert().id(), 1u) << "B's viewers know A's alert by an id of B's";
   Result<std::vector<AlertRow>> at_b = history_b_->Alerts("ward-3", false);
   ASSERT_TRUE(at_b);
-  EXPECT_TRUE(at_b->empty()) << "B stores nothing of A's alerts";
+  EXPECT_EQ(at_b->size(), 1u) << "B stores nothing of A's alerts";
 
   // Acknowledged at B's viewer: stored in A's history, then shown.
   wire::Envelope ack;
@@ -133,6 +134,10 @@ TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesIts
   ASSERT_EQ(at_a->size(), 1u);
   EXPECT_EQ(at_a->front().state, "acknowledged");
   EXPECT_EQ(at_a->front().acknowledged_by, "Nurse Jo");
+  at_b = history_b_->Alerts("ward-3", false);
+  ASSERT_TRUE(at_b);
+  ASSERT_EQ(at_b->size(), 1u);
+  EXPECT_EQ(at_b->front().state, "open") << "B's own alert 1 is not A's";
 
   // A viewer joining B later is shown the open alert and A's status.
   asio::ip::tcp::socket late = ConnectToB();

@@ -1,0 +1,51 @@
+#include "server/session/relay_inbox.h"
+
+#include <gtest/gtest.h>
+
+namespace posewatch {
+namespace {
+
+Relayed Pose(uint64_t sequence) {
+  Relayed r;
+  r.message.mutable_pose()->set_sequence(sequence);
+  return r;
+}
+
+Relayed Alert(uint64_t id) {
+  Relayed r;
+  r.message.mutable_alert()->set_id(id);
+  return r;
+}
+
+TEST(RelayInbox, TheIoThreadIsToldOnceUntilItTakesWhatWaitsInOrder) {
+  RelayInbox inbox(8);
+  EXPECT_TRUE(inbox.Push(Pose(1)));
+  EXPECT_FALSE(inbox.Push(Alert(7))) << "told already";
+  std::deque<Relayed> taken = inbox.Take();
+  ASSERT_EQ(taken.size(), 2u);
+  EXPECT_EQ(taken[0].message.pose().sequence(), 1u);
+  EXPECT_EQ(taken[1].message.alert().id(), 7u);
+  EXPECT_TRUE(inbox.Push(Pose(2))) << "told again after a take";
+  EXPECT_EQ(inbox.dropped(), 0u);
+}
+
+// The io thread behind: poses go, alerts and statuses keep their place.
+TEST(RelayInbox, WhenFullPosesAreDroppedNotAlerts) {
+  RelayInbox inbox(3);
+  inbox.Push(Pose(1));
+  inbox.Push(Alert(7));
+  inbox.Push(Pose(2));
+  inbox.Push(Pose(3));    // full: this pose is dropped
+  inbox.Push(Alert(8));   // full: the oldest pose makes room
+  inbox.Push(Alert(9));   // and the next
+  inbox.Push(Alert(10));  // no pose left: the oldest of all
+  EXPECT_EQ(inbox.dropped(), 4u);
+  std::deque<Relayed> taken = inbox.Take();
+  ASSERT_EQ(taken.size(), 3u);
+  EXPECT_EQ(taken[0].message.alert().id(), 8u);
+  EXPECT_EQ(taken[1].message.alert().id(), 9u);
+  EXPECT_EQ(taken[2].message.alert().id(), 10u);
+}
+
+}  // namespace
+}  // namespace posewatch
