@@ -263,6 +263,12 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
     }
     case wire::Envelope::kHistoryRequest:
       if (peer->role == wire::ROLE_VIEWER) {
+        if (AskedTooSoon(peer)) {
+          wire::Envelope e;
+          e.mutable_history()->set_error("one history request a second; ask again later");
+          peer->socket->Send(e);
+          return;
+        }
         peer->socket->Send(History(peer->session->id()));
         return;
       }
@@ -307,6 +313,16 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
              (peer->role == wire::ROLE_CAPTURE ? "capture node" : "viewer"));
 }
 
+bool ReconstructionServer::AskedTooSoon(Peer* peer) {
+  const int64_t now = WallClockMicros();
+  if (peer->asked_history_us && now >= peer->asked_history_us &&
+      now - peer->asked_history_us < 1'000'000) {
+    return true;
+  }
+  peer->asked_history_us = now;
+  return false;
+}
+
 void ReconstructionServer::Replay(Peer* peer, const wire::ReplayRequest& request) {
   if (peer->replay) return peer->replay->Control(request);
   auto refuse = [&](const std::string& why) {
@@ -315,6 +331,7 @@ void ReconstructionServer::Replay(Peer* peer, const wire::ReplayRequest& request
     e.mutable_replay_status()->set_error(why);
     peer->socket->Send(e);
   };
+  if (AskedTooSoon(peer)) return refuse("one history request a second; ask again later");
   HistoryStore* store = options_.session.history;
   if (!store) return refuse("this server keeps no history");
   const auto replays = std::count_if(peers_.begin(), peers_.end(), [&](const auto& p) {

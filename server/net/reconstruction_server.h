@@ -69,6 +69,7 @@ class ReconstructionServer {
     int64_t heard_us = 0;
     int64_t since_us = 0;
     std::shared_ptr<ReplayStream> replay;  // a viewer watching a recording
+    int64_t asked_history_us = 0;          // its last query of the history
   };
   void Accept();
   // A connection that has not said hello is one fewer.
@@ -78,6 +79,10 @@ class ReconstructionServer {
   void Refuse(Peer* peer, wire::ErrorCode code, const std::string& message);
   void Tick();
   wire::Envelope History(const std::string& patient);
+  // Whether PEER asked the history (a reply, a recording to replay) less
+  // than a second ago: each query reads it on the io thread, so a viewer
+  // asking in a loop would hold up every patient's poses.
+  bool AskedTooSoon(Peer* peer);
   void Replay(Peer* peer, const wire::ReplayRequest& request);
 
   asio::io_context& io_;

@@ -416,5 +416,45 @@ TEST_F(ServerAttacks, AHistoryReplyFitsAFrameHoweverLongTheHistory) {
   StopServer();
 }
 
+// Each history query reads the history on the io thread: a viewer asking
+// in a loop gets one answer a second, not every patient's poses held up.
+TEST_F(ServerAttacks, AViewerAskingTheHistoryInALoopIsAnsweredOnceASecond) {
+  testing::ScratchDir history_dir;
+  Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(history_dir.path());
+  ASSERT_TRUE(history) << history.error().message;
+  StopServer();
+  ServerOptions o = DefaultOptions();
+  o.session.history = history->get();
+  StartServer(o);
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello(family_token_));
+  wire::Envelope ask;
+  ask.mutable_history_request();
+  for (int i = 0; i < 20; ++i) Send(viewer, ask);
+  FrameDecoder d;
+  int answered = 0, refused = 0;
+  while (answered + refused < 20) {
+    std::optional<wire::Envelope> reply =
+        ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_history(); });
+    ASSERT_TRUE(reply);
+    if (reply->history().error().empty()) {
+      ++answered;
+    } else {
+      EXPECT_NE(reply->history().error().find("one history request a second"), std::string::npos)
+          << reply->history().error();
+      ++refused;
+    }
+  }
+  EXPECT_EQ(answered, 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  Send(viewer, ask);
+  std::optional<wire::Envelope> later =
+      ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_history(); });
+  ASSERT_TRUE(later);
+  EXPECT_TRUE(later->history().error().empty()) << later->history().error();
+  ExpectServing(viewer, &d);
+  StopServer();
+}
+
 }  // namespace
 }  // namespace posewatch
