@@ -245,8 +245,10 @@ std::string JetStreamSamples::Subject(const std::string& session_id, uint64_t ru
   return "pw.samples." + SubjectToken(session_id) + "." + std::to_string(run_id);
 }
 
-Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(
-    NatsConnection& connection, const JetStreamOptions& options) {
+Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(NatsConnection& connection,
+                                                                   const JetStreamOptions& options,
+                                                                   bool* lasting) {
+  if (lasting) *lasting = false;
   std::unique_ptr<JetStreamSamples> self(new JetStreamSamples(options));
   const std::string& urls = connection.urls();
   jsOptions js_options;
@@ -282,6 +284,7 @@ Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(
     if (s == NATS_OK && settings(*info->Config) != settings(config)) {
       const std::string has = settings(*info->Config);
       jsStreamInfo_Destroy(info);
+      if (lasting) *lasting = true;
       return Error{"NATS at " + urls + ": stream " + kStream + " has " + has +
                    "; this server asks for " + settings(config) +
                    ": every server must ask for the same (--nats-replicas, and the same "

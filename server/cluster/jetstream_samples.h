@@ -29,9 +29,12 @@ struct JetStreamOptions {
 
 class JetStreamSamples : public SampleReplicas {
  public:
-  // Makes the stream on CONNECTION (which outlives this); an error names the URLs and why.
+  // Makes the stream on CONNECTION (which outlives this); an error names the
+  // URLs and why. LASTING (when given) says whether the error will not pass
+  // by waiting: a stream there with other settings, not a cluster short of nodes.
   static Result<std::unique_ptr<JetStreamSamples>> Create(NatsConnection& connection,
-                                                          const JetStreamOptions& options);
+                                                          const JetStreamOptions& options,
+                                                          bool* lasting = nullptr);
   ~JetStreamSamples() override;
   JetStreamSamples(const JetStreamSamples&) = delete;
   JetStreamSamples& operator=(const JetStreamSamples&) = delete;

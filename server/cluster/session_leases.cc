@@ -22,13 +22,16 @@ std::string Key(std::string session) {
 }  // namespace
 
 Result<std::unique_ptr<SessionLeases>> SessionLeases::Create(NatsConnection& connection,
-                                                             const LeaseOptions& options) {
+                                                             const LeaseOptions& options,
+                                                             bool* lasting) {
+  if (lasting) *lasting = true;  // until it is NATS that fails
   if (options.lease_seconds < 3 * options.renew_seconds) {
     return Error{"a lease of " + std::to_string(options.lease_seconds) +
                  " s is too short to be renewed every " + std::to_string(options.renew_seconds) +
                  " s (at least three renewals)"};
   }
   std::unique_ptr<SessionLeases> self(new SessionLeases(options));
+  if (lasting) *lasting = false;
   natsStatus s = natsConnection_JetStream(&self->js_, connection.get(), nullptr);
   if (s != NATS_OK) {
     return Error{"NATS at " + connection.urls() + ": no JetStream context: " + NatsWhy(s)};
@@ -52,6 +55,7 @@ Result<std::unique_ptr<SessionLeases>> SessionLeases::Create(NatsConnection& con
     const int64_t ttl = kvStatus_TTL(status);
     kvStatus_Destroy(status);
     if (ttl != config.TTL) {
+      if (lasting) *lasting = true;
       return Error{"NATS at " + connection.urls() + ": bucket " + kBucket + " has leases of " +
                    std::to_string(ttl / 1e9) + " s, this server asks for " +
                    std::to_string(options.lease_seconds) +
@@ -126,7 +130,7 @@ void SessionLeases::Run() {
         if (!wrote && NatsWhy(s).find("wrong last sequence") != std::string::npos) {
           // Refused: another owner wrote since, unless the write was this
           // server's own, applied though its answer was lost.
-          // A key not read (NATS slow) is neither: it is read again next time.
+          // Refused, but the key not read (NATS slow, or it expired): lapsed, not lost.
           kvEntry* entry = nullptr;
           const natsStatus got = kvStore_Get(&entry, kv_, key.c_str());
           if (got == NATS_OK && kvEntry_ValueString(entry) == options_.owner) {
@@ -134,8 +138,9 @@ void SessionLeases::Run() {
           } else if (got == NATS_OK) {
             lease.valid_until = 0;
             lease.lost = true;
-          } else if (got == NATS_NOT_FOUND) {
-            lease.valid_until = 0;  // expired: lapsed, and taken again if it is still free
+          } else {
+            // Gone (expired), or not read: lapsed, and taken again if it is ours or free.
+            lease.valid_until = 0;
           }
           kvEntry_Destroy(entry);
         }

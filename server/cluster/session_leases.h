@@ -37,8 +37,11 @@ struct LeaseOptions {
 class SessionLeases : public SessionOwners {
  public:
   // Makes (or binds) the bucket pw_owners on CONNECTION, which outlives this.
+  // LASTING (when given) says whether the error will not pass by waiting
+  // (options that cannot be, a bucket with other leases).
   static Result<std::unique_ptr<SessionLeases>> Create(NatsConnection& connection,
-                                                       const LeaseOptions& options);
+                                                       const LeaseOptions& options,
+                                                       bool* lasting = nullptr);
   ~SessionLeases() override;
   SessionLeases(const SessionLeases&) = delete;
   SessionLeases& operator=(const SessionLeases&) = delete;

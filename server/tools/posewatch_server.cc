@@ -209,11 +209,12 @@ int main(int argc, char** argv) {
   pw::JetStreamOptions nats;
   pw::LeaseOptions lease;
   CLI::Option_group* cluster = app.add_option_group("Cluster");
-  cluster->add_option("--nats", nats_urls,
-                      "nats://HOST:PORT of NATS servers with JetStream: every sample is also "
-                      "stored in their stream before the capture node is told it is safe, and "
-                      "one server at a time owns a session (several: another option, or "
-                      "URL,URL,...)")
+  cluster
+      ->add_option("--nats", nats_urls,
+                   "nats://HOST:PORT of NATS servers with JetStream: every sample is also "
+                   "stored in their stream before the capture node is told it is safe, and "
+                   "one server at a time owns a session (several: another option, or "
+                   "URL,URL,...)")
       ->delimiter(',');
   cluster->add_option("--nats-replicas", nats.replicas, "copies the stream keeps (3 on a cluster)")
       ->check(CLI::Range(1, 5))
@@ -341,25 +342,6 @@ int main(int argc, char** argv) {
                     "' is not nats://HOST:PORT (or tls://HOST:PORT)");
       }
     }
-    for (int tries = 0; !nats_connection; ++tries) {
-      pw::Result<std::unique_ptr<pw::NatsConnection>> nc = pw::NatsConnection::Connect(nats_urls);
-      pw::Status ready = nc ? (*nc)->JetStreamAnswers() : pw::Status(nc.error());
-      if (ready) {
-        nats_connection = std::move(*nc);
-      } else {
-        if (tries % 30 == 0) {
-          spdlog::warn("--nats{}: {}; trying again every second, accepting no one meanwhile",
-                       config.Where("nats"), ready.error().message);
-        }
-        std::this_thread::sleep_for(std::chrono::seconds(1));
-      }
-    }
-    spdlog::info("NATS: connected to {}", nats_connection->urls());
-    pw::Result<std::unique_ptr<pw::JetStreamSamples>> js =
-        pw::JetStreamSamples::Create(*nats_connection, nats);
-    if (!js) return fail("--nats" + config.Where("nats") + ": " + js.error().message);
-    stream = std::move(*js);
-    options.session.replicas = stream.get();
     if (lease.owner.empty()) {
       char host[256] = "";
       gethostname(host, sizeof host - 1);
@@ -368,10 +350,43 @@ int main(int argc, char** argv) {
                     std::to_string(std::random_device()() % 100000);
     }
     lease.replicas = nats.replicas;
-    pw::Result<std::unique_ptr<pw::SessionLeases>> l =
-        pw::SessionLeases::Create(*nats_connection, lease);
-    if (!l) return fail("--nats" + config.Where("nats") + ": " + l.error().message);
-    leases = std::move(*l);
+    // What NATS cannot do yet is waited for: it is not there, its JetStream
+    // does not answer (a new cluster electing its leader), or it has too few
+    // nodes for the copies asked for. Said every 30 s, tried every second,
+    // no one accepted meanwhile. What waiting will not change (settings that
+    // differ from this server's) stops it.
+    auto said = std::chrono::steady_clock::time_point();
+    for (;;) {
+      bool lasting = false;
+      pw::Status ready;
+      if (!nats_connection) {
+        pw::Result<std::unique_ptr<pw::NatsConnection>> nc = pw::NatsConnection::Connect(nats_urls);
+        ready = nc ? (*nc)->JetStreamAnswers() : pw::Status(nc.error());
+        if (ready) nats_connection = std::move(*nc);
+      }
+      if (ready && !stream) {
+        pw::Result<std::unique_ptr<pw::JetStreamSamples>> js =
+            pw::JetStreamSamples::Create(*nats_connection, nats, &lasting);
+        ready = js ? pw::Status() : pw::Status(js.error());
+        if (js) stream = std::move(*js);
+      }
+      if (ready && !leases) {
+        pw::Result<std::unique_ptr<pw::SessionLeases>> l =
+            pw::SessionLeases::Create(*nats_connection, lease, &lasting);
+        ready = l ? pw::Status() : pw::Status(l.error());
+        if (l) leases = std::move(*l);
+      }
+      if (ready) break;
+      if (lasting) return fail("--nats" + config.Where("nats") + ": " + ready.error().message);
+      const auto now = std::chrono::steady_clock::now();
+      if (now - said >= std::chrono::seconds(30)) {
+        spdlog::warn("--nats{}: {}; trying again every second, accepting no one meanwhile",
+                     config.Where("nats"), ready.error().message);
+        said = now;
+      }
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+    }
+    options.session.replicas = stream.get();
     options.owners = leases.get();
     // Viewers of a session may be on any server: they see the capture server's.
     relay = std::make_unique<pw::NatsRelay>(*nats_connection, lease.owner,
