@@ -381,17 +381,7 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
     }
     if (admission.refusal == Admission::Refusal::kInvalid)
       return RefuseCapture(wire::ERROR_MALFORMED, admission.why);
-    // Not to be taken for a resend, and the clinic must know (once a run:
-    // the impostor could come back again and again).
-    if (!conflict_reported_) {
-      Raise("capture_conflict", AlertSeverity::kWarning,
-            "two devices send under capture credential " + capture_credential_ +
-                ": revoke it (posewatch-server credentials revoke) and give the real device a "
-                "new one; " +
-                admission.why);
-    }
-    conflict_reported_ = true;
-    return RefuseCapture(wire::ERROR_CONFLICT, admission.why);
+    return Conflict(admission.why);
   }
   double stored = admitted, merged = admitted;
   if (fresh_.samples_size() > 0) {
@@ -403,6 +393,14 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
       return s.sequence() <= logged_[s.site()];
     };
     if (std::any_of(fresh_.samples().begin(), fresh_.samples().end(), logged)) {
+      // What the log holds is what the node must send again, to the bit.
+      for (const wire::SensorSample& s : fresh_.samples()) {
+        if (logged(s) && stored_.Conflicts(s)) {
+          return Conflict("a resend of " + std::string(SiteName(SensorSite(s.site()))) +
+                          " sample " + std::to_string(s.sequence()) +
+                          " differs from the one stored");
+        }
+      }
       unlogged_.Clear();
       unlogged_.set_sent_time_us(fresh_.sent_time_us());
       for (const wire::SensorSample& s : fresh_.samples()) {
@@ -443,6 +441,20 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   } else if (fresh_.samples_size() == 0 && !sync_pending_) {
     SendAck();  // only resends: what they repeat is stored and synced already
   }
+}
+
+void CaptureIntake::Conflict(const std::string& why) {
+  // Not to be taken for a resend, and the clinic must know (once a run:
+  // the impostor could come back again and again).
+  if (!conflict_reported_) {
+    Raise("capture_conflict", AlertSeverity::kWarning,
+          "two devices send under capture credential " + capture_credential_ +
+              ": revoke it (posewatch-server credentials revoke) and give the real device a "
+              "new one; " +
+              why);
+  }
+  conflict_reported_ = true;
+  RefuseCapture(wire::ERROR_CONFLICT, why);
 }
 
 void CaptureIntake::AcknowledgeEnd() {

@@ -122,6 +122,9 @@ class CaptureIntake {
   // What is durable moved on: a storage failure is over (alerted).
   void StoredAgain();
   void RefuseCapture(wire::ErrorCode code, const std::string& why);
+  // A sample that differs from the one stored under its sequence: another
+  // device sends under this node's credential. Alerted once a run; refused.
+  void Conflict(const std::string& why);
   void Raise(const std::string& kind, AlertSeverity severity, const std::string& message);
   // What is durably stored, per site.
   wire::Ack Positions() const;
