@@ -39,3 +39,16 @@ start_server() {
   for _ in $(seq 600); do grep -q "listening on" server.log && [ -s port ] && return; sleep 0.1; done
   cat server.log; echo "the server did not start"; exit 1
 }
+
+# check_one_take FOLDER: the capture node (capture.log) had all its samples
+# acknowledged, $samples of them, and the session's FOLDER holds one take
+# whose capture log has each of them once, and its poses.bvh.
+check_one_take() {
+  samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
+  [ -n "$samples" ] || { cat capture.log; echo "not every sample was acknowledged"; exit 1; }
+  local dir
+  dir=$(ls -d "$1"/*/)
+  [ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
+  "$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
+  test -s "$dir"/poses.bvh || { echo "no poses.bvh in $dir"; exit 1; }
+}

@@ -99,12 +99,7 @@ wait $capture || { cat capture.log; tail -40 server.log; echo "the capture node 
 kill -TERM $server
 wait $server || true
 
-samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
-[ -n "$samples" ] || { cat capture.log; exit 1; }
-dir=$(ls -d data/bed-7/*/)
-[ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
-"$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
-test -s "$dir"/poses.bvh || { echo "no poses.bvh"; exit 1; }
+check_one_take data/bed-7
 expect() { grep -q "$2" "$1" || { echo "$1 lacks '$2'"; tail -30 "$1"; exit 1; }; }
 case $fault in
   cut | blackhole | route-*)

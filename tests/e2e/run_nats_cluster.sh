@@ -54,7 +54,9 @@ grep -q "3 copies" server.log || { cat server.log; exit 1; }
   --token-file node.token "${tls[@]}" --source simulate:"$take" --spool spool > capture.log 2>&1 &
 capture=$!
 sleep 2
-leader=$(grep -l "new stream leader for '\$G > PW_SAMPLES'" nats?.log | head -n 1 | tr -dc 0-9)
+# The newest to say so: a leader may have handed over since.
+leader=$(grep -H "new stream leader for '\$G > PW_SAMPLES'" nats?.log | sort -k2,3 | tail -n 1 |
+  cut -d: -f1 | tr -dc 0-9)
 [ -n "$leader" ] || { cat nats?.log; echo "no leader of the sample stream"; exit 1; }
 kill -KILL "${nats[leader]}"
 echo "NATS node n$leader, the sample stream's leader, gone mid-take"
@@ -62,10 +64,5 @@ wait $capture || { cat capture.log server.log; echo "the capture node failed"; e
 kill -TERM $server
 wait $server || true
 
-samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
-[ -n "$samples" ] || { cat capture.log; exit 1; }
-dir=$(ls -d data/bed-12/*/)
-[ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
-"$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
-test -s "$dir"/poses.bvh
+check_one_take data/bed-12
 grep -h "cannot store\|stored again\|recording_" server.log capture.log || true

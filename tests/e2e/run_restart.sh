@@ -25,13 +25,8 @@ wait $capture || { cat capture.log server.log; echo "the capture node failed"; e
 kill -TERM $server
 wait $server || true
 
-samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
-[ -n "$samples" ] || { cat capture.log; exit 1; }
 grep -q "link lost\|cannot connect" capture.log || { echo "the capture node never saw the outage"; exit 1; }
-dir=$(ls -d data/bed-12/*/)
-[ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
-"$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
-test -s "$dir"/poses.bvh
+check_one_take data/bed-12
 grep -h "resumed" server.log
 # The history knows the recording, and that it completed after the restart.
 "$build"/server/posewatch-history --data data recordings bed-12 | tee history.txt

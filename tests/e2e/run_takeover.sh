@@ -59,15 +59,10 @@ kill -TERM $standby
 wait $standby || true
 
 grep -q "connected to 127.0.0.1:$port_b" capture.log || { cat capture.log; exit 1; }
-samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
-[ -n "$samples" ] || { cat capture.log; exit 1; }
 grep -q "took the run over from the replica" server.log || { cat server.log; exit 1; }
 # Until the dead server's lease ran out, the standby did not take the session.
 grep -q "session bed-12 is owned by server-a" server.log || { cat server.log; exit 1; }
-dir=$(ls -d data-b/bed-12/*/)
-[ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
-"$build"/tests/check_recordings --log "$dir"/capture.pwlog --sites 5 --samples "$samples"
-test -s "$dir"/poses.bvh
+check_one_take data-b/bed-12
 "$build"/server/posewatch-history --data data-b recordings bed-12 | tee history.txt
 grep -q "complete" history.txt || { echo "the standby's history lost the recording"; exit 1; }
 # The viewer on B saw the take to its end without reconnecting: A's poses, then B's.
