@@ -456,7 +456,7 @@ pw::Result<Level> RunLevel(const std::string& server_bin, int server_cpu, int re
   level.stage_share["other"] = std::max(0.0, level.server_cpu - staged);
   level.memory_per_patient_mb = (peak_rss - idle_rss) / patients / 1e6;
   // Not a level not held: the relay is broken.
-  if (relay && viewers_per > 0 && level.relayed_poses_received == 0) {
+  if (relay && viewer_tokens.size() > 1 && level.relayed_poses_received == 0) {
     return pw::Error{"no pose reached the viewers on the second server through NATS; see " +
                      (work / "b" / "server.log").string()};
   }
@@ -568,8 +568,8 @@ int main(int argc, char** argv) {
                "each level in plaintext, TLS, TLS, plaintext; held when all four are")
       ->excludes("--tls");
   app.add_flag("--relay", relay,
-               "a cluster: nats-server and a second server on the load core, with every other "
-               "viewer, which gets the poses through NATS");
+               "a cluster: nats-server (on the load core) and a second server (--relay-cpu) with "
+               "every other viewer, which gets the poses through NATS");
   app.add_option("--relay-cpu", relay_cpu,
                  "the core of the second server (--relay; default: the server's)");
   CLI11_PARSE(app, argc, argv);
