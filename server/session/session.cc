@@ -362,12 +362,6 @@ Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
   // and the change comes back relayed (nobody is shown it before it is stored).
   if (std::optional<ViewerRoom::AlertOrigin> origin = room_->RelayedAlert(ack.id());
       origin && options_.relay) {
-    // Told, not sent into silence: that server may be gone.
-    if (origin->silent_seconds > kOriginSilentSeconds) {
-      return Error{"the alert was raised by server " + origin->server + ", not heard from for " +
-                   std::to_string(static_cast<int>(origin->silent_seconds)) +
-                   " s: acknowledge it there when it is back"};
-    }
     wire::AlertAck there = ack;
     there.set_id(origin->id);
     options_.relay->Acknowledge(id_, origin->server, there, by);
@@ -381,6 +375,7 @@ void Session::FollowRelay() {
   // With a take open, acknowledgements of its alerts may come from elsewhere.
   if (room_->size() == 0 && !intake_->capture_connected() && !intake_->in_take()) {
     relayed_.reset();
+    room_->ForgetRelayed();  // not kept up to date from now on
     return;
   }
   if (relayed_) return;
@@ -407,7 +402,10 @@ void Session::OnRelayed(Relayed r) {
     if (Status s = room_->Acknowledge(r.message.alert_ack(), r.by); !s) log_(s.error().message);
     return;
   }
-  if (intake_->capture_connected()) return;  // this server's viewers see its own
+  // With the capture node here, this server's viewers see its own; only
+  // changes to alerts shown before come through (acknowledged elsewhere).
+  const bool change = r.message.has_alert() && r.message.alert().state() != wire::ALERT_OPEN;
+  if (intake_->capture_connected() && !change) return;
   room_->ShowRelayed(r.message, r.from);
 }
 
@@ -438,7 +436,7 @@ SessionCounters Session::counters() const {
   std::lock_guard lock(mutex_);
   SessionCounters c = counters_;
   intake_->AddCounters(&c);
-  c.dropped_poses = room_->dropped() + relay_inbox_->dropped();
+  c.dropped_poses = room_->dropped() + relay_inbox_->dropped_poses();
   return c;
 }
 

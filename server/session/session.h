@@ -107,8 +107,6 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   // What the relay brought (io thread): shown, unless the capture node is
   // here, whose server's own is what viewers see.
   void OnRelayed(Relayed relayed);
-  // An alert whose server has been silent this long is not acknowledged through it.
-  static constexpr double kOriginSilentSeconds = 10;
 
   asio::io_context& io_;
   const std::string id_;

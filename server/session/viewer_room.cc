@@ -1,6 +1,5 @@
 #include "server/session/viewer_room.h"
 
-#include <algorithm>
 #include <vector>
 
 #include "common/util/log_text.h"
@@ -93,9 +92,6 @@ void ViewerRoom::Broadcast(const wire::Envelope& message, bool droppable) {
 }
 
 void ViewerRoom::ShowRelayed(const wire::Envelope& message, const std::string& from) {
-  if (auto heard = relayed_heard_.find(from); heard != relayed_heard_.end()) {
-    heard->second = SteadySeconds();
-  }
   switch (message.body_case()) {
     case wire::Envelope::kPose:
       return Send(message, true);
@@ -118,16 +114,13 @@ void ViewerRoom::ShowRelayed(const wire::Envelope& message, const std::string& f
       if (a.state() == wire::ALERT_CLOSED || a.severity() == wire::SEVERITY_INFO) {
         relayed_alerts_.erase(id);
         relayed_ids_.erase(origin);
-        ForgetOriginsWithoutAlerts();
       } else {
-        relayed_alerts_[id] = {{from, a.id(), 0}, shown};
+        relayed_alerts_[id] = {{from, a.id()}, shown};
         relayed_ids_[origin] = id;
-        relayed_heard_[from] = SteadySeconds();
         if (relayed_alerts_.size() > kRelayedAlerts) {
           const RelayedAlertShown& oldest = relayed_alerts_.begin()->second;
           relayed_ids_.erase({oldest.origin.server, oldest.origin.id});
           relayed_alerts_.erase(relayed_alerts_.begin());
-          ForgetOriginsWithoutAlerts();
         }
       }
       return Send(shown, false);
@@ -140,20 +133,13 @@ void ViewerRoom::ShowRelayed(const wire::Envelope& message, const std::string& f
 std::optional<ViewerRoom::AlertOrigin> ViewerRoom::RelayedAlert(uint64_t id) const {
   auto it = relayed_alerts_.find(id);
   if (it == relayed_alerts_.end()) return std::nullopt;
-  AlertOrigin origin = it->second.origin;
-  auto heard = relayed_heard_.find(origin.server);
-  origin.silent_seconds = heard == relayed_heard_.end() ? 1e9 : SteadySeconds() - heard->second;
-  return origin;
+  return it->second.origin;
 }
 
-void ViewerRoom::ForgetOriginsWithoutAlerts() {
-  // Only the servers of alerts still shown: the map stays as small as they are few.
-  for (auto it = relayed_heard_.begin(); it != relayed_heard_.end();) {
-    const bool shown =
-        std::any_of(relayed_alerts_.begin(), relayed_alerts_.end(),
-                    [&](const auto& a) { return a.second.origin.server == it->first; });
-    it = shown ? std::next(it) : relayed_heard_.erase(it);
-  }
+void ViewerRoom::ForgetRelayed() {
+  relayed_alerts_.clear();
+  relayed_ids_.clear();
+  relayed_status_.reset();
 }
 
 bool ViewerRoom::relaying() const {

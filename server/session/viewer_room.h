@@ -54,12 +54,13 @@ class ViewerRoom {
   bool relaying() const;
   // The capture node is here now: the room's own status counts again.
   void StopRelaying() { relayed_status_.reset(); }
+  // The relay is no longer followed: what it brought is not kept up to date.
+  void ForgetRelayed();
   // Where the relayed alert this room's viewers know as ID was raised: the
   // server, and the alert's id there (none: not a relayed alert).
   struct AlertOrigin {
     std::string server;
     uint64_t id = 0;
-    double silent_seconds = 0;  // since the room last heard from that server
   };
   std::optional<AlertOrigin> RelayedAlert(uint64_t id) const;
   // Poses the viewers' full queues dropped to make room, all broadcasts
@@ -73,7 +74,6 @@ class ViewerRoom {
 
  private:
   void Send(const wire::Envelope& message, bool droppable);  // to every viewer
-  void ForgetOriginsWithoutAlerts();  // the servers no relayed alert shown is from
   const std::string id_;
   const wire::Envelope skeleton_;
   HistoryStore* history_;
@@ -95,7 +95,6 @@ class ViewerRoom {
   };
   std::map<uint64_t, RelayedAlertShown> relayed_alerts_;
   std::map<std::pair<std::string, uint64_t>, uint64_t> relayed_ids_;
-  std::map<std::string, double> relayed_heard_;  // SteadySeconds(), by the servers of those alerts
   static constexpr uint64_t kFirstRelayedAlert = uint64_t{1} << 63;
   uint64_t next_relayed_alert_ = kFirstRelayedAlert;
   std::optional<wire::Envelope> relayed_status_;

@@ -207,5 +207,86 @@ TEST_F(ViewerRoomTest, TheStatusCarriesTheLastFiveActivities) {
   EXPECT_EQ(room.size(), 0u);
 }
 
+// Alerts relayed from other servers: each server's history numbers its own,
+// so the room gives them ids of its own and keeps where they came from.
+TEST_F(ViewerRoomTest, RelayedAlertsGetTheRoomsIdsAndKeepWhereTheyWereRaised) {
+  ViewerRoom room = Room(nullptr);
+  Viewer& v = Join(room, true);
+  Await(v, 3);  // welcome, skeleton, status
+  const auto alert = [](uint64_t id, wire::AlertState state) {
+    wire::Envelope e;
+    e.mutable_alert()->set_id(id);
+    e.mutable_alert()->set_kind("fall");
+    e.mutable_alert()->set_severity(wire::SEVERITY_CRITICAL);
+    e.mutable_alert()->set_state(state);
+    return e;
+  };
+  room.ShowRelayed(alert(1, wire::ALERT_OPEN), "server-a");
+  room.ShowRelayed(alert(1, wire::ALERT_OPEN), "server-c");    // another server's alert 1
+  room.ShowRelayed(alert(9, wire::ALERT_CLOSED), "server-a");  // never shown: nothing
+  Await(v, 5);
+  io_.run_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(v.got.size(), 5u);
+  const uint64_t a1 = v.got[3].alert().id(), c1 = v.got[4].alert().id();
+  EXPECT_NE(a1, c1);
+  EXPECT_GE(a1, uint64_t{1} << 63) << "never one of a history's ids";
+  ASSERT_TRUE(room.RelayedAlert(a1));
+  EXPECT_EQ(room.RelayedAlert(a1)->server, "server-a");
+  EXPECT_EQ(room.RelayedAlert(a1)->id, 1u);
+  EXPECT_EQ(room.RelayedAlert(c1)->server, "server-c");
+  EXPECT_FALSE(room.RelayedAlert(1)) << "the room's own ids are not relayed ones";
+
+  // A's change comes back under the room's id; closed, it is gone.
+  room.ShowRelayed(alert(1, wire::ALERT_ACKNOWLEDGED), "server-a");
+  room.ShowRelayed(alert(1, wire::ALERT_CLOSED), "server-c");
+  Await(v, 7);
+  EXPECT_EQ(v.got[5].alert().id(), a1);
+  EXPECT_EQ(v.got[5].alert().state(), wire::ALERT_ACKNOWLEDGED);
+  EXPECT_EQ(v.got[6].alert().id(), c1);
+  EXPECT_FALSE(room.RelayedAlert(c1));
+
+  // A viewer joining gets the one still open, under the same id.
+  Viewer& later = Join(room, true);
+  Await(later, 4);
+  EXPECT_EQ(later.got[2].alert().id(), a1);
+
+  // No longer followed: forgotten, and a viewer joining is not shown it.
+  room.ForgetRelayed();
+  EXPECT_FALSE(room.RelayedAlert(a1));
+  Viewer& last = Join(room, true);
+  Await(last, 3);
+  io_.run_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(last.got.size(), 3u);
+  EXPECT_TRUE(last.got[2].has_status());
+}
+
+// The capture server's status stands in for the room's own while it keeps coming.
+TEST_F(ViewerRoomTest, ARelayedStatusStandsInForTheRoomsOwnWithItsViewerCount) {
+  ViewerRoom room = Room(nullptr);
+  Viewer& v = Join(room, true);
+  Await(v, 3);
+  wire::Envelope relayed;
+  relayed.mutable_status()->set_capture_connected(true);
+  relayed.mutable_status()->set_viewers(40);  // the other server's
+  room.ShowRelayed(relayed, "server-a");
+  Await(v, 4);
+  EXPECT_TRUE(v.got[3].status().capture_connected());
+  EXPECT_EQ(v.got[3].status().viewers(), 1);
+  EXPECT_TRUE(room.relaying());
+  wire::Envelope own;
+  own.mutable_status()->set_capture_connected(false);
+  room.SendStatus(&own, nullptr);  // not sent: the relayed one stands in
+  Viewer& joined = Join(room, true);
+  Await(joined, 3);
+  EXPECT_TRUE(joined.got[2].status().capture_connected()) << "the relayed status, on joining";
+  EXPECT_EQ(joined.got[2].status().viewers(), 2);
+  io_.run_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(v.got.size(), 4u);
+  room.StopRelaying();
+  room.SendStatus(&own, nullptr);
+  Await(v, 5);
+  EXPECT_FALSE(v.got[4].status().capture_connected());
+}
+
 }  // namespace
 }  // namespace posewatch

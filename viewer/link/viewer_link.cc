@@ -94,6 +94,9 @@ void ViewerLink::OnMessage(const wire::Envelope& m) {
         snapshot_.problem.clear();
         snapshot_.down_since_us = 0;
         snapshot_.may_acknowledge = m.welcome().may_acknowledge();
+        // The server sends the open ones next, with its ids for them: after a
+        // reconnect (maybe to another server) the old ids may name others.
+        snapshot_.alerts.clear();
       }
       if (options_.replay_recording) {
         // (Again after a reconnect, from where it was.)
