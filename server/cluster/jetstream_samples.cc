@@ -293,6 +293,11 @@ Result<std::unique_ptr<JetStreamSamples>> JetStreamSamples::Create(NatsConnectio
   }
   jsStreamInfo_Destroy(info);
   if (s != NATS_OK) {
+    // JetStream's refusal is for good, but for a cluster short of nodes (or
+    // busy electing): a stream of 3 copies on a standalone server never comes.
+    const bool passes = code == 0 || code == JSClusterNoPeersErr || code == JSClusterNotAvailErr ||
+                        code == JSInsufficientResourcesErr;
+    if (lasting) *lasting = !passes;
     return Error{"NATS at " + urls + ": cannot make stream " + kStream + " (" +
                  std::to_string(options.replicas) + " replicas): " + NatsWhy(s)};
   }

@@ -31,7 +31,8 @@ class JetStreamSamples : public SampleReplicas {
  public:
   // Makes the stream on CONNECTION (which outlives this); an error names the
   // URLs and why. LASTING (when given) says whether the error will not pass
-  // by waiting: a stream there with other settings, not a cluster short of nodes.
+  // by waiting (a stream there with other settings, more copies than a
+  // standalone server keeps), not NATS away or a cluster short of nodes.
   static Result<std::unique_ptr<JetStreamSamples>> Create(NatsConnection& connection,
                                                           const JetStreamOptions& options,
                                                           bool* lasting = nullptr);
