@@ -5,6 +5,7 @@
 #include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_track.h"
 #include "common/util/log_text.h"
+#include "common/util/steady_seconds.h"
 #include "proto/vmc/vmc_sender.h"
 
 namespace posewatch {
@@ -314,12 +315,9 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
 }
 
 bool ReconstructionServer::AskedTooSoon(Peer* peer) {
-  const int64_t now = WallClockMicros();
-  if (peer->asked_history_us && now >= peer->asked_history_us &&
-      now - peer->asked_history_us < 1'000'000) {
-    return true;
-  }
-  peer->asked_history_us = now;
+  const double now = SteadySeconds();  // a wall clock step is no reason to answer, or not
+  if (peer->asked_history_s > 0 && now - peer->asked_history_s < 1) return true;
+  peer->asked_history_s = now;
   return false;
 }
 

@@ -69,7 +69,7 @@ class ReconstructionServer {
     int64_t heard_us = 0;
     int64_t since_us = 0;
     std::shared_ptr<ReplayStream> replay;  // a viewer watching a recording
-    int64_t asked_history_us = 0;          // its last query of the history
+    double asked_history_s = 0;            // its last query of the history (SteadySeconds)
   };
   void Accept();
   // A connection that has not said hello is one fewer.

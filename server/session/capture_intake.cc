@@ -396,6 +396,10 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
       // What the log holds is what the node must send again, to the bit.
       for (const wire::SensorSample& s : fresh_.samples()) {
         if (logged(s) && stored_.Conflicts(s)) {
+          {
+            std::lock_guard lock(counters_mutex_);
+            counters_.refused += static_cast<uint64_t>(batch.samples_size());
+          }
           return Conflict("a resend of " + std::string(SiteName(SensorSite(s.site()))) +
                           " sample " + std::to_string(s.sequence()) +
                           " differs from the one stored");

@@ -66,6 +66,9 @@ grep -qF "missing.toml" <<< "$out" || fail "said: $out"
 out=$("$server" --config server.toml --nats nats://a:4222,nats://b:4222 --nats nats://c:4222 \
   --check-config) || fail "$out"
 grep -qxF 'nats=["nats://a:4222", "nats://b:4222", "nats://c:4222"]' <<< "$out" || fail "said: $out"
+out=$(timeout 20 "$server" --config server.toml --nats nats://127.0.0.1:1 --nats-lease 2 2>&1) &&
+  fail "took a lease of 2 s"
+grep -qF "not in range" <<< "$out" || fail "--nats-lease 2: $out"
 for url in localhost:4222 nats://host http://host:4222 nats://host:42x; do
   out=$(timeout 20 "$server" --config server.toml --nats "$url" 2>&1) && fail "took --nats $url"
   grep -qF "'$url' is not nats://HOST:PORT" <<< "$out" || fail "--nats $url: $out"
