@@ -14,7 +14,24 @@
 namespace posewatch {
 namespace {
 
-using ServerAttacks = testing::ServerTest;
+class ServerAttacks : public testing::ServerTest {
+ protected:
+  // The server again with HISTORY, and a family viewer of ward-3 on it.
+  asio::ip::tcp::socket FamilyViewerOfAServerWith(HistoryStore* history) {
+    StopServer();
+    ServerOptions o = DefaultOptions();
+    o.session.history = history;
+    StartServer(o);
+    asio::ip::tcp::socket viewer = Connect();
+    Write(viewer, ViewerHello(family_token_));
+    return viewer;
+  }
+  static wire::Envelope HistoryRequest() {
+    wire::Envelope ask;
+    ask.mutable_history_request();
+    return ask;
+  }
+};
 
 constexpr uint32_t kChestSite = static_cast<uint32_t>(SensorSite::kChest);
 
@@ -398,15 +415,8 @@ TEST_F(ServerAttacks, AHistoryReplyFitsAFrameHoweverLongTheHistory) {
                                i)
                     .ok());
   }
-  StopServer();
-  ServerOptions o = DefaultOptions();
-  o.session.history = history->get();
-  StartServer(o);
-  asio::ip::tcp::socket viewer = Connect();
-  Write(viewer, ViewerHello(family_token_));
-  wire::Envelope ask;
-  ask.mutable_history_request();
-  Send(viewer, ask);
+  asio::ip::tcp::socket viewer = FamilyViewerOfAServerWith(history->get());
+  Send(viewer, HistoryRequest());
   FrameDecoder d;
   std::optional<wire::Envelope> reply =
       ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_history(); });
@@ -422,15 +432,8 @@ TEST_F(ServerAttacks, AViewerAskingTheHistoryInALoopIsAnsweredOnceASecond) {
   testing::ScratchDir history_dir;
   Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(history_dir.path());
   ASSERT_TRUE(history) << history.error().message;
-  StopServer();
-  ServerOptions o = DefaultOptions();
-  o.session.history = history->get();
-  StartServer(o);
-  asio::ip::tcp::socket viewer = Connect();
-  Write(viewer, ViewerHello(family_token_));
-  wire::Envelope ask;
-  ask.mutable_history_request();
-  for (int i = 0; i < 20; ++i) Send(viewer, ask);
+  asio::ip::tcp::socket viewer = FamilyViewerOfAServerWith(history->get());
+  for (int i = 0; i < 20; ++i) Send(viewer, HistoryRequest());
   FrameDecoder d;
   int answered = 0, refused = 0;
   while (answered + refused < 20) {
@@ -447,7 +450,7 @@ TEST_F(ServerAttacks, AViewerAskingTheHistoryInALoopIsAnsweredOnceASecond) {
   }
   EXPECT_EQ(answered, 1);
   std::this_thread::sleep_for(std::chrono::milliseconds(1100));
-  Send(viewer, ask);
+  Send(viewer, HistoryRequest());
   std::optional<wire::Envelope> later =
       ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_history(); });
   ASSERT_TRUE(later);
