@@ -25,7 +25,9 @@ namespace posewatch {
 
 struct LeaseOptions {
   std::string owner;         // this server's name, as others see it
-  double lease_seconds = 5;  // a dead owner's sessions are free after this
+  // A dead owner's sessions are free after this. Short, since a lease that
+  // lapses (NATS slow) takes no session away; three renewals at least.
+  double lease_seconds = 3;
   double renew_seconds = 1;
   // A session asked for is kept this long after the last ask: longer than
   // a refused capture node takes to come back, trying each server in turn

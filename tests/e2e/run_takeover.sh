@@ -5,10 +5,11 @@
 # (--nats), the standby carries the take on from the stream: the node is not
 # asked again for what the dead server acknowledged, and the standby's
 # recording holds every sample exactly once. It takes the session only once
-# the dead server's lease on it has run out (5 s). Viewers of the patient
+# the dead server's lease on it has run out (3 s). Viewers of the patient
 # watch on the standby throughout: they see the first server's poses through
 # the cluster's relay, then the standby's own, on the same connection.
-# Usage: run_takeover.sh BUILD_DIR MOCAP_DIR
+# It prints how long after the kill the node was on the standby.
+# Usage: run_takeover.sh BUILD_DIR MOCAP_DIR (NATS_LEASE: --nats-lease, the server's default if unset)
 source "$(dirname "$0")"/e2e_common.sh
 take=$mocap/cmu-cc/005_08.bvh
 add_credential node.token capture bed-12 "bed-12 laptop"
@@ -30,11 +31,12 @@ for _ in $(seq 100); do ls nats/*.ports > /dev/null 2>&1 && break; sleep 0.1; do
 nats_url=$(sed -n 's/.*"\(nats:[^"]*\)".*/\1/p' nats/*.ports)
 [ -n "$nats_url" ] || { cat nats/nats.log; echo "nats-server did not start"; exit 1; }
 
-server_args=(--nats "$nats_url" --nats-name server-b)
+lease=(${NATS_LEASE:+--nats-lease "$NATS_LEASE"})
+server_args=(--nats "$nats_url" --nats-name server-b "${lease[@]}")
 server_data=data-b
 start_server 0
 standby=$server port_b=$(cat port)
-server_args=(--nats "$nats_url" --nats-name server-a)
+server_args=(--nats "$nats_url" --nats-name server-a "${lease[@]}")
 server_data=data-a
 start_server 0
 port_a=$(cat port)
@@ -49,6 +51,7 @@ capture=$!
 watch relayed --frames 20 --timeout 20
 wait $! || { cat relayed.log; echo "no poses relayed from A to a viewer on B"; exit 1; }
 grep -q "connected to 127.0.0.1:$port_b" capture.log && { echo "the node left A too soon"; exit 1; }
+killed=$(date +%s.%N)
 kill -KILL $server
 wait $server 2>/dev/null || true
 rm -rf data-a
@@ -58,7 +61,10 @@ wait $throughout || { cat throughout.log; echo "the viewer on B failed"; exit 1;
 kill -TERM $standby
 wait $standby || true
 
-grep -q "connected to 127.0.0.1:$port_b" capture.log || { cat capture.log; exit 1; }
+moved=$(grep -m 1 "connected to 127.0.0.1:$port_b" capture.log | sed -n 's/^\[\([^]]*\)\].*/\1/p')
+[ -n "$moved" ] || { cat capture.log; exit 1; }
+awk -v at="$(date -d "$moved" +%s.%N)" -v killed="$killed" \
+  'BEGIN { printf "takeover: the node was on the standby %.2f s after the kill\n", at - killed }'
 grep -q "took the run over from the replica" server.log || { cat server.log; exit 1; }
 # Until the dead server's lease ran out, the standby did not take the session.
 grep -q "session bed-12 is owned by server-a" server.log || { cat server.log; exit 1; }
