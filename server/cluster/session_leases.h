@@ -24,7 +24,7 @@ struct __kvStore;
 namespace posewatch {
 
 struct LeaseOptions {
-  std::string owner;         // this server's name, as others see it
+  std::string owner;  // this server's name, as others see it
   // A dead owner's sessions are free after this. Short, since a lease that
   // lapses (NATS slow) takes no session away; three renewals at least.
   double lease_seconds = 3;
