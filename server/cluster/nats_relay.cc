@@ -137,13 +137,11 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
 NatsRelay::NatsRelay(NatsConnection& connection, std::string name, Logger log)
     : connection_(connection), name_(std::move(name)), log_(std::move(log)) {}
 
-void NatsRelay::Send(const std::string& subject, const wire::Envelope& message,
-                     const std::string& to, const std::string& by) {
-  std::string data;
-  message.SerializeToString(&data);
+void NatsRelay::Send(const std::string& subject, std::string_view encoded, const std::string& to,
+                     const std::string& by) {
   natsMsg* msg = nullptr;
-  natsStatus s =
-      natsMsg_Create(&msg, subject.c_str(), nullptr, data.data(), static_cast<int>(data.size()));
+  natsStatus s = natsMsg_Create(&msg, subject.c_str(), nullptr, encoded.data(),
+                                static_cast<int>(encoded.size()));
   if (s == NATS_OK) s = natsMsgHeader_Set(msg, kServerHeader, name_.c_str());
   if (s == NATS_OK && !to.empty()) s = natsMsgHeader_Set(msg, kToHeader, to.c_str());
   if (s == NATS_OK && !by.empty()) s = natsMsgHeader_Set(msg, kByHeader, by.c_str());
@@ -157,15 +155,15 @@ void NatsRelay::Send(const std::string& subject, const wire::Envelope& message,
   }
 }
 
-void NatsRelay::Publish(const std::string& session, const wire::Envelope& message) {
-  Send(OutSubject(session), message, "", "");
+void NatsRelay::Publish(const std::string& session, std::string_view encoded) {
+  Send(OutSubject(session), encoded, "", "");
 }
 
 void NatsRelay::Acknowledge(const std::string& session, const std::string& to,
                             const wire::AlertAck& ack, const std::string& by) {
   wire::Envelope e;
   *e.mutable_alert_ack() = ack;
-  Send(AckSubject(session), e, to, by.substr(0, kMaxBy));
+  Send(AckSubject(session), e.SerializeAsString(), to, by.substr(0, kMaxBy));
 }
 
 Result<std::unique_ptr<SessionRelay::Feed>> NatsRelay::Follow(const std::string& session,

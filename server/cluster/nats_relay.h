@@ -22,7 +22,7 @@ class NatsRelay : public SessionRelay {
   // is told of messages refused (on the library's threads).
   NatsRelay(NatsConnection& connection, std::string name, Logger log);
 
-  void Publish(const std::string& session, const wire::Envelope& message) override;
+  void Publish(const std::string& session, std::string_view encoded) override;
   void Acknowledge(const std::string& session, const std::string& to, const wire::AlertAck& ack,
                    const std::string& by) override;
   Result<std::unique_ptr<Feed>> Follow(const std::string& session,
@@ -37,8 +37,8 @@ class NatsRelay : public SessionRelay {
 
  private:
   class Subscription;
-  // TO and BY: an acknowledgement's headers (none elsewhere).
-  void Send(const std::string& subject, const wire::Envelope& message, const std::string& to,
+  // ENCODED: an envelope's bytes; TO and BY: an acknowledgement's headers (none elsewhere).
+  void Send(const std::string& subject, std::string_view encoded, const std::string& to,
             const std::string& by);
 
   NatsConnection& connection_;

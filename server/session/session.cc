@@ -32,7 +32,7 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
   DescribeSkeleton(info, skeleton.mutable_skeleton());
   room_ = std::make_unique<ViewerRoom>(id_, std::move(skeleton), options_.history, log_);
   if (options_.relay) {
-    room_->RelayTo([this](const wire::Envelope& e) {
+    room_->RelayTo([this](const wire::Envelope& e, std::string_view encoded) {
       // The status only from the server with the capture node: a take stays
       // open for a node that went elsewhere, and its "no capture node" would
       // stand beside the new server's. Its alerts (a node gone silent), the
@@ -41,7 +41,7 @@ Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, Sessio
       const bool change = e.has_alert() && e.alert().state() != wire::ALERT_OPEN;
       if (intake_->capture_connected() || e.has_pose() || change ||
           (e.has_alert() && intake_->in_take())) {
-        options_.relay->Publish(id_, e);
+        options_.relay->Publish(id_, encoded);
       }
     });
   }

@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "common/util/result.h"
 #include "proto/posewatch.pb.h"
@@ -25,8 +26,9 @@ struct Relayed {
 class SessionRelay {
  public:
   virtual ~SessionRelay() = default;
-  // To the other servers' viewers of SESSION: a pose, a status or an alert.
-  virtual void Publish(const std::string& session, const wire::Envelope& message) = 0;
+  // To the other servers' viewers of SESSION: a pose, a status or an alert,
+  // ENCODED (the envelope's bytes, as the session's own viewers were sent them).
+  virtual void Publish(const std::string& session, std::string_view encoded) = 0;
   // To server TO, which raised the alert (ACK has its id there): clinic
   // staff BY acknowledged or closed it.
   virtual void Acknowledge(const std::string& session, const std::string& to,

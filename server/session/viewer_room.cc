@@ -4,6 +4,7 @@
 
 #include "common/util/log_text.h"
 #include "common/util/steady_seconds.h"
+#include "proto/framing.h"
 #include "proto/wire_convert.h"
 
 namespace posewatch {
@@ -87,21 +88,21 @@ void ViewerRoom::Remove(FramedSocket* socket) {
 }
 
 void ViewerRoom::Broadcast(const wire::Envelope& message, bool droppable) {
-  if (relay_to_) relay_to_(message);
-  Send(message, droppable);
+  if (viewers_.empty() && !relay_to_) return;  // nobody to encode it for
+  auto frame = std::make_shared<std::string>();
+  if (Status s = AppendFrame(message, frame.get()); !s) return;
+  if (relay_to_) relay_to_(message, std::string_view(*frame).substr(kFrameHeaderBytes));
+  SendFrame(frame, droppable);
 }
 
 void ViewerRoom::ShowRelayed(const wire::Envelope& message, const std::string& from) {
   switch (message.body_case()) {
     case wire::Envelope::kPose:
       return Send(message, true);
-    case wire::Envelope::kStatus: {
+    case wire::Envelope::kStatus:
       relayed_status_ = message;
       relayed_status_s_ = SteadySeconds();
-      wire::Envelope status = message;
-      status.mutable_status()->set_viewers(static_cast<int>(viewers_.size()));
-      return Send(status, false);
-    }
+      return Send(RelayedStatus(), false);
     case wire::Envelope::kAlert: {
       const wire::Alert& a = message.alert();
       const std::pair<std::string, uint64_t> origin(from, a.id());
@@ -142,6 +143,12 @@ void ViewerRoom::ForgetRelayed() {
   relayed_status_.reset();
 }
 
+wire::Envelope ViewerRoom::RelayedStatus() const {
+  wire::Envelope status = *relayed_status_;
+  status.mutable_status()->set_viewers(static_cast<int>(viewers_.size()));
+  return status;
+}
+
 bool ViewerRoom::relaying() const {
   return relayed_status_ && SteadySeconds() - relayed_status_s_ < kRelayedStatusSeconds;
 }
@@ -150,6 +157,10 @@ void ViewerRoom::Send(const wire::Envelope& message, bool droppable) {
   if (viewers_.empty()) return;  // nobody to encode it for
   auto frame = std::make_shared<std::string>();
   if (Status s = AppendFrame(message, frame.get()); !s) return;
+  SendFrame(frame, droppable);
+}
+
+void ViewerRoom::SendFrame(const std::shared_ptr<std::string>& frame, bool droppable) {
   uint64_t dropped = 0;
   // A copy: a viewer whose queue overflows is closed, and so removed, mid-loop.
   const std::vector<std::shared_ptr<FramedSocket>> viewers(viewers_.begin(), viewers_.end());
@@ -175,10 +186,7 @@ void ViewerRoom::RememberSegment(const ActivitySegment& seg) {
 void ViewerRoom::SendStatus(wire::Envelope* e, FramedSocket* only) {
   if (relaying()) {
     // The capture server's status is what viewers see, not this one's.
-    if (!only) return;
-    wire::Envelope relayed = *relayed_status_;
-    relayed.mutable_status()->set_viewers(static_cast<int>(viewers_.size()));
-    only->Send(relayed);
+    if (only) only->Send(RelayedStatus());
     return;
   }
   wire::SessionStatus* s = e->mutable_status();

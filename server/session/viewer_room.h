@@ -12,6 +12,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 
 #include "proto/framed_socket.h"
 #include "server/history/history_store.h"
@@ -44,7 +45,9 @@ class ViewerRoom {
   void Broadcast(const wire::Envelope& message, bool droppable);
   // Every message the room broadcasts of its own (poses, alerts and their
   // acknowledgements, status) is handed to OUT too: the cluster's relay.
-  void RelayTo(std::function<void(const wire::Envelope&)> out) { relay_to_ = std::move(out); }
+  // ENCODED: the envelope's bytes (unframed), encoded once for both.
+  using RelayOut = std::function<void(const wire::Envelope&, std::string_view encoded)>;
+  void RelayTo(RelayOut out) { relay_to_ = std::move(out); }
   // A pose, status or alert of the session from server FROM, the one with
   // its capture node (SessionRelay), shown as it came. Its status stands in
   // for the room's own while such statuses keep coming. Its alerts get ids
@@ -74,6 +77,9 @@ class ViewerRoom {
 
  private:
   void Send(const wire::Envelope& message, bool droppable);  // to every viewer
+  void SendFrame(const std::shared_ptr<std::string>& frame, bool droppable);
+  // The relayed status, with this room's viewer count.
+  wire::Envelope RelayedStatus() const;
   const std::string id_;
   const wire::Envelope skeleton_;
   HistoryStore* history_;
@@ -86,7 +92,7 @@ class ViewerRoom {
   uint64_t next_unstored_alert_ = kFirstUnstoredAlert;
   std::deque<wire::ActivitySegment> recent_;
   std::atomic<uint64_t> dropped_{0};
-  std::function<void(const wire::Envelope&)> relay_to_;
+  RelayOut relay_to_;
   // Relayed alerts, open and acknowledged, by this room's ids for them
   // (from kFirstRelayedAlert), and the ids by where they were raised.
   struct RelayedAlertShown {

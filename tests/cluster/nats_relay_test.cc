@@ -86,14 +86,14 @@ TEST_F(NatsRelayTest, ASessionsPosesStatusAndAlertsReachTheOtherServersNotItsOwn
   ASSERT_TRUE(b_feed && a_feed && other);
   Flush();  // the subscriptions are in place before anything is published
 
-  a_->Publish("ward.3", Pose(41));
+  a_->Publish("ward.3", Pose(41).SerializeAsString());
   wire::Envelope status;
   status.mutable_status()->set_capture_connected(true);
-  a_->Publish("ward.3", status);
+  a_->Publish("ward.3", status.SerializeAsString());
   wire::Envelope alert;
   alert.mutable_alert()->set_id(7);
   alert.mutable_alert()->set_kind("fall");
-  a_->Publish("ward.3", alert);
+  a_->Publish("ward.3", alert.SerializeAsString());
   Flush();
   ASSERT_TRUE(at_b.Await(3));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -177,12 +177,12 @@ TEST_F(NatsRelayTest, NothingIsDeliveredOnceTheFeedIsGone) {
   Result<std::unique_ptr<SessionRelay::Feed>> feed = b_->Follow("ward-3", at_b.Sink());
   ASSERT_TRUE(feed);
   Flush();
-  a_->Publish("ward-3", Pose(1));
+  a_->Publish("ward-3", Pose(1).SerializeAsString());
   Flush();
   ASSERT_TRUE(at_b.Await(1));
   // Gone while poses keep coming: none is delivered after, none is running.
   std::thread publisher([&] {
-    for (uint64_t f = 2; f < 2000; ++f) a_->Publish("ward-3", Pose(f));
+    for (uint64_t f = 2; f < 2000; ++f) a_->Publish("ward-3", Pose(f).SerializeAsString());
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(5));
   feed->reset();
