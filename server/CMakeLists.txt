@@ -30,6 +30,7 @@ add_library(posewatch_surveillance
   surveillance/activity_timeline.cc
   surveillance/alert_rules.cc
   surveillance/fall_detector.cc
+  surveillance/trunk_lean.cc
   surveillance/trunk_posture.cc
   surveillance/trunk_tracker.cc
   surveillance/surveillance_monitor.cc

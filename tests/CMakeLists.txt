@@ -74,6 +74,7 @@ posewatch_test(surveillance_tests
   server/history_store_test.cc
   server/sisfall_evaluation_test.cc
   server/surveillance_monitor_test.cc
+  server/trunk_lean_test.cc
   server/trunk_posture_test.cc
 )
 target_link_libraries(surveillance_tests PRIVATE posewatch_history posewatch_eval_lib)

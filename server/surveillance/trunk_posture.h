@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "server/surveillance/trunk_lean.h"
 #include "server/surveillance/trunk_tracker.h"
 
 namespace posewatch {
@@ -40,8 +41,11 @@ struct PostureOptions {
   double upright_deg = 20;      // below this: upright
   double walking_sd_g = 0.10;  // or below leave_lying_deg, moving like this (the force's deviation)
   double lying_hold_s = 1.0, sitting_hold_s = 2.0, upright_hold_s = 1.0;
-  double still_sd_g = 0.10;  // still: over the last second the force varies less than this ...
-  double still_gyro = 0.6;   // ... and the mean angular speed is below this, rad/s
+  double still_sd_g = 0.10;       // still: over the last second the force varies less than this ...
+  double still_gyro = 0.6;        // ... and the mean angular speed is below this, rad/s
+  TrunkLeanOptions lean;          // a lean forward and back (its rate is this one's) ...
+  double seat_settle_s = 2.0;     // ... then still within this, not walking before: sat down
+  double seat_max_lean_deg = 60;  // a deeper lean is a bend (chairs: 10-51 degrees)
 };
 
 class TrunkPosture {
@@ -82,6 +86,14 @@ class TrunkPosture {
   double force_sum_ = 0, force2_sum_ = 0, gyro_sum_ = 0, force_sd_g_ = 0;
   long long frames_ = 0;
   Run lying_, sitting_, upright_;
+  TrunkLean lean_;
+  // A lean just ended (when), not yet followed by stillness.
+  std::optional<double> sit_cue_;
+  double cue_end_ = 0;  // when that lean ended
+  // Seated since a lean (its peak): sitting at whatever tilt, until the
+  // trunk leans again, walks, or lies down.
+  std::optional<double> seated_;
+  double last_seated_ = -1e9;  // when last seated or sitting
   std::optional<PostureSegment> current_;
   double last_time_ = 0;
   std::vector<PostureSegment> closed_;

@@ -52,6 +52,24 @@ TEST(SisfallEvaluation, RealFallsAlertAndDailyActivitiesDoNot) {
   }
 }
 
+// SA01 sits with the belt as upright as it stands (about 5 degrees): the
+// leans around it tell the sitting. Stairs lean at the landings, walking.
+TEST(SisfallEvaluation, SittingIsFoundWhateverTheBeltsTilt) {
+  SisfallEvalOptions o;
+  o.folders = {SisfallDir() / "SA01/D07_SA01_R01.txt", SisfallDir() / "SA02/D06_SA02_R03.txt"};
+  Result<SisfallReport> r = EvaluateSisfall(o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_EQ(r->files.size(), 2u);
+  const std::vector<PostureSegment>& chair = r->files[0].postures;
+  ASSERT_EQ(chair.size(), 3u);
+  EXPECT_EQ(chair[1].posture, Posture::kSitting);
+  EXPECT_NEAR(chair[1].start, 3.0, 0.3);  // sat down 2.2-4.0 s, standing up 8.0-9.8 s
+  EXPECT_NEAR(chair[1].end, 10.0, 0.5);
+  for (const PostureSegment& s : r->files[1].postures) {
+    EXPECT_EQ(s.posture, Posture::kUpright) << "stairs, at " << s.start;
+  }
+}
+
 TEST(SisfallEvaluation, ABadFileIsSkippedWithItsReasonAndTheRestGoOn) {
   ScratchDir dir;
   std::filesystem::copy_file(SisfallDir() / "SA01/F01_SA01_R01.txt",

@@ -85,6 +85,75 @@ TEST(TrunkPosture, ABendOrASwingingTrunkIsNoTransition) {
   EXPECT_EQ(jog.segments()[0].posture, Posture::kUpright);
 }
 
+// A lean forward of 20 degrees from FROM: 1 s forward, 0.8 s back.
+double LeanAt(double from, double t) {
+  if (t < from || t >= from + 1.8) return 5.0;
+  return t < from + 1 ? 5.0 + 20 * (t - from) : 25.0 - 25 * (t - from - 1);
+}
+
+TEST(TrunkPosture, SittingAsUprightAsStandingIsToldByTheLeansAroundIt) {
+  // A belt remote that tilts 5 degrees seated and standing: sitting down
+  // at 3-4.8 s, standing up at 9-10.8.
+  TrunkPosture p;
+  const std::vector<PostureTransition> tr =
+      Feed([](double t) { return t < 7 ? LeanAt(3, t) : LeanAt(9, t); }, 14, &p);
+  ASSERT_EQ(tr.size(), 2u);
+  EXPECT_EQ(tr[0].kind, "sit_down");
+  EXPECT_NEAR(tr[0].time, 4.0, 0.02);  // the lean's peak
+  EXPECT_EQ(tr[1].kind, "stand_up");
+  EXPECT_NEAR(tr[1].time, 11, 0.3);  // once the second lean is over
+  ASSERT_EQ(p.segments().size(), 3u);
+  EXPECT_EQ(p.segments()[1].posture, Posture::kSitting);
+  // Seated, a bend to the floor and back is not standing up.
+  TrunkPosture bends;
+  const std::vector<PostureTransition> bent = Feed(
+      [](double t) { return t < 7               ? LeanAt(3, t)
+                            : t >= 8 && t < 8.8 ? 75.0
+                                                : 5.0; }, 12, &bends);
+  ASSERT_EQ(bent.size(), 1u);
+  EXPECT_EQ(bent[0].kind, "sit_down");
+}
+
+TEST(TrunkPosture, ALeanFromWalkingOrIntoWalkingIsNoSitting) {
+  // Stairs: a lean at a landing, walking up to it.
+  TrunkPosture stairs;
+  EXPECT_TRUE(
+      Feed([](double t) { return LeanAt(3, t); }, 10, &stairs, [](double t) { return t < 3.1; })
+          .empty());
+  // A lean, then walking away before the trunk is still.
+  TrunkPosture away;
+  EXPECT_TRUE(Feed([](double t) { return LeanAt(3, t); }, 10, &away,
+                   [](double t) { return t > 5.0 && t < 8; })
+                  .empty());
+  // Seated after a lean, then walking: upright again, with no second lean.
+  TrunkPosture walks;
+  const std::vector<PostureTransition> tr =
+      Feed([](double t) { return LeanAt(3, t); }, 14, &walks, [](double t) { return t > 9; });
+  ASSERT_EQ(tr.size(), 2u);
+  EXPECT_EQ(tr[0].kind, "sit_down");
+  EXPECT_EQ(tr[1].kind, "stand_up");
+}
+
+TEST(TrunkPosture, APostureThatNeverLastedIsReplacedNotKeptEmpty) {
+  // Tilted at first (no posture yet), a lean whose slow straightening passes
+  // upright before it ends: upright is taken at 4.4 s, then the lean ends
+  // and tells a sitting that began at its peak (3 s), before upright did.
+  TrunkPosture p;
+  const std::vector<PostureTransition> tr = Feed(
+      [](double t) {
+        return t < 2     ? 25.0
+               : t < 3   ? 25 + 20 * (t - 2)
+               : t < 3.4 ? 45 - 75 * (t - 3)
+               : t < 5.9 ? 15 - 4 * (t - 3.4)
+                         : 5.0;
+      },
+      10, &p);
+  EXPECT_TRUE(tr.empty());  // from no posture, nothing to name
+  ASSERT_EQ(p.segments().size(), 1u);
+  EXPECT_EQ(p.segments()[0].posture, Posture::kSitting);
+  EXPECT_NEAR(p.segments()[0].start, 3.0, 0.02);
+}
+
 TEST(TrunkPosture, NamesOfTransitions) {
   EXPECT_EQ(TransitionName(Posture::kUpright, Posture::kSitting), "sit_down");
   EXPECT_EQ(TransitionName(Posture::kSitting, Posture::kUpright), "stand_up");
