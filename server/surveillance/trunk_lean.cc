@@ -42,8 +42,10 @@ std::optional<TrunkLeanEvent> TrunkLean::Push(double time, double tilt, bool wal
   }
   const bool back = At(peak_).tilt - At(after_).tilt >= options_.min_return_deg;
   // A slow straightening ends a lean when the ring has no room for more.
-  if (back && (tilt - At(after_).tilt >= options_.rising_again_deg ||
-               k - after_ >= settle_frames_ || k - peak_ >= half_frames_)) {
+  if (back &&
+      (tilt - At(after_).tilt >= options_.rising_again_deg ||
+       (k - peak_ >= settle_frames_ && At(k - settle_frames_).tilt - tilt < options_.settle_deg) ||
+       k - peak_ >= half_frames_)) {
     const TrunkLeanEvent event{At(low_).time, At(peak_).time, At(after_).time,
                                At(peak_).tilt - At(low_).tilt, At(low_).walking};
     leaning_ = false;

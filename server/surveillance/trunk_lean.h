@@ -16,7 +16,8 @@ struct TrunkLeanOptions {
   double min_lean_deg = 10;     // forward by this from the tilt before ...
   double min_return_deg = 7;    // ... and back by this
   double max_half_s = 2.5;      // each way within this
-  double settle_s = 0.3;        // the lean has ended when the tilt has not fallen for this
+  double settle_s = 0.3;        // the lean has ended when over this the tilt has fallen ...
+  double settle_deg = 1;        // ... less than this (a slow drift after it is no lean)
   double rising_again_deg = 2;  // or has risen this much from its lowest
 };
 

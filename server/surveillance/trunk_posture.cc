@@ -117,10 +117,11 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   if (now == Posture::kLying) {
     if (tilt >= o.leave_lying_deg) return std::nullopt;
     if (held(upright_, o.upright_hold_s)) return Take(Posture::kUpright, upright_.since, time);
-    if (held(sitting_, o.sitting_hold_s)) return Take(Posture::kSitting, sat_since(), time);
+    if (held(sitting_, seated_ ? o.seat_hold_s : o.sitting_hold_s))
+      return Take(Posture::kSitting, sat_since(), time);
     return std::nullopt;
   }
-  if (now != Posture::kSitting && held(sitting_, o.sitting_hold_s)) {
+  if (now != Posture::kSitting && held(sitting_, seated_ ? o.seat_hold_s : o.sitting_hold_s)) {
     return Take(Posture::kSitting, sat_since(), time);
   }
   if (now != Posture::kUpright && held(upright_, o.upright_hold_s)) {

@@ -46,6 +46,7 @@ struct PostureOptions {
   TrunkLeanOptions lean;          // a lean forward and back (its rate is this one's) ...
   double seat_settle_s = 2.0;     // ... then still within this, not walking before: sat down
   double seat_max_lean_deg = 60;  // a deeper lean is a bend (chairs: 10-51 degrees)
+  double seat_hold_s = 1.0;       // sitting after a lean holds this long, not sitting_hold_s
 };
 
 class TrunkPosture {
