@@ -5,6 +5,11 @@
 #include <algorithm>
 
 namespace posewatch {
+namespace {
+
+constexpr int kDeliveryThreads = 8;
+
+}  // namespace
 
 std::string NatsWhy(int s) {
   std::string why = natsStatus_GetText(static_cast<natsStatus>(s));
@@ -38,6 +43,13 @@ Result<std::unique_ptr<NatsConnection>> NatsConnection::Connect(
   if (s == NATS_OK) s = natsOptions_SetTimeout(options, 2000);
   // A server's own relayed poses would come back to it only to be dropped.
   if (s == NATS_OK) s = natsOptions_SetNoEcho(options, true);
+  // Each followed session subscribes twice; with a thread per subscription
+  // (the library's default) 100 sessions would cost 200 threads. Delivery
+  // only hands a message to the session's inbox, so a pool serves all, each
+  // subscription's messages still in order. Measured with the relay bench: 8
+  // threads cost no latency, 2 added a fifth to the relayed p99.
+  if (s == NATS_OK) s = nats_SetMessageDeliveryPoolSize(kDeliveryThreads);
+  if (s == NATS_OK) s = natsOptions_UseGlobalMessageDelivery(options, true);
   if (s == NATS_OK) s = natsConnection_Connect(&self->connection_, options);
   natsOptions_Destroy(options);
   if (s != NATS_OK) return Error{"NATS at " + self->urls_ + ": cannot connect: " + NatsWhy(s)};

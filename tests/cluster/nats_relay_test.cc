@@ -3,6 +3,7 @@
 #include <nats/nats.h>
 
 #include <chrono>
+#include <filesystem>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -170,6 +171,37 @@ TEST_F(NatsRelayTest, WhatARelayDoesNotCarryIsRefusedCountedAndLogged) {
   ASSERT_FALSE(log.empty()) << "the first refusal is logged";
   EXPECT_NE(log[0].find("pw.out.ward-3"), std::string::npos) << log[0];
   EXPECT_NE(log[0].find("not a posewatch envelope"), std::string::npos) << log[0];
+}
+
+// The threads of this process.
+size_t Threads() {
+  size_t n = 0;
+  for ([[maybe_unused]] const auto& t : std::filesystem::directory_iterator("/proc/self/task")) ++n;
+  return n;
+}
+
+TEST_F(NatsRelayTest, FollowingManySessionsCostsAFewThreadsNotTwoEach) {
+  const size_t before = Threads();
+  constexpr int kSessions = 100;
+  std::vector<Received> at_b(kSessions);
+  std::vector<std::unique_ptr<SessionRelay::Feed>> feeds;
+  for (int i = 0; i < kSessions; ++i) {
+    Result<std::unique_ptr<SessionRelay::Feed>> feed =
+        b_->Follow("ward-" + std::to_string(i + 1), at_b[i].Sink());
+    ASSERT_TRUE(feed) << feed.error().message;
+    feeds.push_back(std::move(*feed));
+  }
+  // The library's delivery pool (8 threads), not one per subscription (200).
+  EXPECT_LE(Threads(), before + 8);
+  Flush();
+  for (int i = 0; i < kSessions; ++i) {
+    a_->Publish("ward-" + std::to_string(i + 1), Pose(i).SerializeAsString());
+  }
+  Flush();
+  for (int i = 0; i < kSessions; ++i) {
+    ASSERT_TRUE(at_b[i].Await(1)) << "session " << i + 1;
+    EXPECT_EQ(at_b[i].got[0].message.pose().sequence(), static_cast<uint64_t>(i));
+  }
 }
 
 TEST_F(NatsRelayTest, NothingIsDeliveredOnceTheFeedIsGone) {
