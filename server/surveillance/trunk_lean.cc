@@ -13,9 +13,10 @@ TrunkLean::TrunkLean(const TrunkLeanOptions& options)
 
 long long TrunkLean::LowestRecent() const {
   const long long last = frames_ - 1;
-  long long low = last;
-  for (long long k = std::max(0LL, last - half_frames_); k < last; ++k) {
-    if (At(k).tilt < At(low).tilt) low = k;
+  long long low = std::max(0LL, last - half_frames_);
+  // The latest of equal lows, as Push keeps it.
+  for (long long k = low + 1; k <= last; ++k) {
+    if (At(k).tilt <= At(low).tilt) low = k;
   }
   return low;
 }
@@ -29,6 +30,9 @@ std::optional<TrunkLeanEvent> TrunkLean::Push(double time, double tilt, bool wal
     } else if (k - low_ > half_frames_) {
       low_ = LowestRecent();
     }
+    // Where the rise began: the low's tilt may have been a while before.
+    rise_ = std::max(rise_, low_);
+    if (tilt <= At(low_).tilt + options_.rise_deg) rise_ = k;
     if (tilt - At(low_).tilt >= options_.min_lean_deg) {
       leaning_ = true;
       peak_ = after_ = k;
@@ -41,21 +45,22 @@ std::optional<TrunkLeanEvent> TrunkLean::Push(double time, double tilt, bool wal
     after_ = k;
   }
   const bool back = At(peak_).tilt - At(after_).tilt >= options_.min_return_deg;
-  // A slow straightening ends a lean when the ring has no room for more.
+  // Back far enough, and the tilt settled, rising again, or max_half_s past the peak.
   if (back &&
       (tilt - At(after_).tilt >= options_.rising_again_deg ||
        (k - peak_ >= settle_frames_ && At(k - settle_frames_).tilt - tilt < options_.settle_deg) ||
        k - peak_ >= half_frames_)) {
-    const TrunkLeanEvent event{At(low_).time, At(peak_).time, At(after_).time,
-                               At(peak_).tilt - At(low_).tilt, At(low_).walking};
+    const TrunkLeanEvent event{At(rise_).time, At(peak_).time, At(after_).time,
+                               At(peak_).tilt - At(low_).tilt, At(rise_).walking};
     leaning_ = false;
-    low_ = after_;
+    low_ = rise_ = after_;
     return event;
   }
-  // Too slow for a lean (lying down, bending over and staying): not one.
+  // Too slow (lying down, bending over and staying): not a lean from the low
+  // it began at, but perhaps from the lowest tilt of the last max_half_s.
   if (peak_ - low_ > half_frames_ || (!back && k - peak_ > half_frames_)) {
     leaning_ = false;
-    low_ = LowestRecent();
+    low_ = rise_ = LowestRecent();
   }
   return std::nullopt;
 }

@@ -13,16 +13,17 @@ namespace posewatch {
 
 struct TrunkLeanOptions {
   double rate = 100;            // frames per second
-  double min_lean_deg = 10;     // forward by this from the tilt before ...
+  double min_lean_deg = 10;     // forward by this from the lowest tilt before ...
   double min_return_deg = 7;    // ... and back by this
   double max_half_s = 2.5;      // each way within this
+  double rise_deg = 1;          // the lean began where the tilt rose this above the lowest
   double settle_s = 0.3;        // the lean has ended when over this the tilt has fallen ...
   double settle_deg = 1;        // ... less than this (a slow drift after it is no lean)
   double rising_again_deg = 2;  // or has risen this much from its lowest
 };
 
 struct TrunkLeanEvent {
-  double start = 0, peak = 0, end = 0;  // seconds
+  double start = 0, peak = 0, end = 0;  // seconds: where the rise began, the peak, the lowest after
   double lean_deg = 0;                  // the peak's tilt above the start's
   bool from_walking = false;            // the trunk was walking when the lean began
 };
@@ -48,7 +49,9 @@ class TrunkLean {
   int half_frames_ = 0, settle_frames_ = 0;
   std::vector<Frame> ring_;  // long enough for a whole lean
   long long frames_ = 0;
-  long long low_ = -1, peak_ = -1, after_ = -1;  // frame numbers; after_: lowest since the peak
+  // Frame numbers: the lowest tilt before a lean, where it began to rise,
+  // the peak, the lowest since the peak.
+  long long low_ = -1, rise_ = -1, peak_ = -1, after_ = -1;
   bool leaning_ = false;
 };
 

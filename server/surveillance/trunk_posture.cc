@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace posewatch {
 
@@ -29,29 +30,24 @@ std::string TransitionName(Posture from, Posture to) {
 }
 
 TrunkPosture::TrunkPosture(const PostureOptions& options)
-    : options_(options),
+    : options_([&] {
+        PostureOptions o = options;
+        o.lean.rate = o.rate;
+        return o;
+      }()),
       ring_(static_cast<size_t>(std::max(1.0, std::round(options.rate)))),
-      lean_([&] {
-        TrunkLeanOptions lean = options.lean;
-        lean.rate = options.rate;
-        return lean;
-      }()) {}
+      lean_(options_.lean) {}
 
 std::optional<PostureTransition> TrunkPosture::Take(Posture p, double since, double time) {
   Posture from = current();
-  if (current_ && since <= current_->start) {
-    // P held already when the open posture was taken: that one never lasted.
+  if (current_ && since <= current_->start && closed_.empty()) {
+    // The first posture, taken by the tilt before a lean told a sitting from
+    // its peak, earlier: it never lasted, and is dropped. (Later ones cannot
+    // be: a lean begun before them began seated, or lying.)
+    from = Posture::kUnknown;
     current_.reset();
-    from = closed_.empty() ? Posture::kUnknown : closed_.back().posture;
-    if (!closed_.empty()) since = std::max(since, closed_.back().end);
-    if (from == p) {
-      current_ = closed_.back();
-      closed_seconds_[static_cast<int>(p)] -= current_->end - current_->start;
-      closed_.pop_back();
-      current_->end = time;
-      return std::nullopt;
-    }
   }
+  stood_.reset();
   if (current_) {
     since = std::max(since, current_->start);
     current_->end = since;
@@ -81,34 +77,49 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   const PostureOptions& o = options_;
   const double tilt = trunk.tilt_deg;
   const bool walking = force_sd_g_ >= o.walking_sd_g;
-  // A lean is sitting down, or standing up when it began seated; a bend is
-  // neither. Standing up quickly can read as walking before the lean ends.
+  // A lean is sitting down, or standing up when it began seated (or just
+  // after sitting down, before the trunk was still); a bend is neither.
+  // Standing up quickly can read as walking before the lean ends.
   const std::optional<TrunkLeanEvent> lean = lean_.Push(time, tilt, walking);
+  if (sit_cue_ && time - cue_end_ > o.seat_settle_s) sit_cue_.reset();  // never still
   if (lean && lean->lean_deg < o.seat_max_lean_deg) {
-    if (seated_ || lean->start <= last_seated_) {
+    if (seated_ || sit_cue_ || lean->start <= last_seated_) {
       seated_.reset();
+      sit_cue_.reset();
+      stood_ = lean->peak;
     } else if (current() != Posture::kLying && !lean->from_walking) {
       sit_cue_ = lean->peak;
       cue_end_ = lean->end;
     }
   }
-  if (sit_cue_ && still && time - cue_end_ <= o.seat_settle_s) {
-    seated_ = sit_cue_;
-    sit_cue_.reset();
-  } else if (sit_cue_ && time - cue_end_ > o.seat_settle_s) {
-    sit_cue_.reset();
+  if (sit_cue_ && still) {
+    seated_ = std::exchange(sit_cue_, std::nullopt);
+    stood_.reset();
   }
-  if (walking) seated_.reset();
+  // Seated, walking must last: a jolt in the chair swings the force over
+  // the whole second it is measured on.
+  walking_.Step(walking, time);
+  if (seated_ && walking_.frames >= o.seated_walking_s * o.rate) {
+    seated_.reset();
+    stood_ = walking_.since;
+  }
   if (seated_ || current() == Posture::kSitting) last_seated_ = time;
   lying_.Step(tilt >= o.lying_deg && still, time);
   sitting_.Step((tilt >= o.sitting_deg || seated_) && tilt < o.lying_deg && still, time);
   // Walking is upright, however the remote sits on the belt.
-  upright_.Step((tilt < o.upright_deg && !seated_) || (tilt < o.leave_lying_deg && walking), time);
+  upright_.Step(!seated_ && (tilt < o.upright_deg || (tilt < o.leave_lying_deg && walking)), time);
   const auto held = [&](const Run& r, double seconds) { return r.frames >= seconds * o.rate; };
   const Posture now = current();
-  // Sat down at the lean's peak, when a lean told it.
+  // Sat down or stood up at the lean's peak, when a lean told it.
   const auto sat_since = [&] {
     return seated_ ? std::min(*seated_, sitting_.since) : sitting_.since;
+  };
+  // A stand-up told that long before upright's run began was no stand-up
+  // (a reach while seated by the tilt): a lean's return, or seated_walking_s.
+  const auto stood_since = [&] {
+    const bool told = stood_ && current_ && *stood_ > current_->start &&
+                      upright_.since - *stood_ <= o.lean.max_half_s + o.seated_walking_s;
+    return told ? std::min(*stood_, upright_.since) : upright_.since;
   };
   if (now != Posture::kLying && held(lying_, o.lying_hold_s)) {
     seated_.reset();
@@ -116,7 +127,7 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   }
   if (now == Posture::kLying) {
     if (tilt >= o.leave_lying_deg) return std::nullopt;
-    if (held(upright_, o.upright_hold_s)) return Take(Posture::kUpright, upright_.since, time);
+    if (held(upright_, o.upright_hold_s)) return Take(Posture::kUpright, stood_since(), time);
     if (held(sitting_, seated_ ? o.seat_hold_s : o.sitting_hold_s))
       return Take(Posture::kSitting, sat_since(), time);
     return std::nullopt;
@@ -125,7 +136,7 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
     return Take(Posture::kSitting, sat_since(), time);
   }
   if (now != Posture::kUpright && held(upright_, o.upright_hold_s)) {
-    return Take(Posture::kUpright, upright_.since, time);
+    return Take(Posture::kUpright, stood_since(), time);
   }
   return std::nullopt;
 }

@@ -4,7 +4,9 @@
 // up, lie down, get up). Sitting and lying are taken only while the body is
 // still (jogging swings the tracked tilt far), once they have held for a
 // while; a posture began when its run first appeared, so a bend or a
-// stumble is no transition. Thresholds measured on SisFall:
+// stumble is no transition. Sitting is also told by the lean of sitting
+// down (TrunkLean), whatever the tilt, and then began at the lean's peak,
+// as standing up began at the next lean's. Thresholds measured on SisFall:
 // docs/surveillance.md.
 
 #include <array>
@@ -47,6 +49,7 @@ struct PostureOptions {
   double seat_settle_s = 2.0;     // ... then still within this, not walking before: sat down
   double seat_max_lean_deg = 60;  // a deeper lean is a bend (chairs: 10-51 degrees)
   double seat_hold_s = 1.0;       // sitting after a lean holds this long, not sitting_hold_s
+  double seated_walking_s = 2.0;  // and ends after walking this long, or the next lean
 };
 
 class TrunkPosture {
@@ -86,15 +89,16 @@ class TrunkPosture {
   std::vector<std::pair<double, double>> ring_;  // the last second: force (g), angular speed
   double force_sum_ = 0, force2_sum_ = 0, gyro_sum_ = 0, force_sd_g_ = 0;
   long long frames_ = 0;
-  Run lying_, sitting_, upright_;
+  Run lying_, sitting_, upright_, walking_;
   TrunkLean lean_;
-  // A lean just ended (when), not yet followed by stillness.
+  // A lean just ended, not yet followed by stillness: its peak.
   std::optional<double> sit_cue_;
   double cue_end_ = 0;  // when that lean ended
   // Seated since a lean (its peak): sitting at whatever tilt, until the
   // trunk leans again, walks, or lies down.
   std::optional<double> seated_;
-  double last_seated_ = -1e9;  // when last seated or sitting
+  std::optional<double> stood_;  // the peak of the lean that stood up, until upright is taken
+  double last_seated_ = -1e9;    // when last seated or sitting
   std::optional<PostureSegment> current_;
   double last_time_ = 0;
   std::vector<PostureSegment> closed_;

@@ -63,8 +63,10 @@ TEST(SisfallEvaluation, SittingIsFoundWhateverTheBeltsTilt) {
   const std::vector<PostureSegment>& chair = r->files[0].postures;
   ASSERT_EQ(chair.size(), 3u);
   EXPECT_EQ(chair[1].posture, Posture::kSitting);
-  EXPECT_NEAR(chair[1].start, 3.0, 0.3);  // sat down 2.2-4.0 s, standing up 8.0-9.8 s
-  EXPECT_NEAR(chair[1].end, 10.0, 0.5);
+  // Sat down 2.2-4.0 s, stood up 8.0-9.8 s: at the leans' peaks.
+  EXPECT_NEAR(chair[1].start, 3.0, 0.3);
+  EXPECT_NEAR(chair[1].end, 8.9, 0.3);
+  ASSERT_FALSE(r->files[1].postures.empty());
   for (const PostureSegment& s : r->files[1].postures) {
     EXPECT_EQ(s.posture, Posture::kUpright) << "stairs, at " << s.start;
   }
