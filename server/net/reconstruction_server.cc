@@ -291,7 +291,8 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
           return;
         }
         // Recorded under the credential's name, whatever the viewer typed.
-        if (Status s = peer->session->OnAlertAck(m.alert_ack(), peer->name); !s) {
+        if (Status s = peer->session->OnAlertAck(m.alert_ack(), peer->name, peer->socket.get());
+            !s) {
           wire::Envelope e;
           e.mutable_error()->set_code(wire::ERROR_STORAGE);
           e.mutable_error()->set_message(s.error().message);

@@ -1,8 +1,21 @@
 #include "server/session/session.h"
 
+#include <algorithm>
+
+#include "common/util/log_text.h"
 #include "common/util/steady_seconds.h"
 
 namespace posewatch {
+namespace {
+
+// A relayed acknowledgement comes back in milliseconds while the server
+// that raised the alert is there; this long without, it is not.
+constexpr double kAckAnswerSeconds = 5;
+// Waiting at once, per session: clinic staff acknowledge one at a time.
+constexpr size_t kSentAcks = 64;
+
+}  // namespace
+
 Session::Session(asio::io_context& io, std::string id, DatabaseSets& dbs, SessionOptions options,
                  Logger log)
     : io_(io),
@@ -357,17 +370,42 @@ void Session::SendStatus(FramedSocket* only) {
   counters_.stages.status += end - start;
 }
 
-Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by) {
+Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by, FramedSocket* from) {
   // Raised at another server, and stored in its history: acknowledged there,
   // and the change comes back relayed (nobody is shown it before it is stored).
   if (std::optional<ViewerRoom::AlertOrigin> origin = room_->RelayedAlert(ack.id());
       origin && options_.relay) {
+    if (sent_acks_.size() >= kSentAcks) {
+      return Error{"alert " + std::to_string(ack.id()) + " not acknowledged: " +
+                   std::to_string(kSentAcks) + " acknowledgements already wait for an answer"};
+    }
     wire::AlertAck there = ack;
     there.set_id(origin->id);
     options_.relay->Acknowledge(id_, origin->server, there, by);
+    sent_acks_.push_back({origin->server, origin->id, from, SteadySeconds() + kAckAnswerSeconds});
     return {};
   }
   return room_->Acknowledge(ack, by);
+}
+
+void Session::AnswerLateAcks() {
+  const double now = SteadySeconds();
+  for (auto it = sent_acks_.begin(); it != sent_acks_.end();) {
+    if (it->deadline > now) {
+      ++it;
+      continue;
+    }
+    wire::Envelope e;
+    e.mutable_error()->set_code(wire::ERROR_STORAGE);
+    e.mutable_error()->set_message(
+        "the acknowledgement was not stored: server " + LogText(it->server) +
+        ", which raised the alert, did not answer in " +
+        std::to_string(static_cast<int>(kAckAnswerSeconds)) + " s (the alert stays open there)");
+    room_->Tell(it->from, e);
+    log_("an acknowledgement of alert " + std::to_string(it->id) + " of " + LogText(it->server) +
+         " got no answer");
+    it = sent_acks_.erase(it);
+  }
 }
 
 void Session::FollowRelay() {
@@ -405,6 +443,12 @@ void Session::OnRelayed(Relayed r) {
   // With the capture node here, this server's viewers see its own; only
   // changes to alerts shown before come through (acknowledged elsewhere).
   const bool change = r.message.has_alert() && r.message.alert().state() != wire::ALERT_OPEN;
+  if (change) {
+    // The answer to acknowledgements sent from here (or made elsewhere).
+    std::erase_if(sent_acks_, [&](const SentAck& a) {
+      return a.server == r.from && a.id == r.message.alert().id();
+    });
+  }
   if (intake_->capture_connected() && !change) return;
   room_->ShowRelayed(r.message, r.from);
 }
@@ -419,6 +463,7 @@ void Session::Tick() {
   }
   intake_->Tick();
   FollowRelay();
+  AnswerLateAcks();
   if (lag > options_.lag_alert_seconds && !lag_reported_) {
     lag_reported_ = true;
     Raise({"reconstruction_behind",

@@ -50,9 +50,11 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
 
   // MAY_ACKNOWLEDGE: a clinic credential (the welcome tells the viewer).
   void AddViewer(std::shared_ptr<FramedSocket> socket, bool may_acknowledge);
-  // Clinic staff BY acknowledge or close an alert; every viewer sees the change.
-  // Stored before anyone is shown it; an error (nothing changed) otherwise.
-  Status OnAlertAck(const wire::AlertAck& ack, const std::string& by);
+  // Clinic staff BY, at viewer FROM, acknowledge or close an alert; every
+  // viewer sees the change. Stored before anyone is shown it; an error
+  // (nothing changed) otherwise. An alert raised at another server is
+  // acknowledged there: FROM is told if no change comes back in time.
+  Status OnAlertAck(const wire::AlertAck& ack, const std::string& by, FramedSocket* from);
   void RemoveViewer(FramedSocket* socket);
   size_t viewers() const { return room_->size(); }
 
@@ -125,6 +127,16 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   int64_t today_start_us_ = 0;
   uint64_t poses_at_last_tick_ = 0;
   double pose_rate_ = 0;
+  // Acknowledgements sent to the server that raised the alert, until the
+  // change comes back relayed.
+  struct SentAck {
+    std::string server;
+    uint64_t id = 0;  // there
+    FramedSocket* from = nullptr;
+    double deadline = 0;  // SteadySeconds()
+  };
+  std::vector<SentAck> sent_acks_;
+  void AnswerLateAcks();  // the viewers whose acknowledgement got no answer in time
   std::unique_ptr<SessionRelay::Feed> relayed_;  // while followed (FollowRelay)
   bool follow_failed_ = false;                   // said once
   // What it delivered, for the io thread: 4,096 messages are 40 s of poses.

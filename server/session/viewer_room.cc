@@ -1,5 +1,6 @@
 #include "server/session/viewer_room.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "common/util/log_text.h"
@@ -129,6 +130,12 @@ void ViewerRoom::ShowRelayed(const wire::Envelope& message, const std::string& f
     default:
       return;  // the relay carries nothing else
   }
+}
+
+void ViewerRoom::Tell(FramedSocket* viewer, const wire::Envelope& message) {
+  auto it = std::find_if(viewers_.begin(), viewers_.end(),
+                         [&](const std::shared_ptr<FramedSocket>& v) { return v.get() == viewer; });
+  if (it != viewers_.end()) (*it)->Send(message);
 }
 
 std::optional<ViewerRoom::AlertOrigin> ViewerRoom::RelayedAlert(uint64_t id) const {

@@ -43,6 +43,8 @@ class ViewerRoom {
   Status Acknowledge(const wire::AlertAck& ack, const std::string& by);
   // Serialised once for all.
   void Broadcast(const wire::Envelope& message, bool droppable);
+  // To VIEWER alone, if it is still one of the room's.
+  void Tell(FramedSocket* viewer, const wire::Envelope& message);
   // Every message the room broadcasts of its own (poses, alerts and their
   // acknowledgements, status) is handed to OUT too: the cluster's relay.
   // ENCODED: the envelope's bytes (unframed), encoded once for both.

@@ -63,6 +63,33 @@ class ViewersOnAnyServer : public ServerTest {
     return s;
   }
 
+  // A viewer of the patient at B, welcomed and following the relay.
+  asio::ip::tcp::socket ViewerAtB(FrameDecoder* decoder) {
+    asio::ip::tcp::socket viewer = ConnectToB();
+    Write(viewer, ViewerHello());
+    EXPECT_TRUE(ReadUntil(viewer, decoder, [](const wire::Envelope& e) { return e.has_status(); }));
+    // B follows the relay once its viewer is in; poses published before that are missed.
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    natsConnection_Flush(relays_.b_connection->get());
+    return viewer;
+  }
+  // The patient's capture node at A, 299 samples in.
+  asio::ip::tcp::socket TakeAtA() {
+    asio::ip::tcp::socket capture = Connect();
+    FrameDecoder cd;
+    Write(capture, CaptureHello());
+    EXPECT_TRUE(ReadUntil(capture, &cd, [](const wire::Envelope& e) { return e.has_welcome(); }));
+    for (uint64_t first = 1; first < 300; first += 20) Send(capture, Batch(first, 20));
+    EXPECT_TRUE(AwaitAck(capture, &cd, 299));
+    return capture;
+  }
+  static std::optional<wire::Envelope> OfflineAlert(asio::ip::tcp::socket& viewer,
+                                                    FrameDecoder* decoder) {
+    return ReadUntil(viewer, decoder, [](const wire::Envelope& e) {
+      return e.has_alert() && e.alert().kind() == "capture_offline";
+    });
+  }
+
   TwoRelays relays_;
   NatsRelay* relay_a_ = nullptr;
   NatsRelay* relay_b_ = nullptr;
@@ -89,12 +116,7 @@ TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesIts
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   natsConnection_Flush(relays_.b_connection->get());
 
-  asio::ip::tcp::socket capture = Connect();
-  FrameDecoder cd;
-  Write(capture, CaptureHello());
-  ASSERT_TRUE(ReadUntil(capture, &cd, [](const wire::Envelope& e) { return e.has_welcome(); }));
-  for (uint64_t first = 1; first < 300; first += 20) Send(capture, Batch(first, 20));
-  ASSERT_TRUE(AwaitAck(capture, &cd, 299));
+  asio::ip::tcp::socket capture = TakeAtA();
 
   std::optional<wire::Envelope> pose =
       ReadUntil(viewer, &vd, [](const wire::Envelope& e) { return e.has_pose(); });
@@ -106,9 +128,7 @@ TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesIts
 
   // The node goes silent mid-take: A raises capture_offline, stored in A's history.
   capture.close();
-  std::optional<wire::Envelope> alert = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
-    return e.has_alert() && e.alert().kind() == "capture_offline";
-  });
+  std::optional<wire::Envelope> alert = OfflineAlert(viewer, &vd);
   ASSERT_TRUE(alert) << "no alert relayed from A";
   Result<std::vector<AlertRow>> at_a = history_a_->Alerts("ward-3", true);
   ASSERT_TRUE(at_a);
@@ -152,6 +172,47 @@ TEST_F(ViewersOnAnyServer, AViewerSeesTheCaptureServersSessionAndAcknowledgesIts
   EXPECT_FALSE(status->status().take_ended()) << "A's take goes on";
   EXPECT_EQ(status->status().viewers(), 2);
   EXPECT_EQ(relay_a_->refused() + relay_b_->refused(), 0u);
+}
+
+TEST_F(ViewersOnAnyServer, AnAcknowledgementTheRaisingServerDoesNotAnswerIsSaidNotStored) {
+  FrameDecoder vd;
+  asio::ip::tcp::socket viewer = ViewerAtB(&vd);
+  asio::ip::tcp::socket capture = TakeAtA();
+  capture.close();
+  std::optional<wire::Envelope> alert = OfflineAlert(viewer, &vd);
+  ASSERT_TRUE(alert) << "no alert relayed from A";
+  // Answered: acknowledged at A, and no complaint after.
+  wire::Envelope ack;
+  ack.mutable_alert_ack()->set_id(alert->alert().id());
+  Send(viewer, ack);
+  ASSERT_TRUE(ReadUntil(viewer, &vd, [&](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().state() == wire::ALERT_ACKNOWLEDGED;
+  }));
+  // A can no longer hear it: the viewer is told, within the 5 s, nothing is shown
+  // closed, and A's history still has it acknowledged, not closed.
+  natsConnection_Close(relays_.a_connection->get());
+  ack.mutable_alert_ack()->set_close(true);
+  const auto sent = std::chrono::steady_clock::now();
+  Send(viewer, ack);
+  bool closed_shown = false;
+  // B's status comes every second: given up on after 10 s.
+  std::optional<wire::Envelope> error = ReadUntil(viewer, &vd, [&](const wire::Envelope& e) {
+    closed_shown |= e.has_alert() && e.alert().state() == wire::ALERT_CLOSED;
+    return e.has_error() || std::chrono::steady_clock::now() - sent > std::chrono::seconds(10);
+  });
+  ASSERT_TRUE(error && error->has_error()) << "the viewer was never told";
+  EXPECT_EQ(error->error().code(), wire::ERROR_STORAGE);
+  EXPECT_NE(error->error().message().find("server-a, which raised the alert, did not answer"),
+            std::string::npos)
+      << error->error().message();
+  EXPECT_LT(std::chrono::steady_clock::now() - sent, std::chrono::seconds(8));
+  EXPECT_FALSE(closed_shown);
+  Result<std::vector<AlertRow>> at_a = history_a_->Alerts("ward-3", false);
+  ASSERT_TRUE(at_a);
+  ASSERT_EQ(at_a->size(), 1u);
+  EXPECT_EQ(at_a->front().state, "acknowledged");
+  // The link stays: B's status keeps coming.
+  EXPECT_TRUE(ReadUntil(viewer, &vd, [](const wire::Envelope& e) { return e.has_status(); }));
 }
 
 }  // namespace
