@@ -137,8 +137,8 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
 NatsRelay::NatsRelay(NatsConnection& connection, std::string name, Logger log)
     : connection_(connection), name_(std::move(name)), log_(std::move(log)) {}
 
-void NatsRelay::Send(const std::string& subject, std::string_view encoded, const std::string& to,
-                     const std::string& by) {
+Status NatsRelay::Send(const std::string& subject, std::string_view encoded, const std::string& to,
+                       const std::string& by) {
   natsMsg* msg = nullptr;
   natsStatus s = natsMsg_Create(&msg, subject.c_str(), nullptr, encoded.data(),
                                 static_cast<int>(encoded.size()));
@@ -150,20 +150,26 @@ void NatsRelay::Send(const std::string& subject, std::string_view encoded, const
   if (s == NATS_OK) s = natsConnection_PublishMsg(connection_.get(), msg);
   natsMsg_Destroy(msg);
   // The first of each thousand: a NATS away for long does not fill the log.
-  if (s != NATS_OK && unsent_.fetch_add(1) % 1000 == 0) {
-    log_("NATS: cannot relay to " + subject + ": " + NatsWhy(s));
-  }
+  if (s == NATS_OK) return {};
+  const std::string why = "NATS: cannot relay to " + subject + ": " + NatsWhy(s);
+  if (unsent_.fetch_add(1) % 1000 == 0) log_(why);
+  return Error{why};
 }
 
 void NatsRelay::Publish(const std::string& session, std::string_view encoded) {
-  Send(OutSubject(session), encoded, "", "");
+  (void)Send(OutSubject(session), encoded, "", "");  // poses go on; the failure is logged
 }
 
-void NatsRelay::Acknowledge(const std::string& session, const std::string& to,
-                            const wire::AlertAck& ack, const std::string& by) {
+Status NatsRelay::Acknowledge(const std::string& session, const std::string& to,
+                              const wire::AlertAck& ack, const std::string& by) {
+  // Kept while reconnecting, it could reach the server that raised the
+  // alert after the viewer was told it had not: refused instead.
+  if (natsConnection_Status(connection_.get()) != NATS_CONN_STATUS_CONNECTED) {
+    return Error{"NATS is not connected at this server: acknowledge again once it is"};
+  }
   wire::Envelope e;
   *e.mutable_alert_ack() = ack;
-  Send(AckSubject(session), e.SerializeAsString(), to, by.substr(0, kMaxBy));
+  return Send(AckSubject(session), e.SerializeAsString(), to, by.substr(0, kMaxBy));
 }
 
 Result<std::unique_ptr<SessionRelay::Feed>> NatsRelay::Follow(const std::string& session,

@@ -23,8 +23,8 @@ class NatsRelay : public SessionRelay {
   NatsRelay(NatsConnection& connection, std::string name, Logger log);
 
   void Publish(const std::string& session, std::string_view encoded) override;
-  void Acknowledge(const std::string& session, const std::string& to, const wire::AlertAck& ack,
-                   const std::string& by) override;
+  Status Acknowledge(const std::string& session, const std::string& to, const wire::AlertAck& ack,
+                     const std::string& by) override;
   Result<std::unique_ptr<Feed>> Follow(const std::string& session,
                                        std::function<void(Relayed)> on) override;
 
@@ -37,9 +37,11 @@ class NatsRelay : public SessionRelay {
 
  private:
   class Subscription;
-  // ENCODED: an envelope's bytes; TO and BY: an acknowledgement's headers (none elsewhere).
-  void Send(const std::string& subject, std::string_view encoded, const std::string& to,
-            const std::string& by);
+  // ENCODED: an envelope's bytes; TO and BY: an acknowledgement's headers
+  // (none elsewhere). An error (logged, the first of each thousand) when the
+  // library would not take it.
+  Status Send(const std::string& subject, std::string_view encoded, const std::string& to,
+              const std::string& by);
 
   NatsConnection& connection_;
   const std::string name_;

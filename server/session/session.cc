@@ -11,7 +11,9 @@ namespace {
 // A relayed acknowledgement comes back in milliseconds while the server
 // that raised the alert is there; this long without, it is not.
 constexpr double kAckAnswerSeconds = 5;
-// Waiting at once, per session: clinic staff acknowledge one at a time.
+// Waiting at once, per viewer and per session: clinic staff acknowledge
+// one at a time, and one viewer must not hold up the others.
+constexpr size_t kSentAcksPerViewer = 8;
 constexpr size_t kSentAcks = 64;
 
 }  // namespace
@@ -318,6 +320,8 @@ void Session::AddViewer(std::shared_ptr<FramedSocket> socket, bool may_acknowled
 
 void Session::RemoveViewer(FramedSocket* socket) {
   room_->Remove(socket);
+  // Nobody to answer, and a later viewer may be given its address.
+  std::erase_if(sent_acks_, [&](const SentAck& a) { return a.from == socket; });
 }
 
 wire::Envelope Session::MakeStatus() {
@@ -375,14 +379,26 @@ Status Session::OnAlertAck(const wire::AlertAck& ack, const std::string& by, Fra
   // and the change comes back relayed (nobody is shown it before it is stored).
   if (std::optional<ViewerRoom::AlertOrigin> origin = room_->RelayedAlert(ack.id());
       origin && options_.relay) {
-    if (sent_acks_.size() >= kSentAcks) {
-      return Error{"alert " + std::to_string(ack.id()) + " not acknowledged: " +
-                   std::to_string(kSentAcks) + " acknowledgements already wait for an answer"};
+    const std::string what = "alert " + std::to_string(ack.id()) + " not " +
+                             (ack.close() ? "closed" : "acknowledged") + ": ";
+    // Sent again: waits once.
+    std::erase_if(sent_acks_, [&](const SentAck& a) {
+      return a.from == from && a.server == origin->server && a.id == origin->id;
+    });
+    const size_t mine = static_cast<size_t>(std::count_if(
+        sent_acks_.begin(), sent_acks_.end(), [&](const SentAck& a) { return a.from == from; }));
+    if (mine >= kSentAcksPerViewer || sent_acks_.size() >= kSentAcks) {
+      return Error{what + "too many acknowledgements wait for an answer from other servers"};
     }
+    // Without the relay followed, the change would never be seen here.
+    if (!relayed_) return Error{what + "this server does not hear from " + LogText(origin->server)};
     wire::AlertAck there = ack;
     there.set_id(origin->id);
-    options_.relay->Acknowledge(id_, origin->server, there, by);
-    sent_acks_.push_back({origin->server, origin->id, from, SteadySeconds() + kAckAnswerSeconds});
+    if (Status s = options_.relay->Acknowledge(id_, origin->server, there, by); !s) {
+      return Error{what + s.error().message};
+    }
+    sent_acks_.push_back({origin->server, origin->id, ack.id(), ack.close(), from,
+                          SteadySeconds() + kAckAnswerSeconds});
     return {};
   }
   return room_->Acknowledge(ack, by);
@@ -398,9 +414,11 @@ void Session::AnswerLateAcks() {
     wire::Envelope e;
     e.mutable_error()->set_code(wire::ERROR_STORAGE);
     e.mutable_error()->set_message(
-        "the acknowledgement was not stored: server " + LogText(it->server) +
-        ", which raised the alert, did not answer in " +
-        std::to_string(static_cast<int>(kAckAnswerSeconds)) + " s (the alert stays open there)");
+        "alert " + std::to_string(it->shown_id) + " not " +
+        (it->close ? "closed" : "acknowledged") + ": server " + LogText(it->server) +
+        ", which raised it, did not confirm in " +
+        std::to_string(static_cast<int>(kAckAnswerSeconds)) +
+        " s; nothing changed here (acknowledge it again, or at that server)");
     room_->Tell(it->from, e);
     log_("an acknowledgement of alert " + std::to_string(it->id) + " of " + LogText(it->server) +
          " got no answer");

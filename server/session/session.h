@@ -131,9 +131,11 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   // change comes back relayed.
   struct SentAck {
     std::string server;
-    uint64_t id = 0;  // there
-    FramedSocket* from = nullptr;
-    double deadline = 0;  // SteadySeconds()
+    uint64_t id = 0;        // there
+    uint64_t shown_id = 0;  // the viewers' here
+    bool close = false;
+    FramedSocket* from = nullptr;  // dropped when it leaves the room
+    double deadline = 0;           // SteadySeconds()
   };
   std::vector<SentAck> sent_acks_;
   void AnswerLateAcks();  // the viewers whose acknowledgement got no answer in time

@@ -30,9 +30,9 @@ class SessionRelay {
   // ENCODED (the envelope's bytes, as the session's own viewers were sent them).
   virtual void Publish(const std::string& session, std::string_view encoded) = 0;
   // To server TO, which raised the alert (ACK has its id there): clinic
-  // staff BY acknowledged or closed it.
-  virtual void Acknowledge(const std::string& session, const std::string& to,
-                           const wire::AlertAck& ack, const std::string& by) = 0;
+  // staff BY acknowledged or closed it. An error when it cannot be sent now.
+  virtual Status Acknowledge(const std::string& session, const std::string& to,
+                             const wire::AlertAck& ack, const std::string& by) = 0;
 
   // What other servers relay of one session, while it is open.
   class Feed {

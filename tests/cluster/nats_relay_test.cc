@@ -118,8 +118,8 @@ TEST_F(NatsRelayTest, AnAcknowledgementGoesToTheServerThatRaisedTheAlertOnlyWith
   wire::AlertAck ack;
   ack.set_id(12);
   ack.set_close(true);
-  b_->Acknowledge("ward-3", "server-c", ack, "Nurse Jo");  // another server's alert 12
-  b_->Acknowledge("ward-3", "server-a", ack, "Nurse Jo");
+  EXPECT_TRUE(b_->Acknowledge("ward-3", "server-c", ack, "Nurse Jo"));  // another server's alert 12
+  EXPECT_TRUE(b_->Acknowledge("ward-3", "server-a", ack, "Nurse Jo"));
   Flush();
   ASSERT_TRUE(at_a.Await(1));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));

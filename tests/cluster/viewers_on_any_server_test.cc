@@ -202,9 +202,13 @@ TEST_F(ViewersOnAnyServer, AnAcknowledgementTheRaisingServerDoesNotAnswerIsSaidN
   });
   ASSERT_TRUE(error && error->has_error()) << "the viewer was never told";
   EXPECT_EQ(error->error().code(), wire::ERROR_STORAGE);
-  EXPECT_NE(error->error().message().find("server-a, which raised the alert, did not answer"),
+  EXPECT_NE(error->error().message().find(
+                "alert " + std::to_string(alert->alert().id()) +
+                " not closed: server server-a, which raised it, did not confirm in 5 s"),
             std::string::npos)
       << error->error().message();
+  // Not the answered acknowledgement's, which would come 5 s after it.
+  EXPECT_GE(std::chrono::steady_clock::now() - sent, std::chrono::seconds(5));
   EXPECT_LT(std::chrono::steady_clock::now() - sent, std::chrono::seconds(8));
   EXPECT_FALSE(closed_shown);
   Result<std::vector<AlertRow>> at_a = history_a_->Alerts("ward-3", false);
@@ -213,6 +217,19 @@ TEST_F(ViewersOnAnyServer, AnAcknowledgementTheRaisingServerDoesNotAnswerIsSaidN
   EXPECT_EQ(at_a->front().state, "acknowledged");
   // The link stays: B's status keeps coming.
   EXPECT_TRUE(ReadUntil(viewer, &vd, [](const wire::Envelope& e) { return e.has_status(); }));
+  // B without NATS refuses at once: kept while reconnecting, the
+  // acknowledgement could reach A after the viewer was told it had not.
+  natsConnection_Close(relays_.b_connection->get());
+  const auto refused = std::chrono::steady_clock::now();
+  Send(viewer, ack);
+  error = ReadUntil(viewer, &vd, [&](const wire::Envelope& e) {
+    return e.has_error() || std::chrono::steady_clock::now() - refused > std::chrono::seconds(10);
+  });
+  ASSERT_TRUE(error && error->has_error());
+  EXPECT_NE(error->error().message().find("NATS is not connected at this server"),
+            std::string::npos)
+      << error->error().message();
+  EXPECT_LT(std::chrono::steady_clock::now() - refused, std::chrono::seconds(2));
 }
 
 }  // namespace
