@@ -46,8 +46,8 @@ Result<std::unique_ptr<NatsConnection>> NatsConnection::Connect(
   // Each followed session subscribes twice; with a thread per subscription
   // (the library's default) 100 sessions would cost 200 threads. Delivery
   // only hands a message to the session's inbox, so a pool serves all, each
-  // subscription's messages still in order. Measured with the relay bench: 8
-  // threads cost no latency, 2 added a fifth to the relayed p99.
+  // subscription's messages still in order. The relay bench showed no cost
+  // with 8 (docs/benchmarks.md).
   if (s == NATS_OK) s = nats_SetMessageDeliveryPoolSize(kDeliveryThreads);
   if (s == NATS_OK) s = natsOptions_UseGlobalMessageDelivery(options, true);
   if (s == NATS_OK) s = natsConnection_Connect(&self->connection_, options);

@@ -28,6 +28,8 @@ std::string AckSubject(const std::string& session) {
 
 // One Follow: its two subscriptions, and what they deliver to. The library
 // holds a reference per subscription until it has delivered its last message.
+// Never destroyed from inside ON: it waits for ON to return (and would hold
+// up one of the library's shared delivery threads).
 class NatsRelay::Subscription : public SessionRelay::Feed {
  public:
   struct Target {
