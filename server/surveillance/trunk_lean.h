@@ -24,7 +24,7 @@ struct TrunkLeanOptions {
 
 struct TrunkLeanEvent {
   double start = 0, peak = 0, end = 0;  // seconds: where the rise began, the peak, the lowest after
-  double lean_deg = 0;                  // the peak's tilt above the start's
+  double lean_deg = 0;                  // the peak's tilt above the lowest before it
   bool from_walking = false;            // the trunk was walking when the lean began
 };
 

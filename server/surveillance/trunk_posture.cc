@@ -109,6 +109,7 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   // Walking is upright, however the remote sits on the belt.
   upright_.Step(!seated_ && (tilt < o.upright_deg || (tilt < o.leave_lying_deg && walking)), time);
   const auto held = [&](const Run& r, double seconds) { return r.frames >= seconds * o.rate; };
+  const double sitting_hold = seated_ ? o.seat_hold_s : o.sitting_hold_s;
   const Posture now = current();
   // Sat down or stood up at the lean's peak, when a lean told it.
   const auto sat_since = [&] {
@@ -128,11 +129,10 @@ std::optional<PostureTransition> TrunkPosture::Push(double time, const TrunkStat
   if (now == Posture::kLying) {
     if (tilt >= o.leave_lying_deg) return std::nullopt;
     if (held(upright_, o.upright_hold_s)) return Take(Posture::kUpright, stood_since(), time);
-    if (held(sitting_, seated_ ? o.seat_hold_s : o.sitting_hold_s))
-      return Take(Posture::kSitting, sat_since(), time);
+    if (held(sitting_, sitting_hold)) return Take(Posture::kSitting, sat_since(), time);
     return std::nullopt;
   }
-  if (now != Posture::kSitting && held(sitting_, seated_ ? o.seat_hold_s : o.sitting_hold_s)) {
+  if (now != Posture::kSitting && held(sitting_, sitting_hold)) {
     return Take(Posture::kSitting, sat_since(), time);
   }
   if (now != Posture::kUpright && held(upright_, o.upright_hold_s)) {
