@@ -667,6 +667,16 @@ void CaptureIntake::Tick() {
   }
 }
 
+void CaptureIntake::MovedTo(const std::string& server) {
+  if (capture_ || !merger_) return;
+  if (offline_reported_) {
+    Raise("capture_online", AlertSeverity::kInfo,
+          "the capture node is back, connected to server " + server);
+  }
+  offline_reported_ = false;
+  GiveUp("the capture node is at server " + server + " now; its take goes on there");
+}
+
 void CaptureIntake::GiveUp(const std::string& why) {
   RefuseCapture(wire::ERROR_BUSY, why);
   // Nothing more is acknowledged here: what the replica still answers is the new owner's.

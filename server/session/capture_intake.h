@@ -69,6 +69,11 @@ class CaptureIntake {
   // Another server owns the session now: the capture link is refused for
   // WHY (ERROR_BUSY: the node goes on to that server) and the take ends.
   void GiveUp(const std::string& why);
+  // Another server has the capture node now (its status came through the
+  // relay): a take left open here ends, and a capture_offline raised for it
+  // is answered, so the clinic is not told of a patient lost who is watched
+  // elsewhere. Nothing, while the node is here or no take is open.
+  void MovedTo(const std::string& server);
 
   bool in_take() const { return merger_ != nullptr; }
   bool capture_connected() const { return capture_ != nullptr; }

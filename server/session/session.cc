@@ -468,6 +468,8 @@ void Session::OnRelayed(Relayed r) {
     });
   }
   if (intake_->capture_connected() && !change) return;
+  // Only the server with the capture node relays its status.
+  if (r.message.has_status() && r.message.status().capture_connected()) intake_->MovedTo(r.from);
   room_->ShowRelayed(r.message, r.from);
 }
 

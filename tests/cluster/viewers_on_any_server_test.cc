@@ -232,5 +232,52 @@ TEST_F(ViewersOnAnyServer, AnAcknowledgementTheRaisingServerDoesNotAnswerIsSaidN
   EXPECT_LT(std::chrono::steady_clock::now() - refused, std::chrono::seconds(2));
 }
 
+// The node moves from A to B while A lives (its link to A lost): A's take
+// stays open, and its capture_offline would stand beside B's live session.
+// B's relayed status ends A's take and answers A's alert.
+TEST_F(ViewersOnAnyServer, ATakeLeftOpenWhenTheNodeMovedEndsThereAndItsOfflineAlertIsAnswered) {
+  asio::ip::tcp::socket viewer = Connect();
+  FrameDecoder vd;
+  Write(viewer, ViewerHello());
+  ASSERT_TRUE(ReadUntil(viewer, &vd, [](const wire::Envelope& e) { return e.has_status(); }));
+  asio::ip::tcp::socket capture = TakeAtA();
+  capture.close();
+  ASSERT_TRUE(OfflineAlert(viewer, &vd));
+
+  asio::ip::tcp::socket moved = ConnectToB();
+  FrameDecoder md;
+  Write(moved, CaptureHello());
+  ASSERT_TRUE(ReadUntil(moved, &md, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  // Without the stream B holds nothing of the run: the node sends it all.
+  for (uint64_t first = 1; first < 320; first += 20) Send(moved, Batch(first, 20));
+  ASSERT_TRUE(AwaitAck(moved, &md, 320));
+  std::optional<wire::Envelope> online = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
+    return e.has_alert() && e.alert().kind() == "capture_online";
+  });
+  ASSERT_TRUE(online) << "A's viewer was not told the node is back elsewhere";
+  EXPECT_NE(online->alert().message().find("server server-b"), std::string::npos)
+      << online->alert().message();
+  // A's take is written and over; B's status is what A's viewer sees.
+  std::optional<wire::Envelope> status = ReadUntil(viewer, &vd, [](const wire::Envelope& e) {
+    return e.has_status() && e.status().capture_connected();
+  });
+  ASSERT_TRUE(status) << "B's status not shown at A";
+  EXPECT_FALSE(status->status().take_ended());
+  Result<std::vector<RecordingRow>> takes = history_a_->Recordings("ward-3");
+  for (int i = 0; i < 50; ++i) {
+    takes = history_a_->Recordings("ward-3");
+    ASSERT_TRUE(takes) << takes.error().message;
+    if (takes->size() == 1 && takes->front().state == "complete") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(takes->size(), 1u);
+  EXPECT_EQ(takes->front().state, "complete") << "A's take is left open";
+  EXPECT_EQ(takes->front().samples, 300 * 5) << "every sample A took";
+  Result<std::vector<AlertRow>> at_a = history_a_->Alerts("ward-3", false);
+  ASSERT_TRUE(at_a);
+  ASSERT_EQ(at_a->size(), 2u);
+  EXPECT_EQ(at_a->back().event.kind, "capture_online");
+}
+
 }  // namespace
 }  // namespace posewatch::testing

@@ -257,6 +257,31 @@ TEST_F(CaptureIntakeTest, GivenUpTheLinkIsRefusedBusyTheTakeEndsAndTheRunIsResum
   SendAndAwaitAck(*intake, again, Chest(21, 20));
 }
 
+TEST_F(CaptureIntakeTest, ANodeAtAnotherServerEndsTheTakeLeftHereAndAnswersItsOfflineAlert) {
+  options_.offline_alert_seconds = 0.05;
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  SendAndAwaitAck(*intake, node, Chest(1, 10));
+  intake->MovedTo("server-b");
+  EXPECT_TRUE(intake->in_take()) << "the node is still here";
+  EXPECT_TRUE(intake->DetachCapture(node.server_end.get()));
+  io_.run_for(std::chrono::milliseconds(100));
+  intake->Tick();
+  ASSERT_EQ(out_.Alerted("capture_offline"), 1);
+  intake->MovedTo("server-b");
+  EXPECT_FALSE(intake->in_take());
+  ASSERT_EQ(out_.ends.size(), 1u);
+  EXPECT_EQ(out_.Alerted("capture_online"), 1);
+  // Said once; the take's end not alerted again either.
+  intake->MovedTo("server-b");
+  out_.ends[0].second();
+  io_.run_for(std::chrono::milliseconds(100));
+  intake->Tick();
+  EXPECT_EQ(out_.Alerted("capture_online"), 1);
+  EXPECT_EQ(out_.Alerted("capture_offline"), 1);
+}
+
 // A replica the test answers for: it holds what the test says.
 struct FakeReplicas : SampleReplicas {
   struct State {
