@@ -204,6 +204,20 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     return Refuse(peer, wire::ERROR_TOO_MANY,
                   "this credential has " + std::to_string(open) + " connections open already");
   }
+  // Before the lease: a server that is full must not take one.
+  if (h.role() == wire::ROLE_CAPTURE && options_.max_patients > 0) {
+    const size_t others =
+        static_cast<size_t>(std::count_if(sessions_.begin(), sessions_.end(), [&](const auto& s) {
+          return s.first != h.session_id() && s.second->capture_connected();
+        }));
+    if (others >= options_.max_patients) {
+      log_(peer->socket->peer() + ": capture node for session " + h.session_id() +
+           " refused: this server has its " + std::to_string(others) + " patients");
+      return Refuse(peer, wire::ERROR_BUSY,
+                    "this server reconstructs as many patients as it may (" +
+                        std::to_string(options_.max_patients) + "); try another server");
+    }
+  }
   // In a cluster one server at a time owns a patient's capture node; the
   // node is refused (and comes back, or goes on to the owner) until this one does.
   if (h.role() == wire::ROLE_CAPTURE && options_.owners &&

@@ -32,6 +32,10 @@ struct ServerOptions {
   size_t hello_max_bytes = 4096;
   double accept_backoff_seconds = 0.1;  // after a failed accept (out of file descriptors)
   int reconstruction_threads = 0;       // every session's; 0: one per usable core
+  // Patients whose capture node may be connected at once (0: any number).
+  // One more is refused ERROR_BUSY, so in a cluster it goes on to another
+  // server rather than slowing every patient here behind real time.
+  size_t max_patients = 0;
   // Session -> HOST[:PORT]: its poses also go to an avatar tool over VMC.
   std::map<std::string, std::string> vmc;
   // In a cluster, which server owns a session's capture node (none: this

@@ -199,6 +199,11 @@ int main(int argc, char** argv) {
                  "server may use)")
       ->check(CLI::Range(0, 1024))
       ->capture_default_str();
+  app.add_option("--max-patients", options.max_patients,
+                 "patients whose capture node may be connected at once (0: any number); one "
+                 "more is refused busy and goes on to its next server")
+      ->check(CLI::Range(size_t{0}, size_t{100000}))
+      ->capture_default_str();
   std::vector<std::string> vmc;
   app.add_option("--vmc", vmc,
                  "SESSION=HOST[:PORT]: that session's poses also go to an avatar tool over VMC "

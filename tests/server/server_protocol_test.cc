@@ -228,6 +228,56 @@ TEST_F(ServerProtocol, ASilentCaptureLinkIsAlertedWhileStillOpen) {
   ASSERT_TRUE(ReadUntil(viewer, &dv, alert("capture_online")));
 }
 
+// A server that is full refuses another patient's node busy, so that in a
+// cluster it goes on to the next server; the patients it has come back.
+TEST_F(ServerProtocol, AServerWithItsPatientsRefusesAnotherOnesCaptureNodeBusy) {
+  StopServer();
+  Result<std::string> ward4 =
+      credentials_.Add("ward-4 laptop", CredentialRole::kCapture, {"ward-4"});
+  ASSERT_TRUE(ward4) << ward4.error().message;
+  ServerOptions o = DefaultOptions();
+  o.max_patients = 1;
+  StartServer(o);
+  const auto welcomed = [](asio::ip::tcp::socket& s) {
+    FrameDecoder d;
+    return ReadUntil(s, &d,
+                     [](const wire::Envelope& e) { return e.has_welcome() || e.has_error(); });
+  };
+  asio::ip::tcp::socket first = Connect();
+  Write(first, CaptureHello());
+  std::optional<wire::Envelope> w = welcomed(first);
+  ASSERT_TRUE(w && w->has_welcome());
+
+  asio::ip::tcp::socket other = Connect();
+  Write(other, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-4", *ward4, 9));
+  w = welcomed(other);
+  ASSERT_TRUE(w && w->has_error());
+  EXPECT_EQ(w->error().code(), wire::ERROR_BUSY);
+  EXPECT_NE(w->error().message().find("as many patients as it may (1)"), std::string::npos)
+      << w->error().message();
+  // Its viewers are not patients.
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  w = welcomed(viewer);
+  ASSERT_TRUE(w && w->has_welcome());
+  // The patient here reconnects (a new link of the same node) and is taken.
+  asio::ip::tcp::socket again = Connect();
+  Write(again, CaptureHello());
+  w = welcomed(again);
+  ASSERT_TRUE(w && w->has_welcome()) << "the patient already here is refused";
+  // Once it is gone, the other patient is taken.
+  first.close();
+  again.close();
+  std::optional<wire::Envelope> taken;
+  for (int i = 0; i < 50 && !(taken && taken->has_welcome()); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    asio::ip::tcp::socket retry = Connect();
+    Write(retry, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-4", *ward4, 9));
+    taken = welcomed(retry);
+  }
+  ASSERT_TRUE(taken && taken->has_welcome());
+}
+
 struct VmcBundle {
   float time;  // /VMC/Ext/T: the pose's
   std::map<std::string, glm::dquat> bones;
