@@ -29,9 +29,13 @@ experiment_noise() {
 experiment_ablation() {
   # What each of this project's additions to the thesis' energy and blending buys.
   add "ablation-cmu-ciolng-no-tilt --db $cmu --test $cmu --method ciolng --w-tilt 0"
-  add "ablation-cmu-ciolng-no-follow --db $cmu --test $cmu --method ciolng --follow-gain 1 --follow-height-gain 1"
-  add "ablation-cmu-olng-no-follow --db $cmu --test $cmu --method olng --follow-gain 1 --follow-height-gain 1"
-  add "ablation-cmu-ciolng-thesis --db $cmu --test $cmu --method ciolng --w-tilt 0 --follow-gain 1 --follow-height-gain 1"
+  add "ablation-cmu-ciolng-no-follow --db $cmu --test $cmu --method ciolng --follow-gain 1 --follow-full-gap 0 --follow-height-gain 1"
+  add "ablation-cmu-olng-no-follow --db $cmu --test $cmu --method olng --follow-gain 1 --follow-full-gap 0 --follow-height-gain 1"
+  add "ablation-cmu-ciolng-no-small-gap --db $cmu --test $cmu --method ciolng --follow-full-gap 0"
+  add "ablation-bandai-ciolng-no-small-gap --db $mocap/bandai --test $bandai_tests --method ciolng --follow-full-gap 0"
+  add "ablation-cmu-ciolng-no-root-follow --db $cmu --test $cmu --method ciolng --follow-root-gain 1"
+  add "ablation-bandai-ciolng-no-root-follow --db $mocap/bandai --test $bandai_tests --method ciolng --follow-root-gain 1"
+  add "ablation-cmu-ciolng-thesis --db $cmu --test $cmu --method ciolng --w-tilt 0 --follow-gain 1 --follow-full-gap 0 --follow-height-gain 1 --follow-root-gain 1"
 }
 experiment_sensors() {
   for s in 2 4 5 6u 6l 8 10; do

@@ -41,8 +41,9 @@ glm::dquat BlendRotation(std::span<const glm::dquat> rotations, std::span<const 
 }
 
 glm::dquat CarryOn(const glm::dquat& previous, const glm::dvec3& step, const glm::dquat& blend,
-                   double gain) {
+                   double gain, double full_gap) {
   const glm::dquat carried = previous * ExpMap(step);
+  if (full_gap > 0) gain *= std::clamp(AngleBetween(carried, blend) / full_gap, kSmallGapGain, 1.0);
   return glm::normalize(glm::slerp(carried, blend, gain));
 }
 

@@ -22,9 +22,13 @@ void BlendRotations(std::span<const std::span<const glm::dquat>> poses,
 
 // The motion-field step of one joint: PREVIOUS turned on by STEP (a
 // rotation vector in its local frame: the candidates' own weighted motion
-// since their previous frames), then GAIN of the way towards BLEND.
+// since their previous frames), then GAIN of the way towards BLEND. A gap
+// under FULL_GAP (radians; 0: none) is closed more slowly, in proportion,
+// down to kSmallGapGain of GAIN: a small disagreement is the candidates'
+// noise, a large one motion the carrying missed.
+inline constexpr double kSmallGapGain = 0.2;
 glm::dquat CarryOn(const glm::dquat& previous, const glm::dvec3& step, const glm::dquat& blend,
-                   double gain);
+                   double gain, double full_gap = 0);
 
 glm::dquat BlendRotation(std::span<const glm::dquat> rotations, std::span<const double> weights);
 

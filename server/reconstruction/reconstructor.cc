@@ -46,8 +46,11 @@ Result<std::unique_ptr<Reconstructor>> Reconstructor::Create(const MotionDatabas
   }
   if (!(o.best_weight > 0 && o.best_weight <= 1)) return Error{"best weight must be in (0, 1]"};
   if (!(o.follow_gain > 0 && o.follow_gain <= 1 && o.follow_height_gain > 0 &&
-        o.follow_height_gain <= 1)) {
+        o.follow_height_gain <= 1 && o.follow_root_gain > 0 && o.follow_root_gain <= 1)) {
     return Error{"follow gains must be in (0, 1]"};
+  }
+  if (!(o.follow_full_gap_deg >= 0 && o.follow_full_gap_deg <= 180)) {
+    return Error{"the follow gap must be in [0, 180] degrees"};
   }
   if (db.frame_count == 0 || !db.index.built() || !db.clip_index.built()) {
     return Error{"the database has no search index"};
@@ -82,6 +85,7 @@ Reconstructor::Reconstructor(const MotionDatabase& db, const ReconstructorOption
       cand_label_(o.k),
       cand_pose_(o.k),
       cand_rot_(static_cast<size_t>(o.k) * db.joint_count()),
+      cand_heading_(o.k),
       order_(o.k),
       aligner_(db.params.rate),
       labeler_(static_cast<int>(labels_.size()), o.label_time_constant),
@@ -260,7 +264,8 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
           if (j == 0) q = glm::inverse(db_.Quat(db_.root_heading, from)) * q;
           step += weights[c] * LogMap(glm::inverse(q) * cand_pose_[c][j]);
         }
-        pose_.rotations[j] = CarryOn(previous_[j], step, pose_.rotations[j], options_.follow_gain);
+        pose_.rotations[j] = CarryOn(previous_[j], step, pose_.rotations[j], options_.follow_gain,
+                                     glm::radians(options_.follow_full_gap_deg));
       }
     }
     if (optimizer_) {
@@ -271,14 +276,22 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
     labeler_.Vote(std::span<const int>(cand_label_.data(), n), weights);
   }
 
-  // Heading: from the chest remote when it gives the root (set 5), else
-  // carried on by the best candidate's own turning.
+  // Heading: from the chest remote when it gives the root (set 5), turned
+  // by the candidates' own heading of the root from the chest, blended (the
+  // best one's alone jumps when another becomes best). Else carried on by
+  // the best candidate's own turning.
   const int best = best_frame_;
-  if (chest_root_ && best >= 0) {
+  const double root_gain = frames_composed_ > 0 ? options_.follow_root_gain : 1.0;
+  if (chest_root_ && best >= 0 && n > 0) {
+    for (int c = 0; c < n; ++c) {
+      const int f = cand_frame_[c];
+      cand_heading_[c] = glm::inverse(Twist(Orientation(db_.Sensor(f, SensorSite::kChest)), up)) *
+                         db_.Quat(db_.root_heading, f);
+    }
     const glm::dquat live = frame.readings[static_cast<int>(SensorSite::kChest)].orientation;
-    const glm::dquat db_chest = Orientation(db_.Sensor(best, SensorSite::kChest));
-    heading_ = glm::normalize(Twist(live, up) * glm::inverse(Twist(db_chest, up)) *
-                              db_.Quat(db_.root_heading, best));
+    const glm::dquat measured = glm::normalize(
+        Twist(live, up) * BlendRotation(std::span(cand_heading_.data(), n), weights));
+    heading_ = glm::normalize(glm::slerp(heading_, measured, root_gain));
   } else if (best >= 0 && StepFrom(best) != best) {
     const glm::dquat turn =
         db_.Quat(db_.root_heading, best) * glm::inverse(db_.Quat(db_.root_heading, StepFrom(best)));
@@ -307,7 +320,8 @@ void Reconstructor::Compose(const AlignedFrame& frame) {
     }
   }
   ++frames_composed_;
-  glm::dvec3 horizontal = heading_ * velocity * dt;
+  velocity_ += root_gain * (velocity - velocity_);
+  glm::dvec3 horizontal = heading_ * velocity_ * dt;
   horizontal -= glm::dot(horizontal, up) * up;
   root_ += horizontal;
   root_ = root_ - glm::dot(root_, up) * up + height * up;

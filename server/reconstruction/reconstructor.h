@@ -55,7 +55,15 @@ struct ReconstructorOptions {
   // of the gap to their blend. Lower is smoother and strays further from the
   // candidates; 1 is the plain blend. Measured on cmu-cc: docs/results.md.
   double follow_gain = 0.5;
+  // A joint's gap to the blend under this is closed more slowly, in
+  // proportion (CarryOn): 0 for the same gain at any gap.
+  double follow_full_gap_deg = 10;
   double follow_height_gain = 0.2;  // the same for the root's height
+  // The fraction of the way the heading and the root's horizontal velocity
+  // move each frame to what the chest remote and the candidates give (all
+  // methods; 1: at once). Lower keeps the remote's noise and the candidates'
+  // jumps out of the body's path, and lags a turn.
+  double follow_root_gain = 0.5;
   // Energy minimisation (eqs. 2-10) of the blended candidates: olng always,
   // ciolng when set; with acc+ori features it adds the orientation term and
   // holds every remote's tilt (else the chest's).
@@ -127,7 +135,8 @@ class Reconstructor {
   std::vector<double> cand_dist_, cand_weight_;
   std::vector<int> cand_label_;
   std::vector<std::span<const glm::dquat>> cand_pose_;
-  std::vector<glm::dquat> cand_rot_;  // candidates x joints
+  std::vector<glm::dquat> cand_rot_;      // candidates x joints
+  std::vector<glm::dquat> cand_heading_;  // each one's root heading from its chest remote's
   std::vector<std::pair<float, int>> order_;
 
   AlignedFrame input_;  // the frame being reconstructed, sanitised
@@ -136,6 +145,7 @@ class Reconstructor {
   int best_frame_ = -1;
   glm::dvec3 root_{0.0};
   glm::dquat heading_{1, 0, 0, 0};
+  glm::dvec3 velocity_{0.0};  // the root's, in the body's heading frame
   bool placed_ = false;
   PoseFrame pose_, ready_;
   SensorAligner aligner_;

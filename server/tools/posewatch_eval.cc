@@ -80,7 +80,15 @@ int main(int argc, char** argv) {
          "Motion-field step: fraction of the way to the candidates' blend per frame (1: the "
          "plain blend)")
       ->capture_default_str();
+  app.add_option("--follow-full-gap", ro.follow_full_gap_deg,
+                 "Motion-field step: a joint's gap to the blend (degrees) under which it is "
+                 "closed more slowly, in proportion (0: the same gain at any gap)")
+      ->capture_default_str();
   app.add_option("--follow-height-gain", ro.follow_height_gain, "The same for the root's height")
+      ->capture_default_str();
+  app.add_option("--follow-root-gain", ro.follow_root_gain,
+                 "Fraction of the way the heading and the root's horizontal velocity move to "
+                 "what the remotes and candidates give, per frame (1: at once)")
       ->capture_default_str();
   app.add_option("--energy-iterations", ro.energy_iterations, "Solver iterations per frame")
       ->capture_default_str();

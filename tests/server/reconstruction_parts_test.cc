@@ -99,6 +99,15 @@ TEST(PoseBlend, CarryOnFollowsTheCandidatesMotionAndThenTheirBlend) {
   const glm::dquat out = CarryOn(off, step, now, 0.5);
   EXPECT_NEAR(AngleBetween(out, now), 0.5 * AngleBetween(off * ExpMap(step), now), 1e-9);
   EXPECT_LT(AngleBetween(CarryOn(off, step, now, 1.0), now), 1e-9);
+  // A gap of 0.3 rad under a full gap of 0.6: half the gain; over one of
+  // 0.2: all of it. One of 0.01 rad: the least.
+  const double gap = AngleBetween(off * ExpMap(step), now);
+  ASSERT_NEAR(gap, 0.3, 1e-9);
+  EXPECT_NEAR(AngleBetween(CarryOn(off, step, now, 0.5, 0.6), now), 0.75 * gap, 1e-9);
+  EXPECT_NEAR(AngleBetween(CarryOn(off, step, now, 0.5, 0.2), now), 0.5 * gap, 1e-9);
+  const glm::dquat near = glm::angleAxis(0.39, axis);
+  EXPECT_NEAR(AngleBetween(CarryOn(near, step, now, 0.5, 0.4), now),
+              (1 - 0.5 * kSmallGapGain) * 0.01, 1e-9);
 }
 
 TEST(TemporalFilter, ImpulseResponseIsTheKernel) {

@@ -67,6 +67,23 @@ TEST(Reconstructor, IsDeterministic) {
   EXPECT_EQ(a.total.jitter, b.total.jitter);
 }
 
+// The heading and the root's velocity close half the gap each frame: the
+// chest remote's noise and the candidates' jumps stay out of the body's
+// path (jitter is measured on world positions), and the pose is the same.
+TEST(Reconstructor, TheBodysPathIsSmoothedAndThePoseUnchanged) {
+  EvalOptions o;
+  o.leave_one_out = true;
+  o.tests = {testing::MocapDir() / "cmu-cc/007_02.bvh"};
+  o.noise = NoiseModel::kWiimote;
+  Result<EvalResult> smoothed = Evaluate(testing::CmuDatabase(), o);
+  ASSERT_TRUE(smoothed) << smoothed.error().message;
+  o.reconstructor.follow_root_gain = 1;
+  Result<EvalResult> raw = Evaluate(testing::CmuDatabase(), o);
+  ASSERT_TRUE(raw) << raw.error().message;
+  EXPECT_LT(smoothed->total.jitter, 0.95 * raw->total.jitter);
+  EXPECT_NEAR(smoothed->total.mean_joint_error_cm, raw->total.mean_joint_error_cm, 0.05);
+}
+
 TEST(Reconstructor, LeaveOneOutExcludesTheTakeItself) {
   EvalOptions o;
   o.tests = {testing::CmuDatabase().takes[10].file};
@@ -130,6 +147,9 @@ TEST(Reconstructor, BadOptionsAndInputsAreErrors) {
   EXPECT_FALSE(Reconstructor::Create(testing::CmuDatabase(), o));
   o = {};
   o.follow_gain = 0;  // would never come back to the candidates
+  EXPECT_FALSE(Reconstructor::Create(testing::CmuDatabase(), o));
+  o = {};
+  o.follow_root_gain = 1.5;  // would overshoot every turn
   EXPECT_FALSE(Reconstructor::Create(testing::CmuDatabase(), o));
   EXPECT_EQ(ParseMethod("magic").error().message,
             "unknown method 'magic' (known: mean-pose, knn, olng, ciolng)");
