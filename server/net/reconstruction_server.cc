@@ -204,11 +204,15 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     return Refuse(peer, wire::ERROR_TOO_MANY,
                   "this credential has " + std::to_string(open) + " connections open already");
   }
-  // Before the lease: a server that is full must not take one.
+  // Before the lease: a server that is full must not take one. A patient
+  // whose link just dropped keeps its place for longer than its lease is
+  // kept here, so that another cannot take it before the node is back.
   if (h.role() == wire::ROLE_CAPTURE && options_.max_patients > 0) {
     const size_t others =
         static_cast<size_t>(std::count_if(sessions_.begin(), sessions_.end(), [&](const auto& s) {
-          return s.first != h.session_id() && s.second->capture_connected();
+          return s.first != h.session_id() &&
+                 (s.second->capture_connected() ||
+                  s.second->CaptureWithin(options_.patient_place_seconds));
         }));
     if (others >= options_.max_patients) {
       log_(peer->socket->peer() + ": capture node for session " + h.session_id() +

@@ -36,6 +36,9 @@ struct ServerOptions {
   // One more is refused ERROR_BUSY, so in a cluster it goes on to another
   // server rather than slowing every patient here behind real time.
   size_t max_patients = 0;
+  // A patient whose link dropped keeps its place this long, with its take
+  // open: longer than its lease is kept here (SessionLeases) and its node's back-off.
+  double patient_place_seconds = 30;
   // Session -> HOST[:PORT]: its poses also go to an avatar tool over VMC.
   std::map<std::string, std::string> vmc;
   // In a cluster, which server owns a session's capture node (none: this

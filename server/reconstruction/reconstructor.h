@@ -53,16 +53,18 @@ struct ReconstructorOptions {
   // Motion-field step (olng, ciolng): the last pose moves on as the
   // candidates moved since their previous frames, then closes this fraction
   // of the gap to their blend. Lower is smoother and strays further from the
-  // candidates; 1 is the plain blend. Measured on cmu-cc: docs/results.md.
+  // candidates; 1 with follow_full_gap_deg 0 is the plain blend. Measured:
+  // docs/results.md.
   double follow_gain = 0.5;
   // A joint's gap to the blend under this is closed more slowly, in
   // proportion (CarryOn): 0 for the same gain at any gap.
   double follow_full_gap_deg = 10;
   double follow_height_gain = 0.2;  // the same for the root's height
-  // The fraction of the way the heading and the root's horizontal velocity
-  // move each frame to what the chest remote and the candidates give (all
-  // methods; 1: at once). Lower keeps the remote's noise and the candidates'
-  // jumps out of the body's path, and lags a turn.
+  // The fraction of the way the root's horizontal velocity (every method)
+  // and the heading (where the chest remote gives it) move each frame to
+  // what the remote and the candidates give; 1: at once. Lower keeps the
+  // remote's noise and the candidates' jumps out of the body's path, and
+  // lags a turn.
   double follow_root_gain = 0.5;
   // Energy minimisation (eqs. 2-10) of the blended candidates: olng always,
   // ciolng when set; with acc+ori features it adds the orientation term and

@@ -669,12 +669,21 @@ void CaptureIntake::Tick() {
 
 void CaptureIntake::MovedTo(const std::string& server) {
   if (capture_ || !merger_) return;
+  // A status NATS held back while that server was away may come just after
+  // the node's link here dropped; one that has moved has been silent here longer.
+  if (capture_heard_s_ > 0 && SteadySeconds() - capture_heard_s_ < options_.offline_alert_seconds)
+    return;
   if (offline_reported_) {
     Raise("capture_online", AlertSeverity::kInfo,
           "the capture node is back, connected to server " + server);
   }
   offline_reported_ = false;
+  capture_heard_s_ = 0;  // its silence here is no news any more
   GiveUp("the capture node is at server " + server + " now; its take goes on there");
+}
+
+bool CaptureIntake::HeardWithin(double seconds) const {
+  return capture_ || (capture_heard_s_ > 0 && SteadySeconds() - capture_heard_s_ < seconds);
 }
 
 void CaptureIntake::GiveUp(const std::string& why) {

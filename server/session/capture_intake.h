@@ -72,8 +72,11 @@ class CaptureIntake {
   // Another server has the capture node now (its status came through the
   // relay): a take left open here ends, and a capture_offline raised for it
   // is answered, so the clinic is not told of a patient lost who is watched
-  // elsewhere. Nothing, while the node is here or no take is open.
+  // elsewhere. Nothing, while the node is here, was heard here less than the
+  // offline alert's time ago, or no take is open.
   void MovedTo(const std::string& server);
+  // Whether the capture link is open, or was within SECONDS.
+  bool HeardWithin(double seconds) const;
 
   bool in_take() const { return merger_ != nullptr; }
   bool capture_connected() const { return capture_ != nullptr; }

@@ -65,6 +65,10 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   // Another server owns the session now (CaptureIntake::GiveUp).
   void GiveUpCapture(const std::string& why) { intake_->GiveUp(why); }
   bool capture_connected() const { return intake_->capture_connected(); }
+  // Whether the capture node is here, or was within SECONDS with its take still open.
+  bool CaptureWithin(double seconds) const {
+    return intake_->in_take() && intake_->HeardWithin(seconds);
+  }
   SessionCounters counters() const;
 
  private:

@@ -77,8 +77,8 @@ int main(int argc, char** argv) {
   app.add_option("--w-tilt", ro.energy.tilt, "Energy weight: tilt term")->capture_default_str();
   app.add_option(
          "--follow-gain", ro.follow_gain,
-         "Motion-field step: fraction of the way to the candidates' blend per frame (1: the "
-         "plain blend)")
+         "Motion-field step: fraction of the way to the candidates' blend per frame (1 with "
+         "--follow-full-gap 0: the plain blend)")
       ->capture_default_str();
   app.add_option("--follow-full-gap", ro.follow_full_gap_deg,
                  "Motion-field step: a joint's gap to the blend (degrees) under which it is "

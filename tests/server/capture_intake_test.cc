@@ -258,25 +258,30 @@ TEST_F(CaptureIntakeTest, GivenUpTheLinkIsRefusedBusyTheTakeEndsAndTheRunIsResum
 }
 
 TEST_F(CaptureIntakeTest, ANodeAtAnotherServerEndsTheTakeLeftHereAndAnswersItsOfflineAlert) {
-  options_.offline_alert_seconds = 0.05;
+  options_.offline_alert_seconds = 0.3;
   auto intake = MakeIntake();
   testing::LoopbackLink node(io_);
   intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
   SendAndAwaitAck(*intake, node, Chest(1, 10));
   intake->MovedTo("server-b");
   EXPECT_TRUE(intake->in_take()) << "the node is still here";
+  intake->HeardFromCapture(node.server_end.get());  // its last message
   EXPECT_TRUE(intake->DetachCapture(node.server_end.get()));
-  io_.run_for(std::chrono::milliseconds(100));
+  // Just gone: a status of B's held back by NATS, not a move.
+  intake->MovedTo("server-b");
+  EXPECT_TRUE(intake->in_take()) << "a link that just dropped was taken for a move";
+  io_.run_for(std::chrono::milliseconds(400));
   intake->Tick();
   ASSERT_EQ(out_.Alerted("capture_offline"), 1);
   intake->MovedTo("server-b");
   EXPECT_FALSE(intake->in_take());
   ASSERT_EQ(out_.ends.size(), 1u);
   EXPECT_EQ(out_.Alerted("capture_online"), 1);
-  // Said once; the take's end not alerted again either.
+  // Said once, and the silence is no news while the take is being written, nor after.
   intake->MovedTo("server-b");
+  io_.run_for(std::chrono::milliseconds(400));
+  intake->Tick();
   out_.ends[0].second();
-  io_.run_for(std::chrono::milliseconds(100));
   intake->Tick();
   EXPECT_EQ(out_.Alerted("capture_online"), 1);
   EXPECT_EQ(out_.Alerted("capture_offline"), 1);

@@ -151,6 +151,9 @@ TEST(Reconstructor, BadOptionsAndInputsAreErrors) {
   o = {};
   o.follow_root_gain = 1.5;  // would overshoot every turn
   EXPECT_FALSE(Reconstructor::Create(testing::CmuDatabase(), o));
+  o = {};
+  o.follow_full_gap_deg = -1;
+  EXPECT_FALSE(Reconstructor::Create(testing::CmuDatabase(), o));
   EXPECT_EQ(ParseMethod("magic").error().message,
             "unknown method 'magic' (known: mean-pose, knn, olng, ciolng)");
   EvalOptions e;

@@ -228,54 +228,81 @@ TEST_F(ServerProtocol, ASilentCaptureLinkIsAlertedWhileStillOpen) {
   ASSERT_TRUE(ReadUntil(viewer, &dv, alert("capture_online")));
 }
 
-// A server that is full refuses another patient's node busy, so that in a
-// cluster it goes on to the next server; the patients it has come back.
+// Which sessions a test's cluster says this server owns, and who asked.
+struct CountingOwners : SessionOwners {
+  std::vector<std::string> asked;
+  bool Holds(const std::string& session) override {
+    asked.push_back(session);
+    return true;
+  }
+  std::string Owner(const std::string&) override { return "server-a"; }
+  std::vector<std::string> Lost() override { return {}; }
+};
+
+// A server that is full refuses another patient's node busy, before taking
+// its lease, so that in a cluster it goes on to the next server. A patient
+// whose link dropped keeps its place for a while; then it is another's.
 TEST_F(ServerProtocol, AServerWithItsPatientsRefusesAnotherOnesCaptureNodeBusy) {
   StopServer();
   Result<std::string> ward4 =
       credentials_.Add("ward-4 laptop", CredentialRole::kCapture, {"ward-4"});
   ASSERT_TRUE(ward4) << ward4.error().message;
+  CountingOwners owners;
   ServerOptions o = DefaultOptions();
   o.max_patients = 1;
+  o.patient_place_seconds = 1.5;
+  o.owners = &owners;
   StartServer(o);
-  const auto welcomed = [](asio::ip::tcp::socket& s) {
+  const auto answer = [](asio::ip::tcp::socket& s) {
     FrameDecoder d;
     return ReadUntil(s, &d,
                      [](const wire::Envelope& e) { return e.has_welcome() || e.has_error(); });
   };
+  const auto other_patient = [&] {
+    asio::ip::tcp::socket s = Connect();
+    Write(s, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-4", *ward4, 9));
+    return std::pair{answer(s), std::move(s)};
+  };
   asio::ip::tcp::socket first = Connect();
   Write(first, CaptureHello());
-  std::optional<wire::Envelope> w = welcomed(first);
+  std::optional<wire::Envelope> w = answer(first);
   ASSERT_TRUE(w && w->has_welcome());
+  Send(first, Batch(1, 20));
+  FrameDecoder fd;
+  ASSERT_TRUE(AwaitAck(first, &fd, 20));
 
-  asio::ip::tcp::socket other = Connect();
-  Write(other, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-4", *ward4, 9));
-  w = welcomed(other);
-  ASSERT_TRUE(w && w->has_error());
-  EXPECT_EQ(w->error().code(), wire::ERROR_BUSY);
-  EXPECT_NE(w->error().message().find("as many patients as it may (1)"), std::string::npos)
-      << w->error().message();
+  auto [refused, other] = other_patient();
+  ASSERT_TRUE(refused && refused->has_error());
+  EXPECT_EQ(refused->error().code(), wire::ERROR_BUSY);
+  EXPECT_NE(refused->error().message().find("as many patients as it may (1)"), std::string::npos)
+      << refused->error().message();
+  EXPECT_EQ(std::count(owners.asked.begin(), owners.asked.end(), "ward-4"), 0)
+      << "a full server took the lease of a patient it refused";
   // Its viewers are not patients.
   asio::ip::tcp::socket viewer = Connect();
   Write(viewer, ViewerHello());
-  w = welcomed(viewer);
+  w = answer(viewer);
   ASSERT_TRUE(w && w->has_welcome());
-  // The patient here reconnects (a new link of the same node) and is taken.
+  // The patient here loses its link: its place is kept, and it comes back.
+  first.close();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  auto [kept, other2] = other_patient();
+  ASSERT_TRUE(kept && kept->has_error()) << "another took the place of a patient just gone";
   asio::ip::tcp::socket again = Connect();
   Write(again, CaptureHello());
-  w = welcomed(again);
+  w = answer(again);
   ASSERT_TRUE(w && w->has_welcome()) << "the patient already here is refused";
-  // Once it is gone, the other patient is taken.
-  first.close();
+  // Gone for longer than its place is kept: the other patient is taken.
   again.close();
   std::optional<wire::Envelope> taken;
-  for (int i = 0; i < 50 && !(taken && taken->has_welcome()); ++i) {
+  const auto gone = std::chrono::steady_clock::now();
+  while (!(taken && taken->has_welcome()) &&
+         std::chrono::steady_clock::now() - gone < std::chrono::seconds(5)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    asio::ip::tcp::socket retry = Connect();
-    Write(retry, Hello(kProtocolVersion, wire::ROLE_CAPTURE, "ward-4", *ward4, 9));
-    taken = welcomed(retry);
+    taken = other_patient().first;
   }
   ASSERT_TRUE(taken && taken->has_welcome());
+  EXPECT_GE(std::chrono::steady_clock::now() - gone, std::chrono::milliseconds(1400));
 }
 
 struct VmcBundle {
