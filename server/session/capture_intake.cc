@@ -72,6 +72,7 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
     old->Close("replaced by a new link");
   }
   capture_ = std::move(socket);
+  if (rebuild_) capture_->PauseReading();  // read once the resumed take's frames are in
   capture_credential_ = credential;
   capture_heard_s_ = SteadySeconds();
   paused_ = false;       // a new link is read
@@ -144,6 +145,7 @@ void CaptureIntake::PauseReading() {
 
 void CaptureIntake::ResumeReading() {
   paused_ = false;
+  if (rebuild_) return PostRebuildStep();  // the link is read once it is done
   if (capture_) capture_->ResumeReading();
 }
 
@@ -282,14 +284,43 @@ Status CaptureIntake::Resume() {
   StartTake(newest);
   for (const wire::SampleBatch& b : last->batches) take_samples_ += b.samples_size();
   synced_take_samples_ = take_samples_;
-  for (const wire::SensorSample* s : valid) {
-    merger_->Add(static_cast<int>(s->site()), s->host_time_us(), ReadingFromWire(*s), 0,
-                 HealthFromWire(*s));
-  }
-  merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
   log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches.size()) +
        " batches" + (last->torn_tail ? ", torn tail dropped" : "") + ")");
+  // Moving the log keeps its batches where VALID points.
+  rebuild_ = std::make_unique<Rebuild>(Rebuild{std::move(*last), std::move(valid), 0});
+  if (capture_) capture_->PauseReading();
+  PostRebuildStep();
   return {};
+}
+
+void CaptureIntake::PostRebuildStep() {
+  asio::post(io_, [this, alive = std::weak_ptr<char>(alive_)] {
+    if (alive.lock()) RebuildStep();
+  });
+}
+
+void CaptureIntake::RebuildStep() {
+  if (!rebuild_ || paused_) return;         // ResumeReading posts the next step
+  constexpr size_t kSamplesPerStep = 2000;  // 4 s of five remotes
+  Rebuilt(std::min(rebuild_->samples.size(), rebuild_->next + kSamplesPerStep));
+  if (rebuild_ && !paused_) PostRebuildStep();
+}
+
+void CaptureIntake::FinishRebuild() {
+  if (rebuild_) Rebuilt(rebuild_->samples.size());
+}
+
+void CaptureIntake::Rebuilt(size_t upto) {
+  for (; rebuild_->next < upto; ++rebuild_->next) {
+    const wire::SensorSample& s = *rebuild_->samples[rebuild_->next];
+    merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s), 0,
+                 HealthFromWire(s));
+  }
+  // The pipeline's queue may fill here, which pauses the intake (PauseReading).
+  merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
+  if (rebuild_->next < rebuild_->samples.size()) return;
+  rebuild_.reset();
+  if (capture_ && !paused_) capture_->ResumeReading();
 }
 
 std::filesystem::path CaptureIntake::NewTakeDir() {
@@ -364,6 +395,7 @@ void CaptureIntake::StartTake(std::filesystem::path dir) {
 
 void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
   if (from != capture_.get()) return;
+  FinishRebuild();  // read while paused (already buffered): after the take's own frames
   const double arrived = SteadySeconds();
   if (batch.sent_time_us() < 0 || batch.sent_time_us() > kMaxTimestampUs) {
     return RefuseCapture(
@@ -618,6 +650,7 @@ void CaptureIntake::RefuseCapture(wire::ErrorCode code, const std::string& why) 
 }
 
 void CaptureIntake::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack) {
+  FinishRebuild();
   merger_->Flush([this](const MergedFrame& f) { out_.PushFrame(f, true); });
   std::optional<wire::Envelope> send;
   if (ack) send = *ack;
@@ -632,7 +665,7 @@ void CaptureIntake::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Enve
 }
 
 void CaptureIntake::Tick() {
-  if (paused_ && capture_) {
+  if ((paused_ || rebuild_) && capture_) {
     wire::Envelope hb;
     hb.mutable_heartbeat()->set_time_us(WallClockMicros());
     capture_->Send(hb);
@@ -652,7 +685,7 @@ void CaptureIntake::Tick() {
   // open until the idle timeout. A link paused on purpose is not silent.
   // The steady clock: a wall clock step is not silence.
   const double now = SteadySeconds();
-  if (capture_ && paused_) capture_heard_s_ = now;
+  if (capture_ && (paused_ || rebuild_)) capture_heard_s_ = now;
   const bool quiet =
       capture_heard_s_ > 0 && now - capture_heard_s_ > options_.offline_alert_seconds;
   if (quiet && !offline_reported_ && !take_ended_) {

@@ -102,6 +102,14 @@ class CaptureIntake {
   Result<std::filesystem::path> TakeOver(const std::vector<wire::SampleBatch>& batches);
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
+  // The next piece of a resumed take's frames (Rebuild), then the next one
+  // posted, while the pipeline keeps up; the capture link is read once all are in.
+  void RebuildStep();
+  void PostRebuildStep();
+  // All of what is left at once: the take ends, or a sample comes meanwhile.
+  void FinishRebuild();
+  // Merges the resumed take's samples up to UPTO; once all are in, the link is read.
+  void Rebuilt(size_t upto);
   // Appends UNLOGGED (FRESH less what the log holds already) to the capture
   // log (opening it again after a failure), and sends FRESH to the replica;
   // NEXT: the intake with it.
@@ -157,6 +165,15 @@ class CaptureIntake {
   // failed, the node resends what they hold (to be replicated).
   SitePositions logged_{};
   std::unique_ptr<StreamMerger> merger_;
+  // A resumed take's samples, merged into frames a piece at a time so that
+  // a long take is not queued for the pipeline whole (an hour of it is
+  // 360,000 frames, about 1 KB each). The capture link waits meanwhile.
+  struct Rebuild {
+    SampleLog log;  // what SAMPLES point into
+    std::vector<const wire::SensorSample*> samples;
+    size_t next = 0;
+  };
+  std::unique_ptr<Rebuild> rebuild_;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;
   asio::io_context& io_;

@@ -414,7 +414,7 @@ TEST_F(JetStreamIntakeTest, AnotherServerCarriesTheRunOnFromTheStream) {
   EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 40u);
   ASSERT_EQ(out_.starts.size(), 1u);
   // The take goes on from A's samples: rebuilt, not reported again.
-  ASSERT_GT(out_.frames.size(), 30u);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return out_.frames.size() > 30u; }));
   for (const auto& [frame, live] : out_.frames) EXPECT_FALSE(live);
   const std::filesystem::path take = out_.starts[0].bvh_path.parent_path();
   EXPECT_EQ(take.parent_path().parent_path(), scratch_.path() / "server-b");

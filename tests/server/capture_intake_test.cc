@@ -158,7 +158,7 @@ TEST_F(CaptureIntakeTest, ARestartedServerCarriesTheTakeOnFromItsLog) {
   ASSERT_EQ(out_.starts.size(), 1u);
   EXPECT_EQ(out_.starts[0].bvh_path.parent_path(), take);
   // Its frames are rebuilt for the BVH only.
-  ASSERT_GT(out_.frames.size(), 40u);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return out_.frames.size() > 40u; }));
   for (const auto& [frame, live] : out_.frames) EXPECT_FALSE(live);
   // The node goes on where it was; the take grows in the same log.
   out_.frames.clear();
@@ -166,6 +166,94 @@ TEST_F(CaptureIntakeTest, ARestartedServerCarriesTheTakeOnFromItsLog) {
   EXPECT_FALSE(out_.frames.empty());
   for (const auto& [frame, live] : out_.frames) EXPECT_TRUE(live);
   EXPECT_EQ(out_.starts.size(), 1u);
+}
+
+// An output that pauses the intake once KEEP frames wait, as the session's
+// bounded queue does, until the test lets the pipeline catch up.
+struct ThrottledOutput : RecordedIntake {
+  CaptureIntake* intake = nullptr;
+  size_t keep = 100, waiting = 0, most_waiting = 0;
+  void PushFrame(const MergedFrame& frame, bool live) override {
+    RecordedIntake::PushFrame(frame, live);
+    most_waiting = std::max(most_waiting, ++waiting);
+    if (waiting == keep + 1) intake->PauseReading();
+  }
+  void CatchUp() {
+    waiting = 0;
+    intake->ResumeReading();
+  }
+};
+
+// A long take resumed after a restart is rebuilt a piece at a time, as the
+// pipeline keeps up, not queued whole: an hour would be 360,000 frames. The
+// node's next samples follow the take's own frames.
+TEST_F(CaptureIntakeTest, ALongResumedTakeIsRebuiltAsThePipelineKeepsUp) {
+  {
+    auto before = MakeIntake();
+    testing::LoopbackLink node(io_, 1024);
+    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    for (uint64_t first = 1; first < 20'000; first += 100)
+      before->OnSamples(node.server_end.get(), Chest(first, 100));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] {
+      const wire::Ack* a = LastAck(node);
+      return a && Held(*a) >= 20'000;
+    }));
+  }
+  ThrottledOutput out;
+  CaptureIntake after(io_, "ward-3", db_, options_, out, [](const std::string&) {});
+  out.intake = &after;
+  testing::LoopbackLink node(io_);
+  EXPECT_EQ(Held(after.AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 20'000u);
+  EXPECT_TRUE(node.server_end->paused()) << "the link is read before the take is rebuilt";
+  io_.run_for(std::chrono::milliseconds(200));
+  EXPECT_GT(out.frames.size(), 100u);
+  EXPECT_LT(out.frames.size(), 2'500u) << "the take was queued whole";
+  EXPECT_TRUE(node.server_end->paused());
+  for (int i = 0; i < 100 && out.frames.size() < 19'900; ++i) {
+    out.CatchUp();
+    io_.run_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_GE(out.frames.size(), 19'900u);
+  EXPECT_LE(out.most_waiting, 100u + 2'000u) << "more than a piece past the queue's bound";
+  // Read again once the pipeline has caught up with the last piece too.
+  out.CatchUp();
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return !node.server_end->paused(); }));
+  // The node goes on; its frames come after the take's.
+  const size_t rebuilt = out.frames.size();
+  after.OnSamples(node.server_end.get(), Chest(20'001, 20));
+  ASSERT_GT(out.frames.size(), rebuilt);
+  for (size_t f = 1; f < out.frames.size(); ++f) {
+    ASSERT_GT(out.frames[f].first.host_time_us, out.frames[f - 1].first.host_time_us) << f;
+    ASSERT_EQ(out.frames[f].second, f >= rebuilt) << f;
+  }
+}
+
+// A sample that comes while the take is still rebuilt (read before the link
+// was paused) waits for all of the take's frames.
+TEST_F(CaptureIntakeTest, ASampleWhileTheTakeIsRebuiltComesAfterAllOfIt) {
+  {
+    auto before = MakeIntake();
+    testing::LoopbackLink node(io_, 1024);
+    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    for (uint64_t first = 1; first < 5'000; first += 100)
+      before->OnSamples(node.server_end.get(), Chest(first, 100));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] {
+      const wire::Ack* a = LastAck(node);
+      return a && Held(*a) >= 5'000;
+    }));
+  }
+  ThrottledOutput out;
+  CaptureIntake after(io_, "ward-3", db_, options_, out, [](const std::string&) {});
+  out.intake = &after;
+  testing::LoopbackLink node(io_);
+  after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  io_.run_for(std::chrono::milliseconds(50));
+  ASSERT_LT(out.frames.size(), 4'900u);
+  after.OnSamples(node.server_end.get(), Chest(5'001, 20));
+  ASSERT_GT(out.frames.size(), 4'900u);
+  for (size_t f = 1; f < out.frames.size(); ++f)
+    ASSERT_GT(out.frames[f].first.host_time_us, out.frames[f - 1].first.host_time_us) << f;
+  EXPECT_TRUE(out.frames.back().second);
 }
 
 TEST_F(CaptureIntakeTest, AnotherRunOrAnotherSetOfRemotesIsAnotherTake) {

@@ -341,6 +341,38 @@ TEST_F(ServerAttacks, AFastNodeIsHeldBackNotBuffered) {
   EXPECT_LE(c.peak_queue, 16u + 100u + 1u);
 }
 
+// A server restarted after a long take rebuilds it through the bounded
+// queue, a piece at a time, as it takes live frames: queued whole, an hour
+// of one patient would be 360,000 frames (about 1 KB each).
+TEST_F(ServerAttacks, ALongTakeResumedAfterARestartIsNotQueuedWhole) {
+  StopServer();
+  const std::filesystem::path take = scratch_.path() / "ward-3" / "20260101T000000Z-7";
+  std::filesystem::create_directories(take);
+  ASSERT_TRUE(WriteFileAtomically(take / "run", "7").ok());
+  SampleLogWriter w;
+  ASSERT_TRUE(w.Open(take / "capture.pwlog", true).ok());
+  for (uint64_t first = 1; first < 10'000; first += 100)
+    ASSERT_TRUE(w.Append(Batch(first, 100).samples()).ok());
+  w.Close();
+  ServerOptions o = DefaultOptions();
+  o.session.max_queued_frames = 64;
+  StartServer(o);
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello(7));
+  FrameDecoder d;
+  std::optional<wire::Envelope> welcome =
+      ReadUntil(node, &d, [](const wire::Envelope& e) { return e.has_welcome(); });
+  ASSERT_TRUE(welcome);
+  EXPECT_EQ(Positions(welcome->welcome().received())[kChestSite], 10'000u);
+  Send(node, Batch(10'001, 100));
+  EXPECT_TRUE(AwaitAck(node, &d, 10'100));
+  const SessionCounters c = Counters();
+  // Past 64 the rebuilding pauses: at most one piece (2,000 samples, 400 frames of five remotes)
+  // more.
+  EXPECT_GT(c.peak_queue, 64u);
+  EXPECT_LE(c.peak_queue, 64u + 400u + 1u);
+}
+
 TEST_F(ServerAttacks, ARevokedCredentialIsDisconnectedOnReloadAndNobodyElse) {
   asio::ip::tcp::socket nurse = Connect(), son = Connect();
   Write(nurse, ViewerHello());
