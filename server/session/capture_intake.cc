@@ -75,8 +75,9 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
   if (rebuild_) capture_->PauseReading();  // read once the resumed take's frames are in
   capture_credential_ = credential;
   capture_heard_s_ = SteadySeconds();
-  paused_ = false;       // a new link is read
-  end_pending_ = false;  // a take's end not acknowledged is sent again
+  paused_ = false;                  // a new link is read
+  if (rebuild_) PostRebuildStep();  // the session forgets a pause for a new link
+  end_pending_ = false;             // a take's end not acknowledged is sent again
   if (offline_reported_) Raise("capture_online", AlertSeverity::kInfo, "the capture node is back");
   offline_reported_ = false;
   // A node from before Hello.sites says nothing: any site is taken from it,
@@ -134,6 +135,7 @@ bool CaptureIntake::DetachCapture(FramedSocket* socket) {
   }
   capture_.reset();
   paused_ = false;
+  if (rebuild_) PostRebuildStep();  // the session forgets a pause for a new link
   out_.StatusChanged();
   return true;
 }
@@ -188,7 +190,7 @@ Status CaptureIntake::Resume() {
   }
   std::optional<SampleLog> last;
   SampleIntake intake_before_batch = intake_;
-  std::vector<const wire::SensorSample*> valid;  // of the newest take, new to the positions
+  SitePositions before_newest{};  // what the run's older takes hold
   uint64_t skipped = 0, skipped_in_newest = 0;
   std::string first_bad;
   for (const std::filesystem::path& take : takes) {
@@ -201,7 +203,10 @@ Status CaptureIntake::Resume() {
     // Made durable now, whatever the last server managed: the welcome will say it is held.
     if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
     const bool carried_on = take == newest;
-    if (carried_on) last = std::move(*log);
+    if (carried_on) {
+      last = std::move(*log);
+      before_newest = PositionsOf(intake_);
+    }
     int64_t in_take = 0;
     for (const wire::SampleBatch& b : carried_on ? last->batches : log->batches) {
       bool unreplicated = false;
@@ -212,7 +217,6 @@ Status CaptureIntake::Resume() {
           continue;
         }
         const int site = static_cast<int>(s.site());
-        const bool fresh = s.sequence() > intake_.sequence(site);
         unreplicated |= s.sequence() > replicated[site];
         // Samples that are not valid (written by an older server) keep their
         // place in the sequence but are never replayed, nor set the clock.
@@ -222,8 +226,6 @@ Status CaptureIntake::Resume() {
         if (!v) {
           if (skipped++ == 0) first_bad = v.error().message;
           skipped_in_newest += carried_on;
-        } else if (fresh && carried_on) {
-          valid.push_back(&s);
         }
       }
       // The log holds what an earlier server stored and may have died before
@@ -286,39 +288,56 @@ Status CaptureIntake::Resume() {
   synced_take_samples_ = take_samples_;
   log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches.size()) +
        " batches" + (last->torn_tail ? ", torn tail dropped" : "") + ")");
-  // Moving the log keeps its batches where VALID points.
-  rebuild_ = std::make_unique<Rebuild>(Rebuild{std::move(*last), std::move(valid), 0});
+  rebuild_ = std::make_unique<Rebuild>();
+  rebuild_->log = std::move(*last);
+  rebuild_->merged = before_newest;
+  rebuild_->started_s = SteadySeconds();
   if (capture_) capture_->PauseReading();
   PostRebuildStep();
   return {};
 }
 
 void CaptureIntake::PostRebuildStep() {
+  if (rebuild_step_posted_) return;
+  rebuild_step_posted_ = true;
   asio::post(io_, [this, alive = std::weak_ptr<char>(alive_)] {
-    if (alive.lock()) RebuildStep();
+    if (!alive.lock()) return;
+    rebuild_step_posted_ = false;
+    RebuildStep();
   });
 }
 
 void CaptureIntake::RebuildStep() {
-  if (!rebuild_ || paused_) return;         // ResumeReading posts the next step
-  constexpr size_t kSamplesPerStep = 2000;  // 4 s of five remotes
-  Rebuilt(std::min(rebuild_->samples.size(), rebuild_->next + kSamplesPerStep));
+  if (!rebuild_ || paused_) return;  // ResumeReading, or a new link, posts the next step
+  // About 2,000 samples a step: 4 s of five remotes.
+  size_t upto = rebuild_->next, samples = 0;
+  while (upto < rebuild_->log.batches.size() && samples < 2000)
+    samples += rebuild_->log.batches[upto++].samples_size();
+  Rebuilt(upto);
   if (rebuild_ && !paused_) PostRebuildStep();
 }
 
 void CaptureIntake::FinishRebuild() {
-  if (rebuild_) Rebuilt(rebuild_->samples.size());
+  if (rebuild_) Rebuilt(rebuild_->log.batches.size());
 }
 
 void CaptureIntake::Rebuilt(size_t upto) {
   for (; rebuild_->next < upto; ++rebuild_->next) {
-    const wire::SensorSample& s = *rebuild_->samples[rebuild_->next];
-    merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s), 0,
-                 HealthFromWire(s));
+    wire::SampleBatch& b = rebuild_->log.batches[rebuild_->next];
+    for (const wire::SensorSample& s : b.samples()) {
+      // What Resume skipped (and reported) is skipped here too.
+      if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) continue;
+      uint64_t& merged = rebuild_->merged[s.site()];
+      if (s.sequence() <= merged || !ValidateSample(s)) continue;
+      merged = s.sequence();
+      merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s), 0,
+                   HealthFromWire(s));
+    }
+    wire::SampleBatch().Swap(&b);  // freed: an hour of five remotes is 1.8 million samples
   }
   // The pipeline's queue may fill here, which pauses the intake (PauseReading).
   merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
-  if (rebuild_->next < rebuild_->samples.size()) return;
+  if (rebuild_->next < rebuild_->log.batches.size()) return;
   rebuild_.reset();
   if (capture_ && !paused_) capture_->ResumeReading();
 }
@@ -395,7 +414,7 @@ void CaptureIntake::StartTake(std::filesystem::path dir) {
 
 void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {
   if (from != capture_.get()) return;
-  FinishRebuild();  // read while paused (already buffered): after the take's own frames
+  FinishRebuild();  // the link is paused meanwhile; should one come, after the take's frames
   const double arrived = SteadySeconds();
   if (batch.sent_time_us() < 0 || batch.sent_time_us() > kMaxTimestampUs) {
     return RefuseCapture(
@@ -670,7 +689,18 @@ void CaptureIntake::Tick() {
     hb.mutable_heartbeat()->set_time_us(WallClockMicros());
     capture_->Send(hb);
   }
-  if (merger_) {
+  if (rebuild_ && !rebuild_->behind_reported &&
+      SteadySeconds() - rebuild_->started_s > options_.lag_alert_seconds) {
+    // The node's samples are not read meanwhile, so no lag says it.
+    rebuild_->behind_reported = true;
+    Raise("reconstruction_behind", AlertSeverity::kWarning,
+          "the take resumed here is still being rebuilt (" +
+              std::to_string(100 * rebuild_->next /
+                             std::max<size_t>(1, rebuild_->log.batches.size())) +
+              "% done); the capture node's new samples wait");
+  }
+  // Not while rebuilding: the merger is in the take's past.
+  if (merger_ && !rebuild_) {
     const SiteMask missing = merger_->seen() & ~merger_->live();
     if (const SiteMask lost = missing & ~reported_missing_; lost.any()) {
       Raise("remote_lost", AlertSeverity::kWarning,

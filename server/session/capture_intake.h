@@ -105,10 +105,11 @@ class CaptureIntake {
   // The next piece of a resumed take's frames (Rebuild), then the next one
   // posted, while the pipeline keeps up; the capture link is read once all are in.
   void RebuildStep();
-  void PostRebuildStep();
+  void PostRebuildStep();  // unless one is posted already
   // All of what is left at once: the take ends, or a sample comes meanwhile.
   void FinishRebuild();
-  // Merges the resumed take's samples up to UPTO; once all are in, the link is read.
+  // Merges the resumed take's batches up to UPTO (freed as they go); once
+  // all are in, the link is read.
   void Rebuilt(size_t upto);
   // Appends UNLOGGED (FRESH less what the log holds already) to the capture
   // log (opening it again after a failure), and sends FRESH to the replica;
@@ -169,11 +170,14 @@ class CaptureIntake {
   // a long take is not queued for the pipeline whole (an hour of it is
   // 360,000 frames, about 1 KB each). The capture link waits meanwhile.
   struct Rebuild {
-    SampleLog log;  // what SAMPLES point into
-    std::vector<const wire::SensorSample*> samples;
-    size_t next = 0;
+    SampleLog log;         // its batches, each freed once merged
+    SitePositions merged;  // the newest sample merged per site: a sample logged twice is once
+    size_t next = 0;       // the next batch
+    double started_s = 0;  // SteadySeconds()
+    bool behind_reported = false;
   };
   std::unique_ptr<Rebuild> rebuild_;
+  bool rebuild_step_posted_ = false;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;
   asio::io_context& io_;

@@ -228,8 +228,51 @@ TEST_F(CaptureIntakeTest, ALongResumedTakeIsRebuiltAsThePipelineKeepsUp) {
   }
 }
 
-// A sample that comes while the take is still rebuilt (read before the link
-// was paused) waits for all of the take's frames.
+// The link drops and the node comes back while the rebuilding waits for the
+// pipeline: the session forgets its pause for the new link, and the
+// rebuilding goes on, then the new link is read.
+TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
+  {
+    auto before = MakeIntake();
+    testing::LoopbackLink node(io_, 1024);
+    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    for (uint64_t first = 1; first < 10'000; first += 100)
+      before->OnSamples(node.server_end.get(), Chest(first, 100));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] {
+      const wire::Ack* a = LastAck(node);
+      return a && Held(*a) >= 10'000;
+    }));
+  }
+  options_.lag_alert_seconds = 0.05;
+  ThrottledOutput out;
+  CaptureIntake after(io_, "ward-3", db_, options_, out, [](const std::string&) {});
+  out.intake = &after;
+  auto node = std::make_unique<testing::LoopbackLink>(io_);
+  after.AttachCapture(node->server_end, 42, "laptop", kChestOnly);
+  io_.run_for(std::chrono::milliseconds(100));
+  const size_t first_piece = out.frames.size();
+  ASSERT_LT(first_piece, 9'900u);
+  // Waiting on the pipeline longer than the lag alert's time: said once.
+  after.Tick();
+  after.Tick();
+  EXPECT_EQ(out.Alerted("reconstruction_behind"), 1);
+  after.DetachCapture(node->server_end.get());
+  node = std::make_unique<testing::LoopbackLink>(io_);
+  out.waiting = 0;  // as Session::ReadAfresh
+  after.AttachCapture(node->server_end, 42, "laptop", kChestOnly);
+  EXPECT_TRUE(node->server_end->paused());
+  io_.run_for(std::chrono::milliseconds(100));
+  EXPECT_GT(out.frames.size(), first_piece) << "the rebuilding stalled";
+  for (int i = 0; i < 100 && node->server_end->paused(); ++i) {
+    out.CatchUp();
+    io_.run_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_FALSE(node->server_end->paused()) << "the new link is never read";
+  EXPECT_GE(out.frames.size(), 9'900u);
+}
+
+// A sample that comes while the take is still rebuilt (the link is paused,
+// so only should one slip through) waits for all of the take's frames.
 TEST_F(CaptureIntakeTest, ASampleWhileTheTakeIsRebuiltComesAfterAllOfIt) {
   {
     auto before = MakeIntake();
