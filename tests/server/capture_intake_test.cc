@@ -17,15 +17,32 @@ using testing::RecordedIntake;
 
 const SiteMask kChestOnly = SiteMask().set(static_cast<int>(SensorSite::kChest));
 
+// An output that pauses the intake once KEEP frames wait, as the session's
+// bounded queue does, until the test lets the pipeline catch up.
+struct ThrottledOutput : RecordedIntake {
+  CaptureIntake* intake = nullptr;
+  size_t keep = 100, waiting = 0, most_waiting = 0;
+  void PushFrame(const MergedFrame& frame, bool live) override {
+    RecordedIntake::PushFrame(frame, live);
+    most_waiting = std::max(most_waiting, ++waiting);
+    if (waiting == keep + 1) intake->PauseReading();
+  }
+  void CatchUp() {
+    waiting = 0;
+    intake->ResumeReading();
+  }
+};
+
 class CaptureIntakeTest : public ::testing::Test {
  protected:
   CaptureIntakeTest() {
     options_.data_dir = scratch_.path();
     options_.sync_interval_seconds = 0.05;  // the tests wait longer than this for a sync
   }
-  std::unique_ptr<CaptureIntake> MakeIntake() {
+  std::unique_ptr<CaptureIntake> MakeIntake() { return MakeIntake(out_); }
+  std::unique_ptr<CaptureIntake> MakeIntake(IntakeOutput& out) {
     return std::make_unique<CaptureIntake>(
-        io_, "ward-3", db_, options_, out_,
+        io_, "ward-3", db_, options_, out,
         [this](const std::string& line) { log_.push_back(line); });
   }
   // The newest acknowledgement the node was sent, or none.
@@ -54,6 +71,26 @@ class CaptureIntakeTest : public ::testing::Test {
     ASSERT_TRUE(testing::RunUntil(io_, [&] {
       const wire::Ack* a = LastAck(node);
       return a && Held(*a) >= last;
+    }));
+  }
+
+  // A server started again after it was killed in a take of SAMPLES chest
+  // samples of run 42, with OUT its pipeline.
+  std::unique_ptr<CaptureIntake> Restarted(uint64_t samples, ThrottledOutput* out) {
+    LeaveUnfinishedTake(samples);
+    std::unique_ptr<CaptureIntake> intake = MakeIntake(*out);
+    out->intake = intake.get();
+    return intake;
+  }
+  void LeaveUnfinishedTake(uint64_t samples) {
+    auto before = MakeIntake();
+    testing::LoopbackLink node(io_, 1024);
+    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    for (uint64_t first = 1; first < samples; first += 100)
+      before->OnSamples(node.server_end.get(), Chest(first, 100));
+    ASSERT_TRUE(testing::RunUntil(io_, [&] {
+      const wire::Ack* a = LastAck(node);
+      return a && Held(*a) >= samples;
     }));
   }
 
@@ -168,40 +205,14 @@ TEST_F(CaptureIntakeTest, ARestartedServerCarriesTheTakeOnFromItsLog) {
   EXPECT_EQ(out_.starts.size(), 1u);
 }
 
-// An output that pauses the intake once KEEP frames wait, as the session's
-// bounded queue does, until the test lets the pipeline catch up.
-struct ThrottledOutput : RecordedIntake {
-  CaptureIntake* intake = nullptr;
-  size_t keep = 100, waiting = 0, most_waiting = 0;
-  void PushFrame(const MergedFrame& frame, bool live) override {
-    RecordedIntake::PushFrame(frame, live);
-    most_waiting = std::max(most_waiting, ++waiting);
-    if (waiting == keep + 1) intake->PauseReading();
-  }
-  void CatchUp() {
-    waiting = 0;
-    intake->ResumeReading();
-  }
-};
-
 // A long take resumed after a restart is rebuilt a piece at a time, as the
 // pipeline keeps up, not queued whole: an hour would be 360,000 frames. The
 // node's next samples follow the take's own frames.
 TEST_F(CaptureIntakeTest, ALongResumedTakeIsRebuiltAsThePipelineKeepsUp) {
-  {
-    auto before = MakeIntake();
-    testing::LoopbackLink node(io_, 1024);
-    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
-    for (uint64_t first = 1; first < 20'000; first += 100)
-      before->OnSamples(node.server_end.get(), Chest(first, 100));
-    ASSERT_TRUE(testing::RunUntil(io_, [&] {
-      const wire::Ack* a = LastAck(node);
-      return a && Held(*a) >= 20'000;
-    }));
-  }
   ThrottledOutput out;
-  CaptureIntake after(io_, "ward-3", db_, options_, out, [](const std::string&) {});
-  out.intake = &after;
+  const std::unique_ptr<CaptureIntake> intake = Restarted(20'000, &out);
+  ASSERT_FALSE(HasFatalFailure());
+  CaptureIntake& after = *intake;
   testing::LoopbackLink node(io_);
   EXPECT_EQ(Held(after.AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 20'000u);
   EXPECT_TRUE(node.server_end->paused()) << "the link is read before the take is rebuilt";
@@ -232,21 +243,11 @@ TEST_F(CaptureIntakeTest, ALongResumedTakeIsRebuiltAsThePipelineKeepsUp) {
 // pipeline: the session forgets its pause for the new link, and the
 // rebuilding goes on, then the new link is read.
 TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
-  {
-    auto before = MakeIntake();
-    testing::LoopbackLink node(io_, 1024);
-    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
-    for (uint64_t first = 1; first < 10'000; first += 100)
-      before->OnSamples(node.server_end.get(), Chest(first, 100));
-    ASSERT_TRUE(testing::RunUntil(io_, [&] {
-      const wire::Ack* a = LastAck(node);
-      return a && Held(*a) >= 10'000;
-    }));
-  }
   options_.lag_alert_seconds = 0.05;
   ThrottledOutput out;
-  CaptureIntake after(io_, "ward-3", db_, options_, out, [](const std::string&) {});
-  out.intake = &after;
+  const std::unique_ptr<CaptureIntake> intake = Restarted(10'000, &out);
+  ASSERT_FALSE(HasFatalFailure());
+  CaptureIntake& after = *intake;
   auto node = std::make_unique<testing::LoopbackLink>(io_);
   after.AttachCapture(node->server_end, 42, "laptop", kChestOnly);
   io_.run_for(std::chrono::milliseconds(100));
@@ -274,20 +275,10 @@ TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
 // A sample that comes while the take is still rebuilt (the link is paused,
 // so only should one slip through) waits for all of the take's frames.
 TEST_F(CaptureIntakeTest, ASampleWhileTheTakeIsRebuiltComesAfterAllOfIt) {
-  {
-    auto before = MakeIntake();
-    testing::LoopbackLink node(io_, 1024);
-    before->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
-    for (uint64_t first = 1; first < 5'000; first += 100)
-      before->OnSamples(node.server_end.get(), Chest(first, 100));
-    ASSERT_TRUE(testing::RunUntil(io_, [&] {
-      const wire::Ack* a = LastAck(node);
-      return a && Held(*a) >= 5'000;
-    }));
-  }
   ThrottledOutput out;
-  CaptureIntake after(io_, "ward-3", db_, options_, out, [](const std::string&) {});
-  out.intake = &after;
+  const std::unique_ptr<CaptureIntake> intake = Restarted(5'000, &out);
+  ASSERT_FALSE(HasFatalFailure());
+  CaptureIntake& after = *intake;
   testing::LoopbackLink node(io_);
   after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
   io_.run_for(std::chrono::milliseconds(50));

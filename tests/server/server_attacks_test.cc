@@ -16,6 +16,24 @@ namespace {
 
 class ServerAttacks : public testing::ServerTest {
  protected:
+  // Run 7's take as a killed server left it, holding BATCHES.
+  void LeaveUnfinishedTake(const std::vector<wire::SampleBatch>& batches) {
+    const std::filesystem::path take = scratch_.path() / "ward-3" / "20260101T000000Z-7";
+    std::filesystem::create_directories(take);
+    ASSERT_TRUE(WriteFileAtomically(take / "run", "7").ok());
+    SampleLogWriter w;
+    ASSERT_TRUE(w.Open(take / "capture.pwlog", true).ok());
+    for (const wire::SampleBatch& b : batches) ASSERT_TRUE(w.Append(b).ok());
+    w.Close();
+  }
+  // Run 7's node back: the chest's sequence its welcome says is held (0: none came).
+  uint64_t ResumeRunSeven(asio::ip::tcp::socket& node, FrameDecoder* d) {
+    Write(node, CaptureHello(7));
+    std::optional<wire::Envelope> welcome =
+        ReadUntil(node, d, [](const wire::Envelope& e) { return e.has_welcome(); });
+    constexpr auto chest = static_cast<uint32_t>(SensorSite::kChest);
+    return welcome ? Positions(welcome->welcome().received())[chest] : 0;
+  }
   // The server again with HISTORY, and a family viewer of ward-3 on it.
   asio::ip::tcp::socket FamilyViewerOfAServerWith(HistoryStore* history) {
     StopServer();
@@ -296,25 +314,14 @@ TEST_F(ServerAttacks, NamesCannotForgeOrFloodTheLog) {
 
 TEST_F(ServerAttacks, ABadRecordInAResumedCaptureLogIsSkippedAndReported) {
   // An older server stored a sample the checks now refuse, then was killed.
-  const std::filesystem::path take = scratch_.path() / "ward-3" / "20260101T000000Z-7";
-  std::filesystem::create_directories(take);
-  ASSERT_TRUE(WriteFileAtomically(take / "run", "7").ok());
-  SampleLogWriter w;
-  ASSERT_TRUE(w.Open(take / "capture.pwlog", true).ok());
   wire::Envelope good = Batch(1, 30), poisoned = Batch(31, 1);
   poisoned.mutable_samples()->mutable_samples(4)->mutable_accel()->set_y(1e20f);
-  ASSERT_TRUE(w.Append(good.samples()).ok());
-  ASSERT_TRUE(w.Append(poisoned.samples()).ok());
-  w.Close();
+  ASSERT_NO_FATAL_FAILURE(LeaveUnfinishedTake({good.samples(), poisoned.samples()}));
 
   asio::ip::tcp::socket node = Connect();
-  Write(node, CaptureHello(7));
   FrameDecoder d;
-  std::optional<wire::Envelope> welcome =
-      ReadUntil(node, &d, [](const wire::Envelope& e) { return e.has_welcome(); });
-  ASSERT_TRUE(welcome);
   // What the log holds stays acknowledged (the node dropped it long ago).
-  EXPECT_EQ(Positions(welcome->welcome().received())[kChestSite], 31u);
+  EXPECT_EQ(ResumeRunSeven(node, &d), 31u);
   Send(node, Batch(32, 20));
   EXPECT_TRUE(AwaitAck(node, &d, 51));
   bool reported = false;
@@ -346,24 +353,16 @@ TEST_F(ServerAttacks, AFastNodeIsHeldBackNotBuffered) {
 // of one patient would be 360,000 frames (about 1 KB each).
 TEST_F(ServerAttacks, ALongTakeResumedAfterARestartIsNotQueuedWhole) {
   StopServer();
-  const std::filesystem::path take = scratch_.path() / "ward-3" / "20260101T000000Z-7";
-  std::filesystem::create_directories(take);
-  ASSERT_TRUE(WriteFileAtomically(take / "run", "7").ok());
-  SampleLogWriter w;
-  ASSERT_TRUE(w.Open(take / "capture.pwlog", true).ok());
+  std::vector<wire::SampleBatch> take;
   for (uint64_t first = 1; first < 10'000; first += 100)
-    ASSERT_TRUE(w.Append(Batch(first, 100).samples()).ok());
-  w.Close();
+    take.push_back(Batch(first, 100).samples());
+  ASSERT_NO_FATAL_FAILURE(LeaveUnfinishedTake(take));
   ServerOptions o = DefaultOptions();
   o.session.max_queued_frames = 64;
   StartServer(o);
   asio::ip::tcp::socket node = Connect();
-  Write(node, CaptureHello(7));
   FrameDecoder d;
-  std::optional<wire::Envelope> welcome =
-      ReadUntil(node, &d, [](const wire::Envelope& e) { return e.has_welcome(); });
-  ASSERT_TRUE(welcome);
-  EXPECT_EQ(Positions(welcome->welcome().received())[kChestSite], 10'000u);
+  EXPECT_EQ(ResumeRunSeven(node, &d), 10'000u);
   Send(node, Batch(10'001, 100));
   EXPECT_TRUE(AwaitAck(node, &d, 10'100));
   const SessionCounters c = Counters();
