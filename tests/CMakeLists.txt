@@ -152,8 +152,11 @@ add_test(NAME e2e_server_taken_over_from_the_stream
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_takeover.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
 add_test(NAME e2e_nats_node_lost_mid_take
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_nats_cluster.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
+add_test(NAME e2e_full_server_sends_a_patient_on
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_full_server.sh ${PROJECT_BINARY_DIR} ${POSEWATCH_MOCAP_DIR})
 set_tests_properties(e2e_server_capture_two_viewers e2e_server_killed_and_restarted e2e_sisfall_fall_live
-  e2e_server_taken_over_from_the_stream e2e_nats_node_lost_mid_take PROPERTIES TIMEOUT 300 DEPENDS "")
+  e2e_server_taken_over_from_the_stream e2e_nats_node_lost_mid_take
+  e2e_full_server_sends_a_patient_on PROPERTIES TIMEOUT 300 DEPENDS "")
 
 # Faults on the link and the disk mid-take (root: the disk test mounts a tmpfs,
 # the route tests make network namespaces).

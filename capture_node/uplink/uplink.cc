@@ -105,8 +105,7 @@ void Uplink::OnMessage(const wire::Envelope& m) {
         // The server cannot take the samples now: they stay in the spool.
         // Busy is for a moment (a lease running out, a link being replaced).
         if (m.error().code() == wire::ERROR_BUSY) link_.RetrySoon();
-        link_.Drop(m.error().message() + " (" + std::to_string(spool_->pending().size()) +
-                   " samples kept in the spool)");
+        link_.Drop(m.error().message());  // OnDown says what the spool keeps
       } else {
         Refused(Error{"server refused the capture node: " + m.error().message()});
       }

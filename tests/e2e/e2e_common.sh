@@ -40,12 +40,14 @@ start_server() {
   cat server.log; echo "the server did not start"; exit 1
 }
 
-# check_one_take FOLDER: the capture node (capture.log) had all its samples
-# acknowledged, $samples of them, and the session's FOLDER holds one take
-# whose capture log has each of them once, and its poses.bvh.
+# check_one_take FOLDER [LOG]: the capture node (its log: LOG, else
+# capture.log) had all its samples acknowledged, $samples of them, and the
+# session's FOLDER holds one take whose capture log has each of them once,
+# and its poses.bvh.
 check_one_take() {
-  samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' capture.log)
-  [ -n "$samples" ] || { cat capture.log; echo "not every sample was acknowledged"; exit 1; }
+  local log=${2:-capture.log}
+  samples=$(sed -n 's/.*all \([0-9]*\) samples acknowledged.*/\1/p' "$log")
+  [ -n "$samples" ] || { cat "$log"; echo "not every sample was acknowledged"; exit 1; }
   local dir
   dir=$(ls -d "$1"/*/)
   [ "$(echo "$dir" | wc -l)" -eq 1 ] || { echo "the take was split: $dir"; exit 1; }
