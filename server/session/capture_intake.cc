@@ -328,8 +328,9 @@ void CaptureIntake::Rebuilt(size_t upto) {
       // What Resume skipped (and reported) is skipped here too.
       if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) continue;
       uint64_t& merged = rebuild_->merged[s.site()];
-      if (s.sequence() <= merged || !ValidateSample(s)) continue;
-      merged = s.sequence();
+      if (s.sequence() <= merged) continue;
+      merged = s.sequence();  // an invalid one too keeps its place, as Resume's scan did
+      if (!ValidateSample(s)) continue;
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s), 0,
                    HealthFromWire(s));
     }
@@ -689,16 +690,6 @@ void CaptureIntake::Tick() {
     hb.mutable_heartbeat()->set_time_us(WallClockMicros());
     capture_->Send(hb);
   }
-  if (rebuild_ && !rebuild_->behind_reported &&
-      SteadySeconds() - rebuild_->started_s > options_.lag_alert_seconds) {
-    // The node's samples are not read meanwhile, so no lag says it.
-    rebuild_->behind_reported = true;
-    Raise("reconstruction_behind", AlertSeverity::kWarning,
-          "the take resumed here is still being rebuilt (" +
-              std::to_string(100 * rebuild_->next /
-                             std::max<size_t>(1, rebuild_->log.batches.size())) +
-              "% done); the capture node's new samples wait");
-  }
   // Not while rebuilding: the merger is in the take's past.
   if (merger_ && !rebuild_) {
     const SiteMask missing = merger_->seen() & ~merger_->live();
@@ -743,6 +734,10 @@ void CaptureIntake::MovedTo(const std::string& server) {
   offline_reported_ = false;
   capture_heard_s_ = 0;  // its silence here is no news any more
   GiveUp("the capture node is at server " + server + " now; its take goes on there");
+}
+
+double CaptureIntake::RebuildingFor() const {
+  return rebuild_ ? SteadySeconds() - rebuild_->started_s : 0;
 }
 
 bool CaptureIntake::HeardWithin(double seconds) const {

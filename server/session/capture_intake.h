@@ -77,6 +77,9 @@ class CaptureIntake {
   void MovedTo(const std::string& server);
   // Whether the capture link is open, or was within SECONDS.
   bool HeardWithin(double seconds) const;
+  // Seconds a resumed take has been rebuilt for, the node's samples unread
+  // meanwhile (0: none is).
+  double RebuildingFor() const;
 
   bool in_take() const { return merger_ != nullptr; }
   bool capture_connected() const { return capture_ != nullptr; }
@@ -174,7 +177,6 @@ class CaptureIntake {
     SitePositions merged;  // the newest sample merged per site: a sample logged twice is once
     size_t next = 0;       // the next batch
     double started_s = 0;  // SteadySeconds()
-    bool behind_reported = false;
   };
   std::unique_ptr<Rebuild> rebuild_;
   bool rebuild_step_posted_ = false;

@@ -482,6 +482,9 @@ void Session::Tick() {
     lag = lag_s_;
   }
   intake_->Tick();
+  // While a resumed take is rebuilt the node's samples wait unread: no lag of
+  // theirs says so yet, and one alert is enough when they come.
+  lag = std::max(lag, intake_->RebuildingFor());
   FollowRelay();
   AnswerLateAcks();
   if (lag > options_.lag_alert_seconds && !lag_reported_) {

@@ -23,13 +23,14 @@ node() {
 node bed-12
 first=$!
 for _ in $(seq 100); do grep -q "capture node .*session bed-12" server.log && break; sleep 0.1; done
+grep -q "capture node .*session bed-12" server.log || { cat server.log; echo "bed-12 never reached a server"; exit 1; }
 node bed-14
 second=$!
 wait $first || { cat capture-bed-12.log server.log; echo "the first patient's node failed"; exit 1; }
 wait $second || { cat capture-bed-14.log server.log; echo "the second patient's node failed"; exit 1; }
 grep -q "as many patients as it may (1)" capture-bed-14.log ||
   { cat capture-bed-14.log; echo "the full server did not refuse the second patient"; exit 1; }
-grep -q "connected to 127.0.0.1:$port_b" capture-bed-14.log ||
+grep -q "connected to 127.0.0.1:$port_b," capture-bed-14.log ||
   { cat capture-bed-14.log; echo "the second patient never reached the other server"; exit 1; }
 [ ! -e data-a/bed-14 ] || { echo "the full server began a take of the patient it refused"; exit 1; }
 [ ! -e data-b/bed-12 ] || { echo "the first patient left the first server"; exit 1; }

@@ -243,7 +243,6 @@ TEST_F(CaptureIntakeTest, ALongResumedTakeIsRebuiltAsThePipelineKeepsUp) {
 // pipeline: the session forgets its pause for the new link, and the
 // rebuilding goes on, then the new link is read.
 TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
-  options_.lag_alert_seconds = 0.05;
   ThrottledOutput out;
   const std::unique_ptr<CaptureIntake> intake = Restarted(10'000, &out);
   ASSERT_FALSE(HasFatalFailure());
@@ -253,10 +252,8 @@ TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
   io_.run_for(std::chrono::milliseconds(100));
   const size_t first_piece = out.frames.size();
   ASSERT_LT(first_piece, 9'900u);
-  // Waiting on the pipeline longer than the lag alert's time: said once.
-  after.Tick();
-  after.Tick();
-  EXPECT_EQ(out.Alerted("reconstruction_behind"), 1);
+  // What the session adds to its lag, so that waiting too long is alerted.
+  EXPECT_GE(after.RebuildingFor(), 0.1);
   after.DetachCapture(node->server_end.get());
   node = std::make_unique<testing::LoopbackLink>(io_);
   out.waiting = 0;  // as Session::ReadAfresh
@@ -270,6 +267,7 @@ TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
   }
   EXPECT_FALSE(node->server_end->paused()) << "the new link is never read";
   EXPECT_GE(out.frames.size(), 9'900u);
+  EXPECT_EQ(after.RebuildingFor(), 0);
 }
 
 // A sample that comes while the take is still rebuilt (the link is paused,
