@@ -1,6 +1,8 @@
 #include "server/session/capture_intake.h"
 
+#include <algorithm>
 #include <optional>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -259,7 +261,14 @@ TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
   out.waiting = 0;  // as Session::ReadAfresh
   after.AttachCapture(node->server_end, 42, "laptop", kChestOnly);
   EXPECT_TRUE(node->server_end->paused());
+  // The link is not read meanwhile, and that is no silence: heartbeats, no alert.
+  options_.offline_alert_seconds = 0.05;
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  after.Tick();
+  EXPECT_EQ(out.Alerted("capture_offline"), 0);
   io_.run_for(std::chrono::milliseconds(100));
+  EXPECT_TRUE(std::any_of(node->got.begin(), node->got.end(),
+                          [](const wire::Envelope& e) { return e.has_heartbeat(); }));
   EXPECT_GT(out.frames.size(), first_piece) << "the rebuilding stalled";
   for (int i = 0; i < 100 && node->server_end->paused(); ++i) {
     out.CatchUp();
