@@ -77,12 +77,12 @@ class CaptureIntakeTest : public ::testing::Test {
   }
 
   // A server started again after it was killed in a take of SAMPLES chest
-  // samples of run 42, with OUT its pipeline.
-  std::unique_ptr<CaptureIntake> Restarted(uint64_t samples, ThrottledOutput* out) {
+  // samples of run 42, with throttled_ its pipeline.
+  CaptureIntake& Restart(uint64_t samples) {
     LeaveUnfinishedTake(samples);
-    std::unique_ptr<CaptureIntake> intake = MakeIntake(*out);
-    out->intake = intake.get();
-    return intake;
+    restarted_ = MakeIntake(throttled_);
+    throttled_.intake = restarted_.get();
+    return *restarted_;
   }
   void LeaveUnfinishedTake(uint64_t samples) {
     auto before = MakeIntake();
@@ -102,6 +102,8 @@ class CaptureIntakeTest : public ::testing::Test {
   SessionOptions options_;
   RecordedIntake out_;
   std::vector<std::string> log_;
+  ThrottledOutput throttled_;
+  std::unique_ptr<CaptureIntake> restarted_;  // Restart's, gone before its output
 };
 
 TEST_F(CaptureIntakeTest, SamplesAreLoggedAcknowledgedOnceSyncedAndMergedIntoFrames) {
@@ -211,10 +213,9 @@ TEST_F(CaptureIntakeTest, ARestartedServerCarriesTheTakeOnFromItsLog) {
 // pipeline keeps up, not queued whole: an hour would be 360,000 frames. The
 // node's next samples follow the take's own frames.
 TEST_F(CaptureIntakeTest, ALongResumedTakeIsRebuiltAsThePipelineKeepsUp) {
-  ThrottledOutput out;
-  const std::unique_ptr<CaptureIntake> intake = Restarted(20'000, &out);
+  CaptureIntake& after = Restart(20'000);
   ASSERT_FALSE(HasFatalFailure());
-  CaptureIntake& after = *intake;
+  ThrottledOutput& out = throttled_;
   testing::LoopbackLink node(io_);
   EXPECT_EQ(Held(after.AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 20'000u);
   EXPECT_TRUE(node.server_end->paused()) << "the link is read before the take is rebuilt";
@@ -245,10 +246,9 @@ TEST_F(CaptureIntakeTest, ALongResumedTakeIsRebuiltAsThePipelineKeepsUp) {
 // pipeline: the session forgets its pause for the new link, and the
 // rebuilding goes on, then the new link is read.
 TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
-  ThrottledOutput out;
-  const std::unique_ptr<CaptureIntake> intake = Restarted(10'000, &out);
+  CaptureIntake& after = Restart(10'000);
   ASSERT_FALSE(HasFatalFailure());
-  CaptureIntake& after = *intake;
+  ThrottledOutput& out = throttled_;
   auto node = std::make_unique<testing::LoopbackLink>(io_);
   after.AttachCapture(node->server_end, 42, "laptop", kChestOnly);
   io_.run_for(std::chrono::milliseconds(100));
@@ -282,10 +282,9 @@ TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
 // A sample that comes while the take is still rebuilt (the link is paused,
 // so only should one slip through) waits for all of the take's frames.
 TEST_F(CaptureIntakeTest, ASampleWhileTheTakeIsRebuiltComesAfterAllOfIt) {
-  ThrottledOutput out;
-  const std::unique_ptr<CaptureIntake> intake = Restarted(5'000, &out);
+  CaptureIntake& after = Restart(5'000);
   ASSERT_FALSE(HasFatalFailure());
-  CaptureIntake& after = *intake;
+  ThrottledOutput& out = throttled_;
   testing::LoopbackLink node(io_);
   after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
   io_.run_for(std::chrono::milliseconds(50));
