@@ -243,6 +243,14 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     return Refuse(peer, wire::ERROR_BUSY,
                   "session " + h.session_id() + " already has a live capture node");
   }
+  // What is stored of a run new here is read back off this thread first.
+  if (h.role() == wire::ROLE_CAPTURE && !session->CaptureReadBack(h.run_id())) {
+    log_(peer->socket->peer() + ": capture node for session " + h.session_id() +
+         " asked to come back: reading back what is stored of run " + std::to_string(h.run_id()));
+    return Refuse(peer, wire::ERROR_BUSY,
+                  "reading back what is stored of run " + std::to_string(h.run_id()) +
+                      "; come back in a moment");
+  }
   Authenticated(peer);
   peer->socket->set_max_frame(kMaxFrameBytes);
   peer->session = session.get();

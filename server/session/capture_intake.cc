@@ -98,7 +98,7 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
     if (replica_) replica_->Forget();
     stored_.Clear();
     conflict_reported_ = false;
-    const Status resumed = Resume();
+    const Status resumed = Resume(TakeStored(run_id));
     logged_ = PositionsOf(intake_);
     if (!resumed) {
       // Not known yet what is held: refused, and resumed again when the node comes back.
@@ -151,29 +151,108 @@ void CaptureIntake::ResumeReading() {
   if (capture_) capture_->ResumeReading();
 }
 
-Status CaptureIntake::Resume() {
+bool CaptureIntake::ReadBack(uint64_t run_id) {
+  if (run_id == run_id_) return true;  // nothing to resume: the run goes on
+  // Before anything is read, so that the welcome waits for the replica. If
+  // it cannot be opened, the attach tries again and refuses the node, saying why.
+  if (!OpenReplica()) return true;
+  CollectRead(std::chrono::duration<double>(0));
+  if (read_ && read_->run_id == run_id) return true;
+  if (!reading_.valid()) {
+    read_.reset();
+    reading_ = std::async(std::launch::async,
+                          [this, run_id, replica = replica_.get(), generation = read_generation_] {
+                            StoredRun stored = ReadStored(run_id, replica);
+                            stored.generation = generation;
+                            return stored;
+                          });
+  }
+  CollectRead(std::chrono::duration<double>(options_.read_back_wait_seconds));
+  if (read_ && read_->run_id == run_id) return true;
+  // The node is here, waiting: not silent, so not offline.
+  if (capture_heard_s_ > 0) capture_heard_s_ = SteadySeconds();
+  return false;
+}
+
+void CaptureIntake::CollectRead(std::chrono::duration<double> wait) {
+  if (!reading_.valid() || reading_.wait_for(wait) != std::future_status::ready) return;
+  StoredRun stored = reading_.get();
+  // Read before the session was given up: another server may have stored more since.
+  if (stored.generation == read_generation_) read_ = std::move(stored);
+}
+
+CaptureIntake::StoredRun CaptureIntake::TakeStored(uint64_t run_id) {
+  CollectRead(std::chrono::duration<double>(0));
+  if (read_ && read_->run_id == run_id) {
+    StoredRun stored = std::move(*read_);
+    read_.reset();
+    return stored;
+  }
+  // Asked for without ReadBack (or another run's read is not done): read now.
+  if (reading_.valid()) CollectRead(std::chrono::hours(1));
+  read_.reset();
+  if (Status s = OpenReplica(); !s) {
+    StoredRun unopened;
+    unopened.unreadable = s.error();
+    return unopened;
+  }
+  return ReadStored(run_id, replica_.get());
+}
+
+CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplica* replica) const {
   // Every recording of this run holds samples that were acknowledged (a run
   // is split into takes by server restarts): all of them set the positions,
   // so none is asked for again. The newest folder, if it is this run's and
   // unfinished, is carried on.
+  StoredRun stored;
+  stored.run_id = run_id;
   std::error_code ec;
-  std::vector<std::filesystem::path> takes;
-  std::filesystem::path newest;
   for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
     if (!e.is_directory()) continue;
-    if (e.path().filename() > newest.filename()) newest = e.path();
+    if (e.path().filename() > stored.newest.filename()) stored.newest = e.path();
     Result<std::string> run = ReadFile(e.path() / "run");
-    if (run && std::strtoull(run->c_str(), nullptr, 10) == run_id_) takes.push_back(e.path());
+    if (run && std::strtoull(run->c_str(), nullptr, 10) == run_id) stored.takes.push_back(e.path());
   }
-  std::sort(takes.begin(), takes.end());
-  // Before anything is held again, so that the welcome waits for the replica.
-  if (Status s = OpenReplica(); !s) return s;
-  ReplicatedRun in_replica;
-  if (replica_) {
-    Result<ReplicatedRun> r = replica_->Run(run_id_);
-    if (!r) return r.error();  // it may hold what the node was told is safe
-    in_replica = std::move(*r);
+  std::sort(stored.takes.begin(), stored.takes.end());
+  if (replica) {
+    Result<ReplicatedRun> r = replica->Run(run_id);
+    if (!r) {
+      stored.unreadable = r.error();  // it may hold what the node was told is safe
+      return stored;
+    }
+    stored.replicated = std::move(*r);
   }
+  // Another server took this run (and is gone): its take goes on here, from the replica.
+  std::optional<SampleLog> taken_over;
+  if (stored.takes.empty() && !stored.replicated.batches.empty()) {
+    Result<std::filesystem::path> taken = TakeOver(run_id, stored.replicated.batches);
+    if (taken) {
+      stored.takes.push_back(stored.newest = *taken);
+      taken_over.emplace().batches = std::move(stored.replicated.batches);  // what was written
+    } else {
+      stored.not_taken_over = taken.error().message;
+    }
+  }
+  for (const std::filesystem::path& take : stored.takes) {
+    if (taken_over) {
+      stored.logs.push_back(std::move(*taken_over));
+      continue;
+    }
+    stored.logs.push_back(ReadSampleLog(take / "capture.pwlog"));
+    // Made durable now, whatever the last server managed: the welcome will say it is held.
+    if (stored.logs.back()) {
+      if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
+    }
+  }
+  stored.read_s = SteadySeconds();
+  return stored;
+}
+
+Status CaptureIntake::Resume(StoredRun stored) {
+  if (stored.unreadable) return *stored.unreadable;
+  const std::vector<std::filesystem::path>& takes = stored.takes;
+  const std::filesystem::path& newest = stored.newest;
+  const ReplicatedRun& in_replica = stored.replicated;
   if (in_replica.after_gap || in_replica.unusable) {
     Raise("recording_damaged", AlertSeverity::kWarning,
           "the cluster's stream holds " + std::to_string(in_replica.after_gap) +
@@ -182,26 +261,21 @@ Status CaptureIntake::Resume() {
               " unusable messages: they are not counted as stored");
   }
   const SitePositions& replicated = in_replica.held;
-  // Another server took this run (and is gone): its take goes on here, from the replica.
-  if (takes.empty() && !in_replica.batches.empty()) {
-    Result<std::filesystem::path> taken = TakeOver(in_replica.batches);
-    if (taken) takes.push_back(newest = *taken);
-    if (!taken) Raise("recording_damaged", AlertSeverity::kWarning, taken.error().message);
-  }
+  if (!stored.not_taken_over.empty())
+    Raise("recording_damaged", AlertSeverity::kWarning, stored.not_taken_over);
   std::optional<SampleLog> last;
   SampleIntake intake_before_batch = intake_;
   SitePositions before_newest{};  // what the run's older takes hold
   uint64_t skipped = 0, skipped_in_newest = 0;
   std::string first_bad;
-  for (const std::filesystem::path& take : takes) {
-    Result<SampleLog> log = ReadSampleLog(take / "capture.pwlog");
+  for (size_t i = 0; i < takes.size(); ++i) {
+    const std::filesystem::path& take = takes[i];
+    Result<SampleLog>& log = stored.logs[i];
     if (!log) {
       Raise("recording_damaged", AlertSeverity::kWarning,
             "cannot read " + take.string() + " back: " + log.error().message);
       continue;
     }
-    // Made durable now, whatever the last server managed: the welcome will say it is held.
-    if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
     const bool carried_on = take == newest;
     if (carried_on) {
       last = std::move(*log);
@@ -273,6 +347,7 @@ Status CaptureIntake::Resume() {
           std::to_string(skipped_in_newest) +
               " invalid samples in the resumed recording were skipped");
   }
+  std::error_code ec;
   if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) return {};  // nothing to carry on
   if (options_.history) {
     Result<std::optional<RecordingRow>> row = options_.history->FindRecording(newest);
@@ -343,10 +418,10 @@ void CaptureIntake::Rebuilt(size_t upto) {
   if (capture_ && !paused_) capture_->ResumeReading();
 }
 
-std::filesystem::path CaptureIntake::NewTakeDir() {
+std::filesystem::path CaptureIntake::NewTakeDir(uint64_t run_id, int64_t* recording_id) const {
   std::filesystem::path dir =
       options_.data_dir / id_ /
-      (FormatUtc(std::time(nullptr), "%Y%m%dT%H%M%SZ") + "-" + std::to_string(run_id_ % 100000));
+      (FormatUtc(std::time(nullptr), "%Y%m%dT%H%M%SZ") + "-" + std::to_string(run_id % 100000));
   // Two takes of one run in the same second get folders of their own.
   std::error_code exists;
   for (int n = 2; std::filesystem::exists(dir, exists); ++n) {
@@ -356,22 +431,23 @@ std::filesystem::path CaptureIntake::NewTakeDir() {
   }
   if (options_.history) {
     // Known to the history before it exists on disk.
-    Result<int64_t> row = options_.history->BeginRecording(id_, run_id_, dir, WallClockMicros());
+    Result<int64_t> row = options_.history->BeginRecording(id_, run_id, dir, WallClockMicros());
     if (!row) log_(row.error().message);
-    recording_id_ = row ? *row : 0;
+    *recording_id = row ? *row : 0;
   }
   return dir;
 }
 
 Result<std::filesystem::path> CaptureIntake::TakeOver(
-    const std::vector<wire::SampleBatch>& batches) {
-  const std::filesystem::path dir = NewTakeDir();
+    uint64_t run_id, const std::vector<wire::SampleBatch>& batches) const {
+  int64_t recording_id = 0;  // found again by its folder when the take is resumed
+  const std::filesystem::path dir = NewTakeDir(run_id, &recording_id);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return Error{dir.string() + ": cannot create: " + ec.message()};
   // Written as this server's own log, which Resume then carries on as after a restart.
   SampleLogWriter log;
-  Status s = WriteFileAtomically(dir / "run", std::to_string(run_id_));
+  Status s = WriteFileAtomically(dir / "run", std::to_string(run_id));
   if (s) s = log.Open(dir / "capture.pwlog", true);
   for (size_t i = 0; s && i < batches.size(); ++i) s = log.Append(batches[i]);
   if (s) s = log.Sync();
@@ -385,7 +461,7 @@ Result<std::filesystem::path> CaptureIntake::TakeOver(
 
 void CaptureIntake::StartTake(std::filesystem::path dir) {
   const bool resumed = !dir.empty();
-  take_dir_ = resumed ? std::move(dir) : NewTakeDir();
+  take_dir_ = resumed ? std::move(dir) : NewTakeDir(run_id_, &recording_id_);
   std::error_code ec;
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
@@ -685,6 +761,10 @@ void CaptureIntake::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Enve
 }
 
 void CaptureIntake::Tick() {
+  // A run read back for a node that did not come back for it is let go (it
+  // may be an hour of samples); if the node does come back, it is read again.
+  CollectRead(std::chrono::duration<double>(0));
+  if (read_ && SteadySeconds() - read_->read_s > kReadKeptSeconds) read_.reset();
   if ((paused_ || rebuild_) && capture_) {
     wire::Envelope hb;
     hb.mutable_heartbeat()->set_time_us(WallClockMicros());
@@ -753,6 +833,8 @@ void CaptureIntake::GiveUp(const std::string& why) {
   Close();
   // Resumed afresh if the node comes back: from the logs and the replica.
   run_id_ = 0;
+  read_.reset();
+  ++read_generation_;
   log_(why);
 }
 

@@ -9,9 +9,12 @@
 
 #include <deque>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "proto/framed_socket.h"
 #include "proto/sample_log.h"
@@ -46,6 +49,13 @@ class CaptureIntake {
   // capture node per patient, so another device is refused while the
   // capture link is open; the same device resuming is not.
   bool CaptureBusy(const std::string& credential) const;
+  // Whether a capture node's hello of run RUN_ID can be welcomed now. A run
+  // new here is resumed from what is stored of it (its capture logs, and
+  // what the replica holds), and reading that back takes seconds for a long
+  // run: it is read on a thread of its own, which the io thread waits for
+  // SessionOptions::read_back_wait_seconds at most. False: still reading
+  // (the node is refused, comes back, and is welcomed once it is read).
+  bool ReadBack(uint64_t run_id);
   // A capture node said hello: it replaces any earlier link of its device.
   // WORN: the sites it has remotes at (none: a node from before the hello
   // said them, which may send any site and is reconstructed as the default
@@ -93,16 +103,36 @@ class CaptureIntake {
   void AddCounters(SessionCounters* counters) const;
 
  private:
+  // What is stored of one run, as read back for Resume (off the io thread).
+  struct StoredRun {
+    uint64_t run_id = 0;
+    uint64_t generation = 0;                   // read_generation_ when it was asked for
+    std::vector<std::filesystem::path> takes;  // the run's folders here, oldest first
+    std::filesystem::path newest;              // the session's newest folder
+    std::vector<Result<SampleLog>> logs;       // each take's capture log, synced
+    ReplicatedRun replicated;                  // its batches moved into a log if taken over
+    std::optional<Error> unreadable;           // the replica could not be read
+    std::string not_taken_over;                // why the replica's take could not be written here
+    double read_s = 0;                         // SteadySeconds() once read
+  };
+  // Reads back what is stored of run RUN_ID (on any thread: it touches no
+  // member but the immutable ones and REPLICA, the replica_ of the io thread).
+  StoredRun ReadStored(uint64_t run_id, SampleReplica* replica) const;
+  // What ReadBack read of RUN_ID, or (none read) what is read now.
+  StoredRun TakeStored(uint64_t run_id);
+  // The read in progress, if it is done: kept in read_.
+  void CollectRead(std::chrono::duration<double> wait);
   // A new take in a new folder, or (DIR) one that an earlier server left unfinished.
   void StartTake(std::filesystem::path dir);
-  // After a server restart: what this run already delivered, from its recordings.
+  // After a server restart: what this run already delivered (STORED).
   // An error: what the replica holds cannot be read (the node is refused).
-  Status Resume();
-  // A folder for a new take, known to the history.
-  std::filesystem::path NewTakeDir();
+  Status Resume(StoredRun stored);
+  // A folder for a new take of RUN_ID, known to the history (its row in *RECORDING_ID).
+  std::filesystem::path NewTakeDir(uint64_t run_id, int64_t* recording_id) const;
   // The run's take as another server left it in the replica (BATCHES),
   // written as a take of this server's for Resume to carry on; its folder.
-  Result<std::filesystem::path> TakeOver(const std::vector<wire::SampleBatch>& batches);
+  Result<std::filesystem::path> TakeOver(uint64_t run_id,
+                                         const std::vector<wire::SampleBatch>& batches) const;
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
   // The next piece of a resumed take's frames (Rebuild), then the next one
@@ -211,6 +241,15 @@ class CaptureIntake {
   double capture_heard_s_ = 0;  // SteadySeconds()
   bool offline_reported_ = false;
   bool take_ended_ = false;
+
+  // How long a run read back waits for its node's next hello: the node
+  // comes back within a second, unless it went to another server.
+  static constexpr double kReadKeptSeconds = 10;
+  // ReadBack's read in progress; what it read, once done.
+  std::future<StoredRun> reading_;
+  std::optional<StoredRun> read_;
+  // Counts the times the session was given up: a read of before is not used.
+  uint64_t read_generation_ = 0;
 
   // Written here, read by any thread (counters()).
   mutable std::mutex counters_mutex_;

@@ -40,6 +40,9 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
 
   // The capture link (see CaptureIntake).
   bool CaptureBusy(const std::string& credential) const { return intake_->CaptureBusy(credential); }
+  // Whether a capture node's hello of RUN_ID can be welcomed now
+  // (CaptureIntake::ReadBack): false, it must come back.
+  bool CaptureReadBack(uint64_t run_id) { return intake_->ReadBack(run_id); }
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                               const std::string& credential, SiteMask worn);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {

@@ -45,6 +45,11 @@ struct SessionOptions {
   // How long a resumed run waits for the replica to take what its logs
   // hold and the replica did not (the welcome says what is held).
   double replica_wait_seconds = 2;
+  // How long the io thread waits for a run new here to be read back (its
+  // capture logs and the replica's copy) before the node is refused busy
+  // and comes back: reading an hour of one patient takes seconds, which
+  // every other session would wait too.
+  double read_back_wait_seconds = 0.1;
   // Where what this session shows its viewers goes for the cluster's other
   // servers' viewers, and whence theirs comes (none: one server). Outlives the session.
   SessionRelay* relay = nullptr;

@@ -1,11 +1,13 @@
 #include "server/session/capture_intake.h"
 
 #include <algorithm>
+#include <future>
 #include <optional>
 #include <thread>
 
 #include <gtest/gtest.h>
 
+#include "tests/support/fake_replicas.h"
 #include "tests/support/loopback_link.h"
 #include "tests/support/recorded_intake.h"
 #include "tests/support/sample_batches.h"
@@ -15,6 +17,7 @@ namespace posewatch {
 namespace {
 
 using testing::Chest;
+using testing::FakeReplicas;
 using testing::RecordedIntake;
 
 const SiteMask kChestOnly = SiteMask().set(static_cast<int>(SensorSite::kChest));
@@ -415,54 +418,6 @@ TEST_F(CaptureIntakeTest, ANodeAtAnotherServerEndsTheTakeLeftHereAndAnswersItsOf
   EXPECT_EQ(out_.Alerted("capture_offline"), 1);
 }
 
-// A replica the test answers for: it holds what the test says.
-struct FakeReplicas : SampleReplicas {
-  struct State {
-    std::vector<wire::SampleBatch> published;
-    uint64_t held = 0;
-    std::optional<Error> failed;
-    bool wait_holds_all = false;  // Wait() makes everything held
-    bool unreadable = false;      // Run() fails
-    std::function<void()> changed;
-  };
-  std::shared_ptr<State> state = std::make_shared<State>();
-
-  struct Replica : SampleReplica {
-    std::shared_ptr<State> state;
-    uint64_t Publish(uint64_t, const wire::SampleBatch& fresh, const SitePositions&) override {
-      state->published.push_back(fresh);
-      return state->published.size();
-    }
-    Result<uint64_t> Held() override {
-      if (state->failed) return *state->failed;
-      return state->held;
-    }
-    void Wait(double) override {
-      if (state->wait_holds_all) state->held = state->published.size();
-    }
-    void Forget() override {
-      state->failed.reset();
-      state->held = state->published.size();
-    }
-    Result<ReplicatedRun> Run(uint64_t) override {
-      if (state->unreadable) return Error{"the stream cannot be read"};
-      return ReplicatedRun{};
-    }
-  };
-  Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
-                                              std::function<void()> changed) override {
-    state->changed = std::move(changed);
-    auto r = std::make_unique<Replica>();
-    r->state = state;
-    return std::unique_ptr<SampleReplica>(std::move(r));
-  }
-  // The replica holds its first N batches, and says so.
-  void Hold(uint64_t n) {
-    state->held = n;
-    state->changed();
-  }
-};
-
 TEST_F(CaptureIntakeTest, WithAReplicaSamplesAreAcknowledgedOnceItHoldsThemToo) {
   FakeReplicas replicas;
   options_.replicas = &replicas;
@@ -552,6 +507,53 @@ TEST_F(CaptureIntakeTest, AReplicaThatCannotBeReadRefusesTheNodeUntilItCan) {
   replicas.Hold(1);
   ASSERT_TRUE(
       testing::RunUntil(io_, [&] { return LastAck(again) && Held(*LastAck(again)) == 20; }));
+}
+
+// Reading back an hour of one patient takes seconds, which every session
+// of the server would wait on its io thread: it is read on a thread of its
+// own, and the node is welcomed once it is.
+TEST_F(CaptureIntakeTest, ARunIsReadBackOffTheIoThreadAndItsNodeWelcomedOnceItIs) {
+  LeaveUnfinishedTake(300);  // by a server without a replica
+  FakeReplicas replicas;
+  replicas.state->wait_holds_all = true;
+  std::promise<void> stream_read;
+  replicas.state->gate = stream_read.get_future().share();
+  options_.replicas = &replicas;
+  options_.read_back_wait_seconds = 0.02;
+  RecordedIntake restarted;
+  auto intake = MakeIntake(restarted);
+  EXPECT_FALSE(intake->ReadBack(42)) << "the stream's copy is still being read";
+  EXPECT_FALSE(intake->ReadBack(42));
+  EXPECT_EQ(replicas.state->runs, 1) << "asked again, read again";
+  stream_read.set_value();
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  testing::LoopbackLink node(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 300u);
+  EXPECT_EQ(replicas.state->runs, 1) << "the welcome read the run again";
+  EXPECT_TRUE(intake->ReadBack(42)) << "the run attached is read back again";
+  // Carried on: the take's frames are rebuilt and the node's next samples follow them.
+  intake->OnSamples(node.server_end.get(), Chest(301, 20));
+  replicas.Hold(replicas.state->published.size());
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return LastAck(node) && Held(*LastAck(node)) == 320; }));
+  ASSERT_EQ(restarted.starts.size(), 1u);
+  ASSERT_EQ(restarted.frames.size(), 320u);
+  EXPECT_FALSE(restarted.frames[299].second);
+  EXPECT_TRUE(restarted.frames[300].second);
+}
+
+TEST_F(CaptureIntakeTest, ARunReadBackBeforeTheSessionWasGivenUpIsReadAgain) {
+  FakeReplicas replicas;
+  std::promise<void> stream_read;
+  replicas.state->gate = stream_read.get_future().share();
+  options_.replicas = &replicas;
+  options_.read_back_wait_seconds = 0.02;
+  auto intake = MakeIntake();
+  EXPECT_FALSE(intake->ReadBack(42));
+  // Another server owned the session meanwhile, and may have stored more of the run.
+  intake->GiveUp("another server owns session ward-3 now");
+  stream_read.set_value();
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  EXPECT_EQ(replicas.state->runs, 2) << "what was read before the session was given up is used";
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "proto/vmc/vmc_pose.h"
 #include "tests/server/server_fixture.h"
+#include "tests/support/fake_replicas.h"
 #include "tests/support/osc_args.h"
 
 namespace posewatch {
@@ -303,6 +304,54 @@ TEST_F(ServerProtocol, AServerWithItsPatientsRefusesAnotherOnesCaptureNodeBusy) 
   }
   ASSERT_TRUE(taken && taken->has_welcome());
   EXPECT_GE(std::chrono::steady_clock::now() - gone, std::chrono::milliseconds(1400));
+}
+
+// A run new to the server is read back off its io thread (an hour of it
+// takes seconds): its node is asked to come back, and everyone else is
+// served meanwhile.
+TEST_F(ServerProtocol, ACaptureNodeWhoseRunIsBeingReadBackIsAskedToComeBack) {
+  StopServer();
+  testing::FakeReplicas replicas;
+  std::promise<void> stream_read;
+  replicas.state->gate = stream_read.get_future().share();
+  ServerOptions o = DefaultOptions();
+  o.session.replicas = &replicas;
+  o.session.read_back_wait_seconds = 0.05;
+  StartServer(o);
+  const auto answer = [](asio::ip::tcp::socket& s) {
+    FrameDecoder d;
+    return ReadUntil(s, &d,
+                     [](const wire::Envelope& e) { return e.has_welcome() || e.has_error(); });
+  };
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  std::optional<wire::Envelope> w = answer(node);
+  ASSERT_TRUE(w && w->has_error());
+  EXPECT_EQ(w->error().code(), wire::ERROR_BUSY);
+  EXPECT_NE(w->error().message().find("reading back what is stored of run 7"), std::string::npos)
+      << w->error().message();
+  asio::ip::tcp::socket viewer = Connect();
+  Write(viewer, ViewerHello());
+  w = answer(viewer);
+  ASSERT_TRUE(w && w->has_welcome()) << "the server waited for the read";
+  stream_read.set_value();
+  std::optional<wire::Envelope> welcomed;
+  for (int tries = 0; tries < 50 && !(welcomed && welcomed->has_welcome()); ++tries) {
+    asio::ip::tcp::socket again = Connect();
+    Write(again, CaptureHello());
+    welcomed = answer(again);
+    if (welcomed && welcomed->has_welcome()) {
+      Send(again, Batch(1, 20));
+      FrameDecoder d;
+      OnServer([&] {  // acknowledged once the replica holds the batch too
+        replicas.state->held = 1;
+        replicas.state->changed();
+      });
+      EXPECT_TRUE(AwaitAck(again, &d, 20));
+    }
+  }
+  ASSERT_TRUE(welcomed && welcomed->has_welcome());
+  EXPECT_EQ(replicas.state->runs, 1);
 }
 
 struct VmcBundle {

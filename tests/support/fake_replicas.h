@@ -1,0 +1,67 @@
+#pragma once
+// A sample replica the test answers for: it holds what the test says, and
+// its Run() may be held up until the test lets it go (a long run read back).
+
+#include <atomic>
+#include <functional>
+#include <future>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "server/session/sample_replica.h"
+
+namespace posewatch::testing {
+
+struct FakeReplicas : SampleReplicas {
+  struct State {
+    std::vector<wire::SampleBatch> published;
+    uint64_t held = 0;
+    std::optional<Error> failed;
+    bool wait_holds_all = false;    // Wait() makes everything held
+    bool unreadable = false;        // Run() fails
+    std::shared_future<void> gate;  // when set, Run() waits for it (on the reading thread)
+    std::atomic<int> runs{0};       // Run() calls
+    std::function<void()> changed;
+  };
+  std::shared_ptr<State> state = std::make_shared<State>();
+
+  struct Replica : SampleReplica {
+    std::shared_ptr<State> state;
+    uint64_t Publish(uint64_t, const wire::SampleBatch& fresh, const SitePositions&) override {
+      state->published.push_back(fresh);
+      return state->published.size();
+    }
+    Result<uint64_t> Held() override {
+      if (state->failed) return *state->failed;
+      return state->held;
+    }
+    void Wait(double) override {
+      if (state->wait_holds_all) state->held = state->published.size();
+    }
+    void Forget() override {
+      state->failed.reset();
+      state->held = state->published.size();
+    }
+    Result<ReplicatedRun> Run(uint64_t) override {
+      ++state->runs;
+      if (state->gate.valid()) state->gate.wait();
+      if (state->unreadable) return Error{"the stream cannot be read"};
+      return ReplicatedRun{};
+    }
+  };
+  Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
+                                              std::function<void()> changed) override {
+    state->changed = std::move(changed);
+    auto r = std::make_unique<Replica>();
+    r->state = state;
+    return std::unique_ptr<SampleReplica>(std::move(r));
+  }
+  // The replica holds its first N batches, and says so.
+  void Hold(uint64_t n) {
+    state->held = n;
+    state->changed();
+  }
+};
+
+}  // namespace posewatch::testing
