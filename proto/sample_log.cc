@@ -29,30 +29,41 @@ SampleLogWriter::~SampleLogWriter() {
 }
 
 Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
+  std::error_code ec;
+  if (!truncate && std::filesystem::exists(path, ec)) {
+    Result<SampleLog> read = ReadSampleLog(path);
+    if (!read) return read.error();
+    return Continue(path, read->good_bytes);
+  }
+  Close();
+  path_ = path;
+  file_ = std::fopen(path.c_str(), "wb");
+  if (!file_) return IoError(path, "cannot open");
+  const std::string h = Header();
+  if (std::fwrite(h.data(), 1, h.size(), file_) != h.size() || std::fflush(file_) != 0) {
+    Status s = IoError(path, "cannot write the header");
+    Close();
+    return s;
+  }
+  good_size_ = synced_size_ = static_cast<long>(h.size());
+  return {};
+}
+
+Status SampleLogWriter::Continue(const std::filesystem::path& path, size_t good_bytes) {
   Close();
   path_ = path;
   std::error_code ec;
-  const bool fresh = truncate || !std::filesystem::exists(path, ec);
-  SampleLog old;
-  if (!fresh) {
-    Result<SampleLog> read = ReadSampleLog(path);
-    if (!read) return read.error();
-    old = std::move(*read);
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec || size < good_bytes || good_bytes < Header().size()) {
+    return Error{
+        path.string() + ": not the log that was read (" +
+        (ec ? ec.message() : std::to_string(size) + " bytes, read " + std::to_string(good_bytes)) +
+        ")"};
   }
-  file_ = std::fopen(path.c_str(), fresh ? "wb" : "r+b");
+  file_ = std::fopen(path.c_str(), "r+b");
   if (!file_) return IoError(path, "cannot open");
-  if (fresh) {
-    const std::string h = Header();
-    if (std::fwrite(h.data(), 1, h.size(), file_) != h.size() || std::fflush(file_) != 0) {
-      Status s = IoError(path, "cannot write the header");
-      Close();
-      return s;
-    }
-    good_size_ = synced_size_ = static_cast<long>(h.size());
-    return {};
-  }
   // Append after the last whole record: a torn tail is overwritten.
-  good_size_ = synced_size_ = static_cast<long>(old.good_bytes);
+  good_size_ = synced_size_ = static_cast<long>(good_bytes);
   if (std::fseek(file_, good_size_, SEEK_SET) != 0 || ftruncate(fileno(file_), good_size_) != 0) {
     Status s = IoError(path, "cannot drop a torn last record");
     Close();

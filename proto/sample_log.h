@@ -26,6 +26,10 @@ class SampleLogWriter {
 
   // Creates PATH (TRUNCATE) or appends to a valid log there.
   Status Open(const std::filesystem::path& path, bool truncate);
+  // Appends to the log at PATH whose last whole record ends at GOOD_BYTES,
+  // as reading it found just before (an hour of samples is not read twice);
+  // a torn tail after it is overwritten.
+  Status Continue(const std::filesystem::path& path, size_t good_bytes);
   // Appends one batch and hands it to the OS; a full disk is an error and
   // leaves the file ending at the previous record.
   Status Append(const wire::SampleBatch& batch);

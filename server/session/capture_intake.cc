@@ -228,7 +228,10 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     Result<std::filesystem::path> taken = TakeOver(run_id, stored.replicated.batches);
     if (taken) {
       stored.takes.push_back(stored.newest = *taken);
-      taken_over.emplace().batches = std::move(stored.replicated.batches);  // what was written
+      // What was written, as reading it back would find it.
+      taken_over.emplace().batches = std::move(stored.replicated.batches);
+      std::error_code size_ec;
+      taken_over->good_bytes = std::filesystem::file_size(*taken / "capture.pwlog", size_ec);
     } else {
       stored.not_taken_over = taken.error().message;
     }
@@ -358,7 +361,7 @@ Status CaptureIntake::Resume(StoredRun stored) {
   }
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.
-  StartTake(newest);
+  StartTake(newest, &*last);
   for (const wire::SampleBatch& b : last->batches) take_samples_ += b.samples_size();
   synced_take_samples_ = take_samples_;
   log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches.size()) +
@@ -459,13 +462,16 @@ Result<std::filesystem::path> CaptureIntake::TakeOver(
   return dir;
 }
 
-void CaptureIntake::StartTake(std::filesystem::path dir) {
+void CaptureIntake::StartTake(std::filesystem::path dir, const SampleLog* logged) {
   const bool resumed = !dir.empty();
   take_dir_ = resumed ? std::move(dir) : NewTakeDir(run_id_, &recording_id_);
   std::error_code ec;
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
-  if (s) s = capture_log_.Open(take_dir_ / "capture.pwlog", false);
+  if (s) {
+    s = logged ? capture_log_.Continue(take_dir_ / "capture.pwlog", logged->good_bytes)
+               : capture_log_.Open(take_dir_ / "capture.pwlog", false);
+  }
   // The new folder and log are entries of their folders: synced too, or a
   // power cut could lose a take whose samples were acknowledged.
   if (s && !resumed) s = SyncFile(take_dir_);

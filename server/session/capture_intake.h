@@ -122,8 +122,9 @@ class CaptureIntake {
   StoredRun TakeStored(uint64_t run_id);
   // The read in progress, if it is done: kept in read_.
   void CollectRead(std::chrono::duration<double> wait);
-  // A new take in a new folder, or (DIR) one that an earlier server left unfinished.
-  void StartTake(std::filesystem::path dir);
+  // A new take in a new folder, or (DIR) one that an earlier server left
+  // unfinished, whose capture log LOGGED was just read back.
+  void StartTake(std::filesystem::path dir, const SampleLog* logged = nullptr);
   // After a server restart: what this run already delivered (STORED).
   // An error: what the replica holds cannot be read (the node is refused).
   Status Resume(StoredRun stored);

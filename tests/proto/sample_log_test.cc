@@ -62,6 +62,36 @@ TEST(SampleLog, TornTailIsReportedAndOverwrittenOnAppend) {
   EXPECT_EQ(fixed->batches[1].samples(1).sequence(), 4u);
 }
 
+// A resumed take's log is read once: appending goes on where that read
+// found the last whole record.
+TEST(SampleLog, ContinuedWhereItsReadEndedATornTailIsOverwritten) {
+  testing::ScratchDir dir;
+  const auto path = dir.path() / "a.pwlog";
+  {
+    SampleLogWriter w;
+    ASSERT_TRUE(w.Open(path, true).ok());
+    ASSERT_TRUE(w.Append(Batch(0, 1, 2)).ok());
+    ASSERT_TRUE(w.Append(Batch(0, 3, 2)).ok());
+  }
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 3);
+  Result<SampleLog> torn = ReadSampleLog(path);
+  ASSERT_TRUE(torn.ok());
+  SampleLogWriter w;
+  ASSERT_TRUE(w.Continue(path, torn->good_bytes).ok());
+  ASSERT_TRUE(w.Append(Batch(0, 3, 2)).ok());
+  w.Close();
+  Result<SampleLog> fixed = ReadSampleLog(path);
+  ASSERT_TRUE(fixed.ok()) << fixed.error().message;
+  EXPECT_FALSE(fixed->torn_tail);
+  ASSERT_EQ(fixed->batches.size(), 2u);
+  EXPECT_EQ(fixed->batches[1].samples(1).sequence(), 4u);
+  // A file shorter than what was read is not the log that was read.
+  const Status shorter = w.Continue(path, fixed->good_bytes + 1);
+  ASSERT_FALSE(shorter.ok());
+  EXPECT_NE(shorter.error().message.find(path.string()), std::string::npos);
+  EXPECT_EQ(ReadSampleLog(path)->batches.size(), 2u) << "a refused continue changed the log";
+}
+
 TEST(SampleLog, ForeignAndOtherVersionFilesAreErrors) {
   testing::ScratchDir dir;
   ASSERT_TRUE(WriteFileAtomically(dir.path() / "x", "HIERARCHY\nROOT").ok());
