@@ -44,6 +44,9 @@ class ServerTest : public ::testing::Test {
     ServerOptions o;
     o.listen = {"127.0.0.1", "0"};
     o.session.data_dir = scratch_.path();
+    // The tests' runs are small and read back at once, however loaded the
+    // machine: a node is refused for reading only where a test asks for it.
+    o.session.read_back_wait_seconds = 10;
     return o;
   }
   // The credentials of session ward-3: two capture devices, a nurse, a relative.
