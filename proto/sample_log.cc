@@ -29,13 +29,13 @@ SampleLogWriter::~SampleLogWriter() {
 }
 
 Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
+  Close();
   std::error_code ec;
   if (!truncate && std::filesystem::exists(path, ec)) {
     Result<SampleLog> read = ReadSampleLog(path);
     if (!read) return read.error();
-    return Continue(path, read->good_bytes);
+    return Continue(path, *read);
   }
-  Close();
   path_ = path;
   file_ = std::fopen(path.c_str(), "wb");
   if (!file_) return IoError(path, "cannot open");
@@ -49,21 +49,23 @@ Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
   return {};
 }
 
-Status SampleLogWriter::Continue(const std::filesystem::path& path, size_t good_bytes) {
+Status SampleLogWriter::Continue(const std::filesystem::path& path, const SampleLog& read) {
   Close();
   path_ = path;
   std::error_code ec;
   const uintmax_t size = std::filesystem::file_size(path, ec);
-  if (ec || size < good_bytes || good_bytes < Header().size()) {
+  // Anything else (appended since, or cut) would be lost or misread.
+  if (ec || size != read.file_bytes || read.good_bytes < Header().size() ||
+      read.good_bytes > size) {
     return Error{
         path.string() + ": not the log that was read (" +
-        (ec ? ec.message() : std::to_string(size) + " bytes, read " + std::to_string(good_bytes)) +
-        ")"};
+        (ec ? ec.message()
+            : std::to_string(size) + " bytes, " + std::to_string(read.file_bytes) + " when read)")};
   }
   file_ = std::fopen(path.c_str(), "r+b");
   if (!file_) return IoError(path, "cannot open");
   // Append after the last whole record: a torn tail is overwritten.
-  good_size_ = synced_size_ = static_cast<long>(good_bytes);
+  good_size_ = synced_size_ = static_cast<long>(read.good_bytes);
   if (std::fseek(file_, good_size_, SEEK_SET) != 0 || ftruncate(fileno(file_), good_size_) != 0) {
     Status s = IoError(path, "cannot drop a torn last record");
     Close();
@@ -150,6 +152,7 @@ Result<SampleLog> ParseSampleLog(std::string_view bytes, const std::string& name
     at += kFrameHeaderBytes + size;
   }
   log.good_bytes = at;
+  log.file_bytes = bytes.size();
   return log;
 }
 

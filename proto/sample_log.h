@@ -17,6 +17,8 @@ namespace posewatch {
 inline constexpr char kSampleLogMagic[8] = {'P', 'W', 'S', 'A', 'M', 'P', 'L', 'E'};
 inline constexpr uint32_t kSampleLogVersion = 1;
 
+struct SampleLog;
+
 class SampleLogWriter {
  public:
   SampleLogWriter() = default;
@@ -26,10 +28,10 @@ class SampleLogWriter {
 
   // Creates PATH (TRUNCATE) or appends to a valid log there.
   Status Open(const std::filesystem::path& path, bool truncate);
-  // Appends to the log at PATH whose last whole record ends at GOOD_BYTES,
-  // as reading it found just before (an hour of samples is not read twice);
-  // a torn tail after it is overwritten.
-  Status Continue(const std::filesystem::path& path, size_t good_bytes);
+  // Appends to the log at PATH as READ found it just before (an hour of
+  // samples is not read twice): after its last whole record, over a torn
+  // tail. An error when the file is no longer what was read.
+  Status Continue(const std::filesystem::path& path, const SampleLog& read);
   // Appends one batch and hands it to the OS; a full disk is an error and
   // leaves the file ending at the previous record.
   Status Append(const wire::SampleBatch& batch);
@@ -38,6 +40,8 @@ class SampleLogWriter {
   Status Sync();
   void Close();
   bool is_open() const { return file_ != nullptr; }
+  // Where the last whole record ends: the file's size once synced.
+  size_t bytes() const { return static_cast<size_t>(good_size_); }
   const std::filesystem::path& path() const { return path_; }
 
  private:
@@ -52,6 +56,7 @@ struct SampleLog {
   std::vector<wire::SampleBatch> batches;
   bool torn_tail = false;  // the last record was cut short (and dropped)
   size_t good_bytes = 0;   // where the last whole record ends
+  size_t file_bytes = 0;   // the file's size as it was read
 };
 
 // Reads a whole log. A bad magic, another version or a corrupt record is an

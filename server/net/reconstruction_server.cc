@@ -227,6 +227,9 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
   if (h.role() == wire::ROLE_CAPTURE && options_.owners &&
       !options_.owners->Holds(h.session_id())) {
     const std::string owner = options_.owners->Owner(h.session_id());
+    // What was read of its run may lack what the owner stores meanwhile.
+    if (auto it = sessions_.find(h.session_id()); it != sessions_.end())
+      it->second->ForgetReadBack();
     log_(peer->socket->peer() + ": session " + h.session_id() + " is owned by " +
          (owner.empty() ? "another server, or its lease is being taken" : LogText(owner)));
     return Refuse(peer, wire::ERROR_BUSY,
@@ -245,8 +248,6 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
   }
   // What is stored of a run new here is read back off this thread first.
   if (h.role() == wire::ROLE_CAPTURE && !session->CaptureReadBack(h.run_id())) {
-    log_(peer->socket->peer() + ": capture node for session " + h.session_id() +
-         " asked to come back: reading back what is stored of run " + std::to_string(h.run_id()));
     return Refuse(peer, wire::ERROR_BUSY,
                   "reading back what is stored of run " + std::to_string(h.run_id()) +
                       "; come back in a moment");

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <optional>
+#include <semaphore>
 #include <utility>
 
 #include "common/util/file_io.h"
@@ -158,15 +159,21 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
   if (!OpenReplica()) return true;
   CollectRead(std::chrono::duration<double>(0));
   if (read_ && read_->run_id == run_id) return true;
-  if (!reading_.valid()) {
-    read_.reset();
-    reading_ = std::async(std::launch::async,
-                          [this, run_id, replica = replica_.get(), generation = read_generation_] {
-                            StoredRun stored = ReadStored(run_id, replica);
-                            stored.generation = generation;
-                            return stored;
-                          });
-  }
+  if (reading_.valid()) return false;  // another hello's read: not waited for again
+  read_.reset();
+  log_("reading back what is stored of run " + std::to_string(run_id) +
+       " (its capture node is welcomed once it is read)");
+  reading_ = std::async(std::launch::async,
+                        [this, run_id, replica = replica_.get(), generation = read_generation_] {
+                          // A few at a time: each holds its run in memory, and they share the cores
+                          // with the reconstruction.
+                          static std::counting_semaphore<> readers(2);
+                          readers.acquire();
+                          StoredRun stored = ReadStored(run_id, replica);
+                          readers.release();
+                          stored.generation = generation;
+                          return stored;
+                        });
   CollectRead(std::chrono::duration<double>(options_.read_back_wait_seconds));
   if (read_ && read_->run_id == run_id) return true;
   // The node is here, waiting: not silent, so not offline.
@@ -174,23 +181,22 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
   return false;
 }
 
+void CaptureIntake::ForgetReadBack() {
+  read_.reset();
+  ++read_generation_;  // and the read in progress
+}
+
 void CaptureIntake::CollectRead(std::chrono::duration<double> wait) {
   if (!reading_.valid() || reading_.wait_for(wait) != std::future_status::ready) return;
   StoredRun stored = reading_.get();
-  // Read before the session was given up: another server may have stored more since.
   if (stored.generation == read_generation_) read_ = std::move(stored);
 }
 
 CaptureIntake::StoredRun CaptureIntake::TakeStored(uint64_t run_id) {
-  CollectRead(std::chrono::duration<double>(0));
-  if (read_ && read_->run_id == run_id) {
-    StoredRun stored = std::move(*read_);
-    read_.reset();
-    return stored;
-  }
-  // Asked for without ReadBack (or another run's read is not done): read now.
-  if (reading_.valid()) CollectRead(std::chrono::hours(1));
-  read_.reset();
+  // Asked for without ReadBack: what is read in the meantime is waited for.
+  CollectRead(std::chrono::hours(1));
+  std::optional<StoredRun> read = std::exchange(read_, std::nullopt);
+  if (read && read->run_id == run_id) return std::move(*read);
   if (Status s = OpenReplica(); !s) {
     StoredRun unopened;
     unopened.unreadable = s.error();
@@ -206,6 +212,7 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
   // unfinished, is carried on.
   StoredRun stored;
   stored.run_id = run_id;
+  stored.restored = SampleIntake(options_.intake);
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
     if (!e.is_directory()) continue;
@@ -222,37 +229,77 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     }
     stored.replicated = std::move(*r);
   }
-  // Another server took this run (and is gone): its take goes on here, from the replica.
-  std::optional<SampleLog> taken_over;
   if (stored.takes.empty() && !stored.replicated.batches.empty()) {
-    Result<std::filesystem::path> taken = TakeOver(run_id, stored.replicated.batches);
+    // Another server took this run (and is gone): its take goes on here, from the replica.
+    // (Written now, it stays if the node does not come back: a take of the
+    // run that its next resume carries on.)
+    Result<TakenOver> taken = TakeOver(run_id, stored.replicated.batches);
     if (taken) {
-      stored.takes.push_back(stored.newest = *taken);
+      stored.takes.push_back(stored.newest = taken->dir);
+      stored.taken_over = taken->recording_id;
       // What was written, as reading it back would find it.
-      taken_over.emplace().batches = std::move(stored.replicated.batches);
-      std::error_code size_ec;
-      taken_over->good_bytes = std::filesystem::file_size(*taken / "capture.pwlog", size_ec);
+      SampleLog written;
+      written.batches = std::move(stored.replicated.batches);
+      written.good_bytes = written.file_bytes = taken->log_bytes;
+      stored.logs.push_back(std::move(written));
     } else {
       stored.not_taken_over = taken.error().message;
     }
-  }
-  for (const std::filesystem::path& take : stored.takes) {
-    if (taken_over) {
-      stored.logs.push_back(std::move(*taken_over));
-      continue;
-    }
-    stored.logs.push_back(ReadSampleLog(take / "capture.pwlog"));
-    // Made durable now, whatever the last server managed: the welcome will say it is held.
-    if (stored.logs.back()) {
-      if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
+  } else {
+    for (const std::filesystem::path& take : stored.takes) {
+      stored.logs.push_back(ReadSampleLog(take / "capture.pwlog"));
+      // Made durable now, whatever the last server managed: the welcome will say it is held.
+      if (stored.logs.back()) {
+        if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
+      }
     }
   }
+  Scan(stored, replica != nullptr);
   stored.read_s = SteadySeconds();
   return stored;
 }
 
+void CaptureIntake::Scan(StoredRun& stored, bool replicated) {
+  SampleIntake before_batch = stored.restored;
+  for (size_t t = 0; t < stored.takes.size(); ++t) {
+    if (!stored.logs[t]) continue;  // reported by Resume
+    const bool carried_on = stored.takes[t] == stored.newest;
+    if (carried_on) stored.before_newest = PositionsOf(stored.restored);
+    int64_t in_take = 0;
+    const std::vector<wire::SampleBatch>& batches = stored.logs[t]->batches;
+    for (size_t i = 0; i < batches.size(); ++i) {
+      bool unreplicated = false;
+      in_take += batches[i].samples_size();
+      for (const wire::SensorSample& s : batches[i].samples()) {
+        if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
+          if (stored.skipped++ == 0)
+            stored.first_bad = "site " + std::to_string(s.site()) + " out of range";
+          continue;
+        }
+        const int site = static_cast<int>(s.site());
+        unreplicated |= s.sequence() > stored.replicated.held[site];
+        // Samples that are not valid (written by an older server) keep their
+        // place in the sequence but are never replayed, nor set the clock.
+        Status v = ValidateSample(s);
+        stored.restored.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
+        stored.fingerprints.Remember(s);
+        if (!v) {
+          if (stored.skipped++ == 0) stored.first_bad = v.error().message;
+          stored.skipped_in_newest += carried_on;
+        }
+      }
+      if (replicated && unreplicated) {
+        stored.unreplicated.push_back({t, i, before_batch, stored.restored, in_take, carried_on});
+      }
+      before_batch = stored.restored;
+    }
+  }
+}
+
 Status CaptureIntake::Resume(StoredRun stored) {
   if (stored.unreadable) return *stored.unreadable;
+  // Alerts raised meanwhile belong to the take carried on, or to none.
+  recording_id_ = stored.taken_over.value_or(0);
   const std::vector<std::filesystem::path>& takes = stored.takes;
   const std::filesystem::path& newest = stored.newest;
   const ReplicatedRun& in_replica = stored.replicated;
@@ -266,55 +313,34 @@ Status CaptureIntake::Resume(StoredRun stored) {
   const SitePositions& replicated = in_replica.held;
   if (!stored.not_taken_over.empty())
     Raise("recording_damaged", AlertSeverity::kWarning, stored.not_taken_over);
+  for (size_t t = 0; t < takes.size(); ++t) {
+    if (stored.logs[t]) continue;
+    Raise("recording_damaged", AlertSeverity::kWarning,
+          "cannot read " + takes[t].string() + " back: " + stored.logs[t].error().message);
+  }
+  // The log holds what an earlier server stored and may have died before
+  // replicating: sent again, as the same batches (the replica drops a copy).
+  const SampleIntake fresh = intake_;  // this node's limits and sites, nothing held
+  const auto held_as = [&fresh](const SampleIntake& restored) {
+    SampleIntake held = fresh;
+    held.Restore(restored);
+    return held;
+  };
+  for (const StoredRun::Unreplicated& u : stored.unreplicated) {
+    if (awaiting_.empty()) durable_ = held_as(u.before);
+    published_ =
+        replica_->Publish(run_id_, stored.logs[u.take]->batches[u.batch], PositionsOf(u.before));
+    awaiting_.push_back({published_, held_as(u.after), u.carried_on ? u.in_take : 0,
+                         u.carried_on ? takes_started_ + 1 : 0});
+  }
+  intake_.Restore(stored.restored);
+  stored_ = std::move(stored.fingerprints);
+  const SitePositions& before_newest = stored.before_newest;
+  const uint64_t skipped = stored.skipped, skipped_in_newest = stored.skipped_in_newest;
+  const std::string& first_bad = stored.first_bad;
   std::optional<SampleLog> last;
-  SampleIntake intake_before_batch = intake_;
-  SitePositions before_newest{};  // what the run's older takes hold
-  uint64_t skipped = 0, skipped_in_newest = 0;
-  std::string first_bad;
-  for (size_t i = 0; i < takes.size(); ++i) {
-    const std::filesystem::path& take = takes[i];
-    Result<SampleLog>& log = stored.logs[i];
-    if (!log) {
-      Raise("recording_damaged", AlertSeverity::kWarning,
-            "cannot read " + take.string() + " back: " + log.error().message);
-      continue;
-    }
-    const bool carried_on = take == newest;
-    if (carried_on) {
-      last = std::move(*log);
-      before_newest = PositionsOf(intake_);
-    }
-    int64_t in_take = 0;
-    for (const wire::SampleBatch& b : carried_on ? last->batches : log->batches) {
-      bool unreplicated = false;
-      in_take += b.samples_size();
-      for (const wire::SensorSample& s : b.samples()) {
-        if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
-          if (skipped++ == 0) first_bad = "site " + std::to_string(s.site()) + " out of range";
-          continue;
-        }
-        const int site = static_cast<int>(s.site());
-        unreplicated |= s.sequence() > replicated[site];
-        // Samples that are not valid (written by an older server) keep their
-        // place in the sequence but are never replayed, nor set the clock.
-        Status v = ValidateSample(s);
-        intake_.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
-        stored_.Remember(s);
-        if (!v) {
-          if (skipped++ == 0) first_bad = v.error().message;
-          skipped_in_newest += carried_on;
-        }
-      }
-      // The log holds what an earlier server stored and may have died before
-      // replicating: sent again, as the same batch (the replica drops a copy).
-      if (replica_ && unreplicated) {
-        if (awaiting_.empty()) durable_ = intake_before_batch;
-        published_ = replica_->Publish(run_id_, b, PositionsOf(intake_before_batch));
-        awaiting_.push_back(
-            {published_, intake_, carried_on ? in_take : 0, carried_on ? takes_started_ + 1 : 0});
-      }
-      intake_before_batch = intake_;
-    }
+  for (size_t t = 0; t < takes.size(); ++t) {
+    if (takes[t] == newest && stored.logs[t]) last = std::move(*stored.logs[t]);
   }
   // The replica holds more of the run than this server's logs: another
   // server owned it meanwhile (and has those samples). They are not asked
@@ -441,25 +467,26 @@ std::filesystem::path CaptureIntake::NewTakeDir(uint64_t run_id, int64_t* record
   return dir;
 }
 
-Result<std::filesystem::path> CaptureIntake::TakeOver(
+Result<CaptureIntake::TakenOver> CaptureIntake::TakeOver(
     uint64_t run_id, const std::vector<wire::SampleBatch>& batches) const {
-  int64_t recording_id = 0;  // found again by its folder when the take is resumed
-  const std::filesystem::path dir = NewTakeDir(run_id, &recording_id);
+  TakenOver taken;
+  taken.dir = NewTakeDir(run_id, &taken.recording_id);
   std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Error{dir.string() + ": cannot create: " + ec.message()};
+  std::filesystem::create_directories(taken.dir, ec);
+  if (ec) return Error{taken.dir.string() + ": cannot create: " + ec.message()};
   // Written as this server's own log, which Resume then carries on as after a restart.
   SampleLogWriter log;
-  Status s = WriteFileAtomically(dir / "run", std::to_string(run_id));
-  if (s) s = log.Open(dir / "capture.pwlog", true);
+  Status s = WriteFileAtomically(taken.dir / "run", std::to_string(run_id));
+  if (s) s = log.Open(taken.dir / "capture.pwlog", true);
   for (size_t i = 0; s && i < batches.size(); ++i) s = log.Append(batches[i]);
   if (s) s = log.Sync();
-  if (s) s = SyncFile(dir);
-  if (s) s = SyncFile(dir.parent_path());
+  if (s) s = SyncFile(taken.dir);
+  if (s) s = SyncFile(taken.dir.parent_path());
   if (!s) return s.error();
+  taken.log_bytes = log.bytes();
   log_("took the run over from the replica: " + std::to_string(batches.size()) +
-       " batches another server stored, in " + dir.string());
-  return dir;
+       " batches another server stored, in " + taken.dir.string());
+  return taken;
 }
 
 void CaptureIntake::StartTake(std::filesystem::path dir, const SampleLog* logged) {
@@ -469,7 +496,7 @@ void CaptureIntake::StartTake(std::filesystem::path dir, const SampleLog* logged
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
   if (s) {
-    s = logged ? capture_log_.Continue(take_dir_ / "capture.pwlog", logged->good_bytes)
+    s = logged ? capture_log_.Continue(take_dir_ / "capture.pwlog", *logged)
                : capture_log_.Open(take_dir_ / "capture.pwlog", false);
   }
   // The new folder and log are entries of their folders: synced too, or a
@@ -839,8 +866,7 @@ void CaptureIntake::GiveUp(const std::string& why) {
   Close();
   // Resumed afresh if the node comes back: from the logs and the replica.
   run_id_ = 0;
-  read_.reset();
-  ++read_generation_;
+  ForgetReadBack();
   log_(why);
 }
 

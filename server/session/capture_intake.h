@@ -56,6 +56,9 @@ class CaptureIntake {
   // SessionOptions::read_back_wait_seconds at most. False: still reading
   // (the node is refused, comes back, and is welcomed once it is read).
   bool ReadBack(uint64_t run_id);
+  // This server does not hold the session's lease now: what was read of a
+  // run is not used (another server may store more of it meanwhile).
+  void ForgetReadBack();
   // A capture node said hello: it replaces any earlier link of its device.
   // WORN: the sites it has remotes at (none: a node from before the hello
   // said them, which may send any site and is reconstructed as the default
@@ -103,7 +106,7 @@ class CaptureIntake {
   void AddCounters(SessionCounters* counters) const;
 
  private:
-  // What is stored of one run, as read back for Resume (off the io thread).
+  // What is stored of one run, read back and scanned for Resume off the io thread.
   struct StoredRun {
     uint64_t run_id = 0;
     uint64_t generation = 0;                   // read_generation_ when it was asked for
@@ -113,14 +116,35 @@ class CaptureIntake {
     ReplicatedRun replicated;                  // its batches moved into a log if taken over
     std::optional<Error> unreadable;           // the replica could not be read
     std::string not_taken_over;                // why the replica's take could not be written here
-    double read_s = 0;                         // SteadySeconds() once read
+    std::optional<int64_t> taken_over;         // the history's row of the take taken over (0: none)
+    // What the logs' samples hold: positions and clock, the fingerprints of
+    // the newest, what the older takes hold, the invalid ones skipped.
+    SampleIntake restored;
+    StoredSamples fingerprints;
+    SitePositions before_newest{};
+    uint64_t skipped = 0, skipped_in_newest = 0;
+    std::string first_bad;
+    // Batches of the logs that the replica lacks (an earlier server may
+    // have died before replicating them), with what was restored before and after each.
+    struct Unreplicated {
+      size_t take, batch;
+      SampleIntake before, after;
+      int64_t in_take;  // samples of its take up to it
+      bool carried_on;  // of the newest take
+    };
+    std::vector<Unreplicated> unreplicated;
+    double read_s = 0;  // SteadySeconds() once read
   };
-  // Reads back what is stored of run RUN_ID (on any thread: it touches no
-  // member but the immutable ones and REPLICA, the replica_ of the io thread).
+  // Reads back what is stored of run RUN_ID, and writes the replica's take
+  // here if it is only there. On a thread of its own: it reads the data
+  // folder and REPLICA (which may be used by the io thread meanwhile), may
+  // write a new take's folder and history row, and logs; it changes no member.
   StoredRun ReadStored(uint64_t run_id, SampleReplica* replica) const;
+  // Fills STORED's scan of its logs' samples.
+  static void Scan(StoredRun& stored, bool replicated);
   // What ReadBack read of RUN_ID, or (none read) what is read now.
   StoredRun TakeStored(uint64_t run_id);
-  // The read in progress, if it is done: kept in read_.
+  // The read in progress, if it is done within WAIT: kept in read_, unless stale.
   void CollectRead(std::chrono::duration<double> wait);
   // A new take in a new folder, or (DIR) one that an earlier server left
   // unfinished, whose capture log LOGGED was just read back.
@@ -131,9 +155,13 @@ class CaptureIntake {
   // A folder for a new take of RUN_ID, known to the history (its row in *RECORDING_ID).
   std::filesystem::path NewTakeDir(uint64_t run_id, int64_t* recording_id) const;
   // The run's take as another server left it in the replica (BATCHES),
-  // written as a take of this server's for Resume to carry on; its folder.
-  Result<std::filesystem::path> TakeOver(uint64_t run_id,
-                                         const std::vector<wire::SampleBatch>& batches) const;
+  // written as a take of this server's for Resume to carry on.
+  struct TakenOver {
+    std::filesystem::path dir;
+    size_t log_bytes = 0;  // its capture log's size
+    int64_t recording_id = 0;
+  };
+  Result<TakenOver> TakeOver(uint64_t run_id, const std::vector<wire::SampleBatch>& batches) const;
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
   // The next piece of a resumed take's frames (Rebuild), then the next one
@@ -243,13 +271,15 @@ class CaptureIntake {
   bool offline_reported_ = false;
   bool take_ended_ = false;
 
-  // How long a run read back waits for its node's next hello: the node
-  // comes back within a second, unless it went to another server.
+  // How long a run read back waits for its node's next hello: a node
+  // refused busy comes back at once, after its other servers.
   static constexpr double kReadKeptSeconds = 10;
-  // ReadBack's read in progress; what it read, once done.
+  // ReadBack's read in progress; what it read, once done. Declared after
+  // everything ReadStored uses: its destructor waits for the read.
   std::future<StoredRun> reading_;
   std::optional<StoredRun> read_;
-  // Counts the times the session was given up: a read of before is not used.
+  // Counts the times the session was given up, or its lease was not held:
+  // a read of before is not used (another server may have stored more since).
   uint64_t read_generation_ = 0;
 
   // Written here, read by any thread (counters()).

@@ -59,4 +59,10 @@ void SampleIntake::Restore(int site, uint64_t sequence, int64_t host_time_us) {
   if (host_time_us >= 0) newest_us_ = std::max(newest_us_, host_time_us);
 }
 
+void SampleIntake::Restore(const SampleIntake& read) {
+  for (int site = 0; site < kSensorSiteCount; ++site)
+    last_[site] = std::max(last_[site], read.last_[site]);
+  newest_us_ = std::max(newest_us_, read.newest_us_);
+}
+
 }  // namespace posewatch

@@ -59,6 +59,10 @@ class SampleIntake {
   // For positions read back from a recording: SITE holds up to SEQUENCE, at
   // HOST_TIME_US (-1: the sample was not valid, and does not set the clock).
   void Restore(int site, uint64_t sequence, int64_t host_time_us);
+  // What READ restored (a scan of stored samples made elsewhere): its
+  // positions and clock, where ahead of this one's; the limits and the sites
+  // worn stay this intake's.
+  void Restore(const SampleIntake& read);
 
  private:
   IntakeLimits limits_;

@@ -48,6 +48,8 @@ class SampleReplica {
   virtual void Forget() = 0;
   // What the replica holds of run RUN_ID: another server's take, to carry
   // on where that server left it, or what a restarted one did not replicate.
+  // Called on a thread of the session's own, while the io thread may call
+  // the others (the reading takes seconds for a long run).
   virtual Result<ReplicatedRun> Run(uint64_t run_id) = 0;
 };
 

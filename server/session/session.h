@@ -43,6 +43,8 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
   // Whether a capture node's hello of RUN_ID can be welcomed now
   // (CaptureIntake::ReadBack): false, it must come back.
   bool CaptureReadBack(uint64_t run_id) { return intake_->ReadBack(run_id); }
+  // This server does not hold the session's lease now (CaptureIntake::ForgetReadBack).
+  void ForgetReadBack() { intake_->ForgetReadBack(); }
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,
                               const std::string& credential, SiteMask worn);
   void OnSamples(FramedSocket* from, const wire::SampleBatch& batch) {

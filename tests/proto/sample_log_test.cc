@@ -77,7 +77,7 @@ TEST(SampleLog, ContinuedWhereItsReadEndedATornTailIsOverwritten) {
   Result<SampleLog> torn = ReadSampleLog(path);
   ASSERT_TRUE(torn.ok());
   SampleLogWriter w;
-  ASSERT_TRUE(w.Continue(path, torn->good_bytes).ok());
+  ASSERT_TRUE(w.Continue(path, *torn).ok());
   ASSERT_TRUE(w.Append(Batch(0, 3, 2)).ok());
   w.Close();
   Result<SampleLog> fixed = ReadSampleLog(path);
@@ -85,10 +85,10 @@ TEST(SampleLog, ContinuedWhereItsReadEndedATornTailIsOverwritten) {
   EXPECT_FALSE(fixed->torn_tail);
   ASSERT_EQ(fixed->batches.size(), 2u);
   EXPECT_EQ(fixed->batches[1].samples(1).sequence(), 4u);
-  // A file shorter than what was read is not the log that was read.
-  const Status shorter = w.Continue(path, fixed->good_bytes + 1);
-  ASSERT_FALSE(shorter.ok());
-  EXPECT_NE(shorter.error().message.find(path.string()), std::string::npos);
+  // A log that changed since it was read is not cut back to that read.
+  const Status stale = w.Continue(path, *torn);
+  ASSERT_FALSE(stale.ok());
+  EXPECT_NE(stale.error().message.find(path.string()), std::string::npos) << stale.error().message;
   EXPECT_EQ(ReadSampleLog(path)->batches.size(), 2u) << "a refused continue changed the log";
 }
 

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/util/file_io.h"
 #include "tests/support/fake_replicas.h"
 #include "tests/support/loopback_link.h"
 #include "tests/support/recorded_intake.h"
@@ -539,6 +540,43 @@ TEST_F(CaptureIntakeTest, ARunIsReadBackOffTheIoThreadAndItsNodeWelcomedOnceItIs
   ASSERT_EQ(restarted.frames.size(), 320u);
   EXPECT_FALSE(restarted.frames[299].second);
   EXPECT_TRUE(restarted.frames[300].second);
+}
+
+// A run only the stream holds (its server died with its disk) is written
+// here while it is read back: a take of this server's, known to the
+// history, which the node's samples then carry on.
+TEST_F(CaptureIntakeTest, ARunOnlyTheStreamHoldsIsTakenOverAsItIsReadBack) {
+  Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(scratch_.path());
+  ASSERT_TRUE(history) << history.error().message;
+  options_.history = history->get();
+  FakeReplicas replicas;
+  ReplicatedRun& run = replicas.state->runs_held[42];
+  run.batches = {Chest(1, 100), Chest(101, 100)};
+  run.held[static_cast<int>(SensorSite::kChest)] = 200;
+  options_.replicas = &replicas;
+  RecordedIntake out;
+  auto intake = MakeIntake(out);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  testing::LoopbackLink node(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 200u);
+  ASSERT_EQ(out.starts.size(), 1u);
+  const std::filesystem::path take = out.starts[0].bvh_path.parent_path();
+  EXPECT_EQ(*ReadFile(take / "run"), "42");
+  Result<std::optional<RecordingRow>> row = (*history)->FindRecording(take);
+  ASSERT_TRUE(row && *row);
+  EXPECT_EQ(intake->recording_id(), (*row)->id);
+  EXPECT_EQ(out.starts[0].recording_id, (*row)->id);
+  intake->OnSamples(node.server_end.get(), Chest(201, 20));
+  replicas.Hold(replicas.state->published.size());
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return LastAck(node) && Held(*LastAck(node)) == 220; }));
+  Result<SampleLog> log = ReadSampleLog(take / "capture.pwlog");
+  ASSERT_TRUE(log) << log.error().message;
+  EXPECT_FALSE(log->torn_tail);
+  ASSERT_EQ(log->batches.size(), 3u);
+  EXPECT_EQ(log->batches[2].samples(0).sequence(), 201u);
+  EXPECT_EQ(out.Alerted("recording_damaged"), 0);
+  EXPECT_EQ(replicas.state->published.size(), 1u)
+      << "the stream's own batches were sent back to it";
 }
 
 TEST_F(CaptureIntakeTest, ARunReadBackBeforeTheSessionWasGivenUpIsReadAgain) {

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <functional>
 #include <future>
+#include <map>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -18,8 +19,9 @@ struct FakeReplicas : SampleReplicas {
     std::vector<wire::SampleBatch> published;
     uint64_t held = 0;
     std::optional<Error> failed;
-    bool wait_holds_all = false;    // Wait() makes everything held
-    bool unreadable = false;        // Run() fails
+    bool wait_holds_all = false;                  // Wait() makes everything held
+    std::atomic<bool> unreadable{false};          // Run() fails
+    std::map<uint64_t, ReplicatedRun> runs_held;  // what Run() returns of each run (none: nothing)
     std::shared_future<void> gate;  // when set, Run() waits for it (on the reading thread)
     std::atomic<int> runs{0};       // Run() calls
     std::function<void()> changed;
@@ -43,11 +45,12 @@ struct FakeReplicas : SampleReplicas {
       state->failed.reset();
       state->held = state->published.size();
     }
-    Result<ReplicatedRun> Run(uint64_t) override {
+    Result<ReplicatedRun> Run(uint64_t run_id) override {
       ++state->runs;
       if (state->gate.valid()) state->gate.wait();
       if (state->unreadable) return Error{"the stream cannot be read"};
-      return ReplicatedRun{};
+      auto it = state->runs_held.find(run_id);
+      return it == state->runs_held.end() ? ReplicatedRun{} : it->second;
     }
   };
   Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
