@@ -159,26 +159,35 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
   if (!OpenReplica()) return true;
   CollectRead(std::chrono::duration<double>(0));
   if (read_ && read_->run_id == run_id) return true;
+  // The node is here, waiting: not silent, so not offline.
+  if (capture_heard_s_ > 0) capture_heard_s_ = SteadySeconds();
   if (reading_.valid()) return false;  // another hello's read: not waited for again
   read_.reset();
   log_("reading back what is stored of run " + std::to_string(run_id) +
        " (its capture node is welcomed once it is read)");
-  reading_ = std::async(std::launch::async,
-                        [this, run_id, replica = replica_.get(), generation = read_generation_] {
-                          // A few at a time: each holds its run in memory, and they share the cores
-                          // with the reconstruction.
-                          static std::counting_semaphore<> readers(2);
-                          readers.acquire();
-                          StoredRun stored = ReadStored(run_id, replica);
-                          readers.release();
-                          stored.generation = generation;
-                          return stored;
-                        });
+  reading_ = std::async(std::launch::async, [this, run_id, replica = replica_.get(),
+                                             generation = read_generation_.load()] {
+    // A few at a time: each holds its run in memory, and they share the cores
+    // with the reconstruction.
+    static std::counting_semaphore<> readers(2);
+    readers.acquire();
+    struct Release {
+      ~Release() { readers.release(); }
+    } release;
+    StoredRun stored;
+    try {
+      stored = ReadStored(run_id, replica, generation);
+    } catch (const std::exception& e) {  // out of memory for an hour of samples, say
+      stored = StoredRun();
+      stored.unreadable = Error{"cannot read back what is stored of run " + std::to_string(run_id) +
+                                ": " + e.what()};
+    }
+    stored.run_id = run_id;
+    stored.generation = generation;
+    return stored;
+  });
   CollectRead(std::chrono::duration<double>(options_.read_back_wait_seconds));
-  if (read_ && read_->run_id == run_id) return true;
-  // The node is here, waiting: not silent, so not offline.
-  if (capture_heard_s_ > 0) capture_heard_s_ = SteadySeconds();
-  return false;
+  return read_ && read_->run_id == run_id;
 }
 
 void CaptureIntake::ForgetReadBack() {
@@ -202,10 +211,11 @@ CaptureIntake::StoredRun CaptureIntake::TakeStored(uint64_t run_id) {
     unopened.unreadable = s.error();
     return unopened;
   }
-  return ReadStored(run_id, replica_.get());
+  return ReadStored(run_id, replica_.get(), read_generation_);
 }
 
-CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplica* replica) const {
+CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplica* replica,
+                                                   uint64_t generation) const {
   // Every recording of this run holds samples that were acknowledged (a run
   // is split into takes by server restarts): all of them set the positions,
   // so none is asked for again. The newest folder, if it is this run's and
@@ -215,12 +225,18 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
   stored.restored = SampleIntake(options_.intake);
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
-    if (!e.is_directory()) continue;
+    std::error_code not_dir;
+    if (!e.is_directory(not_dir)) continue;
     if (e.path().filename() > stored.newest.filename()) stored.newest = e.path();
     Result<std::string> run = ReadFile(e.path() / "run");
     if (run && std::strtoull(run->c_str(), nullptr, 10) == run_id) stored.takes.push_back(e.path());
   }
   std::sort(stored.takes.begin(), stored.takes.end());
+  // Alerts of the resume go to the take it carries on.
+  if (options_.history && !stored.takes.empty() && stored.takes.back() == stored.newest) {
+    Result<std::optional<RecordingRow>> row = options_.history->FindRecording(stored.newest);
+    if (row && *row) stored.recording_id = (*row)->id;
+  }
   if (replica) {
     Result<ReplicatedRun> r = replica->Run(run_id);
     if (!r) {
@@ -229,6 +245,9 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     }
     stored.replicated = std::move(*r);
   }
+  // Given up meanwhile: another server may store more of the run, so this
+  // read is not used, and must not write a take from it.
+  if (generation != read_generation_) return stored;
   if (stored.takes.empty() && !stored.replicated.batches.empty()) {
     // Another server took this run (and is gone): its take goes on here, from the replica.
     // (Written now, it stays if the node does not come back: a take of the
@@ -236,7 +255,7 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     Result<TakenOver> taken = TakeOver(run_id, stored.replicated.batches);
     if (taken) {
       stored.takes.push_back(stored.newest = taken->dir);
-      stored.taken_over = taken->recording_id;
+      stored.recording_id = taken->recording_id;
       // What was written, as reading it back would find it.
       SampleLog written;
       written.batches = std::move(stored.replicated.batches);
@@ -297,9 +316,8 @@ void CaptureIntake::Scan(StoredRun& stored, bool replicated) {
 }
 
 Status CaptureIntake::Resume(StoredRun stored) {
+  recording_id_ = stored.recording_id;
   if (stored.unreadable) return *stored.unreadable;
-  // Alerts raised meanwhile belong to the take carried on, or to none.
-  recording_id_ = stored.taken_over.value_or(0);
   const std::vector<std::filesystem::path>& takes = stored.takes;
   const std::filesystem::path& newest = stored.newest;
   const ReplicatedRun& in_replica = stored.replicated;
@@ -377,13 +395,12 @@ Status CaptureIntake::Resume(StoredRun stored) {
               " invalid samples in the resumed recording were skipped");
   }
   std::error_code ec;
-  if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) return {};  // nothing to carry on
-  if (options_.history) {
-    Result<std::optional<RecordingRow>> row = options_.history->FindRecording(newest);
-    if (row && *row) {
-      recording_id_ = (*row)->id;
-      if (Status s = options_.history->ResumeRecording(recording_id_); !s) log_(s.error().message);
-    }
+  if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) {
+    recording_id_ = 0;  // nothing to carry on: the next take gets its own
+    return {};
+  }
+  if (options_.history && recording_id_) {
+    if (Status s = options_.history->ResumeRecording(recording_id_); !s) log_(s.error().message);
   }
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.

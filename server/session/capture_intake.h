@@ -7,6 +7,7 @@
 // server restart. What it makes goes, in order, to an IntakeOutput. On the
 // io_context's thread.
 
+#include <atomic>
 #include <deque>
 #include <functional>
 #include <future>
@@ -116,7 +117,7 @@ class CaptureIntake {
     ReplicatedRun replicated;                  // its batches moved into a log if taken over
     std::optional<Error> unreadable;           // the replica could not be read
     std::string not_taken_over;                // why the replica's take could not be written here
-    std::optional<int64_t> taken_over;         // the history's row of the take taken over (0: none)
+    int64_t recording_id = 0;                  // the history's row of the take carried on (0: none)
     // What the logs' samples hold: positions and clock, the fingerprints of
     // the newest, what the older takes hold, the invalid ones skipped.
     SampleIntake restored;
@@ -137,9 +138,11 @@ class CaptureIntake {
   };
   // Reads back what is stored of run RUN_ID, and writes the replica's take
   // here if it is only there. On a thread of its own: it reads the data
-  // folder and REPLICA (which may be used by the io thread meanwhile), may
-  // write a new take's folder and history row, and logs; it changes no member.
-  StoredRun ReadStored(uint64_t run_id, SampleReplica* replica) const;
+  // folder, the history and REPLICA (which may be used by the io thread
+  // meanwhile), may write a new take's folder and history row, and logs; it
+  // changes no member. Asked for at GENERATION: once it is not read_generation_,
+  // it stops before writing anything.
+  StoredRun ReadStored(uint64_t run_id, SampleReplica* replica, uint64_t generation) const;
   // Fills STORED's scan of its logs' samples.
   static void Scan(StoredRun& stored, bool replicated);
   // What ReadBack read of RUN_ID, or (none read) what is read now.
@@ -280,7 +283,7 @@ class CaptureIntake {
   std::optional<StoredRun> read_;
   // Counts the times the session was given up, or its lease was not held:
   // a read of before is not used (another server may have stored more since).
-  uint64_t read_generation_ = 0;
+  std::atomic<uint64_t> read_generation_{0};  // read by the reading thread too
 
   // Written here, read by any thread (counters()).
   mutable std::mutex counters_mutex_;

@@ -524,6 +524,7 @@ TEST_F(CaptureIntakeTest, ARunIsReadBackOffTheIoThreadAndItsNodeWelcomedOnceItIs
   RecordedIntake restarted;
   auto intake = MakeIntake(restarted);
   EXPECT_FALSE(intake->ReadBack(42)) << "the stream's copy is still being read";
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return replicas.state->runs == 1; }));
   EXPECT_FALSE(intake->ReadBack(42));
   EXPECT_EQ(replicas.state->runs, 1) << "asked again, read again";
   stream_read.set_value();
@@ -577,6 +578,8 @@ TEST_F(CaptureIntakeTest, ARunOnlyTheStreamHoldsIsTakenOverAsItIsReadBack) {
   EXPECT_EQ(out.Alerted("recording_damaged"), 0);
   EXPECT_EQ(replicas.state->published.size(), 1u)
       << "the stream's own batches were sent back to it";
+  for (const std::string& line : log_)
+    EXPECT_EQ(line.find("not the log that was read"), std::string::npos) << line;
 }
 
 TEST_F(CaptureIntakeTest, ARunReadBackBeforeTheSessionWasGivenUpIsReadAgain) {

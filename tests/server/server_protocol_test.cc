@@ -354,6 +354,50 @@ TEST_F(ServerProtocol, ACaptureNodeWhoseRunIsBeingReadBackIsAskedToComeBack) {
   EXPECT_EQ(replicas.state->runs, 1);
 }
 
+// Owners that hold every session, until the test says another server does.
+struct ToggledOwners : SessionOwners {
+  std::atomic<bool> held{true};
+  bool Holds(const std::string&) override { return held; }
+  std::string Owner(const std::string&) override { return held ? "" : "server-b"; }
+  std::vector<std::string> Lost() override { return {}; }
+};
+
+// A run read back while this server held the session, then not: another
+// server may have stored more of it meanwhile, so it is read again.
+TEST_F(ServerProtocol, ARunReadBackIsReadAgainAfterAnotherServerHeldTheSession) {
+  StopServer();
+  testing::FakeReplicas replicas;
+  std::promise<void> stream_read;
+  replicas.state->gate = stream_read.get_future().share();
+  ToggledOwners owners;
+  ServerOptions o = DefaultOptions();
+  o.session.replicas = &replicas;
+  o.session.read_back_wait_seconds = 0.05;
+  o.owners = &owners;
+  StartServer(o);
+  const auto hello = [&] {
+    asio::ip::tcp::socket s = Connect();
+    Write(s, CaptureHello());
+    FrameDecoder d;
+    std::optional<wire::Envelope> got =
+        ReadUntil(s, &d, [](const wire::Envelope& e) { return e.has_welcome() || e.has_error(); });
+    return got ? *got : wire::Envelope();
+  };
+  wire::Envelope first = hello();
+  ASSERT_TRUE(first.has_error());
+  EXPECT_NE(first.error().message().find("reading back"), std::string::npos);
+  owners.held = false;
+  wire::Envelope elsewhere = hello();
+  ASSERT_TRUE(elsewhere.has_error());
+  EXPECT_NE(elsewhere.error().message().find("owned by another server"), std::string::npos);
+  stream_read.set_value();
+  owners.held = true;
+  // The read of before is not used: the node's hello starts another.
+  for (int tries = 0; tries < 50 && !hello().has_welcome(); ++tries)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(replicas.state->runs, 2);
+}
+
 struct VmcBundle {
   float time;  // /VMC/Ext/T: the pose's
   std::map<std::string, glm::dquat> bones;
