@@ -77,7 +77,7 @@ target_link_libraries(posewatch_live PUBLIC posewatch_reconstruction posewatch_s
 
 # The cluster's parts on NATS JetStream (docs/cluster.md).
 add_library(posewatch_cluster cluster/jetstream_samples.cc cluster/nats_connection.cc
-  cluster/nats_relay.cc cluster/session_leases.cc)
+  cluster/nats_credential_counts.cc cluster/nats_relay.cc cluster/session_leases.cc)
 target_link_libraries(posewatch_cluster PUBLIC posewatch_proto PRIVATE PkgConfig::NATS
   PkgConfig::XXHASH)
 

@@ -180,6 +180,7 @@ endforeach()
 # The cluster's parts against a nats-server of their own (tests/support/nats_server.h).
 posewatch_test(cluster_tests
   cluster/jetstream_samples_test.cc
+  cluster/nats_credential_counts_test.cc
   cluster/nats_relay_test.cc
   cluster/session_leases_test.cc
   cluster/viewers_on_any_server_test.cc

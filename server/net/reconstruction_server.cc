@@ -1,6 +1,8 @@
 #include "server/net/reconstruction_server.h"
 
+#include <algorithm>
 #include <span>
+#include <vector>
 
 #include "common/bvh/bvh_reader.h"
 #include "common/motion/pose_track.h"
@@ -17,6 +19,9 @@ constexpr size_t kHistoryRecordings = 300, kHistoryDays = 400, kHistoryAlerts = 
 // What one credential may hold open at once (a family's few screens), and
 // replays per session (each holds a recording in memory).
 constexpr size_t kConnectionsPerCredential = 16, kReplaysPerSession = 4;
+// How long the other servers take to hear of a connection made here (each
+// says its counts once a second).
+constexpr double kCountsKnownSeconds = 1.5;
 
 }  // namespace
 
@@ -143,6 +148,7 @@ void ReconstructionServer::Accept() {
 void ReconstructionServer::Authenticated(Peer* peer) {
   if (peer->authenticated) return;
   peer->authenticated = true;
+  peer->welcomed_s = SteadySeconds();
   --unauthenticated_;
   auto it = unauthenticated_by_address_.find(peer->address);
   if (it != unauthenticated_by_address_.end() && --it->second == 0) {
@@ -196,13 +202,18 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
     log_(peer->socket->peer() + ": " + who.error().message);
     return Refuse(peer, wire::ERROR_BAD_TOKEN, "session or token not accepted");
   }
-  const size_t open =
-      static_cast<size_t>(std::count_if(peers_.begin(), peers_.end(), [&](const auto& p) {
-        return p.second->session && p.second->credential == (*who)->id && p.second->socket->open();
-      }));
-  if (open >= kConnectionsPerCredential) {
+  // Counted over the cluster: an attacker with one credential does not get
+  // the limit at every server.
+  const std::map<std::string, uint32_t> open_by = OpenByCredential();
+  const auto here = open_by.find((*who)->id);
+  const uint32_t open = here == open_by.end() ? 0 : here->second;
+  const uint32_t elsewhere =
+      options_.credential_counts ? options_.credential_counts->Elsewhere((*who)->id) : 0;
+  if (open + elsewhere >= kConnectionsPerCredential) {
     return Refuse(peer, wire::ERROR_TOO_MANY,
-                  "this credential has " + std::to_string(open) + " connections open already");
+                  "this credential has " + std::to_string(open + elsewhere) +
+                      " connections open already" +
+                      (elsewhere ? " (" + std::to_string(elsewhere) + " at other servers)" : ""));
   }
   // Before the lease: a server that is full must not take one. A patient
   // whose link just dropped keeps its place for longer than its lease is
@@ -465,8 +476,45 @@ void ReconstructionServer::Tick() {
       }
     }
     for (auto& [id, session] : sessions_) session->Tick();
+    if (options_.credential_counts) ShareCredentialCounts();
     Tick();
   });
+}
+
+std::map<std::string, uint32_t> ReconstructionServer::OpenByCredential() const {
+  std::map<std::string, uint32_t> open;
+  for (const auto& [key, peer] : peers_) {
+    if (peer->session && peer->socket->open()) ++open[peer->credential];
+  }
+  return open;
+}
+
+void ReconstructionServer::ShareCredentialCounts() {
+  std::map<std::string, uint32_t> open = OpenByCredential();
+  const double now = SteadySeconds();
+  for (auto& [credential, here] : open) {
+    const uint32_t elsewhere = options_.credential_counts->Elsewhere(credential);
+    if (here + elsewhere <= kConnectionsPerCredential) continue;
+    // Only connections made since the others could have said theirs: an
+    // older one was let in when the cluster's count was known to be below.
+    std::vector<Peer*> newest;
+    for (auto& [key, peer] : peers_) {
+      if (peer->session && peer->socket->open() && peer->credential == credential &&
+          now - peer->welcomed_s < 2 * kCountsKnownSeconds) {
+        newest.push_back(peer.get());
+      }
+    }
+    std::sort(newest.begin(), newest.end(),
+              [](const Peer* a, const Peer* b) { return a->welcomed_s > b->welcomed_s; });
+    for (Peer* p : newest) {
+      if (here + elsewhere <= kConnectionsPerCredential) break;
+      Refuse(p, wire::ERROR_TOO_MANY,
+             "this credential holds more than " + std::to_string(kConnectionsPerCredential) +
+                 " connections over the cluster's servers");
+      --here;
+    }
+  }
+  options_.credential_counts->Share(open);
 }
 
 void ReconstructionServer::Reload(Credentials credentials) {

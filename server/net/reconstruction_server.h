@@ -9,6 +9,7 @@
 
 #include "proto/framed_socket.h"
 #include "proto/tls_config.h"
+#include "server/net/credential_counts.h"
 #include "server/net/credentials.h"
 #include "server/net/replay_stream.h"
 #include "server/net/session_owners.h"
@@ -44,6 +45,9 @@ struct ServerOptions {
   // In a cluster, which server owns a session's capture node (none: this
   // one, always). Outlives the server.
   SessionOwners* owners = nullptr;
+  // In a cluster, the connections each credential holds at the other
+  // servers (none: this server's are all). Outlives the server.
+  CredentialCounts* credential_counts = nullptr;
 };
 
 class ReconstructionServer {
@@ -77,6 +81,7 @@ class ReconstructionServer {
     int64_t since_us = 0;
     std::shared_ptr<ReplayStream> replay;  // a viewer watching a recording
     double asked_history_s = 0;            // its last query of the history (SteadySeconds)
+    double welcomed_s = 0;                 // its good hello (SteadySeconds)
   };
   void Accept();
   // A connection that has not said hello is one fewer.
@@ -85,6 +90,13 @@ class ReconstructionServer {
   void OnHello(Peer* peer, const wire::Hello& hello);
   void Refuse(Peer* peer, wire::ErrorCode code, const std::string& message);
   void Tick();
+  // This server's open connections per credential.
+  std::map<std::string, uint32_t> OpenByCredential() const;
+  // Tells the other servers this server's connections per credential, and
+  // closes the newest of a credential that holds more than it may over the
+  // cluster: connections made at several servers at once, before either
+  // had heard of the other's.
+  void ShareCredentialCounts();
   wire::Envelope History(const std::string& patient);
   // Whether PEER asked the history (a reply, a recording to replay) less
   // than a second ago: each query reads it on the io thread, so a viewer

@@ -28,6 +28,7 @@
 #include "common/util/install_paths.h"
 #include "proto/vmc/vmc_sender.h"
 #include "server/cluster/jetstream_samples.h"
+#include "server/cluster/nats_credential_counts.h"
 #include "server/cluster/nats_relay.h"
 #include "server/cluster/session_leases.h"
 #include "server/database/database_cache.h"
@@ -331,6 +332,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<pw::JetStreamSamples> stream;
   std::unique_ptr<pw::SessionLeases> leases;
   std::unique_ptr<pw::NatsRelay> relay;
+  std::unique_ptr<pw::NatsCredentialCounts> credential_counts;
   if (!nats_urls.empty()) {
     // NATS not there yet, or its JetStream not answering (a new cluster
     // electing its leader): said, and tried again every second, with nothing
@@ -397,6 +399,13 @@ int main(int argc, char** argv) {
     relay = std::make_unique<pw::NatsRelay>(*nats_connection, lease.owner,
                                             [](const std::string& s) { spdlog::warn("{}", s); });
     options.session.relay = relay.get();
+    // A credential's connections are counted over the cluster's servers.
+    pw::Result<std::unique_ptr<pw::NatsCredentialCounts>> counted =
+        pw::NatsCredentialCounts::Create(*nats_connection, lease.owner,
+                                         [](const std::string& s) { spdlog::warn("{}", s); });
+    if (!counted) return fail(counted.error().message);
+    credential_counts = std::move(*counted);
+    options.credential_counts = credential_counts.get();
     spdlog::info("cluster: samples replicated in JetStream at {} ({} copies); sessions owned as {}",
                  nats_connection->urls(), nats.replicas, lease.owner);
   }

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "server/cluster/nats_credential_counts.h"
 #include "server/cluster/nats_relay.h"
 #include "tests/server/server_fixture.h"
 #include "tests/support/two_relays.h"
@@ -25,8 +26,17 @@ class ViewersOnAnyServer : public ServerTest {
       ASSERT_TRUE(h) << h.error().message;
       *history = std::move(*h);
     }
+    for (auto [counts, connection, name] :
+         {std::tuple{&counts_a_, relays_.a_connection.get(), "server-a"},
+          {&counts_b_, relays_.b_connection.get(), "server-b"}}) {
+      Result<std::unique_ptr<NatsCredentialCounts>> c =
+          NatsCredentialCounts::Create(*connection, name, [](const std::string&) {});
+      ASSERT_TRUE(c) << c.error().message;
+      *counts = std::move(*c);
+    }
     // Server A (the fixture's), which gets the capture node.
     ServerOptions a = DefaultOptions();
+    a.credential_counts = counts_a_.get();
     a.session.data_dir = scratch_.path() / "a";
     a.session.history = history_a_.get();
     a.session.relay = relay_a_;
@@ -37,6 +47,7 @@ class ViewersOnAnyServer : public ServerTest {
     b.session.data_dir = scratch_.path() / "b";
     b.session.history = history_b_.get();
     b.session.relay = relay_b_;
+    b.credential_counts = counts_b_.get();
     server_b_ = std::make_unique<ReconstructionServer>(io_b_, *dbs_, credentials_, b,
                                                        [this](const std::string& line) {
                                                          std::lock_guard lock(log_mutex_);
@@ -90,7 +101,39 @@ class ViewersOnAnyServer : public ServerTest {
     });
   }
 
+  // A viewer of the patient with CREDENTIAL, at A or B: its hello sent, not awaited.
+  asio::ip::tcp::socket FamilyViewer(bool at_b) {
+    asio::ip::tcp::socket s = at_b ? ConnectToB() : Connect();
+    Write(s, ViewerHello(family_token_));
+    return s;
+  }
+  // What a viewer had been sent (read for 0.3 s), and whether the server closed it.
+  static std::vector<wire::Envelope> Drained(asio::ip::tcp::socket& s, bool* closed) {
+    s.non_blocking(true);  // a blocking read would wait for the next message, however long
+    std::vector<wire::Envelope> got;
+    FrameDecoder decoder;
+    std::array<uint8_t, 65536> buf;
+    *closed = false;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+    while (!*closed && std::chrono::steady_clock::now() < until) {
+      std::error_code ec;
+      const size_t n = s.read_some(asio::buffer(buf), ec);
+      *closed = ec == asio::error::eof || ec == asio::error::connection_reset;
+      if (ec == asio::error::would_block)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      decoder.Feed(std::span<const uint8_t>(buf.data(), ec ? 0 : n));
+      wire::Envelope e;
+      for (Result<bool> r = decoder.Next(&e); r.ok() && *r; r = decoder.Next(&e)) got.push_back(e);
+    }
+    return got;
+  }
+  static bool Has(const std::vector<wire::Envelope>& got, wire::Envelope::BodyCase kind) {
+    return std::any_of(got.begin(), got.end(),
+                       [kind](const wire::Envelope& e) { return e.body_case() == kind; });
+  }
+
   TwoRelays relays_;
+  std::unique_ptr<NatsCredentialCounts> counts_a_, counts_b_;
   NatsRelay* relay_a_ = nullptr;
   NatsRelay* relay_b_ = nullptr;
   std::unique_ptr<HistoryStore> history_a_, history_b_;
@@ -277,6 +320,62 @@ TEST_F(ViewersOnAnyServer, ATakeLeftOpenWhenTheNodeMovedEndsThereAndItsOfflineAl
   ASSERT_TRUE(at_a);
   ASSERT_EQ(at_a->size(), 2u);
   EXPECT_EQ(at_a->back().event.kind, "capture_online");
+}
+
+// One credential may hold 16 connections over the cluster, not 16 at
+// each server: an attacker with a family's credential gets no more for
+// the clinic running more servers.
+TEST_F(ViewersOnAnyServer, ACredentialsConnectionsAreCountedOverTheServers) {
+  std::vector<asio::ip::tcp::socket> at_a;
+  for (int i = 0; i < 16; ++i) {
+    at_a.push_back(FamilyViewer(false));
+    FrameDecoder d;
+    ASSERT_TRUE(
+        ReadUntil(at_a.back(), &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // A has said its count
+  asio::ip::tcp::socket refused = FamilyViewer(true);
+  bool closed = false;
+  std::vector<wire::Envelope> got = Drained(refused, &closed);
+  ASSERT_TRUE(closed && !got.empty() && got.back().has_error());
+  EXPECT_EQ(got.back().error().code(), wire::ERROR_TOO_MANY);
+  EXPECT_NE(got.back().error().message().find("(16 at other servers)"), std::string::npos)
+      << got.back().error().message();
+  // Six leave A: B lets one in once A has said so.
+  for (int i = 0; i < 6; ++i) at_a[i].close();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  asio::ip::tcp::socket welcomed = FamilyViewer(true);
+  FrameDecoder d;
+  EXPECT_TRUE(ReadUntil(welcomed, &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
+}
+
+// Connections made at both servers at once, before either has heard of the
+// other's, are cut back to the limit once they have.
+TEST_F(ViewersOnAnyServer, ConnectionsMadeAtTwoServersAtOnceAreCutBackToTheLimit) {
+  std::vector<asio::ip::tcp::socket> viewers;
+  for (int i = 0; i < 20; ++i) {
+    asio::ip::tcp::socket s = i % 2 ? ConnectToB() : Connect();
+    viewers.push_back(std::move(s));
+  }
+  const std::string hello = ViewerHello(family_token_);
+  for (asio::ip::tcp::socket& s : viewers) Write(s, hello);  // within a few milliseconds
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  int open = 0, cut = 0;
+  for (asio::ip::tcp::socket& s : viewers) {
+    bool closed = false;
+    const std::vector<wire::Envelope> got = Drained(s, &closed);
+    if (!closed) {
+      EXPECT_TRUE(Has(got, wire::Envelope::kStatus)) << "an open viewer not served";
+      ++open;
+      continue;
+    }
+    ASSERT_FALSE(got.empty());
+    EXPECT_EQ(got.back().error().code(), wire::ERROR_TOO_MANY) << got.back().error().message();
+    cut += Has(got, wire::Envelope::kWelcome);
+  }
+  EXPECT_LE(open, 16) << "the credential holds more than its connections over the cluster";
+  EXPECT_GE(open, 10) << "more were cut than the limit asks";
+  std::printf("connections open %d, welcomed then cut %d\n", open, cut);
 }
 
 }  // namespace

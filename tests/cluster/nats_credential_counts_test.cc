@@ -1,0 +1,114 @@
+// The connections each credential holds, said over NATS between a
+// cluster's servers: each counts the others', not its own; a server gone
+// silent counts for none; anything else on the subject is refused.
+
+#include "server/cluster/nats_credential_counts.h"
+
+#include <nats/nats.h>
+
+#include <chrono>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/test_paths.h"
+#include "tests/support/two_relays.h"
+
+namespace posewatch {
+namespace {
+
+class NatsCredentialCountsTest : public ::testing::Test {
+ protected:
+  NatsCredentialCountsTest() : nats_(scratch_.path() / "nats") {}
+  void SetUp() override {
+    ASSERT_NO_FATAL_FAILURE(nats_.Start());
+    const auto to_log = [this](const std::string& line) {
+      std::lock_guard lock(nats_.log_mutex);
+      nats_.log.push_back(line);
+    };
+    for (auto [counts, connection, name] : {std::tuple{&a_, nats_.a_connection.get(), "server-a"},
+                                            {&b_, nats_.b_connection.get(), "server-b"}}) {
+      Result<std::unique_ptr<NatsCredentialCounts>> c =
+          NatsCredentialCounts::Create(*connection, name, to_log);
+      ASSERT_TRUE(c) << c.error().message;
+      *counts = std::move(*c);
+    }
+    natsConnection_Flush(nats_.a_connection->get());
+    natsConnection_Flush(nats_.b_connection->get());
+  }
+  // Waits until B counts N connections of CREDENTIAL elsewhere (or 3 s).
+  bool BCounts(const std::string& credential, uint32_t n) {
+    for (int i = 0; i < 300; ++i) {
+      if (b_->Elsewhere(credential) == n) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+  void PublishRaw(const std::string& data, const char* server) {
+    natsMsg* msg = nullptr;
+    ASSERT_EQ(natsMsg_Create(&msg, NatsCredentialCounts::kSubject, nullptr, data.data(),
+                             static_cast<int>(data.size())),
+              NATS_OK);
+    if (server) natsMsgHeader_Set(msg, "pw-server", server);
+    ASSERT_EQ(natsConnection_PublishMsg(nats_.a_connection->get(), msg), NATS_OK);
+    natsMsg_Destroy(msg);
+    natsConnection_Flush(nats_.a_connection->get());
+  }
+
+  testing::ScratchDir scratch_;
+  testing::TwoRelays nats_;  // its NATS, connections and log
+  std::unique_ptr<NatsCredentialCounts> a_, b_;
+};
+
+TEST_F(NatsCredentialCountsTest, EachServerCountsTheOthersConnectionsNotItsOwn) {
+  a_->Share({{"3f9a2b1c0d4e5f60", 10}, {"family-2", 1}});
+  ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 10));
+  EXPECT_EQ(b_->Elsewhere("family-2"), 1u);
+  EXPECT_EQ(b_->Elsewhere("nobody"), 0u);
+  EXPECT_EQ(a_->Elsewhere("3f9a2b1c0d4e5f60"), 0u) << "a server counted its own";
+  // What a server says replaces what it said before.
+  a_->Share({{"3f9a2b1c0d4e5f60", 4}});
+  ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 4));
+  EXPECT_EQ(b_->Elsewhere("family-2"), 0u);
+  // Another server's count adds to it.
+  PublishRaw("3f9a2b1c0d4e5f60 3\n", "server-c");
+  ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 7));
+}
+
+TEST_F(NatsCredentialCountsTest, AServerSilentForAFewSecondsCountsForNone) {
+  a_->Share({{"3f9a2b1c0d4e5f60", 10}});
+  ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 10));
+  std::this_thread::sleep_for(std::chrono::duration<double>(NatsCredentialCounts::kForgetSeconds));
+  EXPECT_EQ(b_->Elsewhere("3f9a2b1c0d4e5f60"), 0u) << "a dead server's connections still counted";
+}
+
+TEST_F(NatsCredentialCountsTest, WhatIsNoCountOfANamedServerIsRefusedAndLogged) {
+  a_->Share({{"3f9a2b1c0d4e5f60", 2}});
+  ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 2));
+  const std::vector<std::pair<std::string, const char*>> bad = {
+      {"3f9a2b1c0d4e5f60 9\n", nullptr},                         // no server
+      {"3f9a2b1c0d4e5f60 nine\n", "server-a"},                   // not a number
+      {"3f9a2b1c0d4e5f60 -1\n", "server-a"},                     // not a count
+      {"3f9a2b1c0d4e5f60 4000000000\n", "server-a"},             // more than any server holds
+      {"3f9a2b1c0d4e5f60\n", "server-a"},                        // no count
+      {std::string(65, 'x') + " 1\n", "server-a"},               // an id too long
+      {"bad/id 1\n", "server-a"},                                // not an id
+      {"3f9a2b1c0d4e5f60 1\n3f9a2b1c0d4e5f60 1\n", "server-a"},  // twice
+  };
+  for (const auto& [data, server] : bad) PublishRaw(data, server);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(b_->refused(), bad.size());
+  EXPECT_EQ(b_->Elsewhere("3f9a2b1c0d4e5f60"), 2u) << "a refused message changed the count";
+  const std::vector<std::string> log = nats_.Log();
+  ASSERT_FALSE(log.empty());
+  EXPECT_NE(log[0].find("pw.conns"), std::string::npos) << log[0];
+  EXPECT_NE(log[0].find("no server"), std::string::npos) << log[0];
+  // A server's own messages are not refused, nor counted.
+  PublishRaw("3f9a2b1c0d4e5f60 5\n", "server-b");
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(b_->refused(), bad.size());
+  EXPECT_EQ(b_->Elsewhere("3f9a2b1c0d4e5f60"), 2u);
+}
+
+}  // namespace
+}  // namespace posewatch
