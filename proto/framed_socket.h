@@ -51,6 +51,8 @@ class FramedSocket : public std::enable_shared_from_this<FramedSocket> {
   void set_max_frame(size_t bytes) { decoder_.set_max_frame(bytes); }
 
   bool open() const { return !closed_; }
+  // Closed once its last message is written (CloseWith): on its way out.
+  bool closing() const { return close_after_write_ && !closed_; }
   size_t queued() const { return queue_.size(); }
   uint64_t dropped() const { return dropped_; }
   // Seconds spent decoding received messages (the steady clock's).

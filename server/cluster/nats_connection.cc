@@ -8,6 +8,11 @@ namespace posewatch {
 namespace {
 
 constexpr int kDeliveryThreads = 8;
+constexpr int kPendingMessages = 4096, kPendingBytes = 16 << 20;
+
+void ReleaseHeld(void* closure) {
+  delete static_cast<std::shared_ptr<void>*>(closure);
+}
 
 }  // namespace
 
@@ -22,6 +27,55 @@ std::string NatsWhy(int s) {
 std::string SubjectToken(std::string session_id) {
   std::replace(session_id.begin(), session_id.end(), '.', '~');
   return session_id;
+}
+
+std::string ServerOf(natsMsg* msg) {
+  const char* server = nullptr;
+  if (natsMsgHeader_Get(msg, kServerHeader, &server) != NATS_OK || !server) return "";
+  const std::string_view name(server);
+  return name.size() <= kMaxServerName ? std::string(name) : "";
+}
+
+Status PublishWith(natsConnection* connection, const std::string& subject, std::string_view data,
+                   std::initializer_list<std::pair<const char*, std::string_view>> headers) {
+  natsMsg* msg = nullptr;
+  natsStatus s =
+      natsMsg_Create(&msg, subject.c_str(), nullptr, data.data(), static_cast<int>(data.size()));
+  for (const auto& [name, value] : headers) {
+    if (s == NATS_OK && !value.empty())
+      s = natsMsgHeader_Set(msg, name, std::string(value).c_str());
+  }
+  // It writes from a thread of its own unless its buffer is full.
+  if (s == NATS_OK) s = natsConnection_PublishMsg(connection, msg);
+  natsMsg_Destroy(msg);
+  if (s != NATS_OK) return Error{"NATS: cannot publish to " + subject + ": " + NatsWhy(s)};
+  return {};
+}
+
+Result<natsSubscription*> SubscribeHeld(natsConnection* connection, const std::string& subject,
+                                        NatsHandler on, std::shared_ptr<void> target) {
+  // One reference for the library, given back once it delivers no more.
+  auto* held = new std::shared_ptr<void>(std::move(target));
+  natsSubscription* sub = nullptr;
+  natsStatus s = natsConnection_Subscribe(&sub, connection, subject.c_str(), on, held);
+  if (s != NATS_OK) {
+    delete held;
+    return Error{"NATS: cannot follow " + subject + ": " + NatsWhy(s)};
+  }
+  s = natsSubscription_SetOnCompleteCB(sub, &ReleaseHeld, held);
+  if (s != NATS_OK) {
+    // The reference is not given back: a message may be in flight with it.
+    natsSubscription_Unsubscribe(sub);
+    natsSubscription_Destroy(sub);
+    return Error{"NATS: cannot follow " + subject + ": " + NatsWhy(s)};
+  }
+  s = natsSubscription_SetPendingLimits(sub, kPendingMessages, kPendingBytes);
+  if (s != NATS_OK) {
+    natsSubscription_Unsubscribe(sub);
+    natsSubscription_Destroy(sub);
+    return Error{"NATS: cannot follow " + subject + ": " + NatsWhy(s)};
+  }
+  return sub;
 }
 
 Result<std::unique_ptr<NatsConnection>> NatsConnection::Connect(

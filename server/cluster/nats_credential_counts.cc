@@ -5,7 +5,6 @@
 #include <cctype>
 #include <charconv>
 #include <mutex>
-#include <optional>
 #include <string_view>
 
 #include "common/util/log_text.h"
@@ -14,9 +13,11 @@
 namespace posewatch {
 namespace {
 
-constexpr const char* kServerHeader = "pw-server";
-constexpr size_t kMaxName = 128, kMaxId = 64, kMaxLines = 4096, kMaxBody = 64 << 10;
-constexpr uint32_t kMaxCount = 1'000'000;
+// What one server may say. A server holds at most 16 connections of a
+// credential, so a count beyond a thousand is one gone wrong; the body fits
+// NATS's default largest message (1 MiB).
+constexpr size_t kMaxId = 64, kMaxLines = 40'000, kMaxBody = 1'000'000;
+constexpr uint32_t kMaxCount = 1'000;
 constexpr size_t kMaxServers = 256;  // more names than a clinic has servers: one gone wrong
 
 bool IsId(std::string_view id) {
@@ -64,96 +65,78 @@ struct NatsCredentialCounts::Heard {
   };
   std::map<std::string, Said> servers;  // by name
   uint64_t refused = 0;
+
+  // Under the mutex: servers not heard from lately are forgotten.
+  void Forget(double now) {
+    std::erase_if(servers, [now](const auto& s) { return now - s.second.at_s > kForgetSeconds; });
+  }
+  // Under the mutex. The first of each thousand: a publisher gone wrong does not fill the log.
+  void Refuse(const std::string& from, const std::string& why) {
+    if (refused++ % 1000 != 0) return;
+    log(std::string("NATS: a message on ") + kSubject + " from " +
+        LogText(from.empty() ? "no server" : from, 64) + " refused: " + why);
+  }
 };
 
 Result<std::unique_ptr<NatsCredentialCounts>> NatsCredentialCounts::Create(
     NatsConnection& connection, std::string name, Logger log) {
+  // Refused by every other server, it would turn the count off unsaid.
+  if (name.empty() || name.size() > kMaxServerName) {
+    return Error{"--nats-name: '" + LogText(name, 64) + "' must be 1-" +
+                 std::to_string(kMaxServerName) + " bytes"};
+  }
   auto heard = std::make_shared<Heard>();
   heard->name = std::move(name);
   heard->log = std::move(log);
+  Result<natsSubscription*> sub = SubscribeHeld(connection.get(), kSubject, &OnMessage, heard);
+  if (!sub) return sub.error();
   std::unique_ptr<NatsCredentialCounts> counts(new NatsCredentialCounts(connection, heard));
-  // One reference for the library, given back once it delivers no more.
-  auto* held = new std::shared_ptr<Heard>(heard);
-  natsStatus s = natsConnection_Subscribe(&counts->subscription_, connection.get(), kSubject,
-                                          &OnMessage, held);
-  if (s != NATS_OK) {
-    delete held;
-    return Error{std::string("NATS: cannot follow ") + kSubject + ": " + NatsWhy(s)};
-  }
-  s = natsSubscription_SetOnCompleteCB(counts->subscription_, &OnComplete, held);
-  if (s != NATS_OK)
-    return Error{std::string("NATS: cannot follow ") + kSubject + ": " + NatsWhy(s)};
+  counts->subscription_ = *sub;
   return counts;
 }
 
 NatsCredentialCounts::~NatsCredentialCounts() {
-  if (!subscription_) return;
   natsSubscription_Unsubscribe(subscription_);
   natsSubscription_Destroy(subscription_);
 }
 
-void NatsCredentialCounts::OnComplete(void* closure) {
-  delete static_cast<std::shared_ptr<Heard>*>(closure);
-}
-
 void NatsCredentialCounts::OnMessage(natsConnection*, natsSubscription*, natsMsg* msg,
                                      void* closure) {
-  Heard& heard = **static_cast<std::shared_ptr<Heard>*>(closure);
-  const char* server = nullptr;
-  const bool named = natsMsgHeader_Get(msg, kServerHeader, &server) == NATS_OK && *server &&
-                     std::string_view(server).size() <= kMaxName;
-  if (named && heard.name == server) return natsMsg_Destroy(msg);  // its own
+  Heard& heard = HeldBy<Heard>(closure);
+  const std::string from = ServerOf(msg);
+  if (!from.empty() && from == heard.name) return natsMsg_Destroy(msg);  // its own
   Result<std::map<std::string, uint32_t>> counts =
-      named ? ParseCounts(std::string_view(natsMsg_GetData(msg), natsMsg_GetDataLength(msg)))
-            : Result<std::map<std::string, uint32_t>>(Error{"no server name"});
-  const std::string from = named ? server : "";
+      from.empty()
+          ? Result<std::map<std::string, uint32_t>>(Error{"no server name"})
+          : ParseCounts(std::string_view(natsMsg_GetData(msg), natsMsg_GetDataLength(msg)));
   natsMsg_Destroy(msg);
+  const double now = SteadySeconds();
   std::lock_guard lock(heard.mutex);
-  if (!counts) {
-    // The first of each thousand: a publisher gone wrong does not fill the log.
-    if (heard.refused++ % 1000 == 0) {
-      heard.log(std::string("NATS: a message on ") + kSubject + " from " +
-                LogText(from.empty() ? "no server" : from, 64) +
-                " refused: " + counts.error().message);
-    }
-    return;
-  }
+  if (!counts) return heard.Refuse(from, counts.error().message);
+  heard.Forget(now);
   if (heard.servers.size() >= kMaxServers && !heard.servers.count(from)) {
-    if (heard.refused++ % 1000 == 0) {
-      heard.log(std::string("NATS: a message on ") + kSubject + " from " + LogText(from, 64) +
-                " refused: " + std::to_string(kMaxServers) + " other servers counted already");
-    }
-    return;
+    return heard.Refuse(from, std::to_string(kMaxServers) + " other servers counted already");
   }
-  heard.servers[from] = {std::move(*counts), SteadySeconds()};
+  heard.servers[from] = {std::move(*counts), now};
 }
 
 void NatsCredentialCounts::Share(const std::map<std::string, uint32_t>& open) {
   std::string body;
-  for (const auto& [id, n] : open) body += id + " " + std::to_string(n) + "\n";
-  natsMsg* msg = nullptr;
-  natsStatus s =
-      natsMsg_Create(&msg, kSubject, nullptr, body.data(), static_cast<int>(body.size()));
-  if (s == NATS_OK) s = natsMsgHeader_Set(msg, kServerHeader, heard_->name.c_str());
-  if (s == NATS_OK) s = natsConnection_PublishMsg(connection_.get(), msg);
-  natsMsg_Destroy(msg);
-  if (s != NATS_OK && unsent_.fetch_add(1) % 1000 == 0) {
-    heard_->log(std::string("NATS: cannot say the credentials' connections on ") + kSubject + ": " +
-                NatsWhy(s));
+  size_t lines = 0;
+  for (const auto& [id, n] : open) {
+    if (++lines > kMaxLines) break;  // the others would refuse it all; they count fewer instead
+    body += id + " " + std::to_string(n) + "\n";
   }
+  Status s = PublishWith(connection_.get(), kSubject, body, {{kServerHeader, heard_->name}});
+  if (!s && unsent_.fetch_add(1) % 1000 == 0) heard_->log(s.error().message);
 }
 
 uint32_t NatsCredentialCounts::Elsewhere(const std::string& credential) {
-  const double now = SteadySeconds();
   std::lock_guard lock(heard_->mutex);
+  heard_->Forget(SteadySeconds());
   uint32_t n = 0;
-  for (auto it = heard_->servers.begin(); it != heard_->servers.end();) {
-    if (now - it->second.at_s > kForgetSeconds) {
-      it = heard_->servers.erase(it);
-      continue;
-    }
-    if (auto c = it->second.open.find(credential); c != it->second.open.end()) n += c->second;
-    ++it;
+  for (const auto& [name, said] : heard_->servers) {
+    if (auto c = said.open.find(credential); c != said.open.end()) n += c->second;
   }
   return n;
 }

@@ -11,16 +11,13 @@
 #include "server/cluster/nats_connection.h"
 #include "server/net/credential_counts.h"
 
-struct __natsMsg;
-struct __natsSubscription;
-
 namespace posewatch {
 
 class NatsCredentialCounts : public CredentialCounts {
  public:
   using Logger = std::function<void(const std::string&)>;
-  // NAME: this server's (--nats-name). CONNECTION outlives this; LOG is
-  // told of messages refused (on the library's threads).
+  // NAME: this server's (--nats-name: 1-128 bytes, or an error). CONNECTION
+  // outlives this; LOG is told of messages refused (on the library's threads).
   static Result<std::unique_ptr<NatsCredentialCounts>> Create(NatsConnection& connection,
                                                               std::string name, Logger log);
   ~NatsCredentialCounts() override;
@@ -32,15 +29,12 @@ class NatsCredentialCounts : public CredentialCounts {
   uint64_t refused() const;  // messages refused: not a count of a named server
 
   static constexpr const char* kSubject = "pw.conns";
-  // A server not heard from for this long counts for none (it died, or lost NATS).
-  static constexpr double kForgetSeconds = 3;
 
  private:
   struct Heard;  // what the library's threads write, shared with them
   NatsCredentialCounts(NatsConnection& connection, std::shared_ptr<Heard> heard)
       : connection_(connection), heard_(std::move(heard)) {}
   static void OnMessage(__natsConnection*, __natsSubscription*, __natsMsg* msg, void* closure);
-  static void OnComplete(void* closure);
 
   NatsConnection& connection_;
   std::shared_ptr<Heard> heard_;

@@ -13,9 +13,6 @@ namespace posewatch {
 namespace {
 
 constexpr size_t kMaxBy = 128;  // a credential's name, as the server that checked it sent it
-// What waits for a follower that falls behind; beyond it the library drops
-// (poses: a viewer loses old poses, not its place).
-constexpr int kPendingMessages = 4096, kPendingBytes = 16 << 20;
 
 std::string OutSubject(const std::string& session) {
   return "pw.out." + SubjectToken(session);
@@ -26,10 +23,11 @@ std::string AckSubject(const std::string& session) {
 
 }  // namespace
 
-// One Follow: its two subscriptions, and what they deliver to. The library
-// holds a reference per subscription until it has delivered its last message.
-// Never destroyed from inside ON: it waits for ON to return (and would hold
-// up one of the library's shared delivery threads).
+// One Follow: its two subscriptions, and what they deliver to (kept alive
+// by the library until it has delivered its last message; a follower that
+// falls behind loses old poses, not its place). Never destroyed from inside
+// ON: it waits for ON to return (and would hold up one of the library's
+// shared delivery threads).
 class NatsRelay::Subscription : public SessionRelay::Feed {
  public:
   struct Target {
@@ -51,28 +49,17 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
   }
 
   Status Add(natsConnection* nc, const std::string& subject, bool acks) {
-    // One reference for the library, given back once it delivers no more.
-    auto* held = new std::shared_ptr<Target>(target_);
-    natsSubscription* sub = nullptr;
-    natsStatus s = natsConnection_Subscribe(&sub, nc, subject.c_str(),
-                                            acks ? &OnMessage<true> : &OnMessage<false>, held);
-    if (s != NATS_OK) {
-      delete held;
-      return Error{"NATS: cannot follow " + subject + ": " + NatsWhy(s)};
-    }
-    subs_.push_back(sub);
-    s = natsSubscription_SetOnCompleteCB(sub, &OnComplete, held);
-    if (s == NATS_OK) s = natsSubscription_SetPendingLimits(sub, kPendingMessages, kPendingBytes);
-    if (s != NATS_OK) return Error{"NATS: cannot follow " + subject + ": " + NatsWhy(s)};
+    Result<natsSubscription*> sub =
+        SubscribeHeld(nc, subject, acks ? &OnMessage<true> : &OnMessage<false>, target_);
+    if (!sub) return sub.error();
+    subs_.push_back(*sub);
     return {};
   }
 
  private:
-  static void OnComplete(void* closure) { delete static_cast<std::shared_ptr<Target>*>(closure); }
-
   template <bool kAcks>
   static void OnMessage(natsConnection*, natsSubscription*, natsMsg* msg, void* closure) {
-    Target& t = **static_cast<std::shared_ptr<Target>*>(closure);
+    Target& t = HeldBy<Target>(closure);
     // Held throughout: once the feed is gone, neither ON nor the relay (which
     // may be gone after it) is used.
     std::lock_guard lock(t.mutex);
@@ -89,10 +76,8 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
 
   // What MSG relays (none: this server's own, not relayed back), or why it is refused.
   static Result<std::optional<Relayed>> Check(const NatsRelay& relay, natsMsg* msg, bool acks) {
-    const char* server = nullptr;
-    if (natsMsgHeader_Get(msg, kServerHeader, &server) == NATS_OK && relay.name_ == server) {
-      return std::optional<Relayed>();
-    }
+    const std::string server = ServerOf(msg);
+    if (!server.empty() && relay.name_ == server) return std::optional<Relayed>();
     if (acks) {
       // For another server (which raised the alert): not this one's to apply.
       const char* to = nullptr;
@@ -101,10 +86,8 @@ class NatsRelay::Subscription : public SessionRelay::Feed {
       }
     }
     const std::string where = std::string("NATS: a message on ") + natsMsg_GetSubject(msg) +
-                              " from " + LogText(server ? server : "no server", 64);
-    if (!server || !*server || std::string_view(server).size() > kMaxBy) {
-      return Error{where + " refused: no server name"};
-    }
+                              " from " + LogText(server.empty() ? "no server" : server, 64);
+    if (server.empty()) return Error{where + " refused: no server name"};
     Relayed r;
     r.from = server;
     const int size = natsMsg_GetDataLength(msg);
@@ -141,21 +124,11 @@ NatsRelay::NatsRelay(NatsConnection& connection, std::string name, Logger log)
 
 Status NatsRelay::Send(const std::string& subject, std::string_view encoded, const std::string& to,
                        const std::string& by) {
-  natsMsg* msg = nullptr;
-  natsStatus s = natsMsg_Create(&msg, subject.c_str(), nullptr, encoded.data(),
-                                static_cast<int>(encoded.size()));
-  if (s == NATS_OK) s = natsMsgHeader_Set(msg, kServerHeader, name_.c_str());
-  if (s == NATS_OK && !to.empty()) s = natsMsgHeader_Set(msg, kToHeader, to.c_str());
-  if (s == NATS_OK && !by.empty()) s = natsMsgHeader_Set(msg, kByHeader, by.c_str());
-  // Buffered by the library, and kept while it reconnects; it writes from a
-  // thread of its own unless its buffer is full.
-  if (s == NATS_OK) s = natsConnection_PublishMsg(connection_.get(), msg);
-  natsMsg_Destroy(msg);
+  Status s = PublishWith(connection_.get(), subject, encoded,
+                         {{kServerHeader, name_}, {kToHeader, to}, {kByHeader, by}});
   // The first of each thousand: a NATS away for long does not fill the log.
-  if (s == NATS_OK) return {};
-  const std::string why = "NATS: cannot relay to " + subject + ": " + NatsWhy(s);
-  if (unsent_.fetch_add(1) % 1000 == 0) log_(why);
-  return Error{why};
+  if (!s && unsent_.fetch_add(1) % 1000 == 0) log_(s.error().message);
+  return s;
 }
 
 void NatsRelay::Publish(const std::string& session, std::string_view encoded) {

@@ -31,9 +31,8 @@ class NatsRelay : public SessionRelay {
   // Messages followed and refused: not an envelope, or not one a relay carries.
   uint64_t refused() const { return refused_.load(); }
 
-  static constexpr const char* kServerHeader = "pw-server";  // the publishing server's name
-  static constexpr const char* kByHeader = "pw-by";          // who acknowledged, on pw.ack
-  static constexpr const char* kToHeader = "pw-to";          // the server it is for, on pw.ack
+  static constexpr const char* kByHeader = "pw-by";  // who acknowledged, on pw.ack
+  static constexpr const char* kToHeader = "pw-to";  // the server it is for, on pw.ack
 
  private:
   class Subscription;

@@ -12,6 +12,10 @@ namespace posewatch {
 
 class CredentialCounts {
  public:
+  // Each server says its counts once a second (with its tick); one not
+  // heard from for this long counts for none (it died, or lost NATS).
+  static constexpr double kForgetSeconds = 3;
+
   virtual ~CredentialCounts() = default;
   // This server's open connections per credential id (those with any), for
   // the other servers; said about once a second.

@@ -19,9 +19,12 @@ constexpr size_t kHistoryRecordings = 300, kHistoryDays = 400, kHistoryAlerts = 
 // What one credential may hold open at once (a family's few screens), and
 // replays per session (each holds a recording in memory).
 constexpr size_t kConnectionsPerCredential = 16, kReplaysPerSession = 4;
-// How long the other servers take to hear of a connection made here (each
-// says its counts once a second).
-constexpr double kCountsKnownSeconds = 1.5;
+
+// A connection that counts against its credential's limit: not on its way
+// out (a viewer that stops reading stays open until its last message is written).
+bool Counts(const std::shared_ptr<FramedSocket>& socket) {
+  return socket->open() && !socket->closing();
+}
 
 }  // namespace
 
@@ -204,9 +207,10 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
   }
   // Counted over the cluster: an attacker with one credential does not get
   // the limit at every server.
-  const std::map<std::string, uint32_t> open_by = OpenByCredential();
-  const auto here = open_by.find((*who)->id);
-  const uint32_t open = here == open_by.end() ? 0 : here->second;
+  const auto open =
+      static_cast<uint32_t>(std::count_if(peers_.begin(), peers_.end(), [&](const auto& p) {
+        return p.second->session && p.second->credential == (*who)->id && Counts(p.second->socket);
+      }));
   const uint32_t elsewhere =
       options_.credential_counts ? options_.credential_counts->Elsewhere((*who)->id) : 0;
   if (open + elsewhere >= kConnectionsPerCredential) {
@@ -484,7 +488,7 @@ void ReconstructionServer::Tick() {
 std::map<std::string, uint32_t> ReconstructionServer::OpenByCredential() const {
   std::map<std::string, uint32_t> open;
   for (const auto& [key, peer] : peers_) {
-    if (peer->session && peer->socket->open()) ++open[peer->credential];
+    if (peer->session && Counts(peer->socket)) ++open[peer->credential];
   }
   return open;
 }
@@ -499,16 +503,18 @@ void ReconstructionServer::ShareCredentialCounts() {
     // older one was let in when the cluster's count was known to be below.
     std::vector<Peer*> newest;
     for (auto& [key, peer] : peers_) {
-      if (peer->session && peer->socket->open() && peer->credential == credential &&
-          now - peer->welcomed_s < 2 * kCountsKnownSeconds) {
+      if (peer->session && Counts(peer->socket) && peer->credential == credential &&
+          now - peer->welcomed_s < CredentialCounts::kForgetSeconds) {
         newest.push_back(peer.get());
       }
     }
     std::sort(newest.begin(), newest.end(),
               [](const Peer* a, const Peer* b) { return a->welcomed_s > b->welcomed_s; });
-    for (Peer* p : newest) {
-      if (here + elsewhere <= kConnectionsPerCredential) break;
-      Refuse(p, wire::ERROR_TOO_MANY,
+    // This server's share of the excess: the others, seeing the same, cut theirs.
+    const uint32_t excess = here + elsewhere - kConnectionsPerCredential;
+    const uint32_t cut = (excess * here + here + elsewhere - 1) / (here + elsewhere);
+    for (size_t i = 0; i < newest.size() && i < cut; ++i) {
+      Refuse(newest[i], wire::ERROR_TOO_MANY,
              "this credential holds more than " + std::to_string(kConnectionsPerCredential) +
                  " connections over the cluster's servers");
       --here;
@@ -538,6 +544,8 @@ void ReconstructionServer::Reload(Credentials credentials) {
 void ReconstructionServer::Stop() {
   if (stopped_) return;
   stopped_ = true;
+  // Its viewers reconnect elsewhere at once: not counted here for seconds more.
+  if (options_.credential_counts) options_.credential_counts->Share({});
   std::error_code ec;
   acceptor_.close(ec);
   timer_.cancel();

@@ -45,14 +45,17 @@ class NatsCredentialCountsTest : public ::testing::Test {
     return false;
   }
   void PublishRaw(const std::string& data, const char* server) {
+    PublishRawOn(nats_.a_connection->get(), data, server);
+  }
+  void PublishRawOn(natsConnection* nc, const std::string& data, const char* server) {
     natsMsg* msg = nullptr;
     ASSERT_EQ(natsMsg_Create(&msg, NatsCredentialCounts::kSubject, nullptr, data.data(),
                              static_cast<int>(data.size())),
               NATS_OK);
     if (server) natsMsgHeader_Set(msg, "pw-server", server);
-    ASSERT_EQ(natsConnection_PublishMsg(nats_.a_connection->get(), msg), NATS_OK);
+    ASSERT_EQ(natsConnection_PublishMsg(nc, msg), NATS_OK);
     natsMsg_Destroy(msg);
-    natsConnection_Flush(nats_.a_connection->get());
+    natsConnection_Flush(nc);
   }
 
   testing::ScratchDir scratch_;
@@ -65,7 +68,11 @@ TEST_F(NatsCredentialCountsTest, EachServerCountsTheOthersConnectionsNotItsOwn) 
   ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 10));
   EXPECT_EQ(b_->Elsewhere("family-2"), 1u);
   EXPECT_EQ(b_->Elsewhere("nobody"), 0u);
+  // A message under A's own name (NATS does not echo A's own back to it).
+  PublishRawOn(nats_.b_connection->get(), "3f9a2b1c0d4e5f60 5", "server-a");
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(a_->Elsewhere("3f9a2b1c0d4e5f60"), 0u) << "a server counted its own";
+  EXPECT_EQ(a_->refused(), 0u);
   // What a server says replaces what it said before.
   a_->Share({{"3f9a2b1c0d4e5f60", 4}});
   ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 4));
@@ -78,13 +85,14 @@ TEST_F(NatsCredentialCountsTest, EachServerCountsTheOthersConnectionsNotItsOwn) 
 TEST_F(NatsCredentialCountsTest, AServerSilentForAFewSecondsCountsForNone) {
   a_->Share({{"3f9a2b1c0d4e5f60", 10}});
   ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 10));
-  std::this_thread::sleep_for(std::chrono::duration<double>(NatsCredentialCounts::kForgetSeconds));
+  std::this_thread::sleep_for(std::chrono::duration<double>(CredentialCounts::kForgetSeconds));
   EXPECT_EQ(b_->Elsewhere("3f9a2b1c0d4e5f60"), 0u) << "a dead server's connections still counted";
 }
 
 TEST_F(NatsCredentialCountsTest, WhatIsNoCountOfANamedServerIsRefusedAndLogged) {
   a_->Share({{"3f9a2b1c0d4e5f60", 2}});
   ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 2));
+  const std::string long_name(129, 's');
   const std::vector<std::pair<std::string, const char*>> bad = {
       {"3f9a2b1c0d4e5f60 9\n", nullptr},                         // no server
       {"3f9a2b1c0d4e5f60 nine\n", "server-a"},                   // not a number
@@ -94,6 +102,11 @@ TEST_F(NatsCredentialCountsTest, WhatIsNoCountOfANamedServerIsRefusedAndLogged) 
       {std::string(65, 'x') + " 1\n", "server-a"},               // an id too long
       {"bad/id 1\n", "server-a"},                                // not an id
       {"3f9a2b1c0d4e5f60 1\n3f9a2b1c0d4e5f60 1\n", "server-a"},  // twice
+      {"3f9a2b1c0d4e5f60 1\r\n", "server-a"},                    // CRLF
+      {"3f9a2b1c0d4e5f60 +1\n", "server-a"},                     // a sign
+      {" 3f9a2b1c0d4e5f60 1\n", "server-a"},                     // a space before
+      {"3f9a2b1c0d4e5f60 1\n\nx 1\n", "server-a"},               // an empty line
+      {"3f9a2b1c0d4e5f60 1\n", long_name.c_str()},               // a name too long
   };
   for (const auto& [data, server] : bad) PublishRaw(data, server);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -103,11 +116,23 @@ TEST_F(NatsCredentialCountsTest, WhatIsNoCountOfANamedServerIsRefusedAndLogged) 
   ASSERT_FALSE(log.empty());
   EXPECT_NE(log[0].find("pw.conns"), std::string::npos) << log[0];
   EXPECT_NE(log[0].find("no server"), std::string::npos) << log[0];
+  // The last line needs no newline.
+  PublishRaw("3f9a2b1c0d4e5f60 3", "server-a");
+  ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 3));
   // A server's own messages are not refused, nor counted.
   PublishRaw("3f9a2b1c0d4e5f60 5\n", "server-b");
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(b_->refused(), bad.size());
-  EXPECT_EQ(b_->Elsewhere("3f9a2b1c0d4e5f60"), 2u);
+  EXPECT_EQ(b_->Elsewhere("3f9a2b1c0d4e5f60"), 3u);
+}
+
+TEST_F(NatsCredentialCountsTest, ANameOtherServersWouldRefuseIsAnError) {
+  for (const std::string& name : {std::string(), std::string(129, 'n')}) {
+    Result<std::unique_ptr<NatsCredentialCounts>> c =
+        NatsCredentialCounts::Create(*nats_.a_connection, name, [](const std::string&) {});
+    ASSERT_FALSE(c);
+    EXPECT_NE(c.error().message.find("--nats-name"), std::string::npos) << c.error().message;
+  }
 }
 
 }  // namespace

@@ -63,7 +63,7 @@ class NatsRelayTest : public ::testing::Test {
         NATS_OK);
     if (by) natsMsgHeader_Set(msg, NatsRelay::kByHeader, by);
     if (to) natsMsgHeader_Set(msg, NatsRelay::kToHeader, to);
-    if (server) natsMsgHeader_Set(msg, NatsRelay::kServerHeader, server);
+    if (server) natsMsgHeader_Set(msg, kServerHeader, server);
     ASSERT_EQ(natsConnection_PublishMsg(relays_.a_connection->get(), msg), NATS_OK);
     natsMsg_Destroy(msg);
   }

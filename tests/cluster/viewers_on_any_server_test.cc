@@ -107,31 +107,6 @@ class ViewersOnAnyServer : public ServerTest {
     Write(s, ViewerHello(family_token_));
     return s;
   }
-  // What a viewer had been sent (read for 0.3 s), and whether the server closed it.
-  static std::vector<wire::Envelope> Drained(asio::ip::tcp::socket& s, bool* closed) {
-    s.non_blocking(true);  // a blocking read would wait for the next message, however long
-    std::vector<wire::Envelope> got;
-    FrameDecoder decoder;
-    std::array<uint8_t, 65536> buf;
-    *closed = false;
-    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
-    while (!*closed && std::chrono::steady_clock::now() < until) {
-      std::error_code ec;
-      const size_t n = s.read_some(asio::buffer(buf), ec);
-      *closed = ec == asio::error::eof || ec == asio::error::connection_reset;
-      if (ec == asio::error::would_block)
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      decoder.Feed(std::span<const uint8_t>(buf.data(), ec ? 0 : n));
-      wire::Envelope e;
-      for (Result<bool> r = decoder.Next(&e); r.ok() && *r; r = decoder.Next(&e)) got.push_back(e);
-    }
-    return got;
-  }
-  static bool Has(const std::vector<wire::Envelope>& got, wire::Envelope::BodyCase kind) {
-    return std::any_of(got.begin(), got.end(),
-                       [kind](const wire::Envelope& e) { return e.body_case() == kind; });
-  }
-
   TwoRelays relays_;
   std::unique_ptr<NatsCredentialCounts> counts_a_, counts_b_;
   NatsRelay* relay_a_ = nullptr;
@@ -374,7 +349,8 @@ TEST_F(ViewersOnAnyServer, ConnectionsMadeAtTwoServersAtOnceAreCutBackToTheLimit
     cut += Has(got, wire::Envelope::kWelcome);
   }
   EXPECT_LE(open, 16) << "the credential holds more than its connections over the cluster";
-  EXPECT_GE(open, 10) << "more were cut than the limit asks";
+  EXPECT_GE(open, 14) << "more were cut than the limit asks";
+  EXPECT_GT(cut, 0) << "none was welcomed, then cut";
   std::printf("connections open %d, welcomed then cut %d\n", open, cut);
 }
 

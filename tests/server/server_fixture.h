@@ -196,6 +196,31 @@ class ServerTest : public ::testing::Test {
       for (Result<bool> r = decoder.Next(&e); r.ok() && *r; r = decoder.Next(&e)) got.push_back(e);
     }
   }
+  // What a viewer had been sent (read for 0.3 s), and whether the server closed it.
+  static std::vector<wire::Envelope> Drained(asio::ip::tcp::socket& s, bool* closed) {
+    s.non_blocking(true);  // a blocking read would wait for the next message, however long
+    std::vector<wire::Envelope> got;
+    FrameDecoder decoder;
+    std::array<uint8_t, 65536> buf;
+    *closed = false;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+    while (!*closed && std::chrono::steady_clock::now() < until) {
+      std::error_code ec;
+      const size_t n = s.read_some(asio::buffer(buf), ec);
+      *closed = ec == asio::error::eof || ec == asio::error::connection_reset;
+      if (ec == asio::error::would_block)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      decoder.Feed(std::span<const uint8_t>(buf.data(), ec ? 0 : n));
+      wire::Envelope e;
+      for (Result<bool> r = decoder.Next(&e); r.ok() && *r; r = decoder.Next(&e)) got.push_back(e);
+    }
+    return got;
+  }
+  static bool Has(const std::vector<wire::Envelope>& got, wire::Envelope::BodyCase kind) {
+    return std::any_of(got.begin(), got.end(),
+                       [kind](const wire::Envelope& e) { return e.body_case() == kind; });
+  }
+
   // Reads messages until one satisfies PRED (or the socket's timeout).
   static std::optional<wire::Envelope> ReadUntil(
       asio::ip::tcp::socket& s, FrameDecoder* decoder,

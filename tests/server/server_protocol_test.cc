@@ -398,6 +398,93 @@ TEST_F(ServerProtocol, ARunReadBackIsReadAgainAfterAnotherServerHeldTheSession) 
   EXPECT_EQ(replicas.state->runs, 2);
 }
 
+// The other servers' connections as the test says they are, and what this one said.
+struct FakeCounts : CredentialCounts {
+  std::mutex mutex;
+  std::map<std::string, uint32_t> elsewhere;
+  std::vector<std::map<std::string, uint32_t>> shared;
+  void Share(const std::map<std::string, uint32_t>& open) override {
+    std::lock_guard lock(mutex);
+    shared.push_back(open);
+  }
+  uint32_t Elsewhere(const std::string& credential) override {
+    std::lock_guard lock(mutex);
+    auto it = elsewhere.find(credential);
+    return it == elsewhere.end() ? 0 : it->second;
+  }
+  void Set(const std::string& credential, uint32_t n) {
+    std::lock_guard lock(mutex);
+    elsewhere[credential] = n;
+  }
+  std::map<std::string, uint32_t> LastShared() {
+    std::lock_guard lock(mutex);
+    return shared.empty() ? std::map<std::string, uint32_t>() : shared.back();
+  }
+};
+
+// Past the cluster's limit, only a credential's connections made since the
+// other servers could have said theirs are cut, newest first, and no one
+// else's; what is left is what the server says.
+TEST_F(ServerProtocol, OnlyACredentialsNewestConnectionsPastTheClustersLimitAreCut) {
+  StopServer();
+  FakeCounts counts;
+  ServerOptions o = DefaultOptions();
+  o.credential_counts = &counts;
+  StartServer(o);
+  const std::string family = credentials_.all()[3].id;  // Sam's
+  const auto welcomed = [](asio::ip::tcp::socket& s) {
+    FrameDecoder d;
+    return ReadUntil(s, &d, [](const wire::Envelope& e) { return e.has_welcome(); }).has_value();
+  };
+  std::vector<asio::ip::tcp::socket> aged;
+  for (int i = 0; i < 10; ++i) {
+    aged.push_back(Connect());
+    Write(aged.back(), ViewerHello(family_token_));
+    ASSERT_TRUE(welcomed(aged.back()));
+  }
+  asio::ip::tcp::socket nurse = Connect();
+  Write(nurse, ViewerHello());
+  ASSERT_TRUE(welcomed(nurse));
+  asio::ip::tcp::socket node = Connect();
+  Write(node, CaptureHello());
+  ASSERT_TRUE(welcomed(node));
+  std::this_thread::sleep_for(
+      std::chrono::duration<double>(CredentialCounts::kForgetSeconds + 0.2));
+  counts.Set(family, 4);
+  std::vector<asio::ip::tcp::socket> young;
+  for (int i = 0; i < 2; ++i) {
+    young.push_back(Connect());
+    Write(young.back(), ViewerHello(family_token_));
+    ASSERT_TRUE(welcomed(young.back()));
+  }
+  asio::ip::tcp::socket past = Connect();
+  Write(past, ViewerHello(family_token_));
+  bool closed = false;
+  std::vector<wire::Envelope> got = Drained(past, &closed);
+  ASSERT_TRUE(closed && !got.empty() && got.back().has_error());
+  EXPECT_NE(got.back().error().message().find("16 connections open already (4 at other servers)"),
+            std::string::npos)
+      << got.back().error().message();
+  // Another server says 10 more: 22 over the cluster. Only the two young are cut.
+  counts.Set(family, 10);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  for (asio::ip::tcp::socket& s : young) {
+    got = Drained(s, &closed);
+    ASSERT_TRUE(closed && !got.empty()) << "a connection past the limit was kept";
+    EXPECT_EQ(got.back().error().code(), wire::ERROR_TOO_MANY);
+  }
+  for (asio::ip::tcp::socket* s : {&aged[0], &aged[9], &nurse, &node}) {
+    Drained(*s, &closed);
+    EXPECT_FALSE(closed) << "an older connection, or another credential's, was cut";
+  }
+  std::map<std::string, uint32_t> said = counts.LastShared();
+  EXPECT_EQ(said[family], 10u);
+  EXPECT_EQ(said.size(), 3u) << "the nurse's, the capture node's and the family's";
+  // A server that stops says it holds none: its viewers go elsewhere at once.
+  StopServer();
+  EXPECT_TRUE(counts.LastShared().empty());
+}
+
 struct VmcBundle {
   float time;  // /VMC/Ext/T: the pose's
   std::map<std::string, glm::dquat> bones;
