@@ -2,10 +2,12 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 
-#include "common/util/file_io.h"
 #include "proto/framing.h"
 
 namespace posewatch {
@@ -32,9 +34,15 @@ Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
   Close();
   std::error_code ec;
   if (!truncate && std::filesystem::exists(path, ec)) {
-    Result<SampleLog> read = ReadSampleLog(path);
-    if (!read) return read.error();
-    return Continue(path, *read);
+    SampleLogReader read;
+    Status s = read.Open(path);
+    wire::SampleBatch batch;
+    for (Result<bool> more = true; s && *more;) {
+      more = read.Next(&batch);
+      if (!more) s = more.error();
+    }
+    if (!s) return s;
+    return Continue(path, read.good_bytes(), read.file_bytes());
   }
   path_ = path;
   file_ = std::fopen(path.c_str(), "wb");
@@ -49,23 +57,23 @@ Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
   return {};
 }
 
-Status SampleLogWriter::Continue(const std::filesystem::path& path, const SampleLog& read) {
+Status SampleLogWriter::Continue(const std::filesystem::path& path, size_t good_bytes,
+                                 size_t file_bytes) {
   Close();
   path_ = path;
   std::error_code ec;
   const uintmax_t size = std::filesystem::file_size(path, ec);
   // Anything else (appended since, or cut) would be lost or misread.
-  if (ec || size != read.file_bytes || read.good_bytes < Header().size() ||
-      read.good_bytes > size) {
+  if (ec || size != file_bytes || good_bytes < Header().size() || good_bytes > size) {
     return Error{
         path.string() + ": not the log that was read (" +
         (ec ? ec.message()
-            : std::to_string(size) + " bytes, " + std::to_string(read.file_bytes) + " when read)")};
+            : std::to_string(size) + " bytes, " + std::to_string(file_bytes) + " when read)")};
   }
   file_ = std::fopen(path.c_str(), "r+b");
   if (!file_) return IoError(path, "cannot open");
   // Append after the last whole record: a torn tail is overwritten.
-  good_size_ = synced_size_ = static_cast<long>(read.good_bytes);
+  good_size_ = synced_size_ = static_cast<long>(good_bytes);
   if (std::fseek(file_, good_size_, SEEK_SET) != 0 || ftruncate(fileno(file_), good_size_) != 0) {
     Status s = IoError(path, "cannot drop a torn last record");
     Close();
@@ -112,48 +120,103 @@ void SampleLogWriter::Close() {
   file_ = nullptr;
 }
 
+Status SampleLogReader::Open(const std::filesystem::path& path, size_t until) {
+  name_ = path.string();
+  auto file = std::make_unique<std::ifstream>(path, std::ios::binary);
+  if (!*file) return IoError(path, "cannot open");
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return Error{name_ + ": " + ec.message()};
+  end_ = until > 0 ? std::min<size_t>(until, size) : size;
+  in_ = std::move(file);
+  return Start();
+}
+
+Status SampleLogReader::OpenBytes(std::string bytes, const std::string& name) {
+  name_ = name;
+  end_ = bytes.size();
+  in_ = std::make_unique<std::istringstream>(std::move(bytes));
+  return Start();
+}
+
+Status SampleLogReader::Start() {
+  at_ = 0;
+  torn_ = false;
+  const std::string header = Header();
+  std::string got(std::min(header.size(), end_), '\0');
+  in_->read(got.data(), static_cast<std::streamsize>(got.size()));
+  if (got.size() < header.size() ||
+      got.compare(0, sizeof(kSampleLogMagic), header, 0, sizeof(kSampleLogMagic)) != 0) {
+    return Error{name_ + ": not a posewatch sample log (bad magic)"};
+  }
+  if (got != header) {
+    return Error{name_ + ": sample log format version differs from " +
+                 std::to_string(kSampleLogVersion)};
+  }
+  at_ = header.size();
+  return {};
+}
+
+Result<bool> SampleLogReader::Next(wire::SampleBatch* batch) {
+  if (!in_ || at_ >= end_ || torn_) return false;
+  if (at_ + kFrameHeaderBytes > end_) {
+    torn_ = true;
+    return false;
+  }
+  char length[kFrameHeaderBytes];
+  if (!in_->read(length, kFrameHeaderBytes)) {
+    return Error{name_ + ": cannot read the record at byte " + std::to_string(at_)};
+  }
+  const uint32_t size = FrameLength(length);
+  if (size > kMaxFrameBytes) {
+    return Error{name_ + ": record at byte " + std::to_string(at_) + " claims " +
+                 std::to_string(size) + " bytes"};
+  }
+  if (at_ + kFrameHeaderBytes + size > end_) {
+    torn_ = true;
+    return false;
+  }
+  record_.resize(size);
+  if (!in_->read(record_.data(), size)) {
+    return Error{name_ + ": cannot read the record at byte " + std::to_string(at_)};
+  }
+  batch->Clear();
+  if (!ParsePayload(record_, batch)) {
+    return Error{name_ + ": corrupt record at byte " + std::to_string(at_)};
+  }
+  at_ += kFrameHeaderBytes + size;
+  return true;
+}
+
+namespace {
+
+Result<SampleLog> ReadAll(SampleLogReader& reader) {
+  SampleLog log;
+  wire::SampleBatch batch;
+  for (;;) {
+    Result<bool> more = reader.Next(&batch);
+    if (!more) return more.error();
+    if (!*more) break;
+    log.batches.push_back(std::move(batch));
+  }
+  log.torn_tail = reader.torn_tail();
+  log.good_bytes = reader.good_bytes();
+  log.file_bytes = reader.file_bytes();
+  return log;
+}
+
+}  // namespace
+
 Result<SampleLog> ReadSampleLog(const std::filesystem::path& path) {
-  Result<std::string> bytes = ReadFile(path);
-  if (!bytes) return bytes.error();
-  return ParseSampleLog(*bytes, path.string());
+  SampleLogReader reader;
+  if (Status s = reader.Open(path); !s) return s.error();
+  return ReadAll(reader);
 }
 
 Result<SampleLog> ParseSampleLog(std::string_view bytes, const std::string& name) {
-  const std::string header = Header();
-  if (bytes.size() < header.size() ||
-      bytes.compare(0, sizeof(kSampleLogMagic), header.substr(0, sizeof(kSampleLogMagic))) != 0) {
-    return Error{name + ": not a posewatch sample log (bad magic)"};
-  }
-  if (bytes.compare(0, header.size(), header) != 0) {
-    return Error{name + ": sample log format version differs from " +
-                 std::to_string(kSampleLogVersion)};
-  }
-  SampleLog log;
-  size_t at = header.size();
-  while (at < bytes.size()) {
-    if (at + kFrameHeaderBytes > bytes.size()) {
-      log.torn_tail = true;
-      break;
-    }
-    const uint32_t size = FrameLength(bytes.data() + at);
-    if (size > kMaxFrameBytes) {
-      return Error{name + ": record at byte " + std::to_string(at) + " claims " +
-                   std::to_string(size) + " bytes"};
-    }
-    if (at + kFrameHeaderBytes + size > bytes.size()) {
-      log.torn_tail = true;
-      break;
-    }
-    wire::SampleBatch batch;
-    if (!ParsePayload(bytes.substr(at + kFrameHeaderBytes, size), &batch)) {
-      return Error{name + ": corrupt record at byte " + std::to_string(at)};
-    }
-    log.batches.push_back(std::move(batch));
-    at += kFrameHeaderBytes + size;
-  }
-  log.good_bytes = at;
-  log.file_bytes = bytes.size();
-  return log;
+  SampleLogReader reader;
+  if (Status s = reader.OpenBytes(std::string(bytes), name); !s) return s.error();
+  return ReadAll(reader);
 }
 
 }  // namespace posewatch

@@ -7,6 +7,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <istream>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "common/util/result.h"
@@ -17,8 +20,6 @@ namespace posewatch {
 inline constexpr char kSampleLogMagic[8] = {'P', 'W', 'S', 'A', 'M', 'P', 'L', 'E'};
 inline constexpr uint32_t kSampleLogVersion = 1;
 
-struct SampleLog;
-
 class SampleLogWriter {
  public:
   SampleLogWriter() = default;
@@ -28,10 +29,11 @@ class SampleLogWriter {
 
   // Creates PATH (TRUNCATE) or appends to a valid log there.
   Status Open(const std::filesystem::path& path, bool truncate);
-  // Appends to the log at PATH as READ found it just before (an hour of
-  // samples is not read twice): after its last whole record, over a torn
-  // tail. An error when the file is no longer what was read.
-  Status Continue(const std::filesystem::path& path, const SampleLog& read);
+  // Appends to the log at PATH as reading it found it just before (an hour
+  // of samples is not read twice): after its last whole record at
+  // GOOD_BYTES, over a torn tail. An error when the file is no longer the
+  // FILE_BYTES that were read.
+  Status Continue(const std::filesystem::path& path, size_t good_bytes, size_t file_bytes);
   // Appends one batch and hands it to the OS; a full disk is an error and
   // leaves the file ending at the previous record.
   Status Append(const wire::SampleBatch& batch);
@@ -59,8 +61,34 @@ struct SampleLog {
   size_t file_bytes = 0;   // the file's size as it was read
 };
 
-// Reads a whole log. A bad magic, another version or a corrupt record is an
-// error naming the file and the record's byte offset.
+// Reads a log one record at a time, so that an hour of samples is never
+// held whole. A bad magic, another version or a corrupt record is an error
+// naming the file and the record's byte offset.
+class SampleLogReader {
+ public:
+  // The log at PATH, up to UNTIL bytes of it (0: all of it; a log appended
+  // to meanwhile is read as it was), its header checked.
+  Status Open(const std::filesystem::path& path, size_t until = 0);
+  // The same over a log's BYTES; NAME is for messages.
+  Status OpenBytes(std::string bytes, const std::string& name);
+  // The next batch (true), or the end (false): after the last whole record,
+  // and a torn one after it is dropped (torn_tail).
+  Result<bool> Next(wire::SampleBatch* batch);
+  bool torn_tail() const { return torn_; }
+  size_t good_bytes() const { return at_; }   // where the last whole record read ends
+  size_t file_bytes() const { return end_; }  // the size read from
+  const std::string& name() const { return name_; }
+
+ private:
+  Status Start();  // checks the header
+  std::unique_ptr<std::istream> in_;
+  std::string name_;
+  size_t end_ = 0, at_ = 0;
+  bool torn_ = false;
+  std::string record_;  // reused for each record's bytes
+};
+
+// Reads a whole log (SampleLogReader's errors).
 Result<SampleLog> ReadSampleLog(const std::filesystem::path& path);
 // The same over a log's bytes; NAME is for messages.
 Result<SampleLog> ParseSampleLog(std::string_view bytes, const std::string& name);

@@ -114,7 +114,8 @@ class JetStreamSamples::Replica : public SampleReplica {
     failed_.reset();
   }
 
-  Result<ReplicatedRun> Run(uint64_t run_id) override {
+  Result<ReplicatedRun> Run(uint64_t run_id,
+                            const std::function<void(wire::SampleBatch&)>& take) override {
     // Read up to the run's newest message, through an ordered consumer of its own.
     const std::string subject = Subject(session_id_, run_id);
     ReplicatedRun run;
@@ -138,9 +139,23 @@ class JetStreamSamples::Replica : public SampleReplica {
     struct Stored {
       wire::SampleBatch batch;
       SitePositions from, held;
-      bool taken = false;
     };
-    std::vector<Stored> stored;
+    // A batch follows on when it starts at or before what the batches taken
+    // hold, site by site (a resend may overlap). One stored after a gap
+    // waits until the gap is filled (the resend of a lost publish comes
+    // after the batches that followed it); what never follows on is not held.
+    std::vector<Stored> waiting;
+    const auto follows = [&run](const Stored& m) {
+      for (int site = 0; site < kSensorSiteCount; ++site)
+        if (m.from[site] > run.held[site]) return false;
+      return true;
+    };
+    const auto take_it = [&](Stored& m) {
+      for (int site = 0; site < kSensorSiteCount; ++site)
+        run.held[site] = std::max(run.held[site], m.held[site]);
+      ++run.batches;
+      take(m.batch);
+    };
     for (uint64_t at = 0; s == NATS_OK && at < end;) {
       s = natsSubscription_NextMsg(&msg, sub, Millis(owner_.options_.publish_timeout_seconds));
       if (s != NATS_OK) break;
@@ -160,29 +175,29 @@ class JetStreamSamples::Replica : public SampleReplica {
         usable = sample.site() < static_cast<uint32_t>(kSensorSiteCount);
         if (usable) m.held[sample.site()] = std::max(m.held[sample.site()], sample.sequence());
       }
-      if (usable) stored.push_back(std::move(m));
-      run.unusable += !usable;
       natsMsg_Destroy(msg);
-    }
-    // A batch follows on when it starts at or before what the batches taken
-    // hold, site by site (a resend may overlap). One stored after a gap
-    // waits until the gap is filled (the resend of a lost publish comes
-    // after the batches that followed it); what never follows on is not held.
-    for (bool took = true; took;) {
-      took = false;
-      for (Stored& m : stored) {
-        if (m.taken) continue;
-        bool follows = true;
-        for (int site = 0; site < kSensorSiteCount; ++site)
-          follows = follows && m.from[site] <= run.held[site];
-        if (!follows) continue;
-        m.taken = took = true;
-        for (int site = 0; site < kSensorSiteCount; ++site)
-          run.held[site] = std::max(run.held[site], m.held[site]);
-        run.batches.push_back(std::move(m.batch));
+      run.unusable += !usable;
+      if (!usable) continue;
+      if (!follows(m)) {
+        waiting.push_back(std::move(m));
+        continue;
+      }
+      take_it(m);
+      // What waited for it may follow on now, in the stream's order.
+      for (bool took = true; took;) {
+        took = false;
+        for (auto w = waiting.begin(); w != waiting.end();) {
+          if (!follows(*w)) {
+            ++w;
+            continue;
+          }
+          take_it(*w);
+          w = waiting.erase(w);
+          took = true;
+        }
       }
     }
-    run.after_gap = stored.size() - run.batches.size();
+    run.after_gap = waiting.size();
     natsSubscription_Destroy(sub);
     if (s != NATS_OK) return Error{"JetStream: cannot read " + subject + ": " + NatsWhy(s)};
     return run;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <ctime>
+#include <limits>
 #include <optional>
 #include <semaphore>
 #include <utility>
@@ -222,7 +223,7 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
   // unfinished, is carried on.
   StoredRun stored;
   stored.run_id = run_id;
-  stored.restored = SampleIntake(options_.intake);
+  stored.scanned.restored = SampleIntake(options_.intake);
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
     std::error_code not_dir;
@@ -238,87 +239,108 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     if (row && *row) stored.recording_id = (*row)->id;
   }
   if (replica) {
-    Result<ReplicatedRun> r = replica->Run(run_id);
+    // Another server took this run (and is gone): its take goes on here,
+    // written from the replica as it is read. (It stays if the node does
+    // not come back: a take of the run that its next resume carries on.)
+    std::unique_ptr<TakenOver> taken;
+    const bool take_over = stored.takes.empty();
+    const auto take = [&](wire::SampleBatch& batch) {
+      if (!take_over || !stored.not_taken_over.empty()) return;
+      // Given up meanwhile: another server may store more of the run, so
+      // this read is not used, and must not write a take from it.
+      if (!taken && generation != read_generation_) return;
+      if (!taken) {
+        Result<std::unique_ptr<TakenOver>> begun = BeginTakeOver(run_id);
+        if (!begun) {
+          stored.not_taken_over = begun.error().message;
+          return;
+        }
+        taken = std::move(*begun);
+      }
+      if (Status s = taken->log.Append(batch); !s) stored.not_taken_over = s.error().message;
+    };
+    Result<ReplicatedRun> r = replica->Run(run_id, take);
     if (!r) {
       stored.unreadable = r.error();  // it may hold what the node was told is safe
       return stored;
     }
-    stored.replicated = std::move(*r);
-  }
-  // Given up meanwhile: another server may store more of the run, so this
-  // read is not used, and must not write a take from it.
-  if (generation != read_generation_) return stored;
-  if (stored.takes.empty() && !stored.replicated.batches.empty()) {
-    // Another server took this run (and is gone): its take goes on here, from the replica.
-    // (Written now, it stays if the node does not come back: a take of the
-    // run that its next resume carries on.)
-    Result<TakenOver> taken = TakeOver(run_id, stored.replicated.batches);
-    if (taken) {
-      stored.takes.push_back(stored.newest = taken->dir);
-      stored.recording_id = taken->recording_id;
-      // What was written, as reading it back would find it.
-      SampleLog written;
-      written.batches = std::move(stored.replicated.batches);
-      written.good_bytes = written.file_bytes = taken->log_bytes;
-      stored.logs.push_back(std::move(written));
-    } else {
-      stored.not_taken_over = taken.error().message;
-    }
-  } else {
-    for (const std::filesystem::path& take : stored.takes) {
-      stored.logs.push_back(ReadSampleLog(take / "capture.pwlog"));
-      // Made durable now, whatever the last server managed: the welcome will say it is held.
-      if (stored.logs.back()) {
-        if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
+    stored.replicated = *r;
+    if (taken && stored.not_taken_over.empty()) {
+      if (Status s = EndTakeOver(run_id, *taken, r->batches); !s) {
+        stored.not_taken_over = s.error().message;
+      } else {
+        stored.takes.push_back(stored.newest = taken->dir);
+        stored.recording_id = taken->recording_id;
       }
     }
   }
-  Scan(stored, replica != nullptr);
+  if (generation != read_generation_) return stored;  // not used
+  for (const std::filesystem::path& take : stored.takes) {
+    // Made durable now, whatever the last server managed: the welcome will say it is held.
+    if (Status s = SyncFile(take / "capture.pwlog"); !s) log_(s.error().message);
+    if (Status s = ScanTake(take, replica != nullptr, stored); !s) {
+      stored.unreadable_logs.push_back("cannot read " + take.string() +
+                                       " back: " + s.error().message);
+    }
+  }
   stored.read_s = SteadySeconds();
   return stored;
 }
 
-void CaptureIntake::Scan(StoredRun& stored, bool replicated) {
-  SampleIntake before_batch = stored.restored;
-  for (size_t t = 0; t < stored.takes.size(); ++t) {
-    if (!stored.logs[t]) continue;  // reported by Resume
-    const bool carried_on = stored.takes[t] == stored.newest;
-    if (carried_on) stored.before_newest = PositionsOf(stored.restored);
-    int64_t in_take = 0;
-    const std::vector<wire::SampleBatch>& batches = stored.logs[t]->batches;
-    for (size_t i = 0; i < batches.size(); ++i) {
-      bool unreplicated = false;
-      in_take += batches[i].samples_size();
-      for (const wire::SensorSample& s : batches[i].samples()) {
-        if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
-          if (stored.skipped++ == 0)
-            stored.first_bad = "site " + std::to_string(s.site()) + " out of range";
-          continue;
-        }
-        const int site = static_cast<int>(s.site());
-        unreplicated |= s.sequence() > stored.replicated.held[site];
-        // Samples that are not valid (written by an older server) keep their
-        // place in the sequence but are never replayed, nor set the clock.
-        Status v = ValidateSample(s);
-        stored.restored.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
-        stored.fingerprints.Remember(s);
-        if (!v) {
-          if (stored.skipped++ == 0) stored.first_bad = v.error().message;
-          stored.skipped_in_newest += carried_on;
-        }
+Status CaptureIntake::ScanTake(const std::filesystem::path& take, bool replicated,
+                               StoredRun& stored) {
+  SampleLogReader log;
+  if (Status s = log.Open(take / "capture.pwlog"); !s) return s;
+  // A take is taken whole or not at all: what its log held before a bad
+  // record is not counted either.
+  StoredRun::Scanned scan = stored.scanned;
+  const bool carried_on = take == stored.newest;
+  if (carried_on) scan.before_newest = PositionsOf(scan.restored);
+  SampleIntake before_batch = scan.restored;
+  int64_t in_take = 0;
+  size_t batches = 0;
+  wire::SampleBatch b;
+  for (;;) {
+    Result<bool> more = log.Next(&b);
+    if (!more) return more.error();
+    if (!*more) break;
+    ++batches;
+    bool unreplicated = false;
+    in_take += b.samples_size();
+    for (const wire::SensorSample& s : b.samples()) {
+      if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) {
+        if (scan.skipped++ == 0)
+          scan.first_bad = "site " + std::to_string(s.site()) + " out of range";
+        continue;
       }
-      if (replicated && unreplicated) {
-        stored.unreplicated.push_back({t, i, before_batch, stored.restored, in_take, carried_on});
+      const int site = static_cast<int>(s.site());
+      unreplicated |= s.sequence() > stored.replicated.held[site];
+      // Samples that are not valid (written by an older server) keep their
+      // place in the sequence but are never replayed, nor set the clock.
+      Status v = ValidateSample(s);
+      scan.restored.Restore(site, s.sequence(), v ? s.host_time_us() : -1);
+      scan.fingerprints.Remember(s);
+      if (!v) {
+        if (scan.skipped++ == 0) scan.first_bad = v.error().message;
+        scan.skipped_in_newest += carried_on;
       }
-      before_batch = stored.restored;
     }
+    // Kept: the tail an earlier server may have died before replicating.
+    if (replicated && unreplicated)
+      scan.unreplicated.push_back({b, before_batch, scan.restored, in_take, carried_on});
+    before_batch = scan.restored;
   }
+  stored.scanned = std::move(scan);
+  if (carried_on) {
+    stored.carried_on =
+        StoredRun::CarriedOn{log.good_bytes(), log.file_bytes(), log.torn_tail(), batches, in_take};
+  }
+  return {};
 }
 
 Status CaptureIntake::Resume(StoredRun stored) {
   recording_id_ = stored.recording_id;
   if (stored.unreadable) return *stored.unreadable;
-  const std::vector<std::filesystem::path>& takes = stored.takes;
   const std::filesystem::path& newest = stored.newest;
   const ReplicatedRun& in_replica = stored.replicated;
   if (in_replica.after_gap || in_replica.unusable) {
@@ -331,11 +353,8 @@ Status CaptureIntake::Resume(StoredRun stored) {
   const SitePositions& replicated = in_replica.held;
   if (!stored.not_taken_over.empty())
     Raise("recording_damaged", AlertSeverity::kWarning, stored.not_taken_over);
-  for (size_t t = 0; t < takes.size(); ++t) {
-    if (stored.logs[t]) continue;
-    Raise("recording_damaged", AlertSeverity::kWarning,
-          "cannot read " + takes[t].string() + " back: " + stored.logs[t].error().message);
-  }
+  for (const std::string& why : stored.unreadable_logs)
+    Raise("recording_damaged", AlertSeverity::kWarning, why);
   // The log holds what an earlier server stored and may have died before
   // replicating: sent again, as the same batches (the replica drops a copy).
   const SampleIntake fresh = intake_;  // this node's limits and sites, nothing held
@@ -344,22 +363,16 @@ Status CaptureIntake::Resume(StoredRun stored) {
     held.Restore(restored);
     return held;
   };
-  for (const StoredRun::Unreplicated& u : stored.unreplicated) {
+  StoredRun::Scanned& scan = stored.scanned;
+  for (const StoredRun::Unreplicated& u : scan.unreplicated) {
     if (awaiting_.empty()) durable_ = held_as(u.before);
-    published_ =
-        replica_->Publish(run_id_, stored.logs[u.take]->batches[u.batch], PositionsOf(u.before));
+    published_ = replica_->Publish(run_id_, u.batch, PositionsOf(u.before));
     awaiting_.push_back({published_, held_as(u.after), u.carried_on ? u.in_take : 0,
                          u.carried_on ? takes_started_ + 1 : 0});
   }
-  intake_.Restore(stored.restored);
-  stored_ = std::move(stored.fingerprints);
-  const SitePositions& before_newest = stored.before_newest;
-  const uint64_t skipped = stored.skipped, skipped_in_newest = stored.skipped_in_newest;
-  const std::string& first_bad = stored.first_bad;
-  std::optional<SampleLog> last;
-  for (size_t t = 0; t < takes.size(); ++t) {
-    if (takes[t] == newest && stored.logs[t]) last = std::move(*stored.logs[t]);
-  }
+  intake_.Restore(scan.restored);
+  stored_ = std::move(scan.fingerprints);
+  const std::optional<StoredRun::CarriedOn>& last = stored.carried_on;
   // The replica holds more of the run than this server's logs: another
   // server owned it meanwhile (and has those samples). They are not asked
   // for again; this recording goes on without them.
@@ -384,14 +397,14 @@ Status CaptureIntake::Resume(StoredRun stored) {
     // The welcome (after this) says what is held: what the replica takes meanwhile.
     replica_->Wait(options_.replica_wait_seconds);
   }
-  if (skipped) {
-    log_("skipped " + std::to_string(skipped) +
-         " invalid samples of the run's capture logs (first: " + first_bad + ")");
+  if (scan.skipped) {
+    log_("skipped " + std::to_string(scan.skipped) +
+         " invalid samples of the run's capture logs (first: " + scan.first_bad + ")");
   }
   // Alerted for the take carried on only: older takes were reported when they were resumed.
-  if (skipped_in_newest) {
+  if (scan.skipped_in_newest) {
     Raise("recording_damaged", AlertSeverity::kWarning,
-          std::to_string(skipped_in_newest) +
+          std::to_string(scan.skipped_in_newest) +
               " invalid samples in the resumed recording were skipped");
   }
   std::error_code ec;
@@ -404,14 +417,20 @@ Status CaptureIntake::Resume(StoredRun stored) {
   }
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.
+  // The log as it was read, a piece at a time: what is appended from now on is not in it.
+  auto rebuild = std::make_unique<Rebuild>();
+  if (Status s = rebuild->log.Open(newest / "capture.pwlog", last->good_bytes); !s) {
+    Raise("recording_damaged", AlertSeverity::kWarning,
+          "cannot read " + newest.string() + " back: " + s.error().message);
+    recording_id_ = 0;
+    return {};
+  }
   StartTake(newest, &*last);
-  for (const wire::SampleBatch& b : last->batches) take_samples_ += b.samples_size();
-  synced_take_samples_ = take_samples_;
-  log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches.size()) +
+  take_samples_ = synced_take_samples_ = last->samples;
+  log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches) +
        " batches" + (last->torn_tail ? ", torn tail dropped" : "") + ")");
-  rebuild_ = std::make_unique<Rebuild>();
-  rebuild_->log = std::move(*last);
-  rebuild_->merged = before_newest;
+  rebuild_ = std::move(rebuild);
+  rebuild_->merged = scan.before_newest;
   rebuild_->started_s = SteadySeconds();
   if (capture_) capture_->PauseReading();
   PostRebuildStep();
@@ -430,21 +449,27 @@ void CaptureIntake::PostRebuildStep() {
 
 void CaptureIntake::RebuildStep() {
   if (!rebuild_ || paused_) return;  // ResumeReading, or a new link, posts the next step
-  // About 2,000 samples a step: 4 s of five remotes.
-  size_t upto = rebuild_->next, samples = 0;
-  while (upto < rebuild_->log.batches.size() && samples < 2000)
-    samples += rebuild_->log.batches[upto++].samples_size();
-  Rebuilt(upto);
+  Rebuilt(2000);                     // about 4 s of five remotes a step
   if (rebuild_ && !paused_) PostRebuildStep();
 }
 
 void CaptureIntake::FinishRebuild() {
-  if (rebuild_) Rebuilt(rebuild_->log.batches.size());
+  if (rebuild_) Rebuilt(std::numeric_limits<size_t>::max());
 }
 
-void CaptureIntake::Rebuilt(size_t upto) {
-  for (; rebuild_->next < upto; ++rebuild_->next) {
-    wire::SampleBatch& b = rebuild_->log.batches[rebuild_->next];
+void CaptureIntake::Rebuilt(size_t samples) {
+  wire::SampleBatch b;
+  bool more = true;
+  for (size_t merged_now = 0; more && merged_now < samples;) {
+    Result<bool> next = rebuild_->log.Next(&b);
+    if (!next) {
+      // Read whole before, so the disk failed since: the BVH lacks the rest.
+      Raise("recording_damaged", AlertSeverity::kWarning,
+            "the resumed take's frames are rebuilt only in part: " + next.error().message);
+    }
+    more = next && *next;
+    if (!more) break;
+    merged_now += b.samples_size();
     for (const wire::SensorSample& s : b.samples()) {
       // What Resume skipped (and reported) is skipped here too.
       if (s.site() >= static_cast<uint32_t>(kSensorSiteCount)) continue;
@@ -455,11 +480,10 @@ void CaptureIntake::Rebuilt(size_t upto) {
       merger_->Add(static_cast<int>(s.site()), s.host_time_us(), ReadingFromWire(s), 0,
                    HealthFromWire(s));
     }
-    wire::SampleBatch().Swap(&b);  // freed: an hour of five remotes is 1.8 million samples
   }
   // The pipeline's queue may fill here, which pauses the intake (PauseReading).
   merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
-  if (rebuild_->next < rebuild_->log.batches.size()) return;
+  if (more) return;
   rebuild_.reset();
   if (capture_ && !paused_) capture_->ResumeReading();
 }
@@ -484,36 +508,43 @@ std::filesystem::path CaptureIntake::NewTakeDir(uint64_t run_id, int64_t* record
   return dir;
 }
 
-Result<CaptureIntake::TakenOver> CaptureIntake::TakeOver(
-    uint64_t run_id, const std::vector<wire::SampleBatch>& batches) const {
-  TakenOver taken;
-  taken.dir = NewTakeDir(run_id, &taken.recording_id);
+Result<std::unique_ptr<CaptureIntake::TakenOver>> CaptureIntake::BeginTakeOver(
+    uint64_t run_id) const {
+  auto taken = std::make_unique<TakenOver>();
+  taken->dir = NewTakeDir(run_id, &taken->recording_id);
   std::error_code ec;
-  std::filesystem::create_directories(taken.dir, ec);
-  if (ec) return Error{taken.dir.string() + ": cannot create: " + ec.message()};
-  // Written as this server's own log, which Resume then carries on as after a restart.
-  SampleLogWriter log;
-  Status s = WriteFileAtomically(taken.dir / "run", std::to_string(run_id));
-  if (s) s = log.Open(taken.dir / "capture.pwlog", true);
-  for (size_t i = 0; s && i < batches.size(); ++i) s = log.Append(batches[i]);
-  if (s) s = log.Sync();
-  if (s) s = SyncFile(taken.dir);
-  if (s) s = SyncFile(taken.dir.parent_path());
-  if (!s) return s.error();
-  taken.log_bytes = log.bytes();
-  log_("took the run over from the replica: " + std::to_string(batches.size()) +
-       " batches another server stored, in " + taken.dir.string());
+  std::filesystem::create_directories(taken->dir, ec);
+  if (ec) return Error{taken->dir.string() + ": cannot create: " + ec.message()};
+  if (Status s = taken->log.Open(taken->dir / "capture.pwlog.part", true); !s) return s.error();
   return taken;
 }
 
-void CaptureIntake::StartTake(std::filesystem::path dir, const SampleLog* logged) {
+Status CaptureIntake::EndTakeOver(uint64_t run_id, TakenOver& taken, size_t batches) const {
+  // Written as this server's own log, which Resume then carries on as after a restart.
+  Status s = taken.log.Sync();
+  taken.log.Close();
+  std::error_code ec;
+  if (s) std::filesystem::rename(taken.dir / "capture.pwlog.part", taken.dir / "capture.pwlog", ec);
+  if (s && ec) s = Error{taken.dir.string() + ": cannot name its capture log: " + ec.message()};
+  if (s) s = WriteFileAtomically(taken.dir / "run", std::to_string(run_id));
+  if (s) s = SyncFile(taken.dir);
+  if (s) s = SyncFile(taken.dir.parent_path());
+  if (s) {
+    log_("took the run over from the replica: " + std::to_string(batches) +
+         " batches another server stored, in " + taken.dir.string());
+  }
+  return s;
+}
+
+void CaptureIntake::StartTake(std::filesystem::path dir, const StoredRun::CarriedOn* logged) {
   const bool resumed = !dir.empty();
   take_dir_ = resumed ? std::move(dir) : NewTakeDir(run_id_, &recording_id_);
   std::error_code ec;
   std::filesystem::create_directories(take_dir_, ec);
   Status s = resumed ? Status() : WriteFileAtomically(take_dir_ / "run", std::to_string(run_id_));
   if (s) {
-    s = logged ? capture_log_.Continue(take_dir_ / "capture.pwlog", *logged)
+    s = logged ? capture_log_.Continue(take_dir_ / "capture.pwlog", logged->good_bytes,
+                                       logged->file_bytes)
                : capture_log_.Open(take_dir_ / "capture.pwlog", false);
   }
   // The new folder and log are entries of their folders: synced too, or a

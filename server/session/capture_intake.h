@@ -114,26 +114,38 @@ class CaptureIntake {
     std::vector<std::filesystem::path> takes;  // the run's folders here, oldest first
     std::filesystem::path newest;              // the session's newest folder
     std::vector<Result<SampleLog>> logs;       // each take's capture log, synced
-    ReplicatedRun replicated;                  // its batches moved into a log if taken over
+    ReplicatedRun replicated;                  // what the replica holds of the run
     std::optional<Error> unreadable;           // the replica could not be read
     std::string not_taken_over;                // why the replica's take could not be written here
     int64_t recording_id = 0;                  // the history's row of the take carried on (0: none)
-    // What the logs' samples hold: positions and clock, the fingerprints of
-    // the newest, what the older takes hold, the invalid ones skipped.
-    SampleIntake restored;
-    StoredSamples fingerprints;
-    SitePositions before_newest{};
-    uint64_t skipped = 0, skipped_in_newest = 0;
-    std::string first_bad;
+    std::vector<std::string> unreadable_logs;  // the takes whose logs cannot be read back, why
     // Batches of the logs that the replica lacks (an earlier server may
     // have died before replicating them), with what was restored before and after each.
     struct Unreplicated {
-      size_t take, batch;
+      wire::SampleBatch batch;
       SampleIntake before, after;
       int64_t in_take;  // samples of its take up to it
       bool carried_on;  // of the newest take
     };
-    std::vector<Unreplicated> unreplicated;
+    // What the logs' samples hold: positions and clock, the fingerprints of
+    // the newest, what the older takes hold, the invalid ones skipped.
+    struct Scanned {
+      SampleIntake restored;
+      StoredSamples fingerprints;
+      SitePositions before_newest{};
+      uint64_t skipped = 0, skipped_in_newest = 0;
+      std::string first_bad;
+      std::vector<Unreplicated> unreplicated;
+    } scanned;
+    // The newest take, when it is this run's and its log was read: where
+    // the log goes on (SampleLogWriter::Continue), and what it holds.
+    struct CarriedOn {
+      size_t good_bytes = 0, file_bytes = 0;
+      bool torn_tail = false;
+      size_t batches = 0;
+      int64_t samples = 0;
+    };
+    std::optional<CarriedOn> carried_on;
     double read_s = 0;  // SteadySeconds() once read
   };
   // Reads back what is stored of run RUN_ID, and writes the replica's take
@@ -143,28 +155,34 @@ class CaptureIntake {
   // changes no member. Asked for at GENERATION: once it is not read_generation_,
   // it stops before writing anything.
   StoredRun ReadStored(uint64_t run_id, SampleReplica* replica, uint64_t generation) const;
-  // Fills STORED's scan of its logs' samples.
-  static void Scan(StoredRun& stored, bool replicated);
+  // Adds what the log of TAKE holds to STORED's scan (the replica's copy
+  // read: REPLICATED), reading it a record at a time; an error, and
+  // nothing added, when it cannot be read to its end.
+  static Status ScanTake(const std::filesystem::path& take, bool replicated, StoredRun& stored);
   // What ReadBack read of RUN_ID, or (none read) what is read now.
   StoredRun TakeStored(uint64_t run_id);
   // The read in progress, if it is done within WAIT: kept in read_, unless stale.
   void CollectRead(std::chrono::duration<double> wait);
   // A new take in a new folder, or (DIR) one that an earlier server left
   // unfinished, whose capture log LOGGED was just read back.
-  void StartTake(std::filesystem::path dir, const SampleLog* logged = nullptr);
+  void StartTake(std::filesystem::path dir, const StoredRun::CarriedOn* logged = nullptr);
   // After a server restart: what this run already delivered (STORED).
   // An error: what the replica holds cannot be read (the node is refused).
   Status Resume(StoredRun stored);
   // A folder for a new take of RUN_ID, known to the history (its row in *RECORDING_ID).
   std::filesystem::path NewTakeDir(uint64_t run_id, int64_t* recording_id) const;
-  // The run's take as another server left it in the replica (BATCHES),
-  // written as a take of this server's for Resume to carry on.
+  // The run's take as another server left it in the replica, written as a
+  // take of this server's for Resume to carry on, a batch at a time as the
+  // replica is read. Its log is written under another name, and the take
+  // made this run's (its "run" file) only once the log is whole: a
+  // takeover cut short is no take of the run, and is done again.
   struct TakenOver {
     std::filesystem::path dir;
-    size_t log_bytes = 0;  // its capture log's size
     int64_t recording_id = 0;
+    SampleLogWriter log;
   };
-  Result<TakenOver> TakeOver(uint64_t run_id, const std::vector<wire::SampleBatch>& batches) const;
+  Result<std::unique_ptr<TakenOver>> BeginTakeOver(uint64_t run_id) const;
+  Status EndTakeOver(uint64_t run_id, TakenOver& taken, size_t batches) const;
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
   // The next piece of a resumed take's frames (Rebuild), then the next one
@@ -173,9 +191,9 @@ class CaptureIntake {
   void PostRebuildStep();  // unless one is posted already
   // All of what is left at once: the take ends, or a sample comes meanwhile.
   void FinishRebuild();
-  // Merges the resumed take's batches up to UPTO (freed as they go); once
+  // Merges the resumed take's next SAMPLES samples, read from its log; once
   // all are in, the link is read.
-  void Rebuilt(size_t upto);
+  void Rebuilt(size_t samples);
   // Appends UNLOGGED (FRESH less what the log holds already) to the capture
   // log (opening it again after a failure), and sends FRESH to the replica;
   // NEXT: the intake with it.
@@ -235,9 +253,8 @@ class CaptureIntake {
   // a long take is not queued for the pipeline whole (an hour of it is
   // 360,000 frames, about 1 KB each). The capture link waits meanwhile.
   struct Rebuild {
-    SampleLog log;         // its batches, each freed once merged
+    SampleLogReader log;   // as it was resumed: what is appended since is live
     SitePositions merged;  // the newest sample merged per site: a sample logged twice is once
-    size_t next = 0;       // the next batch
     double started_s = 0;  // SteadySeconds()
   };
   std::unique_ptr<Rebuild> rebuild_;

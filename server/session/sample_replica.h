@@ -20,11 +20,11 @@ namespace posewatch {
 // The newest sequence per site (0: none).
 using SitePositions = std::array<uint64_t, kSensorSiteCount>;
 
-// What a replica holds of one run: its batches in the order it took them,
-// up to the first that does not follow on from those before it (a batch
-// lost while later ones were taken), and what they hold.
+// What a replica holds of one run: up to the first batch that does not
+// follow on from those before it (a batch lost while later ones were
+// taken), what the batches taken hold.
 struct ReplicatedRun {
-  std::vector<wire::SampleBatch> batches;
+  size_t batches = 0;  // taken
   SitePositions held{};
   size_t after_gap = 0;  // batches left out: they follow a batch the replica lacks
   size_t unusable = 0;   // messages that are no batch of this run (left out)
@@ -48,9 +48,13 @@ class SampleReplica {
   virtual void Forget() = 0;
   // What the replica holds of run RUN_ID: another server's take, to carry
   // on where that server left it, or what a restarted one did not replicate.
-  // Called on a thread of the session's own, while the io thread may call
-  // the others (the reading takes seconds for a long run).
-  virtual Result<ReplicatedRun> Run(uint64_t run_id) = 0;
+  // Each batch taken goes to TAKE as it is read, in the order it is taken
+  // (an hour of samples is never held whole; a batch after a gap waits,
+  // and is taken once the gap is filled). Called on a thread of the
+  // session's own, while the io thread may call the others (the reading
+  // takes seconds for a long run).
+  virtual Result<ReplicatedRun> Run(uint64_t run_id,
+                                    const std::function<void(wire::SampleBatch&)>& take) = 0;
 };
 
 class SampleReplicas {

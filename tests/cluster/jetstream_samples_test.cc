@@ -58,6 +58,13 @@ StreamContents Read(const std::string& url, const std::string& subject) {
   return got;
 }
 
+// A replica's Run() that keeps what it takes in *TAKEN, or (none) drops it.
+std::function<void(wire::SampleBatch&)> Keep(std::vector<wire::SampleBatch>* taken = nullptr) {
+  return [taken](wire::SampleBatch& b) {
+    if (taken) taken->push_back(b);
+  };
+}
+
 // Positions with the chest at SEQUENCE.
 SitePositions ChestAt(uint64_t sequence) {
   SitePositions p{};
@@ -122,12 +129,14 @@ TEST_F(JetStreamSamplesTest, ABatchIsHeldWithItsRunAndWhatTheRunHolds) {
   ASSERT_TRUE(n) << n.error().message;
   EXPECT_EQ(*n, 2u);
   EXPECT_GE(changes_.load(), 2);
-  Result<ReplicatedRun> run = replica->Run(42);
+  std::vector<wire::SampleBatch> taken;
+  Result<ReplicatedRun> run = replica->Run(42, Keep(&taken));
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 50u);
-  ASSERT_EQ(run->batches.size(), 2u);
-  EXPECT_EQ(run->batches[1].SerializeAsString(), Chest(21, 30).SerializeAsString());
-  EXPECT_TRUE(replica->Run(7)->batches.empty());  // another run: nothing of it
+  EXPECT_EQ(run->batches, 2u);
+  ASSERT_EQ(taken.size(), 2u);
+  EXPECT_EQ(taken[1].SerializeAsString(), Chest(21, 30).SerializeAsString());
+  EXPECT_EQ(replica->Run(7, Keep())->batches, 0u);  // another run: nothing of it
 
   EXPECT_EQ(JetStreamSamples::Subject("ward.3", 42), "pw.samples.ward~3.42");
   const StreamContents got = Read(nats_.url(), "pw.samples.ward~3.42");
@@ -152,7 +161,7 @@ TEST_F(JetStreamSamplesTest, TheSameBatchTwiceIsKeptOnceAndAResendSplitOtherwise
   replica->Wait(5);
   EXPECT_EQ(*replica->Held(), 3u);
   EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3.42").batches.size(), 2u);
-  EXPECT_EQ(replica->Run(42)->held[kChest], 30u);
+  EXPECT_EQ(replica->Run(42, Keep())->held[kChest], 30u);
 }
 
 TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
@@ -162,24 +171,24 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   replica->Publish(42, Chest(1, 20), ChestAt(0));
   replica->Publish(42, Chest(41, 20), ChestAt(40));
   replica->Wait(5);
-  Result<ReplicatedRun> run = replica->Run(42);
+  Result<ReplicatedRun> run = replica->Run(42, Keep());
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 20u);
-  EXPECT_EQ(run->batches.size(), 1u);
+  EXPECT_EQ(run->batches, 1u);
   EXPECT_EQ(run->after_gap, 1u);
   // The lost batch sent again, after those that followed it: the gap is filled.
   replica->Publish(42, Chest(21, 20), ChestAt(20));
   replica->Wait(5);
-  run = replica->Run(42);
+  run = replica->Run(42, Keep());
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 60u);
-  EXPECT_EQ(run->batches.size(), 3u);
+  EXPECT_EQ(run->batches, 3u);
   EXPECT_EQ(run->after_gap, 0u);
   // Its first batch lost: nothing of the run is held.
   replica->Publish(7, Chest(41, 20), ChestAt(40));
   replica->Wait(5);
-  EXPECT_EQ(replica->Run(7)->held[kChest], 0u);
-  EXPECT_EQ(replica->Run(7)->after_gap, 1u);
+  EXPECT_EQ(replica->Run(7, Keep())->held[kChest], 0u);
+  EXPECT_EQ(replica->Run(7, Keep())->after_gap, 1u);
 }
 
 TEST_F(JetStreamSamplesTest, WhatARunHoldsIsItsSamplesNotWhatAMessageClaims) {
@@ -209,10 +218,10 @@ TEST_F(JetStreamSamplesTest, WhatARunHoldsIsItsSamplesNotWhatAMessageClaims) {
   }
   jsCtx_Destroy(raw);
   natsConnection_Destroy(nc);
-  Result<ReplicatedRun> run = replica->Run(42);
+  Result<ReplicatedRun> run = replica->Run(42, Keep());
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 20u);
-  EXPECT_EQ(run->batches.size(), 1u);
+  EXPECT_EQ(run->batches, 1u);
   EXPECT_EQ(run->unusable, 3u);
 }
 

@@ -77,7 +77,7 @@ TEST(SampleLog, ContinuedWhereItsReadEndedATornTailIsOverwritten) {
   Result<SampleLog> torn = ReadSampleLog(path);
   ASSERT_TRUE(torn.ok());
   SampleLogWriter w;
-  ASSERT_TRUE(w.Continue(path, *torn).ok());
+  ASSERT_TRUE(w.Continue(path, torn->good_bytes, torn->file_bytes).ok());
   ASSERT_TRUE(w.Append(Batch(0, 3, 2)).ok());
   w.Close();
   Result<SampleLog> fixed = ReadSampleLog(path);
@@ -86,10 +86,37 @@ TEST(SampleLog, ContinuedWhereItsReadEndedATornTailIsOverwritten) {
   ASSERT_EQ(fixed->batches.size(), 2u);
   EXPECT_EQ(fixed->batches[1].samples(1).sequence(), 4u);
   // A log that changed since it was read is not cut back to that read.
-  const Status stale = w.Continue(path, *torn);
+  const Status stale = w.Continue(path, torn->good_bytes, torn->file_bytes);
   ASSERT_FALSE(stale.ok());
   EXPECT_NE(stale.error().message.find(path.string()), std::string::npos) << stale.error().message;
   EXPECT_EQ(ReadSampleLog(path)->batches.size(), 2u) << "a refused continue changed the log";
+}
+
+// A resumed take's log is read back a record at a time, as it was when it
+// was resumed: what is appended since is not read back as the take's past.
+TEST(SampleLog, AReaderReadsTheLogAsItWasUpToItsEnd) {
+  testing::ScratchDir dir;
+  const auto path = dir.path() / "a.pwlog";
+  SampleLogWriter w;
+  ASSERT_TRUE(w.Open(path, true).ok());
+  ASSERT_TRUE(w.Append(Batch(0, 1, 2)).ok());
+  ASSERT_TRUE(w.Append(Batch(0, 3, 2)).ok());
+  const size_t then = w.bytes();
+  ASSERT_TRUE(w.Append(Batch(0, 5, 2)).ok());
+  w.Close();
+  SampleLogReader r;
+  ASSERT_TRUE(r.Open(path, then).ok());
+  wire::SampleBatch b;
+  uint64_t last = 0;
+  for (Result<bool> more = r.Next(&b); more.ok() && *more; more = r.Next(&b))
+    last = b.samples(1).sequence();
+  EXPECT_EQ(last, 4u);
+  EXPECT_FALSE(r.torn_tail());
+  EXPECT_EQ(r.good_bytes(), then);
+  ASSERT_TRUE(r.Open(path).ok());
+  int records = 0;
+  for (Result<bool> more = r.Next(&b); more.ok() && *more; more = r.Next(&b)) ++records;
+  EXPECT_EQ(records, 3);
 }
 
 TEST(SampleLog, ForeignAndOtherVersionFilesAreErrors) {

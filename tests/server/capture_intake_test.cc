@@ -551,9 +551,7 @@ TEST_F(CaptureIntakeTest, ARunOnlyTheStreamHoldsIsTakenOverAsItIsReadBack) {
   ASSERT_TRUE(history) << history.error().message;
   options_.history = history->get();
   FakeReplicas replicas;
-  ReplicatedRun& run = replicas.state->runs_held[42];
-  run.batches = {Chest(1, 100), Chest(101, 100)};
-  run.held[static_cast<int>(SensorSite::kChest)] = 200;
+  replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100)};
   options_.replicas = &replicas;
   RecordedIntake out;
   auto intake = MakeIntake(out);
@@ -580,6 +578,33 @@ TEST_F(CaptureIntakeTest, ARunOnlyTheStreamHoldsIsTakenOverAsItIsReadBack) {
       << "the stream's own batches were sent back to it";
   for (const std::string& line : log_)
     EXPECT_EQ(line.find("not the log that was read"), std::string::npos) << line;
+}
+
+// A takeover is written as the stream is read, and is no take of the run
+// until its log is whole: one cut short is done again, not carried on.
+TEST_F(CaptureIntakeTest, ATakeoverCutShortIsNoTakeOfTheRunAndIsDoneAgain) {
+  FakeReplicas replicas;
+  replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100)};
+  replicas.state->fail_after = 1;
+  options_.replicas = &replicas;
+  RecordedIntake out;
+  auto intake = MakeIntake(out);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
+  EXPECT_TRUE(out.starts.empty());
+  for (const auto& e : std::filesystem::directory_iterator(scratch_.path() / "ward-3"))
+    EXPECT_FALSE(std::filesystem::exists(e.path() / "run")) << e.path() << " is a take of the run";
+  replicas.state->fail_after = -1;
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  testing::LoopbackLink again(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly)), 200u);
+  ASSERT_EQ(out.starts.size(), 1u);
+  Result<SampleLog> log = ReadSampleLog(out.starts[0].bvh_path.parent_path() / "capture.pwlog");
+  ASSERT_TRUE(log) << log.error().message;
+  EXPECT_EQ(log->batches.size(), 2u);
 }
 
 TEST_F(CaptureIntakeTest, ARunReadBackBeforeTheSessionWasGivenUpIsReadAgain) {

@@ -2,6 +2,7 @@
 // A sample replica the test answers for: it holds what the test says, and
 // its Run() may be held up until the test lets it go (a long run read back).
 
+#include <algorithm>
 #include <atomic>
 #include <functional>
 #include <future>
@@ -19,11 +20,12 @@ struct FakeReplicas : SampleReplicas {
     std::vector<wire::SampleBatch> published;
     uint64_t held = 0;
     std::optional<Error> failed;
-    bool wait_holds_all = false;                  // Wait() makes everything held
-    std::atomic<bool> unreadable{false};          // Run() fails
-    std::map<uint64_t, ReplicatedRun> runs_held;  // what Run() returns of each run (none: nothing)
-    std::shared_future<void> gate;  // when set, Run() waits for it (on the reading thread)
-    std::atomic<int> runs{0};       // Run() calls
+    bool wait_holds_all = false;                                   // Wait() makes everything held
+    std::atomic<bool> unreadable{false};                           // Run() fails
+    std::map<uint64_t, std::vector<wire::SampleBatch>> runs_held;  // what Run() reads of each run
+    std::shared_future<void> gate;    // when set, Run() waits for it (on the reading thread)
+    std::atomic<int> runs{0};         // Run() calls
+    std::atomic<int> fail_after{-1};  // Run() fails once it has handed this many batches
     std::function<void()> changed;
   };
   std::shared_ptr<State> state = std::make_shared<State>();
@@ -45,12 +47,22 @@ struct FakeReplicas : SampleReplicas {
       state->failed.reset();
       state->held = state->published.size();
     }
-    Result<ReplicatedRun> Run(uint64_t run_id) override {
+    Result<ReplicatedRun> Run(uint64_t run_id,
+                              const std::function<void(wire::SampleBatch&)>& take) override {
       ++state->runs;
       if (state->gate.valid()) state->gate.wait();
       if (state->unreadable) return Error{"the stream cannot be read"};
-      auto it = state->runs_held.find(run_id);
-      return it == state->runs_held.end() ? ReplicatedRun{} : it->second;
+      ReplicatedRun run;
+      for (wire::SampleBatch b : state->runs_held[run_id]) {
+        for (const wire::SensorSample& s : b.samples())
+          run.held[s.site()] = std::max(run.held[s.site()], s.sequence());
+        if (static_cast<int>(run.batches) == state->fail_after) {
+          return Error{"the stream went away mid-read"};
+        }
+        ++run.batches;
+        take(b);
+      }
+      return run;
     }
   };
   Result<std::unique_ptr<SampleReplica>> Open(const std::string&,
