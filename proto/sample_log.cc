@@ -121,6 +121,7 @@ void SampleLogWriter::Close() {
 }
 
 Status SampleLogReader::Open(const std::filesystem::path& path, size_t until) {
+  in_.reset();
   name_ = path.string();
   auto file = std::make_unique<std::ifstream>(path, std::ios::binary);
   if (!*file) return IoError(path, "cannot open");
@@ -141,15 +142,20 @@ Status SampleLogReader::OpenBytes(std::string bytes, const std::string& name) {
 
 Status SampleLogReader::Start() {
   at_ = 0;
-  torn_ = false;
+  torn_ = failed_ = false;
   const std::string header = Header();
   std::string got(std::min(header.size(), end_), '\0');
-  in_->read(got.data(), static_cast<std::streamsize>(got.size()));
+  if (!in_->read(got.data(), static_cast<std::streamsize>(got.size()))) {
+    in_.reset();
+    return Error{name_ + ": cannot read its header"};
+  }
   if (got.size() < header.size() ||
       got.compare(0, sizeof(kSampleLogMagic), header, 0, sizeof(kSampleLogMagic)) != 0) {
+    in_.reset();
     return Error{name_ + ": not a posewatch sample log (bad magic)"};
   }
   if (got != header) {
+    in_.reset();
     return Error{name_ + ": sample log format version differs from " +
                  std::to_string(kSampleLogVersion)};
   }
@@ -158,6 +164,14 @@ Status SampleLogReader::Start() {
 }
 
 Result<bool> SampleLogReader::Next(wire::SampleBatch* batch) {
+  // An error stays: after it, the file is no longer read where a record starts.
+  Result<bool> next = ReadRecord(batch);
+  failed_ = !next;
+  return next;
+}
+
+Result<bool> SampleLogReader::ReadRecord(wire::SampleBatch* batch) {
+  if (failed_) return Error{name_ + ": not read past its error at byte " + std::to_string(at_)};
   if (!in_ || at_ >= end_ || torn_) return false;
   if (at_ + kFrameHeaderBytes > end_) {
     torn_ = true;

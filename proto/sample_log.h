@@ -81,11 +81,13 @@ class SampleLogReader {
 
  private:
   Status Start();  // checks the header
+  Result<bool> ReadRecord(wire::SampleBatch* batch);
   std::unique_ptr<std::istream> in_;
   std::string name_;
   size_t end_ = 0, at_ = 0;
   bool torn_ = false;
-  std::string record_;  // reused for each record's bytes
+  bool failed_ = false;  // an error was returned: nothing more is read
+  std::string record_;   // reused for each record's bytes
 };
 
 // Reads a whole log (SampleLogReader's errors).

@@ -137,25 +137,43 @@ class JetStreamSamples::Replica : public SampleReplica {
     // Every usable message of the run, in the stream's order: what it
     // holds is its samples' own sequences, not anything a header says.
     struct Stored {
-      wire::SampleBatch batch;
+      uint64_t sequence = 0;  // the stream's
       SitePositions from, held;
     };
     // A batch follows on when it starts at or before what the batches taken
     // hold, site by site (a resend may overlap). One stored after a gap
     // waits until the gap is filled (the resend of a lost publish comes
-    // after the batches that followed it); what never follows on is not held.
+    // after the batches that followed it), and is read again then: only
+    // where it stands waits, not its samples. What never follows on is not held.
     std::vector<Stored> waiting;
     const auto follows = [&run](const Stored& m) {
       for (int site = 0; site < kSensorSiteCount; ++site)
         if (m.from[site] > run.held[site]) return false;
       return true;
     };
-    const auto take_it = [&](Stored& m) {
+    const auto take_it = [&](const Stored& m, wire::SampleBatch& batch) {
       for (int site = 0; site < kSensorSiteCount; ++site)
         run.held[site] = std::max(run.held[site], m.held[site]);
       ++run.batches;
-      take(m.batch);
+      take(batch);
     };
+    // A waiting message, read again by its sequence.
+    const auto read_again = [&](const Stored& m, wire::SampleBatch* batch) -> Status {
+      natsMsg* again = nullptr;
+      natsStatus got = js_GetMsg(&again, owner_.js_, kStream, m.sequence, nullptr, nullptr);
+      if (got != NATS_OK) {
+        return Error{"JetStream: cannot read " + subject + " message " +
+                     std::to_string(m.sequence) + " again: " + NatsWhy(got)};
+      }
+      const bool parsed =
+          batch->ParseFromArray(natsMsg_GetData(again), natsMsg_GetDataLength(again));
+      natsMsg_Destroy(again);
+      if (!parsed)
+        return Error{"JetStream: " + subject + " message " + std::to_string(m.sequence) +
+                     " changed"};
+      return {};
+    };
+    Status reread;
     for (uint64_t at = 0; s == NATS_OK && at < end;) {
       s = natsSubscription_NextMsg(&msg, sub, Millis(owner_.options_.publish_timeout_seconds));
       if (s != NATS_OK) break;
@@ -167,11 +185,13 @@ class JetStreamSamples::Replica : public SampleReplica {
       }
       const char* from = nullptr;
       Stored m;
+      m.sequence = at;
+      wire::SampleBatch batch;
       bool usable = natsMsgHeader_Get(msg, kFromHeader, &from) == NATS_OK &&
-                    m.batch.ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg));
+                    batch.ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg));
       if (usable) m.held = m.from = ParsePositions(from);
-      for (int i = 0; usable && i < m.batch.samples_size(); ++i) {
-        const wire::SensorSample& sample = m.batch.samples(i);
+      for (int i = 0; usable && i < batch.samples_size(); ++i) {
+        const wire::SensorSample& sample = batch.samples(i);
         usable = sample.site() < static_cast<uint32_t>(kSensorSiteCount);
         if (usable) m.held[sample.site()] = std::max(m.held[sample.site()], sample.sequence());
       }
@@ -179,26 +199,30 @@ class JetStreamSamples::Replica : public SampleReplica {
       run.unusable += !usable;
       if (!usable) continue;
       if (!follows(m)) {
-        waiting.push_back(std::move(m));
+        waiting.push_back(m);
         continue;
       }
-      take_it(m);
+      take_it(m, batch);
       // What waited for it may follow on now, in the stream's order.
-      for (bool took = true; took;) {
+      for (bool took = true; took && reread;) {
         took = false;
-        for (auto w = waiting.begin(); w != waiting.end();) {
+        for (auto w = waiting.begin(); w != waiting.end() && reread;) {
           if (!follows(*w)) {
             ++w;
             continue;
           }
-          take_it(*w);
+          reread = read_again(*w, &batch);
+          if (!reread) break;
+          take_it(*w, batch);
           w = waiting.erase(w);
           took = true;
         }
       }
+      if (!reread) break;
     }
     run.after_gap = waiting.size();
     natsSubscription_Destroy(sub);
+    if (!reread) return reread.error();
     if (s != NATS_OK) return Error{"JetStream: cannot read " + subject + ": " + NatsWhy(s)};
     return run;
   }

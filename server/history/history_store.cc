@@ -206,6 +206,7 @@ Status HistoryStore::Reconcile(const std::filesystem::path& data_dir) {
     if (!patient.is_directory()) continue;
     for (const auto& take : std::filesystem::directory_iterator(patient.path(), ec)) {
       if (!take.is_directory()) continue;
+      if (take.path().filename().string().starts_with(".")) continue;  // a takeover being written
       Result<std::optional<RecordingRow>> known = FindRecording(take.path());
       if (!known) return known.error();
       if (*known) continue;

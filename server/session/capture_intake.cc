@@ -168,8 +168,7 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
        " (its capture node is welcomed once it is read)");
   reading_ = std::async(std::launch::async, [this, run_id, replica = replica_.get(),
                                              generation = read_generation_.load()] {
-    // A few at a time: each holds its run in memory, and they share the cores
-    // with the reconstruction.
+    // A few at a time: they share the disk and the cores with the reconstruction.
     static std::counting_semaphore<> readers(2);
     readers.acquire();
     struct Release {
@@ -178,7 +177,7 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
     StoredRun stored;
     try {
       stored = ReadStored(run_id, replica, generation);
-    } catch (const std::exception& e) {  // out of memory for an hour of samples, say
+    } catch (const std::exception& e) {  // out of memory, or the file system's
       stored = StoredRun();
       stored.unreadable = Error{"cannot read back what is stored of run " + std::to_string(run_id) +
                                 ": " + e.what()};
@@ -227,7 +226,7 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(options_.data_dir / id_, ec)) {
     std::error_code not_dir;
-    if (!e.is_directory(not_dir)) continue;
+    if (!e.is_directory(not_dir) || e.path().filename().string().starts_with(".")) continue;
     if (e.path().filename() > stored.newest.filename()) stored.newest = e.path();
     Result<std::string> run = ReadFile(e.path() / "run");
     if (run && std::strtoull(run->c_str(), nullptr, 10) == run_id) stored.takes.push_back(e.path());
@@ -244,11 +243,11 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     // not come back: a take of the run that its next resume carries on.)
     std::unique_ptr<TakenOver> taken;
     const bool take_over = stored.takes.empty();
+    // Given up meanwhile: another server may store more of the run, so this
+    // read is not used, and must not write a take from it.
+    const auto stale = [&] { return generation != read_generation_; };
     const auto take = [&](wire::SampleBatch& batch) {
-      if (!take_over || !stored.not_taken_over.empty()) return;
-      // Given up meanwhile: another server may store more of the run, so
-      // this read is not used, and must not write a take from it.
-      if (!taken && generation != read_generation_) return;
+      if (!take_over || !stored.not_taken_over.empty() || stale()) return;
       if (!taken) {
         Result<std::unique_ptr<TakenOver>> begun = BeginTakeOver(run_id);
         if (!begun) {
@@ -259,18 +258,30 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
       }
       if (Status s = taken->log.Append(batch); !s) stored.not_taken_over = s.error().message;
     };
-    Result<ReplicatedRun> r = replica->Run(run_id, take);
+    Result<ReplicatedRun> r = Error{"not read"};
+    try {
+      r = replica->Run(run_id, take);
+    } catch (...) {
+      if (taken) AbandonTakeOver(*taken);
+      throw;
+    }
+    if (!r || !stored.not_taken_over.empty() || stale()) {
+      if (taken) AbandonTakeOver(*taken);
+      taken.reset();
+    }
     if (!r) {
       stored.unreadable = r.error();  // it may hold what the node was told is safe
       return stored;
     }
     stored.replicated = *r;
-    if (taken && stored.not_taken_over.empty()) {
-      if (Status s = EndTakeOver(run_id, *taken, r->batches); !s) {
-        stored.not_taken_over = s.error().message;
+    if (taken) {
+      Result<std::filesystem::path> dir =
+          EndTakeOver(run_id, *taken, r->batches, &stored.recording_id);
+      if (!dir) {
+        AbandonTakeOver(*taken);
+        stored.not_taken_over = dir.error().message;
       } else {
-        stored.takes.push_back(stored.newest = taken->dir);
-        stored.recording_id = taken->recording_id;
+        stored.takes.push_back(stored.newest = *dir);
       }
     }
   }
@@ -291,9 +302,21 @@ Status CaptureIntake::ScanTake(const std::filesystem::path& take, bool replicate
                                StoredRun& stored) {
   SampleLogReader log;
   if (Status s = log.Open(take / "capture.pwlog"); !s) return s;
+  StoredRun::Scanned& scan = stored.scanned;
   // A take is taken whole or not at all: what its log held before a bad
-  // record is not counted either.
-  StoredRun::Scanned scan = stored.scanned;
+  // record is not counted either. Kept to undo it (without the batches the
+  // stream lacks: what this take adds of them is cut off).
+  std::vector<StoredRun::Unreplicated> unreplicated = std::exchange(scan.unreplicated, {});
+  StoredRun::Scanned before = scan;
+  const size_t unreplicated_before = unreplicated.size();
+  scan.unreplicated = std::move(unreplicated);
+  const auto undo = [&](const Error& e) {
+    std::vector<StoredRun::Unreplicated> kept = std::move(scan.unreplicated);
+    kept.erase(kept.begin() + static_cast<std::ptrdiff_t>(unreplicated_before), kept.end());
+    scan = std::move(before);
+    scan.unreplicated = std::move(kept);
+    return Status(e);
+  };
   const bool carried_on = take == stored.newest;
   if (carried_on) scan.before_newest = PositionsOf(scan.restored);
   SampleIntake before_batch = scan.restored;
@@ -302,7 +325,7 @@ Status CaptureIntake::ScanTake(const std::filesystem::path& take, bool replicate
   wire::SampleBatch b;
   for (;;) {
     Result<bool> more = log.Next(&b);
-    if (!more) return more.error();
+    if (!more) return undo(more.error());
     if (!*more) break;
     ++batches;
     bool unreplicated = false;
@@ -330,7 +353,6 @@ Status CaptureIntake::ScanTake(const std::filesystem::path& take, bool replicate
       scan.unreplicated.push_back({b, before_batch, scan.restored, in_take, carried_on});
     before_batch = scan.restored;
   }
-  stored.scanned = std::move(scan);
   if (carried_on) {
     stored.carried_on =
         StoredRun::CarriedOn{log.good_bytes(), log.file_bytes(), log.torn_tail(), batches, in_take};
@@ -407,9 +429,23 @@ Status CaptureIntake::Resume(StoredRun stored) {
           std::to_string(scan.skipped_in_newest) +
               " invalid samples in the resumed recording were skipped");
   }
+  // The log as it was read, a piece at a time: what is appended from now on is not in it.
+  auto rebuild = std::make_unique<Rebuild>();
   std::error_code ec;
-  if (!last || std::filesystem::exists(newest / "poses.bvh", ec)) {
+  const bool finished = !last || std::filesystem::exists(newest / "poses.bvh", ec);
+  Status readable;
+  if (!finished) {
+    readable = rebuild->log.Open(newest / "capture.pwlog", last->good_bytes);
+    if (readable && rebuild->log.file_bytes() != last->good_bytes)
+      readable = Error{"it is shorter than when it was read"};
+    if (!readable) {
+      Raise("recording_damaged", AlertSeverity::kWarning,
+            "cannot read " + newest.string() + " back: " + readable.error().message);
+    }
+  }
+  if (finished || !readable) {
     recording_id_ = 0;  // nothing to carry on: the next take gets its own
+    for (Awaiting& a : awaiting_) a.take = 0, a.take_samples = 0;
     return {};
   }
   if (options_.history && recording_id_) {
@@ -417,14 +453,6 @@ Status CaptureIntake::Resume(StoredRun stored) {
   }
   // The take was cut short (the server stopped): carry on recording it, and
   // rebuild the reconstruction from what it holds, for the BVH only.
-  // The log as it was read, a piece at a time: what is appended from now on is not in it.
-  auto rebuild = std::make_unique<Rebuild>();
-  if (Status s = rebuild->log.Open(newest / "capture.pwlog", last->good_bytes); !s) {
-    Raise("recording_damaged", AlertSeverity::kWarning,
-          "cannot read " + newest.string() + " back: " + s.error().message);
-    recording_id_ = 0;
-    return {};
-  }
   StartTake(newest, &*last);
   take_samples_ = synced_take_samples_ = last->samples;
   log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches) +
@@ -511,29 +539,40 @@ std::filesystem::path CaptureIntake::NewTakeDir(uint64_t run_id, int64_t* record
 Result<std::unique_ptr<CaptureIntake::TakenOver>> CaptureIntake::BeginTakeOver(
     uint64_t run_id) const {
   auto taken = std::make_unique<TakenOver>();
-  taken->dir = NewTakeDir(run_id, &taken->recording_id);
+  taken->staging = options_.data_dir / id_ / (".takeover-" + std::to_string(run_id));
   std::error_code ec;
-  std::filesystem::create_directories(taken->dir, ec);
-  if (ec) return Error{taken->dir.string() + ": cannot create: " + ec.message()};
-  if (Status s = taken->log.Open(taken->dir / "capture.pwlog.part", true); !s) return s.error();
+  std::filesystem::remove_all(taken->staging, ec);  // one cut short by a crash
+  std::filesystem::create_directories(taken->staging, ec);
+  if (ec) return Error{taken->staging.string() + ": cannot create: " + ec.message()};
+  if (Status s = taken->log.Open(taken->staging / "capture.pwlog", true); !s) return s.error();
   return taken;
 }
 
-Status CaptureIntake::EndTakeOver(uint64_t run_id, TakenOver& taken, size_t batches) const {
+Result<std::filesystem::path> CaptureIntake::EndTakeOver(uint64_t run_id, TakenOver& taken,
+                                                         size_t batches,
+                                                         int64_t* recording_id) const {
   // Written as this server's own log, which Resume then carries on as after a restart.
   Status s = taken.log.Sync();
   taken.log.Close();
+  if (s) s = WriteFileAtomically(taken.staging / "run", std::to_string(run_id));
+  if (s) s = SyncFile(taken.staging);
+  if (!s) return s.error();
+  // Known to the history before it is a take on disk.
+  const std::filesystem::path dir = NewTakeDir(run_id, recording_id);
   std::error_code ec;
-  if (s) std::filesystem::rename(taken.dir / "capture.pwlog.part", taken.dir / "capture.pwlog", ec);
-  if (s && ec) s = Error{taken.dir.string() + ": cannot name its capture log: " + ec.message()};
-  if (s) s = WriteFileAtomically(taken.dir / "run", std::to_string(run_id));
-  if (s) s = SyncFile(taken.dir);
-  if (s) s = SyncFile(taken.dir.parent_path());
-  if (s) {
-    log_("took the run over from the replica: " + std::to_string(batches) +
-         " batches another server stored, in " + taken.dir.string());
-  }
-  return s;
+  std::filesystem::rename(taken.staging, dir, ec);
+  if (ec) return Error{dir.string() + ": cannot make the take taken over: " + ec.message()};
+  // The take is whole in any case; only its folder's entry may not be durable yet.
+  if (Status synced = SyncFile(dir.parent_path()); !synced) log_(synced.error().message);
+  log_("took the run over from the replica: " + std::to_string(batches) +
+       " batches another server stored, in " + dir.string());
+  return dir;
+}
+
+void CaptureIntake::AbandonTakeOver(TakenOver& taken) const {
+  taken.log.Close();
+  std::error_code ec;
+  std::filesystem::remove_all(taken.staging, ec);
 }
 
 void CaptureIntake::StartTake(std::filesystem::path dir, const StoredRun::CarriedOn* logged) {

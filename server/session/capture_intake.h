@@ -113,7 +113,6 @@ class CaptureIntake {
     uint64_t generation = 0;                   // read_generation_ when it was asked for
     std::vector<std::filesystem::path> takes;  // the run's folders here, oldest first
     std::filesystem::path newest;              // the session's newest folder
-    std::vector<Result<SampleLog>> logs;       // each take's capture log, synced
     ReplicatedRun replicated;                  // what the replica holds of the run
     std::optional<Error> unreadable;           // the replica could not be read
     std::string not_taken_over;                // why the replica's take could not be written here
@@ -153,7 +152,7 @@ class CaptureIntake {
   // folder, the history and REPLICA (which may be used by the io thread
   // meanwhile), may write a new take's folder and history row, and logs; it
   // changes no member. Asked for at GENERATION: once it is not read_generation_,
-  // it stops before writing anything.
+  // it writes nothing more, and what it wrote is no take.
   StoredRun ReadStored(uint64_t run_id, SampleReplica* replica, uint64_t generation) const;
   // Adds what the log of TAKE holds to STORED's scan (the replica's copy
   // read: REPLICATED), reading it a record at a time; an error, and
@@ -173,16 +172,18 @@ class CaptureIntake {
   std::filesystem::path NewTakeDir(uint64_t run_id, int64_t* recording_id) const;
   // The run's take as another server left it in the replica, written as a
   // take of this server's for Resume to carry on, a batch at a time as the
-  // replica is read. Its log is written under another name, and the take
-  // made this run's (its "run" file) only once the log is whole: a
-  // takeover cut short is no take of the run, and is done again.
+  // replica is read. It is written in a staging folder (a dot's, which is
+  // no take), and becomes a take of the run, known to the history, only
+  // once its log is whole: a takeover cut short leaves nothing, and is done again.
   struct TakenOver {
-    std::filesystem::path dir;
-    int64_t recording_id = 0;
+    std::filesystem::path staging;
     SampleLogWriter log;
   };
   Result<std::unique_ptr<TakenOver>> BeginTakeOver(uint64_t run_id) const;
-  Status EndTakeOver(uint64_t run_id, TakenOver& taken, size_t batches) const;
+  // The take's folder, and its history row in *RECORDING_ID.
+  Result<std::filesystem::path> EndTakeOver(uint64_t run_id, TakenOver& taken, size_t batches,
+                                            int64_t* recording_id) const;
+  void AbandonTakeOver(TakenOver& taken) const;
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
   // The next piece of a resumed take's frames (Rebuild), then the next one

@@ -176,14 +176,20 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   EXPECT_EQ(run->held[kChest], 20u);
   EXPECT_EQ(run->batches, 1u);
   EXPECT_EQ(run->after_gap, 1u);
-  // The lost batch sent again, after those that followed it: the gap is filled.
+  // The lost batch sent again, after those that followed it: the gap is
+  // filled, and what waited for it is taken after it.
   replica->Publish(42, Chest(21, 20), ChestAt(20));
   replica->Wait(5);
-  run = replica->Run(42, Keep());
+  std::vector<wire::SampleBatch> taken;
+  run = replica->Run(42, Keep(&taken));
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 60u);
   EXPECT_EQ(run->batches, 3u);
   EXPECT_EQ(run->after_gap, 0u);
+  ASSERT_EQ(taken.size(), 3u);
+  EXPECT_EQ(taken[0].samples(0).sequence(), 1u);
+  EXPECT_EQ(taken[1].samples(0).sequence(), 21u);
+  EXPECT_EQ(taken[2].samples(0).sequence(), 41u);
   // Its first batch lost: nothing of the run is held.
   replica->Publish(7, Chest(41, 20), ChestAt(40));
   replica->Wait(5);

@@ -35,17 +35,21 @@ TEST(SampleLog, WritesAndReadsBack) {
   EXPECT_EQ(log->batches[4].samples(2).sequence(), 15u);
 }
 
-TEST(SampleLog, TornTailIsReportedAndOverwrittenOnAppend) {
-  testing::ScratchDir dir;
-  const auto path = dir.path() / "a.pwlog";
+// A log of two records whose last was cut short by a crash mid-record.
+void WriteTornLog(const std::filesystem::path& path) {
   {
     SampleLogWriter w;
     ASSERT_TRUE(w.Open(path, true).ok());
     ASSERT_TRUE(w.Append(Batch(0, 1, 2)).ok());
     ASSERT_TRUE(w.Append(Batch(0, 3, 2)).ok());
   }
-  const auto size = std::filesystem::file_size(path);
-  std::filesystem::resize_file(path, size - 3);  // a crash mid-record
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 3);
+}
+
+TEST(SampleLog, TornTailIsReportedAndOverwrittenOnAppend) {
+  testing::ScratchDir dir;
+  const auto path = dir.path() / "a.pwlog";
+  ASSERT_NO_FATAL_FAILURE(WriteTornLog(path));
   Result<SampleLog> torn = ReadSampleLog(path);
   ASSERT_TRUE(torn.ok());
   EXPECT_TRUE(torn->torn_tail);
@@ -67,13 +71,7 @@ TEST(SampleLog, TornTailIsReportedAndOverwrittenOnAppend) {
 TEST(SampleLog, ContinuedWhereItsReadEndedATornTailIsOverwritten) {
   testing::ScratchDir dir;
   const auto path = dir.path() / "a.pwlog";
-  {
-    SampleLogWriter w;
-    ASSERT_TRUE(w.Open(path, true).ok());
-    ASSERT_TRUE(w.Append(Batch(0, 1, 2)).ok());
-    ASSERT_TRUE(w.Append(Batch(0, 3, 2)).ok());
-  }
-  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 3);
+  ASSERT_NO_FATAL_FAILURE(WriteTornLog(path));
   Result<SampleLog> torn = ReadSampleLog(path);
   ASSERT_TRUE(torn.ok());
   SampleLogWriter w;
@@ -154,6 +152,14 @@ TEST(SampleLog, CorruptRecordNamesItsOffset) {
   EXPECT_NE(log.error().message.find("corrupt record at byte " + std::to_string(bytes->size())),
             std::string::npos)
       << log.error().message;
+  // A reader that met it reads nothing more: the file is no longer read
+  // where a record starts.
+  SampleLogReader r;
+  ASSERT_TRUE(r.Open(path).ok());
+  wire::SampleBatch b;
+  EXPECT_TRUE(r.Next(&b).ok());
+  EXPECT_FALSE(r.Next(&b).ok());
+  EXPECT_FALSE(r.Next(&b).ok());
 }
 
 TEST(SampleLog, FullDiskIsAnErrorNotACorruptFile) {

@@ -100,6 +100,13 @@ class CaptureIntakeTest : public ::testing::Test {
     }));
   }
 
+  // The session's folder holds no take, and nothing of a takeover cut short.
+  void ExpectNoTake() {
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(scratch_.path() / "ward-3", ec))
+      ADD_FAILURE() << e.path() << " is left";
+  }
+
   asio::io_context io_;
   testing::ScratchDir scratch_;
   MotionDatabase db_;  // no default set: every node here says what it wears
@@ -595,8 +602,7 @@ TEST_F(CaptureIntakeTest, ATakeoverCutShortIsNoTakeOfTheRunAndIsDoneAgain) {
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
   EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
   EXPECT_TRUE(out.starts.empty());
-  for (const auto& e : std::filesystem::directory_iterator(scratch_.path() / "ward-3"))
-    EXPECT_FALSE(std::filesystem::exists(e.path() / "run")) << e.path() << " is a take of the run";
+  ExpectNoTake();
   replicas.state->fail_after = -1;
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
   testing::LoopbackLink again(io_);
@@ -605,6 +611,34 @@ TEST_F(CaptureIntakeTest, ATakeoverCutShortIsNoTakeOfTheRunAndIsDoneAgain) {
   Result<SampleLog> log = ReadSampleLog(out.starts[0].bvh_path.parent_path() / "capture.pwlog");
   ASSERT_TRUE(log) << log.error().message;
   EXPECT_EQ(log->batches.size(), 2u);
+}
+
+// Given up while another server's take was being written from the stream:
+// that server may store more of the run meanwhile, so what was written is
+// no take, and the run is taken over afresh when the node comes back.
+TEST_F(CaptureIntakeTest, ATakeoverGivenUpMidReadLeavesNoTake) {
+  FakeReplicas replicas;
+  replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100)};
+  std::promise<void> second_batch;
+  replicas.state->between = second_batch.get_future().share();
+  options_.replicas = &replicas;
+  options_.read_back_wait_seconds = 0.02;
+  RecordedIntake out;
+  auto intake = MakeIntake(out);
+  EXPECT_FALSE(intake->ReadBack(42));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return replicas.state->runs == 1; }));
+  intake->GiveUp("another server owns session ward-3 now");
+  second_batch.set_value();
+  replicas.state->between = {};
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  EXPECT_EQ(replicas.state->runs, 2);
+  testing::LoopbackLink node(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 200u);
+  ASSERT_EQ(out.starts.size(), 1u);
+  int takes = 0;
+  for (const auto& e : std::filesystem::directory_iterator(scratch_.path() / "ward-3"))
+    takes += std::filesystem::exists(e.path() / "run");
+  EXPECT_EQ(takes, 1) << "the takeover given up was kept as a take too";
 }
 
 TEST_F(CaptureIntakeTest, ARunReadBackBeforeTheSessionWasGivenUpIsReadAgain) {

@@ -436,12 +436,16 @@ TEST_F(ServerProtocol, OnlyACredentialsNewestConnectionsPastTheClustersLimitAreC
     FrameDecoder d;
     return ReadUntil(s, &d, [](const wire::Envelope& e) { return e.has_welcome(); }).has_value();
   };
+  // N more of the family's viewers, each welcomed.
+  const auto family_viewers = [&](std::vector<asio::ip::tcp::socket>* into, int n) {
+    for (int i = 0; i < n; ++i) {
+      into->push_back(Connect());
+      Write(into->back(), ViewerHello(family_token_));
+      EXPECT_TRUE(welcomed(into->back()));
+    }
+  };
   std::vector<asio::ip::tcp::socket> aged;
-  for (int i = 0; i < 10; ++i) {
-    aged.push_back(Connect());
-    Write(aged.back(), ViewerHello(family_token_));
-    ASSERT_TRUE(welcomed(aged.back()));
-  }
+  family_viewers(&aged, 10);
   asio::ip::tcp::socket nurse = Connect();
   Write(nurse, ViewerHello());
   ASSERT_TRUE(welcomed(nurse));
@@ -452,11 +456,7 @@ TEST_F(ServerProtocol, OnlyACredentialsNewestConnectionsPastTheClustersLimitAreC
       std::chrono::duration<double>(CredentialCounts::kForgetSeconds + 0.2));
   counts.Set(family, 4);
   std::vector<asio::ip::tcp::socket> young;
-  for (int i = 0; i < 2; ++i) {
-    young.push_back(Connect());
-    Write(young.back(), ViewerHello(family_token_));
-    ASSERT_TRUE(welcomed(young.back()));
-  }
+  family_viewers(&young, 2);
   asio::ip::tcp::socket past = Connect();
   Write(past, ViewerHello(family_token_));
   bool closed = false;

@@ -23,9 +23,10 @@ struct FakeReplicas : SampleReplicas {
     bool wait_holds_all = false;                                   // Wait() makes everything held
     std::atomic<bool> unreadable{false};                           // Run() fails
     std::map<uint64_t, std::vector<wire::SampleBatch>> runs_held;  // what Run() reads of each run
-    std::shared_future<void> gate;    // when set, Run() waits for it (on the reading thread)
-    std::atomic<int> runs{0};         // Run() calls
-    std::atomic<int> fail_after{-1};  // Run() fails once it has handed this many batches
+    std::shared_future<void> gate;     // when set, Run() waits for it (on the reading thread)
+    std::shared_future<void> between;  // when set, Run() waits for it after its first batch
+    std::atomic<int> runs{0};          // Run() calls
+    std::atomic<int> fail_after{-1};   // Run() fails once it has handed this many batches
     std::function<void()> changed;
   };
   std::shared_ptr<State> state = std::make_shared<State>();
@@ -53,7 +54,10 @@ struct FakeReplicas : SampleReplicas {
       if (state->gate.valid()) state->gate.wait();
       if (state->unreadable) return Error{"the stream cannot be read"};
       ReplicatedRun run;
-      for (wire::SampleBatch b : state->runs_held[run_id]) {
+      auto held = state->runs_held.find(run_id);
+      if (held == state->runs_held.end()) return run;
+      for (wire::SampleBatch b : held->second) {
+        if (run.batches == 1 && state->between.valid()) state->between.wait();
         for (const wire::SensorSample& s : b.samples())
           run.held[s.site()] = std::max(run.held[s.site()], s.sequence());
         if (static_cast<int>(run.batches) == state->fail_after) {
