@@ -206,7 +206,13 @@ Status HistoryStore::Reconcile(const std::filesystem::path& data_dir) {
     if (!patient.is_directory()) continue;
     for (const auto& take : std::filesystem::directory_iterator(patient.path(), ec)) {
       if (!take.is_directory()) continue;
-      if (take.path().filename().string().starts_with(".")) continue;  // a takeover being written
+      // A takeover a crash cut short: no take, and done again if its node comes back.
+      if (take.path().filename().string().starts_with(".takeover-")) {
+        std::error_code gone;
+        std::filesystem::remove_all(take.path(), gone);
+        continue;
+      }
+      if (take.path().filename().string().starts_with(".")) continue;
       Result<std::optional<RecordingRow>> known = FindRecording(take.path());
       if (!known) return known.error();
       if (*known) continue;

@@ -176,7 +176,8 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
     } release;
     StoredRun stored;
     try {
-      stored = ReadStored(run_id, replica, generation);
+      // Given up, or the intake gone, while it waited: not read at all.
+      if (generation == read_generation_) stored = ReadStored(run_id, replica, generation);
     } catch (const std::exception& e) {  // out of memory, or the file system's
       stored = StoredRun();
       stored.unreadable = Error{"cannot read back what is stored of run " + std::to_string(run_id) +
@@ -184,6 +185,7 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
     }
     stored.run_id = run_id;
     stored.generation = generation;
+    stored.read_s = SteadySeconds();  // an error too is kept for the node's next hello
     return stored;
   });
   CollectRead(std::chrono::duration<double>(options_.read_back_wait_seconds));
@@ -275,14 +277,11 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     }
     stored.replicated = *r;
     if (taken) {
-      Result<std::filesystem::path> dir =
-          EndTakeOver(run_id, *taken, r->batches, &stored.recording_id);
-      if (!dir) {
-        AbandonTakeOver(*taken);
-        stored.not_taken_over = dir.error().message;
-      } else {
-        stored.takes.push_back(stored.newest = *dir);
-      }
+      Result<std::optional<std::filesystem::path>> dir =
+          EndTakeOver(run_id, *taken, r->batches, generation, &stored.recording_id);
+      if (!dir || !*dir) AbandonTakeOver(*taken);
+      if (!dir) stored.not_taken_over = dir.error().message;
+      if (dir && *dir) stored.takes.push_back(stored.newest = **dir);
     }
   }
   if (generation != read_generation_) return stored;  // not used
@@ -548,15 +547,16 @@ Result<std::unique_ptr<CaptureIntake::TakenOver>> CaptureIntake::BeginTakeOver(
   return taken;
 }
 
-Result<std::filesystem::path> CaptureIntake::EndTakeOver(uint64_t run_id, TakenOver& taken,
-                                                         size_t batches,
-                                                         int64_t* recording_id) const {
+Result<std::optional<std::filesystem::path>> CaptureIntake::EndTakeOver(
+    uint64_t run_id, TakenOver& taken, size_t batches, uint64_t generation,
+    int64_t* recording_id) const {
   // Written as this server's own log, which Resume then carries on as after a restart.
   Status s = taken.log.Sync();
   taken.log.Close();
   if (s) s = WriteFileAtomically(taken.staging / "run", std::to_string(run_id));
   if (s) s = SyncFile(taken.staging);
   if (!s) return s.error();
+  if (generation != read_generation_) return std::optional<std::filesystem::path>();  // given up
   // Known to the history before it is a take on disk.
   const std::filesystem::path dir = NewTakeDir(run_id, recording_id);
   std::error_code ec;
@@ -566,7 +566,7 @@ Result<std::filesystem::path> CaptureIntake::EndTakeOver(uint64_t run_id, TakenO
   if (Status synced = SyncFile(dir.parent_path()); !synced) log_(synced.error().message);
   log_("took the run over from the replica: " + std::to_string(batches) +
        " batches another server stored, in " + dir.string());
-  return dir;
+  return std::optional<std::filesystem::path>(dir);
 }
 
 void CaptureIntake::AbandonTakeOver(TakenOver& taken) const {
@@ -882,7 +882,7 @@ void CaptureIntake::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Enve
 
 void CaptureIntake::Tick() {
   // A run read back for a node that did not come back for it is let go (it
-  // may be an hour of samples); if the node does come back, it is read again.
+  // holds the tail the stream lacks); if the node does come back, it is read again.
   CollectRead(std::chrono::duration<double>(0));
   if (read_ && SteadySeconds() - read_->read_s > kReadKeptSeconds) read_.reset();
   if ((paused_ || rebuild_) && capture_) {

@@ -45,6 +45,8 @@ class CaptureIntake {
   // and OUT outlive the intake.
   CaptureIntake(asio::io_context& io, std::string session_id, const MotionDatabase& default_db,
                 const SessionOptions& options, IntakeOutput& out, Logger log);
+  // A read in progress is told to write nothing more, and waited for.
+  ~CaptureIntake() { ++read_generation_; }
 
   // Whether a capture node with credential CREDENTIAL must be refused: one
   // capture node per patient, so another device is refused while the
@@ -181,8 +183,10 @@ class CaptureIntake {
   };
   Result<std::unique_ptr<TakenOver>> BeginTakeOver(uint64_t run_id) const;
   // The take's folder, and its history row in *RECORDING_ID.
-  Result<std::filesystem::path> EndTakeOver(uint64_t run_id, TakenOver& taken, size_t batches,
-                                            int64_t* recording_id) const;
+  // Nothing, with no error, when the read became stale (GENERATION) meanwhile.
+  Result<std::optional<std::filesystem::path>> EndTakeOver(uint64_t run_id, TakenOver& taken,
+                                                           size_t batches, uint64_t generation,
+                                                           int64_t* recording_id) const;
   void AbandonTakeOver(TakenOver& taken) const;
   // Flushes the merger; once the take is written, ACK (when set) goes to ACK_TO.
   void EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack);
@@ -293,15 +297,16 @@ class CaptureIntake {
   bool take_ended_ = false;
 
   // How long a run read back waits for its node's next hello: a node
-  // refused busy comes back at once, after its other servers.
+  // refused busy comes back within 0.5 s, after its other servers.
   static constexpr double kReadKeptSeconds = 10;
+  // Counts the times the session was given up, or its lease was not held,
+  // and the intake's end: a read of before is not used (another server may
+  // have stored more since), and writes nothing more.
+  std::atomic<uint64_t> read_generation_{0};  // read by the reading thread too
   // ReadBack's read in progress; what it read, once done. Declared after
   // everything ReadStored uses: its destructor waits for the read.
   std::future<StoredRun> reading_;
   std::optional<StoredRun> read_;
-  // Counts the times the session was given up, or its lease was not held:
-  // a read of before is not used (another server may have stored more since).
-  std::atomic<uint64_t> read_generation_{0};  // read by the reading thread too
 
   // Written here, read by any thread (counters()).
   mutable std::mutex counters_mutex_;

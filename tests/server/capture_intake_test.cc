@@ -628,10 +628,18 @@ TEST_F(CaptureIntakeTest, ATakeoverGivenUpMidReadLeavesNoTake) {
   EXPECT_FALSE(intake->ReadBack(42));
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return replicas.state->runs == 1; }));
   intake->GiveUp("another server owns session ward-3 now");
+  // The next read is held up before it reads anything: what is on disk
+  // then is what the read given up left.
+  std::promise<void> next_read;
+  replicas.state->gate = next_read.get_future().share();  // the first read is past it
   second_batch.set_value();
-  replicas.state->between = {};
+  ASSERT_TRUE(testing::RunUntil(io_, [&] {
+    intake->ReadBack(42);
+    return replicas.state->runs == 2;
+  }));
+  ExpectNoTake();
+  next_read.set_value();
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
-  EXPECT_EQ(replicas.state->runs, 2);
   testing::LoopbackLink node(io_);
   EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 200u);
   ASSERT_EQ(out.starts.size(), 1u);

@@ -97,6 +97,10 @@ TEST(HistoryStore, AfterACrashNothingOnDiskIsUnknown) {
   std::filesystem::create_directories(dir.path() / "ward-3" / "b");
   ASSERT_TRUE(WriteFileAtomically(dir.path() / "ward-3" / "b" / "run", "42").ok());
   ASSERT_TRUE(WriteFileAtomically(dir.path() / "ward-3" / "b" / "poses.bvh", "x").ok());
+  // A takeover the crash cut short: no take, and removed.
+  std::filesystem::create_directories(dir.path() / "ward-3" / ".takeover-7");
+  ASSERT_TRUE(
+      WriteFileAtomically(dir.path() / "ward-3" / ".takeover-7" / "capture.pwlog", "x").ok());
   Result<std::unique_ptr<HistoryStore>> h = HistoryStore::Open(dir.path());
   ASSERT_TRUE(h.ok()) << h.error().message;
   Result<std::vector<RecordingRow>> recs = (*h)->Recordings("ward-3");
@@ -105,6 +109,7 @@ TEST(HistoryStore, AfterACrashNothingOnDiskIsUnknown) {
   EXPECT_EQ((*recs)[0].state, "interrupted");
   EXPECT_EQ((*recs)[1].state, "complete");
   EXPECT_EQ((*recs)[1].run_id, 42u);
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "ward-3" / ".takeover-7"));
 }
 
 TEST(HistoryStore, AVersionOneHistoryIsMigratedKeepingItsRows) {
