@@ -115,7 +115,7 @@ class JetStreamSamples::Replica : public SampleReplica {
   }
 
   Result<ReplicatedRun> Run(uint64_t run_id,
-                            const std::function<void(wire::SampleBatch&)>& take) override {
+                            const std::function<bool(wire::SampleBatch&)>& take) override {
     // Read up to the run's newest message, through an ordered consumer of its own.
     const std::string subject = Subject(session_id_, run_id);
     ReplicatedRun run;
@@ -151,11 +151,12 @@ class JetStreamSamples::Replica : public SampleReplica {
         if (m.from[site] > run.held[site]) return false;
       return true;
     };
+    bool stopped = false;  // by TAKE
     const auto take_it = [&](const Stored& m, wire::SampleBatch& batch) {
       for (int site = 0; site < kSensorSiteCount; ++site)
         run.held[site] = std::max(run.held[site], m.held[site]);
       ++run.batches;
-      take(batch);
+      stopped = !take(batch);
     };
     // A waiting message, read again by its sequence.
     const auto read_again = [&](const Stored& m, wire::SampleBatch* batch) -> Status {
@@ -174,7 +175,7 @@ class JetStreamSamples::Replica : public SampleReplica {
       return {};
     };
     Status reread;
-    for (uint64_t at = 0; s == NATS_OK && at < end;) {
+    for (uint64_t at = 0; s == NATS_OK && at < end && !stopped;) {
       s = natsSubscription_NextMsg(&msg, sub, Millis(owner_.options_.publish_timeout_seconds));
       if (s != NATS_OK) break;
       jsMsgMetaData* meta = nullptr;
@@ -204,9 +205,9 @@ class JetStreamSamples::Replica : public SampleReplica {
       }
       take_it(m, batch);
       // What waited for it may follow on now, in the stream's order.
-      for (bool took = true; took && reread;) {
+      for (bool took = true; took && reread && !stopped;) {
         took = false;
-        for (auto w = waiting.begin(); w != waiting.end() && reread;) {
+        for (auto w = waiting.begin(); w != waiting.end() && reread && !stopped;) {
           if (!follows(*w)) {
             ++w;
             continue;
@@ -223,6 +224,7 @@ class JetStreamSamples::Replica : public SampleReplica {
     run.after_gap = waiting.size();
     natsSubscription_Destroy(sub);
     if (!reread) return reread.error();
+    if (stopped) return Error{"JetStream: reading " + subject + " was stopped by its reader"};
     if (s != NATS_OK) return Error{"JetStream: cannot read " + subject + ": " + NatsWhy(s)};
     return run;
   }

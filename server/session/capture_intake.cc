@@ -249,16 +249,18 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
     // read is not used, and must not write a take from it.
     const auto stale = [&] { return generation != read_generation_; };
     const auto take = [&](wire::SampleBatch& batch) {
-      if (!take_over || !stored.not_taken_over.empty() || stale()) return;
+      if (stale()) return false;  // nothing of it is used: not read on
+      if (!take_over || !stored.not_taken_over.empty()) return true;
       if (!taken) {
         Result<std::unique_ptr<TakenOver>> begun = BeginTakeOver(run_id);
         if (!begun) {
           stored.not_taken_over = begun.error().message;
-          return;
+          return true;
         }
         taken = std::move(*begun);
       }
       if (Status s = taken->log.Append(batch); !s) stored.not_taken_over = s.error().message;
+      return true;
     };
     Result<ReplicatedRun> r = Error{"not read"};
     try {

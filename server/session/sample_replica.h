@@ -50,11 +50,11 @@ class SampleReplica {
   // on where that server left it, or what a restarted one did not replicate.
   // Each batch taken goes to TAKE as it is read, in the order it is taken
   // (an hour of samples is never held whole; a batch after a gap waits,
-  // and is taken once the gap is filled). Called on a thread of the
-  // session's own, while the io thread may call the others (the reading
-  // takes seconds for a long run).
+  // and is taken once the gap is filled); TAKE returning false stops the
+  // read, an error. Called on a thread of the session's own, while the io
+  // thread may call the others (the reading takes seconds for a long run).
   virtual Result<ReplicatedRun> Run(uint64_t run_id,
-                                    const std::function<void(wire::SampleBatch&)>& take) = 0;
+                                    const std::function<bool(wire::SampleBatch&)>& take) = 0;
 };
 
 class SampleReplicas {

@@ -59,9 +59,10 @@ StreamContents Read(const std::string& url, const std::string& subject) {
 }
 
 // A replica's Run() that keeps what it takes in *TAKEN, or (none) drops it.
-std::function<void(wire::SampleBatch&)> Keep(std::vector<wire::SampleBatch>* taken = nullptr) {
+std::function<bool(wire::SampleBatch&)> Keep(std::vector<wire::SampleBatch>* taken = nullptr) {
   return [taken](wire::SampleBatch& b) {
     if (taken) taken->push_back(b);
+    return true;
   };
 }
 
@@ -176,6 +177,10 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   EXPECT_EQ(run->held[kChest], 20u);
   EXPECT_EQ(run->batches, 1u);
   EXPECT_EQ(run->after_gap, 1u);
+  // A reader that has what it needs stops the read.
+  int handed = 0;
+  EXPECT_FALSE(replica->Run(42, [&](wire::SampleBatch&) { return ++handed < 1; }));
+  EXPECT_EQ(handed, 1);
   // The lost batch sent again, after those that followed it: the gap is
   // filled, and what waited for it is taken after it.
   replica->Publish(42, Chest(21, 20), ChestAt(20));

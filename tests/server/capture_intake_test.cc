@@ -618,7 +618,7 @@ TEST_F(CaptureIntakeTest, ATakeoverCutShortIsNoTakeOfTheRunAndIsDoneAgain) {
 // no take, and the run is taken over afresh when the node comes back.
 TEST_F(CaptureIntakeTest, ATakeoverGivenUpMidReadLeavesNoTake) {
   FakeReplicas replicas;
-  replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100)};
+  replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100), Chest(201, 100)};
   std::promise<void> second_batch;
   replicas.state->between = second_batch.get_future().share();
   options_.replicas = &replicas;
@@ -638,10 +638,11 @@ TEST_F(CaptureIntakeTest, ATakeoverGivenUpMidReadLeavesNoTake) {
     return replicas.state->runs == 2;
   }));
   ExpectNoTake();
+  EXPECT_EQ(replicas.state->handed_before_stop, 2) << "the read given up went on to the end";
   next_read.set_value();
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
   testing::LoopbackLink node(io_);
-  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 200u);
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 300u);
   ASSERT_EQ(out.starts.size(), 1u);
   int takes = 0;
   for (const auto& e : std::filesystem::directory_iterator(scratch_.path() / "ward-3"))

@@ -26,7 +26,8 @@ struct FakeReplicas : SampleReplicas {
     std::shared_future<void> gate;     // when set, Run() waits for it (on the reading thread)
     std::shared_future<void> between;  // when set, Run() waits for it after its first batch
     std::atomic<int> runs{0};          // Run() calls
-    std::atomic<int> fail_after{-1};   // Run() fails once it has handed this many batches
+    std::atomic<int> handed_before_stop{-1};  // batches a Run() handed before TAKE stopped it
+    std::atomic<int> fail_after{-1};          // Run() fails once it has handed this many batches
     std::function<void()> changed;
   };
   std::shared_ptr<State> state = std::make_shared<State>();
@@ -49,7 +50,7 @@ struct FakeReplicas : SampleReplicas {
       state->held = state->published.size();
     }
     Result<ReplicatedRun> Run(uint64_t run_id,
-                              const std::function<void(wire::SampleBatch&)>& take) override {
+                              const std::function<bool(wire::SampleBatch&)>& take) override {
       ++state->runs;
       if (state->gate.valid()) state->gate.wait();
       if (state->unreadable) return Error{"the stream cannot be read"};
@@ -64,7 +65,10 @@ struct FakeReplicas : SampleReplicas {
           return Error{"the stream went away mid-read"};
         }
         ++run.batches;
-        take(b);
+        if (!take(b)) {
+          state->handed_before_stop = static_cast<int>(run.batches);
+          return Error{"stopped by its reader"};
+        }
       }
       return run;
     }
