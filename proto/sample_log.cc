@@ -36,11 +36,7 @@ Status SampleLogWriter::Open(const std::filesystem::path& path, bool truncate) {
   if (!truncate && std::filesystem::exists(path, ec)) {
     SampleLogReader read;
     Status s = read.Open(path);
-    wire::SampleBatch batch;
-    for (Result<bool> more = true; s && *more;) {
-      more = read.Next(&batch);
-      if (!more) s = more.error();
-    }
+    if (s) s = read.ReadToEnd([](wire::SampleBatch&) {});
     if (!s) return s;
     return Continue(path, read.good_bytes(), read.file_bytes());
   }
@@ -202,17 +198,23 @@ Result<bool> SampleLogReader::ReadRecord(wire::SampleBatch* batch) {
   return true;
 }
 
+Status SampleLogReader::ReadToEnd(const std::function<void(wire::SampleBatch&)>& each) {
+  wire::SampleBatch batch;
+  for (;;) {
+    Result<bool> more = Next(&batch);
+    if (!more) return more.error();
+    if (!*more) return {};
+    each(batch);
+  }
+}
+
 namespace {
 
 Result<SampleLog> ReadAll(SampleLogReader& reader) {
   SampleLog log;
-  wire::SampleBatch batch;
-  for (;;) {
-    Result<bool> more = reader.Next(&batch);
-    if (!more) return more.error();
-    if (!*more) break;
-    log.batches.push_back(std::move(batch));
-  }
+  Status s =
+      reader.ReadToEnd([&log](wire::SampleBatch& b) { log.batches.push_back(std::move(b)); });
+  if (!s) return s.error();
   log.torn_tail = reader.torn_tail();
   log.good_bytes = reader.good_bytes();
   log.file_bytes = reader.file_bytes();

@@ -7,6 +7,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <istream>
 #include <memory>
 #include <string>
@@ -74,6 +75,8 @@ class SampleLogReader {
   // The next batch (true), or the end (false): after the last whole record,
   // and a torn one after it is dropped (torn_tail).
   Result<bool> Next(wire::SampleBatch* batch);
+  // Every batch left, each to EACH in turn, or the first error.
+  Status ReadToEnd(const std::function<void(wire::SampleBatch&)>& each);
   bool torn_tail() const { return torn_; }
   size_t good_bytes() const { return at_; }   // where the last whole record read ends
   size_t file_bytes() const { return end_; }  // the size read from

@@ -295,7 +295,6 @@ CaptureIntake::StoredRun CaptureIntake::ReadStored(uint64_t run_id, SampleReplic
                                        " back: " + s.error().message);
     }
   }
-  stored.read_s = SteadySeconds();
   return stored;
 }
 
