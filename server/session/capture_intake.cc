@@ -363,6 +363,9 @@ Status CaptureIntake::ScanTake(const std::filesystem::path& take, bool replicate
 Status CaptureIntake::Resume(StoredRun stored) {
   recording_id_ = stored.recording_id;
   if (stored.unreadable) return *stored.unreadable;
+  // Going on without it would leave what the stream holds out of the
+  // recording for good: refused, and taken over again when the node is back.
+  if (!stored.not_taken_over.empty()) return Error{stored.not_taken_over};
   const std::filesystem::path& newest = stored.newest;
   const ReplicatedRun& in_replica = stored.replicated;
   if (in_replica.after_gap || in_replica.unusable) {
@@ -373,8 +376,6 @@ Status CaptureIntake::Resume(StoredRun stored) {
               " unusable messages: they are not counted as stored");
   }
   const SitePositions& replicated = in_replica.held;
-  if (!stored.not_taken_over.empty())
-    Raise("recording_damaged", AlertSeverity::kWarning, stored.not_taken_over);
   for (const std::string& why : stored.unreadable_logs)
     Raise("recording_damaged", AlertSeverity::kWarning, why);
   // The log holds what an earlier server stored and may have died before

@@ -613,6 +613,39 @@ TEST_F(CaptureIntakeTest, ATakeoverCutShortIsNoTakeOfTheRunAndIsDoneAgain) {
   EXPECT_EQ(log->batches.size(), 2u);
 }
 
+// A takeover this server cannot write (its disk) is no take that goes on
+// without what the stream held: the node is refused until it can be written.
+TEST_F(CaptureIntakeTest, ATakeoverThatCannotBeWrittenRefusesTheNodeUntilItCan) {
+  FakeReplicas replicas;
+  replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100)};
+  options_.replicas = &replicas;
+  RecordedIntake out;
+  auto intake = MakeIntake(out);
+  // No folder can be made for the session.
+  ASSERT_TRUE(WriteFileAtomically(scratch_.path() / "ward-3", "in the way"));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  testing::LoopbackLink node(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 0u)
+      << "what the stream holds was said to be held here";
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
+  EXPECT_EQ(out.Alerted("recording_failed"), 1);
+  EXPECT_TRUE(out.starts.empty());
+  std::filesystem::remove(scratch_.path() / "ward-3");
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
+  testing::LoopbackLink again(io_);
+  EXPECT_EQ(Held(intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly)), 200u);
+  ASSERT_EQ(out.starts.size(), 1u);
+  Result<SampleLog> log = ReadSampleLog(out.starts[0].bvh_path.parent_path() / "capture.pwlog");
+  ASSERT_TRUE(log) << log.error().message;
+  EXPECT_EQ(log->batches.size(), 2u);
+  intake->OnSamples(again.server_end.get(), Chest(201, 20));
+  replicas.Hold(replicas.state->published.size());
+  ASSERT_TRUE(
+      testing::RunUntil(io_, [&] { return LastAck(again) && Held(*LastAck(again)) == 220; }));
+  EXPECT_EQ(out.Alerted("recording_resumed"), 1);
+}
+
 // Given up while another server's take was being written from the stream:
 // that server may store more of the run meanwhile, so what was written is
 // no take, and the run is taken over afresh when the node comes back.
