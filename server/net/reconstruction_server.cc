@@ -19,6 +19,10 @@ constexpr size_t kHistoryRecordings = 300, kHistoryDays = 400, kHistoryAlerts = 
 // What one credential may hold open at once (a family's few screens), and
 // replays per session (each holds a recording in memory).
 constexpr size_t kConnectionsPerCredential = 16, kReplaysPerSession = 4;
+// A credential above its limit over the cluster this long is cut back
+// whatever its connections' age: longer than a dead server's connections
+// are counted, and than the others take to say theirs.
+constexpr double kOverLimitSeconds = CredentialCounts::kForgetSeconds + 2;
 
 // A connection that counts against its credential's limit: not on its way
 // out (a viewer that stops reading stays open until its last message is written).
@@ -496,15 +500,22 @@ std::map<std::string, uint32_t> ReconstructionServer::OpenByCredential() const {
 void ReconstructionServer::ShareCredentialCounts() {
   std::map<std::string, uint32_t> open = OpenByCredential();
   const double now = SteadySeconds();
+  std::map<std::string, double> over_since;
   for (auto& [credential, here] : open) {
     const uint32_t elsewhere = options_.credential_counts->Elsewhere(credential);
     if (here + elsewhere <= kConnectionsPerCredential) continue;
-    // Only connections made since the others could have said theirs: an
-    // older one was let in when the cluster's count was known to be below.
+    const auto was = over_limit_since_.find(credential);
+    const double since = over_since[credential] =
+        was == over_limit_since_.end() ? now : was->second;
+    // Connections made since the others could have said theirs: an older
+    // one was let in when the cluster's count was known to be below. Unless
+    // it stays above longer than a dead server is counted: then the count
+    // was not known (two sides of a partition each let their own in).
+    const bool settled = now - since >= kOverLimitSeconds;
     std::vector<Peer*> newest;
     for (auto& [key, peer] : peers_) {
       if (peer->session && Counts(peer->socket) && peer->credential == credential &&
-          now - peer->welcomed_s < CredentialCounts::kForgetSeconds) {
+          (settled || now - peer->welcomed_s < CredentialCounts::kForgetSeconds)) {
         newest.push_back(peer.get());
       }
     }
@@ -520,6 +531,7 @@ void ReconstructionServer::ShareCredentialCounts() {
       --here;
     }
   }
+  over_limit_since_ = std::move(over_since);
   options_.credential_counts->Share(open);
 }
 

@@ -95,7 +95,8 @@ class ReconstructionServer {
   // Tells the other servers this server's connections per credential, and
   // closes the newest of a credential that holds more than it may over the
   // cluster: connections made at several servers at once, before either
-  // had heard of the other's.
+  // had heard of the other's, and, once it has held more for
+  // kOverLimitSeconds, any (a NATS partition healed: each side let its own in).
   void ShareCredentialCounts();
   wire::Envelope History(const std::string& patient);
   // Whether PEER asked the history (a reply, a recording to replay) less
@@ -116,7 +117,8 @@ class ReconstructionServer {
   size_t unauthenticated_ = 0;
   std::map<std::string, size_t> unauthenticated_by_address_;
   std::map<FramedSocket*, std::unique_ptr<Peer>> peers_;
-  ReconstructionPool pool_;  // outlives the sessions
+  std::map<std::string, double> over_limit_since_;  // credential: SteadySeconds
+  ReconstructionPool pool_;                         // outlives the sessions
   std::map<std::string, std::unique_ptr<Session>> sessions_;
   bool stopped_ = false;
 };

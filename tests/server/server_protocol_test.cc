@@ -485,6 +485,53 @@ TEST_F(ServerProtocol, OnlyACredentialsNewestConnectionsPastTheClustersLimitAreC
   EXPECT_TRUE(counts.LastShared().empty());
 }
 
+// After a NATS partition heals, a credential may hold more than its limit
+// over the cluster with every connection old: each side let its own in.
+// Once that has lasted longer than the counts take to settle, the newest are
+// cut, whatever their age.
+TEST_F(ServerProtocol, ACredentialLongAboveTheClustersLimitIsCutBackHoweverOldItsConnections) {
+  StopServer();
+  FakeCounts counts;
+  ServerOptions o = DefaultOptions();
+  o.credential_counts = &counts;
+  o.idle_timeout_seconds = 60;  // the viewers say nothing for longer than the default
+  StartServer(o);
+  const std::string family = credentials_.all()[3].id;  // Sam's
+  std::vector<asio::ip::tcp::socket> viewers;
+  for (int i = 0; i < 12; ++i) {
+    viewers.push_back(Connect());
+    Write(viewers.back(), ViewerHello(family_token_));
+    FrameDecoder d;
+    ASSERT_TRUE(
+        ReadUntil(viewers.back(), &d, [](const wire::Envelope& e) { return e.has_welcome(); }));
+  }
+  std::this_thread::sleep_for(
+      std::chrono::duration<double>(CredentialCounts::kForgetSeconds + 0.2));
+  // The other side of the partition let 8 in: 20 over the cluster.
+  counts.Set(family, 8);
+  const auto healed = std::chrono::steady_clock::now();
+  const auto shared_here = [&] { return counts.LastShared()[family]; };
+  while (shared_here() == 12 &&
+         std::chrono::steady_clock::now() - healed < std::chrono::seconds(10))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - healed).count(),
+            CredentialCounts::kForgetSeconds + 1)
+      << "old connections were cut before the cluster's count could have settled";
+  // Its share, then the rest: the fake other server cuts none of its own.
+  while (shared_here() > 8 && std::chrono::steady_clock::now() - healed < std::chrono::seconds(12))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(shared_here(), 8u);
+  bool closed = false;
+  for (size_t i = 0; i < viewers.size(); ++i) {
+    std::vector<wire::Envelope> got = Drained(viewers[i], &closed);
+    EXPECT_EQ(closed, i >= 8) << "viewer " << i << ": not the newest cut";
+    if (closed) {
+      ASSERT_FALSE(got.empty());
+      EXPECT_EQ(got.back().error().code(), wire::ERROR_TOO_MANY);
+    }
+  }
+}
+
 struct VmcBundle {
   float time;  // /VMC/Ext/T: the pose's
   std::map<std::string, glm::dquat> bones;
