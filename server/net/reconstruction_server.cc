@@ -266,10 +266,9 @@ void ReconstructionServer::OnHello(Peer* peer, const wire::Hello& h) {
                   "session " + h.session_id() + " already has a live capture node");
   }
   // What is stored of a run new here is read back off this thread first.
-  if (h.role() == wire::ROLE_CAPTURE && !session->CaptureReadBack(h.run_id())) {
-    return Refuse(peer, wire::ERROR_BUSY,
-                  "reading back what is stored of run " + std::to_string(h.run_id()) +
-                      "; come back in a moment");
+  if (std::string why;
+      h.role() == wire::ROLE_CAPTURE && !session->CaptureReadBack(h.run_id(), worn, &why)) {
+    return Refuse(peer, wire::ERROR_BUSY, why + "; come back in a moment");
   }
   Authenticated(peer);
   peer->socket->set_max_frame(kMaxFrameBytes);

@@ -153,19 +153,27 @@ void CaptureIntake::ResumeReading() {
   if (capture_) capture_->ResumeReading();
 }
 
-bool CaptureIntake::ReadBack(uint64_t run_id) {
+bool CaptureIntake::ReadBack(uint64_t run_id, SiteMask worn, std::string* why) {
+  const auto waits_for = [&](std::string what) {
+    if (why) *why = std::move(what);
+    // The node is here, waiting: not silent, so not offline.
+    if (capture_heard_s_ > 0) capture_heard_s_ = SteadySeconds();
+    return false;
+  };
+  if (rebuild_ && (run_id != run_id_ || (worn.any() && worn != worn_))) {
+    return waits_for("rebuilding the reconstruction of the take of run " + std::to_string(run_id_) +
+                     " resumed here");
+  }
   if (run_id == run_id_) return true;  // nothing to resume: the run goes on
   // Before anything is read, so that the welcome waits for the replica. If
   // it cannot be opened, the attach tries again and refuses the node, saying why.
   if (!OpenReplica()) return true;
   CollectRead(std::chrono::duration<double>(0));
   if (read_ && read_->run_id == run_id) return true;
-  // The node is here, waiting: not silent, so not offline.
-  if (capture_heard_s_ > 0) capture_heard_s_ = SteadySeconds();
-  if (reading_.valid()) return false;  // another hello's read: not waited for again
+  const std::string reading = "reading back what is stored of run " + std::to_string(run_id);
+  if (reading_.valid()) return waits_for(reading);  // another hello's read: not waited for again
   read_.reset();
-  log_("reading back what is stored of run " + std::to_string(run_id) +
-       " (its capture node is welcomed once it is read)");
+  log_(reading + " (its capture node is welcomed once it is read)");
   reading_ = std::async(std::launch::async, [this, run_id, replica = replica_.get(),
                                              generation = read_generation_.load()] {
     // A few at a time: they share the disk and the cores with the reconstruction.
@@ -189,7 +197,7 @@ bool CaptureIntake::ReadBack(uint64_t run_id) {
     return stored;
   });
   CollectRead(std::chrono::duration<double>(options_.read_back_wait_seconds));
-  return read_ && read_->run_id == run_id;
+  return (read_ && read_->run_id == run_id) || waits_for(reading);
 }
 
 void CaptureIntake::ForgetReadBack() {

@@ -52,13 +52,16 @@ class CaptureIntake {
   // capture node per patient, so another device is refused while the
   // capture link is open; the same device resuming is not.
   bool CaptureBusy(const std::string& credential) const;
-  // Whether a capture node's hello of run RUN_ID can be welcomed now. A run
-  // new here is resumed from what is stored of it (its capture logs, and
-  // what the replica holds), and reading that back takes seconds for a long
-  // run: it is read on a thread of its own, which the io thread waits for
-  // SessionOptions::read_back_wait_seconds at most. False: still reading
-  // (the node is refused, comes back, and is welcomed once it is read).
-  bool ReadBack(uint64_t run_id);
+  // Whether a capture node's hello of run RUN_ID, wearing WORN (none: not
+  // said), can be welcomed now. A run new here is resumed from what is
+  // stored of it (its capture logs, and what the replica holds), and reading
+  // that back takes seconds for a long run: it is read on a thread of its
+  // own, which the io thread waits for SessionOptions::read_back_wait_seconds
+  // at most. Nor can a hello that would end the take being rebuilt (another
+  // run, other remotes): the rest of it would be rebuilt at once, on the io
+  // thread and queued whole. False: the node is refused, comes back, and is
+  // welcomed once it can be; WHY says what it waits for.
+  bool ReadBack(uint64_t run_id, SiteMask worn = {}, std::string* why = nullptr);
   // This server does not hold the session's lease now: what was read of a
   // run is not used (another server may store more of it meanwhile).
   void ForgetReadBack();

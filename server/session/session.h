@@ -40,9 +40,11 @@ class Session : private ReconstructionPool::Task, private IntakeOutput, private 
 
   // The capture link (see CaptureIntake).
   bool CaptureBusy(const std::string& credential) const { return intake_->CaptureBusy(credential); }
-  // Whether a capture node's hello of RUN_ID can be welcomed now
-  // (CaptureIntake::ReadBack): false, it must come back.
-  bool CaptureReadBack(uint64_t run_id) { return intake_->ReadBack(run_id); }
+  // Whether a capture node's hello of RUN_ID wearing WORN can be welcomed
+  // now (CaptureIntake::ReadBack): false, it must come back, for WHY.
+  bool CaptureReadBack(uint64_t run_id, SiteMask worn, std::string* why) {
+    return intake_->ReadBack(run_id, worn, why);
+  }
   // This server does not hold the session's lease now (CaptureIntake::ForgetReadBack).
   void ForgetReadBack() { intake_->ForgetReadBack(); }
   wire::Welcome AttachCapture(std::shared_ptr<FramedSocket> socket, uint64_t run_id,

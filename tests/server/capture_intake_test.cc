@@ -290,6 +290,38 @@ TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
   EXPECT_EQ(after.RebuildingFor(), 0);
 }
 
+// A node back with another run, or other remotes, while its take is rebuilt
+// would end that take, and have the rest of it rebuilt at once (on the io
+// thread, and queued whole): it waits until the take is rebuilt.
+TEST_F(CaptureIntakeTest, ANodeThatWouldEndTheTakeBeingRebuiltWaitsUntilItIs) {
+  CaptureIntake& after = Restart(10'000);
+  ASSERT_FALSE(HasFatalFailure());
+  ThrottledOutput& out = throttled_;
+  auto node = std::make_unique<testing::LoopbackLink>(io_);
+  after.AttachCapture(node->server_end, 42, "laptop", kChestOnly);
+  io_.run_for(std::chrono::milliseconds(100));
+  ASSERT_LT(out.frames.size(), 9'900u);
+  after.DetachCapture(node->server_end.get());
+  std::string why;
+  EXPECT_FALSE(after.ReadBack(43, kChestOnly, &why));
+  EXPECT_NE(why.find("rebuilding the reconstruction of the take of run 42"), std::string::npos)
+      << why;
+  SiteMask two = kChestOnly;
+  two.set(static_cast<int>(SensorSite::kWaist));
+  EXPECT_FALSE(after.ReadBack(42, two)) << "other remotes end the take too";
+  EXPECT_TRUE(after.ReadBack(42, kChestOnly)) << "the run itself goes on after it";
+  for (int i = 0; i < 200 && !after.ReadBack(43, kChestOnly); ++i) {
+    out.CatchUp();
+    io_.run_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(after.ReadBack(43, kChestOnly)) << "the rebuilding stalled";
+  node = std::make_unique<testing::LoopbackLink>(io_);
+  after.AttachCapture(node->server_end, 43, "laptop", kChestOnly);
+  EXPECT_LE(out.most_waiting, 100u + 2'000u) << "the rest was queued whole";
+  EXPECT_EQ(out.ends.size(), 1u);
+  EXPECT_GE(out.frames.size(), 9'990u) << "the take ended before all of it was rebuilt";
+}
+
 // A sample that comes while the take is still rebuilt (the link is paused,
 // so only should one slip through) waits for all of the take's frames.
 TEST_F(CaptureIntakeTest, ASampleWhileTheTakeIsRebuiltComesAfterAllOfIt) {
