@@ -522,6 +522,7 @@ void CaptureIntake::Rebuilt(size_t samples) {
   merger_->Drain([this](const MergedFrame& f) { out_.PushFrame(f, /*live=*/false); });
   if (more) return;
   rebuild_.reset();
+  if (std::exchange(end_when_rebuilt_, false)) return EndTake({}, nullptr);
   if (capture_ && !paused_) capture_->ResumeReading();
 }
 
@@ -932,7 +933,7 @@ void CaptureIntake::Tick() {
 }
 
 void CaptureIntake::MovedTo(const std::string& server) {
-  if (capture_ || !merger_) return;
+  if (capture_ || !merger_ || end_when_rebuilt_) return;
   // A status NATS held back while that server was away may come just after
   // the node's link here dropped; one that has moved has been silent here longer.
   if (capture_heard_s_ > 0 && SteadySeconds() - capture_heard_s_ < options_.offline_alert_seconds)
@@ -947,7 +948,8 @@ void CaptureIntake::MovedTo(const std::string& server) {
 }
 
 double CaptureIntake::RebuildingFor() const {
-  return rebuild_ ? SteadySeconds() - rebuild_->started_s : 0;
+  // Given up, no node waits for it.
+  return rebuild_ && !end_when_rebuilt_ ? SteadySeconds() - rebuild_->started_s : 0;
 }
 
 bool CaptureIntake::HeardWithin(double seconds) const {
@@ -960,7 +962,10 @@ void CaptureIntake::GiveUp(const std::string& why) {
   awaiting_.clear();
   end_pending_ = false;
   if (replica_) replica_->Forget();
-  Close();
+  if (rebuild_)
+    end_when_rebuilt_ = true;
+  else
+    Close();
   // Resumed afresh if the node comes back: from the logs and the replica.
   run_id_ = 0;
   ForgetReadBack();
@@ -969,6 +974,17 @@ void CaptureIntake::GiveUp(const std::string& why) {
 
 bool CaptureIntake::Close() {
   if (!merger_) return false;
+  if (rebuild_) {
+    // Rebuilding the rest at once could take minutes and queue it whole.
+    if (Status s = Sync(); !s) log_(s.error().message);
+    capture_log_.Close();
+    rebuild_.reset();
+    merger_.reset();
+    end_when_rebuilt_ = false;
+    log_("stopped while rebuilding the take in " + take_dir_.string() +
+         ": the next start rebuilds it");
+    return false;
+  }
   EndTake({}, nullptr);
   return true;
 }

@@ -83,10 +83,13 @@ class CaptureIntake {
 
   // Once a second: lost and returning remotes, a silent capture node.
   void Tick();
-  // Ends the take in progress (server shutdown); false when there is none.
+  // Ends the take in progress (server shutdown); false when there is none
+  // to wait for. A take still being rebuilt is left as a crash leaves it,
+  // whole in its log, for the next start to rebuild: not rebuilt at once.
   bool Close();
   // Another server owns the session now: the capture link is refused for
-  // WHY (ERROR_BUSY: the node goes on to that server) and the take ends.
+  // WHY (ERROR_BUSY: the node goes on to that server) and the take ends,
+  // once rebuilt if it is being rebuilt (a piece at a time, without the node).
   void GiveUp(const std::string& why);
   // Another server has the capture node now (its status came through the
   // relay): a take left open here ends, and a capture_offline raised for it
@@ -266,6 +269,7 @@ class CaptureIntake {
     double started_s = 0;  // SteadySeconds()
   };
   std::unique_ptr<Rebuild> rebuild_;
+  bool end_when_rebuilt_ = false;  // given up meanwhile
   bool rebuild_step_posted_ = false;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;

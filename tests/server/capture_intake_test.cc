@@ -322,6 +322,55 @@ TEST_F(CaptureIntakeTest, ANodeThatWouldEndTheTakeBeingRebuiltWaitsUntilItIs) {
   EXPECT_GE(out.frames.size(), 9'990u) << "the take ended before all of it was rebuilt";
 }
 
+// Given up while its take is rebuilt: the rebuild goes on without the node,
+// a piece at a time, and the take ends once it is whole.
+TEST_F(CaptureIntakeTest, GivenUpWhileItsTakeIsRebuiltTheTakeEndsOnceItIs) {
+  CaptureIntake& after = Restart(10'000);
+  ASSERT_FALSE(HasFatalFailure());
+  ThrottledOutput& out = throttled_;
+  testing::LoopbackLink node(io_);
+  after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  io_.run_for(std::chrono::milliseconds(100));
+  ASSERT_LT(out.frames.size(), 9'900u);
+  after.GiveUp("another server owns session ward-3 now");
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_TRUE(out.ends.empty()) << "ended before it was rebuilt";
+  EXPECT_EQ(after.RebuildingFor(), 0) << "no node waits for it";
+  EXPECT_LE(out.most_waiting, 100u + 2'000u) << "the rest was queued whole";
+  // The pipeline keeps up: the link is gone, so nothing else keeps io_ running.
+  EXPECT_TRUE(testing::RunUntil(io_, [&] {
+    out.CatchUp();
+    return !out.ends.empty();
+  })) << "the rebuilding stalled";
+  ASSERT_EQ(out.ends.size(), 1u);
+  EXPECT_GE(out.frames.size(), 9'990u);
+  EXPECT_FALSE(after.in_take());
+}
+
+// Stopped while a take is rebuilt: the rest is not rebuilt at once (a stop
+// that takes minutes, the rest queued whole). The take is left as a crash
+// leaves it, whole in its log, and the next start rebuilds it.
+TEST_F(CaptureIntakeTest, StoppedWhileATakeIsRebuiltItIsLeftToTheNextStart) {
+  CaptureIntake& after = Restart(10'000);
+  ASSERT_FALSE(HasFatalFailure());
+  ThrottledOutput& out = throttled_;
+  testing::LoopbackLink node(io_);
+  after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  io_.run_for(std::chrono::milliseconds(100));
+  ASSERT_LT(out.frames.size(), 9'900u);
+  const std::filesystem::path take = out.starts.at(0).bvh_path.parent_path();
+  EXPECT_FALSE(after.Close()) << "the take was ended: its rest rebuilt at once";
+  EXPECT_TRUE(out.ends.empty());
+  EXPECT_LE(out.most_waiting, 100u + 2'000u) << "the rest was queued whole";
+  RecordedIntake next;
+  auto again = MakeIntake(next);
+  testing::LoopbackLink back(io_);
+  EXPECT_EQ(Held(again->AttachCapture(back.server_end, 42, "laptop", kChestOnly)), 10'000u);
+  ASSERT_EQ(next.starts.size(), 1u);
+  EXPECT_EQ(next.starts[0].bvh_path.parent_path(), take) << "not carried on";
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return next.frames.size() >= 9'990u; }));
+}
+
 // A sample that comes while the take is still rebuilt (the link is paused,
 // so only should one slip through) waits for all of the take's frames.
 TEST_F(CaptureIntakeTest, ASampleWhileTheTakeIsRebuiltComesAfterAllOfIt) {
