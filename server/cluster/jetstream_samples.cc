@@ -100,13 +100,6 @@ class JetStreamSamples::Replica : public SampleReplica {
     return held_;
   }
 
-  void Wait(double seconds) override {
-    jsPubOptions options;
-    jsPubOptions_Init(&options);
-    options.MaxWait = Millis(seconds);
-    js_PublishAsyncComplete(owner_.js_, &options);  // a timeout leaves Held() as it is
-  }
-
   void Forget() override {
     std::lock_guard lock(owner_.mutex_);
     floor_ = held_ = published_;

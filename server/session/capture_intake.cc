@@ -422,12 +422,10 @@ Status CaptureIntake::Resume(StoredRun stored) {
               " of this run were recorded by another server (they are in the cluster's stream), "
               "not in this recording");
   }
-  if (awaiting_.empty()) {
-    durable_ = intake_;
-  } else {
-    // The welcome (after this) says what is held: what the replica takes meanwhile.
-    replica_->Wait(options_.replica_wait_seconds);
-  }
+  // Else what the replica is given again is acknowledged once it holds
+  // it: not waited for here, where every session of the server would wait
+  // (the node sends it again meanwhile, and the log holds it once).
+  if (awaiting_.empty()) durable_ = intake_;
   if (scan.skipped) {
     log_("skipped " + std::to_string(scan.skipped) +
          " invalid samples of the run's capture logs (first: " + scan.first_bad + ")");

@@ -41,8 +41,6 @@ class SampleReplica {
   // The highest N such that every batch up to N is held by the replica, or
   // why one of them is not (it stays an error until Forget).
   virtual Result<uint64_t> Held() = 0;
-  // Waits up to SECONDS for everything published to be held, or failed.
-  virtual void Wait(double seconds) = 0;
   // What was published and is not held yet will be sent again under new
   // numbers: its outcome no longer counts, and Held() is the newest number.
   virtual void Forget() = 0;

@@ -42,9 +42,6 @@ struct SessionOptions {
   // Where samples are replicated before they are acknowledged (the
   // cluster's stream; none: the capture log alone). Outlives the session.
   SampleReplicas* replicas = nullptr;
-  // How long a resumed run waits for the replica to take what its logs
-  // hold and the replica did not (the welcome says what is held).
-  double replica_wait_seconds = 2;
   // How long the io thread waits for a run new here to be read back (its
   // capture logs and the replica's copy) before the node is refused busy
   // and comes back: reading an hour of one patient takes seconds, which

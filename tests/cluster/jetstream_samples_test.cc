@@ -102,6 +102,14 @@ class JetStreamSamplesTest : public ::testing::Test {
     EXPECT_TRUE(r) << r.error().message;
     return r ? std::move(*r) : nullptr;
   }
+  // Waits, 5 s at most, until REPLICA holds every batch up to N, or fails one.
+  static void AwaitHeld(SampleReplica& replica, uint64_t n) {
+    for (int i = 0; i < 500; ++i) {
+      Result<uint64_t> held = replica.Held();
+      if (!held || *held >= n) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
   // The stream and SESSION's replica on it, kept by the test; null on failure.
   SampleReplica* OpenReplica(const std::string& session) {
     stream_ = Connect();
@@ -125,7 +133,7 @@ TEST_F(JetStreamSamplesTest, ABatchIsHeldWithItsRunAndWhatTheRunHolds) {
   ASSERT_TRUE(replica);
   EXPECT_EQ(replica->Publish(42, Chest(1, 20), ChestAt(0)), 1u);
   EXPECT_EQ(replica->Publish(42, Chest(21, 30), ChestAt(20)), 2u);
-  replica->Wait(5);
+  AwaitHeld(*replica, 2);
   Result<uint64_t> n = replica->Held();
   ASSERT_TRUE(n) << n.error().message;
   EXPECT_EQ(*n, 2u);
@@ -154,12 +162,12 @@ TEST_F(JetStreamSamplesTest, TheSameBatchTwiceIsKeptOnceAndAResendSplitOtherwise
   SampleReplica* replica = OpenReplica("ward-3");
   ASSERT_TRUE(replica);
   replica->Publish(42, Chest(1, 20), ChestAt(0));
-  replica->Wait(5);
+  AwaitHeld(*replica, 1);
   // A server that died before it was told, and sends it again after its restart.
   replica->Publish(42, Chest(1, 20), ChestAt(0));
   // The node's resend split otherwise is kept: it holds samples the first does not.
   replica->Publish(42, Chest(1, 30), ChestAt(0));
-  replica->Wait(5);
+  AwaitHeld(*replica, 3);
   EXPECT_EQ(*replica->Held(), 3u);
   EXPECT_EQ(Read(nats_.url(), "pw.samples.ward-3.42").batches.size(), 2u);
   EXPECT_EQ(replica->Run(42, Keep())->held[kChest], 30u);
@@ -171,7 +179,7 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   // Batch 21-40 was lost (a publish that failed while the next one was taken).
   replica->Publish(42, Chest(1, 20), ChestAt(0));
   replica->Publish(42, Chest(41, 20), ChestAt(40));
-  replica->Wait(5);
+  AwaitHeld(*replica, 2);
   Result<ReplicatedRun> run = replica->Run(42, Keep());
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_EQ(run->held[kChest], 20u);
@@ -184,7 +192,7 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   // The lost batch sent again, after those that followed it: the gap is
   // filled, and what waited for it is taken after it.
   replica->Publish(42, Chest(21, 20), ChestAt(20));
-  replica->Wait(5);
+  AwaitHeld(*replica, 3);
   std::vector<wire::SampleBatch> taken;
   run = replica->Run(42, Keep(&taken));
   ASSERT_TRUE(run) << run.error().message;
@@ -197,7 +205,7 @@ TEST_F(JetStreamSamplesTest, ARunIsHeldUpToItsFirstGapUntilTheGapIsFilled) {
   EXPECT_EQ(taken[2].samples(0).sequence(), 41u);
   // Its first batch lost: nothing of the run is held.
   replica->Publish(7, Chest(41, 20), ChestAt(40));
-  replica->Wait(5);
+  AwaitHeld(*replica, 4);
   EXPECT_EQ(replica->Run(7, Keep())->held[kChest], 0u);
   EXPECT_EQ(replica->Run(7, Keep())->after_gap, 1u);
 }
@@ -206,7 +214,7 @@ TEST_F(JetStreamSamplesTest, WhatARunHoldsIsItsSamplesNotWhatAMessageClaims) {
   SampleReplica* replica = OpenReplica("ward-3");
   ASSERT_TRUE(replica);
   replica->Publish(42, Chest(1, 20), ChestAt(0));
-  replica->Wait(5);
+  AwaitHeld(*replica, 1);
   // Other writers of the stream: a message that is no batch, one with no
   // pw-from, one with a site out of range.
   natsConnection* nc = nullptr;
@@ -259,7 +267,7 @@ TEST_F(JetStreamSamplesTest, AStreamThatDoesNotAnswerFailsThePublish) {
   nats_.Thaw();
   ASSERT_TRUE(replica->Held());
   replica->Publish(42, Chest(1, 20), ChestAt(0));
-  replica->Wait(5);
+  AwaitHeld(*replica, 2);
   EXPECT_EQ(*replica->Held(), 2u);
 }
 
@@ -400,7 +408,11 @@ TEST_F(JetStreamIntakeTest, ARestartedServerGivesTheStreamWhatOnlyItsLogHolds) {
   session_.replicas = js.get();
   auto intake = MakeIntake();
   testing::LoopbackLink node(io_);
-  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 40u);
+  // Acknowledged once the stream holds them too: in the welcome if it is
+  // that quick, else after it (the node sends them again meanwhile).
+  const uint64_t welcomed = Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly));
+  EXPECT_TRUE(welcomed == 0 || welcomed == 40) << welcomed;
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return std::max(welcomed, Acked(node)) == 40; }));
   const std::map<uint64_t, int> seen = Sequences(Read(nats_.url(), "pw.samples.ward-3.42").batches);
   EXPECT_EQ(seen.size(), 40u);
   // Restarted again: the stream has them all, nothing is sent twice.

@@ -604,7 +604,6 @@ TEST_F(CaptureIntakeTest, AReplicaThatCannotBeReadRefusesTheNodeUntilItCan) {
 TEST_F(CaptureIntakeTest, ARunIsReadBackOffTheIoThreadAndItsNodeWelcomedOnceItIs) {
   LeaveUnfinishedTake(300);  // by a server without a replica
   FakeReplicas replicas;
-  replicas.state->wait_holds_all = true;
   std::promise<void> stream_read;
   replicas.state->gate = stream_read.get_future().share();
   options_.replicas = &replicas;
@@ -618,7 +617,12 @@ TEST_F(CaptureIntakeTest, ARunIsReadBackOffTheIoThreadAndItsNodeWelcomedOnceItIs
   stream_read.set_value();
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
   testing::LoopbackLink node(io_);
-  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 300u);
+  // What only the log holds is given to the stream again, and acknowledged
+  // once the stream holds it: not waited for on the io thread.
+  EXPECT_EQ(Held(intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 0u);
+  EXPECT_EQ(replicas.state->published.size(), 3u);
+  replicas.Hold(replicas.state->published.size());
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return LastAck(node) && Held(*LastAck(node)) == 300; }));
   EXPECT_EQ(replicas.state->runs, 1) << "the welcome read the run again";
   EXPECT_TRUE(intake->ReadBack(42)) << "the run attached is read back again";
   // Carried on: the take's frames are rebuilt and the node's next samples follow them.

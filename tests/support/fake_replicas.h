@@ -20,7 +20,6 @@ struct FakeReplicas : SampleReplicas {
     std::vector<wire::SampleBatch> published;
     uint64_t held = 0;
     std::optional<Error> failed;
-    bool wait_holds_all = false;                                   // Wait() makes everything held
     std::atomic<bool> unreadable{false};                           // Run() fails
     std::map<uint64_t, std::vector<wire::SampleBatch>> runs_held;  // what Run() reads of each run
     std::shared_future<void> gate;     // when set, Run() waits for it (on the reading thread)
@@ -41,9 +40,6 @@ struct FakeReplicas : SampleReplicas {
     Result<uint64_t> Held() override {
       if (state->failed) return *state->failed;
       return state->held;
-    }
-    void Wait(double) override {
-      if (state->wait_holds_all) state->held = state->published.size();
     }
     void Forget() override {
       state->failed.reset();

@@ -73,7 +73,13 @@ class NatsServer {
     waitpid(pid_, nullptr, 0);
     pid_ = 0;
   }
-  void Freeze() { ::kill(pid_, SIGSTOP); }
+  // Returns once it has stopped: a signal is delivered asynchronously, and
+  // a publish just after could otherwise still be answered.
+  void Freeze() {
+    ::kill(pid_, SIGSTOP);
+    int status = 0;
+    ::waitpid(pid_, &status, WUNTRACED);
+  }
   void Thaw() { ::kill(pid_, SIGCONT); }
 
  private:
