@@ -1,4 +1,5 @@
 add_library(posewatch_common
+  bvh/bvh_frame_reader.cc
   bvh/bvh_reader.cc
   bvh/bvh_stream.cc
   bvh/bvh_writer.cc

@@ -16,6 +16,7 @@ endfunction()
 
 posewatch_test(common_tests
   common/bvh_reader_test.cc
+  common/bvh_frame_reader_test.cc
   common/bvh_stream_test.cc
   common/bvh_writer_test.cc
   common/forward_kinematics_test.cc

@@ -32,13 +32,22 @@ class Parser {
   Parser(std::string_view text, std::string_view source) : text_(text), source_(source) {}
 
   Result<Take> Run() {
+    Result<BvhHeader> header = RunHeader();
+    if (!header) return header.error();
+    if (Status s = ParseMotion(&header->take); !s) return s.error();
+    return std::move(header->take);
+  }
+
+  Result<BvhHeader> RunHeader() {
     if (text_.find_first_not_of(" \t\r\n") == std::string_view::npos) {
       return Fail(1, "file is empty");
     }
-    Take take;
-    if (Status s = ParseHierarchy(&take.skeleton); !s) return s.error();
-    if (Status s = ParseMotion(&take); !s) return s.error();
-    return take;
+    BvhHeader header;
+    if (Status s = ParseHierarchy(&header.take.skeleton); !s) return s.error();
+    if (Status s = ParseMotionHeader(&header.take); !s) return s.error();
+    header.motion_bytes = std::min(pos_ + 1, text_.size());  // after the line's '\n'
+    header.motion_line = line_ + 1;
+    return header;
   }
 
  private:
@@ -158,7 +167,7 @@ class Parser {
     return Number(std::string(first) + std::string(second));
   }
 
-  Status ParseMotion(Take* take) {
+  Status ParseMotionHeader(Take* take) {
     const std::string_view t = Token();
     if (t == "}") return Fail(line_, "unbalanced braces: unexpected '}' after the root joint");
     if (t != "MOTION") return Fail(line_, "missing MOTION section");
@@ -174,11 +183,15 @@ class Parser {
     take->frame_count = static_cast<int>(*frames);
     take->frame_time = *frame_time;
 
-    // Skip to the start of the first frame line.
+    // Skip to the end of its line.
     while (pos_ < text_.size() && text_[pos_] != '\n') {
       if (!IsSpace(text_[pos_])) return Fail(line_, "unexpected text after Frame Time:");
       ++pos_;
     }
+    return Status::Ok();
+  }
+
+  Status ParseMotion(Take* take) {
     const size_t channels = static_cast<size_t>(take->skeleton.channel_count);
     // Every value takes at least two bytes ("0 "): a count far beyond what
     // the rest of the file holds is refused before memory is set aside for
@@ -199,23 +212,11 @@ class Parser {
       ++line_;
       const char* eol = static_cast<const char*>(memchr(p, '\n', static_cast<size_t>(end - p)));
       if (eol == nullptr) eol = end;
-      size_t count = 0;
-      const char* q = p;
-      for (;;) {
-        while (q < eol && IsSpace(*q)) ++q;
-        if (q == eol) break;
-        double v = 0;
-        const char* next = ParseNumber(q, eol, &v);
-        if (next == nullptr || (next < eol && !IsSpace(*next))) {
-          const char* tok_end = q;
-          while (tok_end < eol && !IsSpace(*tok_end)) ++tok_end;
-          return Fail(line_, "value " + std::to_string(count + 1) + ": '" +
-                                 std::string(q, tok_end) + "' is not a number");
-        }
-        if (frame < take->frame_count && count < channels) out[count] = v;
-        ++count;
-        q = next;
-      }
+      Result<size_t> parsed =
+          ParseBvhFrameLine(std::string_view(p, static_cast<size_t>(eol - p)),
+                            std::span<double>(out, frame < take->frame_count ? channels : 0));
+      if (!parsed) return Fail(line_, parsed.error().message);
+      const size_t count = *parsed;
       p = eol;
       if (count == 0) continue;  // blank line
       if (frame >= take->frame_count) {
@@ -248,6 +249,31 @@ class Parser {
 
 Result<Take> ParseBvh(std::string_view text, std::string_view source_name) {
   return Parser(text, source_name).Run();
+}
+
+Result<BvhHeader> ParseBvhHeader(std::string_view text, std::string_view source_name) {
+  return Parser(text, source_name).RunHeader();
+}
+
+Result<size_t> ParseBvhFrameLine(std::string_view line, std::span<double> out) {
+  const char* q = line.data();
+  const char* eol = line.data() + line.size();
+  size_t count = 0;
+  for (;;) {
+    while (q < eol && IsSpace(*q)) ++q;
+    if (q == eol) return count;
+    double v = 0;
+    const char* next = ParseNumber(q, eol, &v);
+    if (next == nullptr || (next < eol && !IsSpace(*next))) {
+      const char* tok_end = q;
+      while (tok_end < eol && !IsSpace(*tok_end)) ++tok_end;
+      return Error{"value " + std::to_string(count + 1) + ": '" + std::string(q, tok_end) +
+                   "' is not a number"};
+    }
+    if (count < out.size()) out[count] = v;
+    ++count;
+    q = next;
+  }
 }
 
 Result<Take> ReadBvhFile(const std::filesystem::path& path) {

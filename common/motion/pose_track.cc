@@ -17,21 +17,25 @@ PoseTrack ToPoseTrack(const Take& take) {
   track.rotations.resize(n);
   track.translations.resize(n);
   for (int f = 0; f < take.frame_count; ++f) {
-    const std::span<const double> frame = take.Frame(f);
-    for (int j = 0; j < track.joint_count; ++j) {
-      const Joint& joint = s.joints[j];
-      const size_t k = static_cast<size_t>(f) * track.joint_count + j;
-      const std::span<const double> values =
-          frame.subspan(joint.first_channel, joint.channels.size());
-      track.rotations[k] = RotationFromChannels(joint.channels, values);
-      glm::dvec3 t = joint.offset;
-      for (size_t c = 0; c < joint.channels.size(); ++c) {
-        if (!IsRotation(joint.channels[c])) t[ChannelAxis(joint.channels[c])] = values[c];
-      }
-      track.translations[k] = t;
-    }
+    const size_t k = static_cast<size_t>(f) * track.joint_count;
+    FromChannels(s, take.Frame(f), std::span(track.rotations).subspan(k, track.joint_count),
+                 std::span(track.translations).subspan(k, track.joint_count));
   }
   return track;
+}
+
+void FromChannels(const Skeleton& skeleton, std::span<const double> values,
+                  std::span<glm::dquat> rotations, std::span<glm::dvec3> translations) {
+  for (size_t j = 0; j < skeleton.joints.size(); ++j) {
+    const Joint& joint = skeleton.joints[j];
+    const std::span<const double> in = values.subspan(joint.first_channel, joint.channels.size());
+    rotations[j] = RotationFromChannels(joint.channels, in);
+    glm::dvec3 t = joint.offset;
+    for (size_t c = 0; c < joint.channels.size(); ++c) {
+      if (!IsRotation(joint.channels[c])) t[ChannelAxis(joint.channels[c])] = in[c];
+    }
+    translations[j] = t;
+  }
 }
 
 void ToChannels(const Skeleton& skeleton, std::span<const glm::dquat> rotations,

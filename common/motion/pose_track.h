@@ -31,7 +31,10 @@ struct PoseTrack {
 
 PoseTrack ToPoseTrack(const Take& take);
 
-// Channel values for one frame of local transforms (inverse of ToPoseTrack).
+// One frame's local transforms from its channel values.
+void FromChannels(const Skeleton& skeleton, std::span<const double> values,
+                  std::span<glm::dquat> rotations, std::span<glm::dvec3> translations);
+// Channel values for one frame of local transforms (inverse of FromChannels).
 void ToChannels(const Skeleton& skeleton, std::span<const glm::dquat> rotations,
                 std::span<const glm::dvec3> translations, std::span<double> values);
 Take ToTake(const Skeleton& skeleton, const PoseTrack& track);
