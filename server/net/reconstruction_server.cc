@@ -1,11 +1,10 @@
 #include "server/net/reconstruction_server.h"
 
 #include <algorithm>
+#include <semaphore>
 #include <span>
 #include <vector>
 
-#include "common/bvh/bvh_reader.h"
-#include "common/motion/pose_track.h"
 #include "common/util/log_text.h"
 #include "common/util/steady_seconds.h"
 #include "proto/vmc/vmc_sender.h"
@@ -17,7 +16,7 @@ constexpr size_t kMaxClientName = 128;  // client names, for the log
 // A history reply's rows (each well under 1 KiB): far inside a frame.
 constexpr size_t kHistoryRecordings = 300, kHistoryDays = 400, kHistoryAlerts = 300;
 // What one credential may hold open at once (a family's few screens), and
-// replays per session (each holds a recording in memory).
+// replays per session (each holds its recording's file open, and an index of it).
 constexpr size_t kConnectionsPerCredential = 16, kReplaysPerSession = 4;
 // A credential above its limit over the cluster this long is cut back
 // whatever its connections' age: longer than a dead server's connections
@@ -50,6 +49,8 @@ ReconstructionServer::ReconstructionServer(asio::io_context& io, DatabaseSets& d
 
 ReconstructionServer::~ReconstructionServer() {
   Stop();
+  alive_.reset();
+  for (std::future<void>& f : opening_) f.wait();
 }
 
 Status ReconstructionServer::Start() {
@@ -362,24 +363,37 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
 
 bool ReconstructionServer::AskedTooSoon(Peer* peer) {
   const double now = SteadySeconds();  // a wall clock step is no reason to answer, or not
-  if (peer->asked_history_s > 0 && now - peer->asked_history_s < 1) return true;
-  peer->asked_history_s = now;
+  auto [it, first] = asked_history_s_.try_emplace(peer->credential, now);
+  if (!first && now - it->second < 1) return true;
+  it->second = now;
   return false;
 }
 
+namespace {
+
+void RefuseReplay(FramedSocket& socket, int64_t recording, const std::string& why) {
+  wire::Envelope e;
+  e.mutable_replay_status()->set_recording(recording);
+  e.mutable_replay_status()->set_error(why);
+  socket.Send(e);
+}
+
+}  // namespace
+
 void ReconstructionServer::Replay(Peer* peer, const wire::ReplayRequest& request) {
   if (peer->replay) return peer->replay->Control(request);
+  if (peer->replay_opening) {
+    peer->replay_request = request;  // the newest wish counts once it is open
+    return;
+  }
   auto refuse = [&](const std::string& why) {
-    wire::Envelope e;
-    e.mutable_replay_status()->set_recording(request.recording());
-    e.mutable_replay_status()->set_error(why);
-    peer->socket->Send(e);
+    RefuseReplay(*peer->socket, request.recording(), why);
   };
   if (AskedTooSoon(peer)) return refuse("one history request a second; ask again later");
   HistoryStore* store = options_.session.history;
   if (!store) return refuse("this server keeps no history");
   const auto replays = std::count_if(peers_.begin(), peers_.end(), [&](const auto& p) {
-    return p.second->replay && p.second->session == peer->session;
+    return (p.second->replay || p.second->replay_opening) && p.second->session == peer->session;
   });
   if (static_cast<size_t>(replays) >= kReplaysPerSession) {
     return refuse("this patient's recordings are being replayed " + std::to_string(replays) +
@@ -392,16 +406,52 @@ void ReconstructionServer::Replay(Peer* peer, const wire::ReplayRequest& request
   if (row == rows->end()) {
     return refuse("no recording " + std::to_string(request.recording()) + " for this patient");
   }
-  Result<Take> take = ReadBvhFile(std::filesystem::path(row->folder) / "poses.bvh");
-  if (!take) return refuse(take.error().message);
-  if (!take->skeleton.SameHierarchy(db_.skeleton) || take->frame_count == 0) {
-    return refuse(row->folder + ": not a recording of this server's skeleton");
+  peer->replay_opening = true;
+  peer->replay_request = request;
+  std::erase_if(opening_, [](const std::future<void>& f) {
+    return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+  });
+  opening_.push_back(std::async(
+      std::launch::async,
+      [this, alive = std::weak_ptr<char>(alive_),
+       socket = std::weak_ptr<FramedSocket>(peer->socket),
+       path = std::filesystem::path(row->folder) / "poses.bvh", recording = request.recording()] {
+        // A few at a time: each reads a whole file.
+        static std::counting_semaphore<> openers(2);
+        openers.acquire();
+        auto frames = std::make_shared<Result<BvhFrameReader>>(Error{"not opened"});
+        try {
+          *frames = BvhFrameReader::Open(path);
+        } catch (const std::exception& e) {  // out of memory for the index
+          *frames = Error{path.string() + ": cannot be opened: " + e.what()};
+        }
+        openers.release();
+        asio::post(io_, [this, alive, socket, recording, frames] {
+          if (alive.lock()) Opened(socket, recording, std::move(*frames));
+        });
+      }));
+}
+
+void ReconstructionServer::Opened(const std::weak_ptr<FramedSocket>& socket, int64_t recording,
+                                  Result<BvhFrameReader> frames) {
+  const std::shared_ptr<FramedSocket> s = socket.lock();
+  auto it = s ? peers_.find(s.get()) : peers_.end();
+  if (it == peers_.end() || !it->second->replay_opening) return;  // gone meanwhile
+  Peer* peer = it->second.get();
+  peer->replay_opening = false;
+  if (!frames) return RefuseReplay(*s, recording, frames.error().message);
+  if (!frames->skeleton().SameHierarchy(db_.skeleton) || frames->frame_count() == 0) {
+    return RefuseReplay(
+        *s, recording,
+        "recording " + std::to_string(recording) + " is not a recording of this server's skeleton");
   }
   // From now on this connection watches the recording, not the live session.
-  peer->session->RemoveViewer(peer->socket.get());
-  peer->replay = std::make_shared<ReplayStream>(io_, peer->socket, request.recording(),
-                                                ToPoseTrack(*take), db_.mapping.metres_per_unit);
-  log_(peer->socket->peer() + ": replaying recording " + std::to_string(request.recording()));
+  peer->session->RemoveViewer(s.get());
+  peer->replay = std::make_shared<ReplayStream>(io_, s, recording, std::move(*frames),
+                                                db_.mapping.metres_per_unit);
+  log_(s->peer() + ": replaying recording " + std::to_string(recording));
+  wire::ReplayRequest request = peer->replay_request;
+  request.set_recording(recording);
   peer->replay->Control(request);
 }
 
@@ -483,6 +533,8 @@ void ReconstructionServer::Tick() {
       }
     }
     for (auto& [id, session] : sessions_) session->Tick();
+    std::erase_if(asked_history_s_,
+                  [now = SteadySeconds()](const auto& e) { return now - e.second >= 1; });
     if (options_.credential_counts) ShareCredentialCounts();
     Tick();
   });

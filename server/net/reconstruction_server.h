@@ -4,8 +4,10 @@
 // and hands the connection to its session. Anything wrong gets an Error message
 // and a closed connection; nothing else is disturbed.
 
+#include <future>
 #include <map>
 #include <memory>
+#include <vector>
 
 #include "proto/framed_socket.h"
 #include "proto/tls_config.h"
@@ -80,7 +82,8 @@ class ReconstructionServer {
     int64_t heard_us = 0;
     int64_t since_us = 0;
     std::shared_ptr<ReplayStream> replay;  // a viewer watching a recording
-    double asked_history_s = 0;            // its last query of the history (SteadySeconds)
+    bool replay_opening = false;           // the recording is being opened for it
+    wire::ReplayRequest replay_request;    // what it asked last, applied once opened
     double welcomed_s = 0;                 // its good hello (SteadySeconds)
   };
   void Accept();
@@ -99,11 +102,16 @@ class ReconstructionServer {
   // kOverLimitSeconds, any (a NATS partition healed: each side let its own in).
   void ShareCredentialCounts();
   wire::Envelope History(const std::string& patient);
-  // Whether PEER asked the history (a reply, a recording to replay) less
-  // than a second ago: each query reads it on the io thread, so a viewer
-  // asking in a loop would hold up every patient's poses.
+  // Whether PEER's credential asked the history (a reply, a recording to
+  // replay) less than a second ago, on any connection: each query reads it
+  // on the io thread, so a viewer asking in a loop, or reconnecting to ask
+  // again, would hold up every patient's poses.
   bool AskedTooSoon(Peer* peer);
+  // A recording for PEER to watch: its file is opened (indexed: an hour's
+  // is read through) on a thread of its own, then played from this one.
   void Replay(Peer* peer, const wire::ReplayRequest& request);
+  void Opened(const std::weak_ptr<FramedSocket>& socket, int64_t recording,
+              Result<BvhFrameReader> frames);
 
   asio::io_context& io_;
   DatabaseSets& dbs_;
@@ -118,7 +126,10 @@ class ReconstructionServer {
   std::map<std::string, size_t> unauthenticated_by_address_;
   std::map<FramedSocket*, std::unique_ptr<Peer>> peers_;
   std::map<std::string, double> over_limit_since_;  // credential: SteadySeconds
-  ReconstructionPool pool_;                         // outlives the sessions
+  std::map<std::string, double> asked_history_s_;   // credential: its last query (SteadySeconds)
+  std::vector<std::future<void>> opening_;          // recordings being opened for replay
+  std::shared_ptr<char> alive_ = std::make_shared<char>();  // for what they post back
+  ReconstructionPool pool_;                                 // outlives the sessions
   std::map<std::string, std::unique_ptr<Session>> sessions_;
   bool stopped_ = false;
 };

@@ -2,11 +2,14 @@
 // attack replayed: none may crash it, stall it, or lose or forge a sample,
 // and a good viewer of the same session is served throughout.
 
+#include <fcntl.h>
 #include <sys/mount.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstring>
 
+#include "common/bvh/bvh_writer.h"
 #include "common/util/file_io.h"
 #include "proto/sample_log.h"
 #include "tests/server/server_fixture.h"
@@ -48,6 +51,44 @@ class ServerAttacks : public testing::ServerTest {
     wire::Envelope ask;
     ask.mutable_history_request();
     return ask;
+  }
+  static wire::Envelope ReplayRequest(int64_t recording, double speed = 16) {
+    wire::Envelope ask;
+    ask.mutable_replay_request()->set_recording(recording);
+    ask.mutable_replay_request()->set_speed(speed);
+    return ask;
+  }
+  // A recording of ward-3 in HISTORY whose poses.bvh is FRAMES frames of the
+  // server's skeleton, frame f's root at x = f; its id.
+  int64_t RecordingOf(HistoryStore& history, int frames) {
+    const std::filesystem::path folder = scratch_.path() / "ward-3" / "20260101T000000Z-7";
+    std::filesystem::create_directories(folder);
+    Take take;
+    take.skeleton = db_->db.skeleton;
+    take.frame_time = 0.01;
+    take.frame_count = frames;
+    take.values.assign(static_cast<size_t>(frames) * take.skeleton.channel_count, 0.0);
+    for (int f = 0; f < frames; ++f) take.Frame(f)[0] = f;
+    EXPECT_TRUE(WriteFileAtomically(folder / "poses.bvh", FormatBvh(take)).ok());
+    Result<int64_t> id = history.BeginRecording("ward-3", 7, folder, 1'000'000);
+    EXPECT_TRUE(id) << id.error().message;
+    return id ? *id : 0;
+  }
+  // What a replay sent until its status says it ended, or failed.
+  static std::vector<wire::Envelope> UntilReplayEnds(asio::ip::tcp::socket& viewer,
+                                                     FrameDecoder* d) {
+    std::vector<wire::Envelope> got;
+    while (std::optional<wire::Envelope> e = ReadUntil(viewer, d, [](const wire::Envelope& m) {
+             return m.has_pose() || m.has_replay_status();
+           })) {
+      got.push_back(*e);
+      if (e->has_replay_status() &&
+          (!e->replay_status().error().empty() ||
+           (e->replay_status().paused() && e->replay_status().time() > 0))) {
+        break;
+      }
+    }
+    return got;
   }
 };
 
@@ -487,6 +528,109 @@ TEST_F(ServerAttacks, AViewerAskingTheHistoryInALoopIsAnsweredOnceASecond) {
   ASSERT_TRUE(later);
   EXPECT_TRUE(later->history().error().empty()) << later->history().error();
   ExpectServing(viewer, &d);
+  StopServer();
+}
+
+// Any of a credential's connections asking the history counts: reconnecting
+// to ask again is no way round the one a second.
+TEST_F(ServerAttacks, ACredentialAskingTheHistoryFromManyConnectionsIsAnsweredOnceASecond) {
+  testing::ScratchDir history_dir;
+  Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(history_dir.path());
+  ASSERT_TRUE(history) << history.error().message;
+  asio::ip::tcp::socket first = FamilyViewerOfAServerWith(history->get());
+  asio::ip::tcp::socket second = Connect();
+  Write(second, ViewerHello(family_token_));
+  const auto asked = [](asio::ip::tcp::socket& viewer, FrameDecoder* d) {
+    Send(viewer, HistoryRequest());
+    std::optional<wire::Envelope> reply =
+        ReadUntil(viewer, d, [](const wire::Envelope& e) { return e.has_history(); });
+    return reply ? reply->history().error() : std::string("no reply");
+  };
+  FrameDecoder d1, d2, d3;
+  EXPECT_EQ(asked(first, &d1), "");
+  EXPECT_NE(asked(second, &d2).find("one history request a second"), std::string::npos);
+  // A clinic credential is another's.
+  asio::ip::tcp::socket nurse = Connect();
+  Write(nurse, ViewerHello());
+  EXPECT_EQ(asked(nurse, &d3), "");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  EXPECT_EQ(asked(second, &d2), "");
+  StopServer();
+}
+
+// A recording is played a frame at a time from its file: each of its frames
+// once, in order, and a damaged one ends the replay naming its line.
+TEST_F(ServerAttacks, ARecordingIsReplayedFromItsFileAndADamagedFrameIsNamed) {
+  testing::ScratchDir history_dir;
+  Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(history_dir.path());
+  ASSERT_TRUE(history) << history.error().message;
+  const int64_t id = RecordingOf(**history, 40);
+  asio::ip::tcp::socket viewer = FamilyViewerOfAServerWith(history->get());
+  FrameDecoder d;
+  Send(viewer, ReplayRequest(id));
+  std::vector<double> xs;
+  for (const wire::Envelope& e : UntilReplayEnds(viewer, &d)) {
+    if (e.has_replay_status()) {
+      EXPECT_EQ(e.replay_status().error(), "");
+    }
+    if (e.has_pose()) xs.push_back(e.pose().root_position().x() / db_->db.mapping.metres_per_unit);
+  }
+  ASSERT_EQ(xs.size(), 40u);
+  for (size_t f = 0; f < xs.size(); ++f) EXPECT_NEAR(xs[f], double(f), 1e-3) << f;
+
+  // Frame 25 damaged since it was written.
+  const std::filesystem::path file =
+      scratch_.path() / "ward-3" / "20260101T000000Z-7" / "poses.bvh";
+  std::string text = *ReadFile(file);
+  size_t at = text.find("Frame Time:");
+  for (int f = 0; f <= 25; ++f) at = text.find('\n', at) + 1;
+  text.replace(at, 1, "#");
+  ASSERT_TRUE(WriteFileAtomically(file, text).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // one request a second
+  asio::ip::tcp::socket again = Connect();
+  Write(again, ViewerHello(family_token_));
+  FrameDecoder d2;
+  Send(again, ReplayRequest(id));
+  const std::vector<wire::Envelope> got = UntilReplayEnds(again, &d2);
+  ASSERT_FALSE(got.empty());
+  EXPECT_EQ(std::count_if(got.begin(), got.end(), [](const auto& e) { return e.has_pose(); }), 25);
+  const std::string why = got.back().replay_status().error();
+  EXPECT_NE(why.find("poses.bvh:"), std::string::npos) << why;
+  EXPECT_NE(why.find("is not a number"), std::string::npos) << why;
+  ExpectServing(again, &d2);
+  StopServer();
+}
+
+// Opening a recording reads all of its file (an hour's is 250 MB): that is
+// done off the io thread, which serves every patient meanwhile.
+TEST_F(ServerAttacks, ARecordingIsOpenedForReplayOffTheIoThread) {
+  testing::ScratchDir history_dir;
+  Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(history_dir.path());
+  ASSERT_TRUE(history) << history.error().message;
+  const int64_t id = RecordingOf(**history, 10);
+  // A file whose opening waits until the test lets it: a named pipe.
+  const std::filesystem::path file =
+      scratch_.path() / "ward-3" / "20260101T000000Z-7" / "poses.bvh";
+  std::filesystem::remove(file);
+  ASSERT_EQ(mkfifo(file.c_str(), 0600), 0) << std::strerror(errno);
+  asio::ip::tcp::socket viewer = FamilyViewerOfAServerWith(history->get());
+  FrameDecoder d;
+  Send(viewer, ReplayRequest(id));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ExpectServing(viewer, &d);  // while the replay's file is still being opened
+  asio::ip::tcp::socket nurse = Connect();
+  Write(nurse, ViewerHello());
+  FrameDecoder nd;
+  ExpectServing(nurse, &nd);
+  // Let it open: a pipe is no recording.
+  const int writer = open(file.c_str(), O_WRONLY);
+  ASSERT_GE(writer, 0) << std::strerror(errno);
+  close(writer);
+  std::optional<wire::Envelope> status =
+      ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_replay_status(); });
+  ASSERT_TRUE(status);
+  EXPECT_NE(status->replay_status().error().find("poses.bvh"), std::string::npos)
+      << status->replay_status().error();
   StopServer();
 }
 
