@@ -1,12 +1,24 @@
 #include "server/database/database_sets.h"
 
+#include "common/util/steady_seconds.h"
 #include "server/database/database_cache.h"
 
 namespace posewatch {
+namespace {
+
+// A node chooses its set, so one could ask for every set there is: only so
+// many get a cache file (about 40 MB each) in a run of the server.
+constexpr size_t kCachedSets = 16;
+
+}  // namespace
 
 DatabaseSets::DatabaseSets(const MotionDatabase& default_db, DatabaseSource source, Logger log,
-                           size_t max_sets)
-    : default_(default_db), source_(std::move(source)), log_(std::move(log)), max_sets_(max_sets) {}
+                           size_t max_sets, double build_spacing_seconds)
+    : default_(default_db),
+      source_(std::move(source)),
+      log_(std::move(log)),
+      max_sets_(max_sets),
+      build_spacing_seconds_(build_spacing_seconds) {}
 
 DatabaseSets::~DatabaseSets() {
   {
@@ -16,36 +28,66 @@ DatabaseSets::~DatabaseSets() {
   for (std::thread& t : builders_) t.join();
 }
 
-const MotionDatabase* DatabaseSets::Get(const SensorSet& set, bool* never) {
-  if (never) *never = false;
-  if (set.name == default_.layout.sensors.name) return &default_;
-  std::lock_guard lock(mutex_);
-  if (auto it = sets_.find(set.name); it != sets_.end()) return it->second.get();
-  if (refused_.count(set.name)) {
-    if (never) *never = true;
-    return nullptr;
+bool DatabaseSets::FreePlace() {
+  auto oldest = sets_.end();
+  for (auto it = sets_.begin(); it != sets_.end(); ++it) {
+    // Held by the map alone: no take reconstructs with it.
+    if (it->second.db && it->second.db.use_count() == 1 &&
+        (oldest == sets_.end() || it->second.asked_s < oldest->second.asked_s)) {
+      oldest = it;
+    }
   }
-  // A capture node chooses its set, and each set holds a whole database in
-  // memory: one is made at a time, and only so many.
-  if (stopping_ || building_) return nullptr;
-  if (!source_ || sets_.size() >= max_sets_) {
+  if (oldest == sets_.end()) return false;
+  if (log_) log_("sensor set " + oldest->first + ": database let go, for another set");
+  sets_.erase(oldest);
+  return true;
+}
+
+std::shared_ptr<const MotionDatabase> DatabaseSets::Get(const SensorSet& set, bool* never) {
+  if (never) *never = false;
+  if (set.name == default_.layout.sensors.name) {
+    return std::shared_ptr<const MotionDatabase>(std::shared_ptr<void>(), &default_);
+  }
+  std::lock_guard lock(mutex_);
+  const double now = SteadySeconds();
+  if (auto it = sets_.find(set.name); it != sets_.end()) {
+    it->second.asked_s = now;
+    return it->second.db;
+  }
+  if (refused_.count(set.name) || !source_ || max_sets_ == 0) {
     if (never) *never = true;
-    if (refused_.insert(set.name).second && log_) {
-      log_("sensor set " + set.name + ": no database for it (" +
-           (source_ ? std::to_string(max_sets_) + " other sets are held already"
-                    : std::string("only the default set")) +
-           "); the trunk's posture only");
+    if (refused_.insert(set.name).second && log_ && !source_) {
+      log_("sensor set " + set.name + ": no database for it (only the default set); the " +
+           "trunk's posture only");
     }
     return nullptr;
   }
-  sets_.try_emplace(set.name);
+  // One at a time, spaced out: a node that asks for set after set takes
+  // one core a second at most every so often, not the reconstruction's.
+  if (stopping_ || building_ || now - built_s_ < build_spacing_seconds_) return nullptr;
+  if (sets_.size() >= max_sets_ && !FreePlace()) {
+    if (never) *never = true;  // for this take; a later one may find a place
+    if (full_told_.insert(set.name).second && log_) {
+      log_("sensor set " + set.name + ": no database for it now (" + std::to_string(max_sets_) +
+           " other sets are in use); the trunk's posture only");
+    }
+    return nullptr;
+  }
+  full_told_.erase(set.name);
+  sets_[set.name].asked_s = now;
   building_ = true;
+  built_s_ = now;
   DatabaseParams params = source_->params;
   params.sensors = set.name;
   std::filesystem::path cache = source_->cache;
-  if (!cache.empty() && cache != "-") {
-    cache =
-        cache.parent_path() / (cache.stem().string() + "." + set.name + cache.extension().string());
+  if (!cached_.count(set.name) && cached_.size() >= kCachedSets) {
+    cache = "-";
+  } else if (cache != "-") {
+    cached_.insert(set.name);
+    if (!cache.empty()) {
+      cache = cache.parent_path() /
+              (cache.stem().string() + "." + set.name + cache.extension().string());
+    }
   }
   builders_.emplace_back([this, name = set.name, params, cache] {
     Result<OpenedDatabase> opened =
@@ -61,7 +103,7 @@ const MotionDatabase* DatabaseSets::Get(const SensorSet& set, bool* never) {
     }
     log_("sensor set " + name + ": database " + (opened->from_cache ? "loaded" : "built") + " in " +
          std::to_string(opened->seconds).substr(0, 5) + " s");
-    sets_[name] = std::make_unique<MotionDatabase>(std::move(opened->db));
+    sets_[name].db = std::make_shared<const MotionDatabase>(std::move(opened->db));
   });
   return nullptr;
 }

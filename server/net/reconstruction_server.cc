@@ -18,6 +18,9 @@ constexpr size_t kHistoryRecordings = 300, kHistoryDays = 400, kHistoryAlerts = 
 // What one credential may hold open at once (a family's few screens), and
 // replays per session (each holds its recording's file open, and an index of it).
 constexpr size_t kConnectionsPerCredential = 16, kReplaysPerSession = 4;
+// History queries (replies, replays) a credential may make at once; then
+// one a second: a person looks at the history, then opens a recording.
+constexpr double kHistoryBurst = 4;
 // A credential above its limit over the cluster this long is cut back
 // whatever its connections' age: longer than a dead server's connections
 // are counted, and than the others take to say theirs.
@@ -363,9 +366,12 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
 
 bool ReconstructionServer::AskedTooSoon(Peer* peer) {
   const double now = SteadySeconds();  // a wall clock step is no reason to answer, or not
-  auto [it, first] = asked_history_s_.try_emplace(peer->credential, now);
-  if (!first && now - it->second < 1) return true;
-  it->second = now;
+  auto [it, first] = history_asks_.try_emplace(peer->credential, HistoryAsks{kHistoryBurst, now});
+  HistoryAsks& asks = it->second;
+  asks.left = std::min(kHistoryBurst, asks.left + (now - asks.at));
+  asks.at = now;
+  if (asks.left < 1) return true;
+  asks.left -= 1;
   return false;
 }
 
@@ -533,8 +539,10 @@ void ReconstructionServer::Tick() {
       }
     }
     for (auto& [id, session] : sessions_) session->Tick();
-    std::erase_if(asked_history_s_,
-                  [now = SteadySeconds()](const auto& e) { return now - e.second >= 1; });
+    // A credential that has not asked for as long as its burst takes to come back.
+    std::erase_if(history_asks_, [now = SteadySeconds()](const auto& e) {
+      return e.second.left + (now - e.second.at) >= kHistoryBurst;
+    });
     if (options_.credential_counts) ShareCredentialCounts();
     Tick();
   });

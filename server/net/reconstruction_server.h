@@ -102,10 +102,11 @@ class ReconstructionServer {
   // kOverLimitSeconds, any (a NATS partition healed: each side let its own in).
   void ShareCredentialCounts();
   wire::Envelope History(const std::string& patient);
-  // Whether PEER's credential asked the history (a reply, a recording to
-  // replay) less than a second ago, on any connection: each query reads it
-  // on the io thread, so a viewer asking in a loop, or reconnecting to ask
-  // again, would hold up every patient's poses.
+  // Whether PEER's credential has asked the history (a reply, a recording
+  // to replay) more than a few times at once, or more than once a second
+  // since, on any of its connections: each query reads it on the io thread,
+  // so a viewer asking in a loop, or reconnecting to ask again, would hold
+  // up every patient's poses.
   bool AskedTooSoon(Peer* peer);
   // A recording for PEER to watch: its file is opened (indexed: an hour's
   // is read through) on a thread of its own, then played from this one.
@@ -126,8 +127,12 @@ class ReconstructionServer {
   std::map<std::string, size_t> unauthenticated_by_address_;
   std::map<FramedSocket*, std::unique_ptr<Peer>> peers_;
   std::map<std::string, double> over_limit_since_;  // credential: SteadySeconds
-  std::map<std::string, double> asked_history_s_;   // credential: its last query (SteadySeconds)
-  std::vector<std::future<void>> opening_;          // recordings being opened for replay
+  struct HistoryAsks {
+    double left = 0;  // queries it may make now
+    double at = 0;    // when LEFT was counted (SteadySeconds)
+  };
+  std::map<std::string, HistoryAsks> history_asks_;         // by credential
+  std::vector<std::future<void>> opening_;                  // recordings being opened for replay
   std::shared_ptr<char> alive_ = std::make_shared<char>();  // for what they post back
   ReconstructionPool pool_;                                 // outlives the sessions
   std::map<std::string, std::unique_ptr<Session>> sessions_;

@@ -19,6 +19,7 @@ void TakePipeline::Start(const TakeStart& start) {
   take_start_us_ = 0;
   worn_ = start.worn;
   rec_.reset();
+  set_db_.reset();
   monitor_.reset();
   reconstruct_ = worn_.sites.size() >= 2;
   ReconstructorOptions mean = options_.reconstructor;
@@ -41,7 +42,7 @@ void TakePipeline::Start(const TakeStart& start) {
 
 void TakePipeline::MakeReconstruction() {
   bool never = false;
-  const MotionDatabase* d = dbs_.Get(worn_, &never);
+  std::shared_ptr<const MotionDatabase> d = dbs_.Get(worn_, &never);
   reconstruct_ = !never;
   if (!d) return;
   reconstruct_ = false;
@@ -50,6 +51,7 @@ void TakePipeline::MakeReconstruction() {
     log_(r.error().message + "; the trunk's posture only");
     return;
   }
+  set_db_ = std::move(d);
   rec_ = std::move(*r);
   pose_ = rec_->MakePose();
   log_("reconstructing from " + worn_.name);
@@ -165,6 +167,7 @@ void TakePipeline::End(int64_t samples) {
     }
   }
   rec_.reset();
+  set_db_.reset();
   trunk_.reset();
   channels_.reset();
   bvh_.reset();

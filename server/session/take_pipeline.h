@@ -97,6 +97,7 @@ class TakePipeline {
   TakeOutput& out_;
   Logger log_;
 
+  std::shared_ptr<const MotionDatabase> set_db_;  // the worn set's, held while rec_ uses it
   std::unique_ptr<Reconstructor> rec_, trunk_;
   SensorSet worn_;
   bool reconstruct_ = false;  // the worn set can be reconstructed (and rec_ is not made yet)

@@ -1,5 +1,6 @@
 #include "server/database/database_sets.h"
 
+#include <algorithm>
 #include <chrono>
 #include <mutex>
 #include <thread>
@@ -15,44 +16,88 @@ namespace {
 using testing::MocapDir;
 using testing::SkeletonDir;
 
-const MotionDatabase* Await(DatabaseSets& sets, const SensorSet& set) {
+std::shared_ptr<const MotionDatabase> Await(DatabaseSets& sets, const SensorSet& set) {
   for (int i = 0; i < 600; ++i) {
-    if (const MotionDatabase* db = sets.Get(set)) return db;
+    if (std::shared_ptr<const MotionDatabase> db = sets.Get(set)) return db;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   return nullptr;
 }
 
-TEST(DatabaseSets, AnotherSetGetsItsOwnDatabaseAndOnlySoManyAreMade) {
-  DatabaseParams params;
-  params.features = FeatureSet::kAccOri;
-  Result<OpenedDatabase> base = OpenDatabase({MocapDir() / "xia"}, params, SkeletonDir(), "-");
-  ASSERT_TRUE(base.ok()) << base.error().message;
-  std::mutex mutex;
-  std::vector<std::string> log;
-  DatabaseSets sets(
-      base->db, {{MocapDir() / "xia"}, params, SkeletonDir(), "-"},
-      [&](const std::string& line) {
-        std::lock_guard lock(mutex);
-        log.push_back(line);
-      },
-      /*max_sets=*/1);
-  EXPECT_EQ(sets.Get(ParseSensorSet("5").value()), &base->db);
-  const SensorSet four = ParseSensorSet("left_wrist+right_wrist+chest+waist").value();
-  EXPECT_EQ(sets.Get(four), nullptr) << "made on its own thread";
-  const SensorSet other = ParseSensorSet("2").value();
-  EXPECT_EQ(sets.Get(other), nullptr) << "one at a time";
-  const MotionDatabase* db = Await(sets, four);
+class DatabaseSetsTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    params_.features = FeatureSet::kAccOri;
+    Result<OpenedDatabase> base = OpenDatabase({MocapDir() / "xia"}, params_, SkeletonDir(), "-");
+    ASSERT_TRUE(base.ok()) << base.error().message;
+    base_ = new OpenedDatabase(std::move(*base));
+  }
+  static void TearDownTestSuite() {
+    delete base_;
+    base_ = nullptr;
+  }
+  std::unique_ptr<DatabaseSets> Sets(size_t max_sets, double spacing) {
+    return std::make_unique<DatabaseSets>(
+        base_->db, DatabaseSource{{MocapDir() / "xia"}, params_, SkeletonDir(), "-"},
+        [this](const std::string& line) {
+          std::lock_guard lock(mutex_);
+          log_.push_back(line);
+        },
+        max_sets, spacing);
+  }
+  bool Logged(const std::string& what) {
+    std::lock_guard lock(mutex_);
+    return std::any_of(log_.begin(), log_.end(),
+                       [&](const std::string& l) { return l.find(what) != std::string::npos; });
+  }
+
+  static inline DatabaseParams params_;
+  static inline OpenedDatabase* base_ = nullptr;
+  std::mutex mutex_;
+  std::vector<std::string> log_;
+  const SensorSet four_ = ParseSensorSet("left_wrist+right_wrist+chest+waist").value();
+  const SensorSet two_ = ParseSensorSet("2").value();
+};
+
+TEST_F(DatabaseSetsTest, AnotherSetGetsItsOwnDatabaseAndOnlySoManyAreHeld) {
+  std::unique_ptr<DatabaseSets> sets = Sets(/*max_sets=*/1, /*spacing=*/0);
+  EXPECT_EQ(sets->Get(ParseSensorSet("5").value()).get(), &base_->db);
+  EXPECT_EQ(sets->Get(four_), nullptr) << "made on its own thread";
+  EXPECT_EQ(sets->Get(two_), nullptr) << "one at a time";
+  std::shared_ptr<const MotionDatabase> db = Await(*sets, four_);
   ASSERT_NE(db, nullptr);
-  EXPECT_EQ(db->layout.sensors.name, four.name);
-  EXPECT_EQ(db->frame_count, base->db.frame_count);
-  EXPECT_EQ(sets.Get(four), db) << "kept";
-  EXPECT_EQ(sets.Get(other), nullptr) << "beyond the limit";
-  std::lock_guard lock(mutex);
-  bool refused = false;
-  for (const std::string& line : log)
-    refused |= line.find("1 other sets are held already") != std::string::npos;
-  EXPECT_TRUE(refused);
+  EXPECT_EQ(db->layout.sensors.name, four_.name);
+  EXPECT_EQ(db->frame_count, base_->db.frame_count);
+  EXPECT_EQ(sets->Get(four_), db) << "kept";
+  // Its place is held while a take uses it: another set waits, not for good.
+  bool never = false;
+  EXPECT_EQ(sets->Get(two_, &never), nullptr);
+  EXPECT_TRUE(never);
+  EXPECT_TRUE(Logged("no database for it now (1 other sets are in use)"));
+  // Let go, its place goes to the other set; asked again, it is made again.
+  db.reset();
+  std::shared_ptr<const MotionDatabase> other = Await(*sets, two_);
+  ASSERT_NE(other, nullptr);
+  EXPECT_EQ(other->layout.sensors.name, two_.name);
+  EXPECT_TRUE(Logged("sensor set " + four_.name + ": database let go"));
+  EXPECT_EQ(sets->Get(four_, &never), nullptr);
+  EXPECT_TRUE(never) << "the other set is in use";
+  other.reset();
+  EXPECT_NE(Await(*sets, four_), nullptr);
+}
+
+// A node asking for set after set gets one made every so often, not one
+// core busy making them for the other patients' reconstruction.
+TEST_F(DatabaseSetsTest, NewSetsAreMadeOneEverySoOften) {
+  std::unique_ptr<DatabaseSets> sets = Sets(/*max_sets=*/4, /*spacing=*/30);
+  ASSERT_NE(Await(*sets, four_), nullptr);
+  bool never = true;
+  for (int i = 0; i < 20; ++i) {
+    EXPECT_EQ(sets->Get(two_, &never), nullptr);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_FALSE(never) << "waiting is not never";
+  EXPECT_FALSE(Logged("sensor set " + two_.name + ": database")) << "made within the spacing";
 }
 
 TEST(DatabaseSets, SetsAreNamedByTheirSites) {

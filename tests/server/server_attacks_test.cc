@@ -499,7 +499,8 @@ TEST_F(ServerAttacks, AHistoryReplyFitsAFrameHoweverLongTheHistory) {
 }
 
 // Each history query reads the history on the io thread: a viewer asking
-// in a loop gets one answer a second, not every patient's poses held up.
+// in a loop gets a few answers, then one a second, not every patient's
+// poses held up.
 TEST_F(ServerAttacks, AViewerAskingTheHistoryInALoopIsAnsweredOnceASecond) {
   testing::ScratchDir history_dir;
   Result<std::unique_ptr<HistoryStore>> history = HistoryStore::Open(history_dir.path());
@@ -520,7 +521,7 @@ TEST_F(ServerAttacks, AViewerAskingTheHistoryInALoopIsAnsweredOnceASecond) {
       ++refused;
     }
   }
-  EXPECT_EQ(answered, 1);
+  EXPECT_EQ(answered, 4) << "a person's few at once";
   std::this_thread::sleep_for(std::chrono::milliseconds(1100));
   Send(viewer, HistoryRequest());
   std::optional<wire::Envelope> later =
@@ -547,7 +548,7 @@ TEST_F(ServerAttacks, ACredentialAskingTheHistoryFromManyConnectionsIsAnsweredOn
     return reply ? reply->history().error() : std::string("no reply");
   };
   FrameDecoder d1, d2, d3;
-  EXPECT_EQ(asked(first, &d1), "");
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(asked(first, &d1), "") << i;
   EXPECT_NE(asked(second, &d2).find("one history request a second"), std::string::npos);
   // A clinic credential is another's.
   asio::ip::tcp::socket nurse = Connect();
@@ -586,7 +587,6 @@ TEST_F(ServerAttacks, ARecordingIsReplayedFromItsFileAndADamagedFrameIsNamed) {
   for (int f = 0; f <= 25; ++f) at = text.find('\n', at) + 1;
   text.replace(at, 1, "#");
   ASSERT_TRUE(WriteFileAtomically(file, text).ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // one request a second
   asio::ip::tcp::socket again = Connect();
   Write(again, ViewerHello(family_token_));
   FrameDecoder d2;
