@@ -642,6 +642,13 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   }
   double stored = admitted, merged = admitted;
   if (fresh_.samples_size() > 0) {
+    if (!merger_ && !TakeAllowed()) {
+      return RefuseCapture(
+          wire::ERROR_TOO_MANY,
+          "takes are started too often here (" + std::to_string(static_cast<int>(kTakeBurst)) +
+              " at once, then one every " + std::to_string(static_cast<int>(kTakeSeconds)) +
+              " s); come back later");
+    }
     if (!merger_) StartTake({});
     fresh_.set_sent_time_us(batch.sent_time_us());
     // A resend of what the log holds (the replica failed): logged and merged once.
@@ -702,6 +709,24 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
   } else if (fresh_.samples_size() == 0 && !sync_pending_) {
     SendAck();  // only resends: what they repeat is stored and synced already
   }
+}
+
+bool CaptureIntake::TakeAllowed() {
+  const double now = SteadySeconds();
+  takes_left_ = std::min(kTakeBurst, takes_left_ + (now - takes_counted_s_) / kTakeSeconds);
+  takes_counted_s_ = now;
+  if (takes_left_ >= 1) {
+    takes_left_ -= 1;
+    return true;
+  }
+  if (!take_flood_reported_) {
+    take_flood_reported_ = true;
+    Raise("capture_conflict", AlertSeverity::kWarning,
+          "the capture node of credential " + capture_credential_ +
+              " ends its takes as fast as it starts them; it is refused a new take until a " +
+              "while has passed (a device out of order, or not the patient's)");
+  }
+  return false;
 }
 
 void CaptureIntake::Conflict(const std::string& why) {

@@ -251,11 +251,17 @@ class CaptureIntake {
   std::string capture_credential_;  // the device of the capture link
   StoredSamples stored_;            // the run's newest samples, to tell resends from impostors
   bool conflict_reported_ = false;  // capture_conflict raised for this run
-  SiteMask worn_;                   // its remotes
-  SampleIntake intake_;             // what the capture log holds
-  SampleIntake durable_;            // what of it is synced: what acknowledgements say
-  wire::SampleBatch fresh_;         // reused for each batch's new samples
-  wire::SampleBatch unlogged_;      // of them, those the log lacks (when not all)
+  // Each take is a folder, a log, a BVH and a history row: a node that ends
+  // takes as fast as it starts them would fill the disk and the history.
+  static constexpr double kTakeBurst = 20, kTakeSeconds = 30;
+  bool TakeAllowed();  // one more take now (it is counted)
+  double takes_left_ = kTakeBurst, takes_counted_s_ = 0;
+  bool take_flood_reported_ = false;
+  SiteMask worn_;               // its remotes
+  SampleIntake intake_;         // what the capture log holds
+  SampleIntake durable_;        // what of it is synced: what acknowledgements say
+  wire::SampleBatch fresh_;     // reused for each batch's new samples
+  wire::SampleBatch unlogged_;  // of them, those the log lacks (when not all)
   // The newest sample per site in the run's capture logs: after the replica
   // failed, the node resends what they hold (to be replicated).
   SitePositions logged_{};

@@ -170,6 +170,36 @@ TEST_F(CaptureIntakeTest, TheEndOfATakeIsAcknowledgedOnlyOnceItIsWritten) {
   EXPECT_TRUE(status.take_ended());
 }
 
+// A node that ends its takes as fast as it starts them (each a folder, a
+// log, a BVH and a history row) is refused a new take after a few, and the
+// clinic is told once.
+TEST_F(CaptureIntakeTest, ANodeEndingTakesAsFastAsItStartsThemIsRefusedAfterAFew) {
+  auto intake = MakeIntake();
+  testing::LoopbackLink node(io_);
+  intake->AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+  for (uint64_t i = 0; i < 20; ++i) {
+    wire::SampleBatch b = Chest(1 + i * 5, 5);
+    b.set_end_of_take(true);
+    intake->OnSamples(node.server_end.get(), b);
+  }
+  EXPECT_EQ(out_.starts.size(), 20u);
+  EXPECT_FALSE(node.peer_closed);
+  intake->OnSamples(node.server_end.get(), Chest(101, 5));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
+  EXPECT_EQ(node.got.back().error().code(), wire::ERROR_TOO_MANY);
+  EXPECT_NE(node.got.back().error().message().find("takes are started too often"),
+            std::string::npos);
+  EXPECT_EQ(out_.starts.size(), 20u);
+  EXPECT_EQ(out_.Alerted("capture_conflict"), 1);
+  // Back at once, it is refused again, and not alerted again.
+  testing::LoopbackLink again(io_);
+  intake->AttachCapture(again.server_end, 43, "laptop", kChestOnly);
+  intake->OnSamples(again.server_end.get(), Chest(1, 5));
+  ASSERT_TRUE(testing::RunUntil(io_, [&] { return again.peer_closed; }));
+  EXPECT_EQ(out_.starts.size(), 20u);
+  EXPECT_EQ(out_.Alerted("capture_conflict"), 1);
+}
+
 TEST_F(CaptureIntakeTest, AResendIsAcknowledgedAndAChangedOneIsAnImpostor) {
   auto intake = MakeIntake();
   testing::LoopbackLink node(io_);
