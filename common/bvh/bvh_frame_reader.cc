@@ -38,40 +38,28 @@ Status ReadAt(int fd, const std::filesystem::path& path, uint64_t at, size_t len
 
 }  // namespace
 
-BvhFrameReader::BvhFrameReader(BvhFrameReader&& o) noexcept {
-  *this = std::move(o);
-}
-
-BvhFrameReader& BvhFrameReader::operator=(BvhFrameReader&& o) noexcept {
-  if (this == &o) return *this;
-  if (fd_ >= 0) close(fd_);
-  fd_ = std::exchange(o.fd_, -1);
-  path_ = std::move(o.path_);
-  skeleton_ = std::move(o.skeleton_);
-  frame_time_ = o.frame_time_;
-  motion_bytes_ = o.motion_bytes_;
-  size_ = o.size_;
-  motion_line_ = o.motion_line_;
-  starts_ = std::move(o.starts_);
-  block_ = std::move(o.block_);
-  block_at_ = o.block_at_;
+BvhFrameReader::File& BvhFrameReader::File::operator=(File&& o) noexcept {
+  if (this != &o) {
+    if (fd >= 0) close(fd);
+    fd = std::exchange(o.fd, -1);
+  }
   return *this;
 }
 
-BvhFrameReader::~BvhFrameReader() {
-  if (fd_ >= 0) close(fd_);
+BvhFrameReader::File::~File() {
+  if (fd >= 0) close(fd);
 }
 
 Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
   BvhFrameReader r;
   r.path_ = path;
-  r.fd_ = open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (r.fd_ < 0) return Error{path.string() + ": cannot open: " + std::strerror(errno)};
+  r.file_.fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (r.file_.fd < 0) return Error{path.string() + ": cannot open: " + std::strerror(errno)};
   std::error_code ec;
   r.size_ = std::filesystem::file_size(path, ec);
   if (ec) return Error{path.string() + ": " + ec.message()};
   std::string head;
-  if (Status s = ReadAt(r.fd_, path, 0, kHeaderBytes, &head); !s) return s.error();
+  if (Status s = ReadAt(r.file_.fd, path, 0, kHeaderBytes, &head); !s) return s.error();
   Result<BvhHeader> header = ParseBvhHeader(head, path.string());
   if (!header) return header.error();
   if (header->motion_bytes >= head.size() && head.size() == kHeaderBytes) {
@@ -88,47 +76,54 @@ Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
   const uint64_t least = static_cast<uint64_t>(declared) *
                          static_cast<uint64_t>(std::max(r.skeleton_.channel_count, 1)) * 2;
   if (least > r.size_ - r.motion_bytes_ + 2) {
-    return r.Fail(r.motion_bytes_, "Frames: " + std::to_string(declared) +
-                                       " is more than the rest of the file holds");
+    return r.Fail(header->frames_line, "Frames: " + std::to_string(declared) +
+                                           " is more than the rest of the file holds");
   }
   r.starts_.reserve(static_cast<size_t>(declared));
-  // The index: where each line that is not blank starts.
+  // The index: where each line that is not blank starts. Blank lines are
+  // counted where there are any, for the line numbers of the frames after.
+  int blanks = 0;
+  const auto more = [&] {
+    return r.Fail(r.motion_line_ + declared + blanks,
+                  "more frame lines than 'Frames: " + std::to_string(declared) + "'");
+  };
   std::string block;
-  std::string carry;  // the start of a line the last block cut
+  bool cut_has_text = false;  // the line the last block ended in
   uint64_t line_at = r.motion_bytes_;
   for (uint64_t at = r.motion_bytes_; at < r.size_; at += block.size()) {
-    if (Status s = ReadAt(r.fd_, path, at, kBlockBytes, &block); !s) return s.error();
+    if (Status s = ReadAt(r.file_.fd, path, at, kBlockBytes, &block); !s) return s.error();
     if (block.empty()) break;  // shorter than when its size was read
-    size_t from = 0;
-    for (;;) {
+    for (size_t from = 0;;) {
       const size_t eol = block.find('\n', from);
-      const std::string_view piece(block.data() + from,
-                                   (eol == std::string::npos ? block.size() : eol) - from);
+      const bool text = cut_has_text || !Blank(std::string_view(block).substr(
+                                            from, eol == std::string::npos ? eol : eol - from));
       if (eol == std::string::npos) {
-        carry += piece;
+        cut_has_text = text;
         break;
       }
-      if (!Blank(carry) || !Blank(piece)) {
-        if (r.starts_.size() == static_cast<size_t>(declared)) {
-          return r.Fail(line_at,
-                        "more frame lines than 'Frames: " + std::to_string(declared) + "'");
-        }
+      cut_has_text = false;
+      if (!text) {
+        ++blanks;
+      } else {
+        if (r.starts_.size() == static_cast<size_t>(declared)) return more();
+        if (r.blanks_.empty() ? blanks > 0 : r.blanks_.back().second != blanks)
+          r.blanks_.emplace_back(static_cast<int>(r.starts_.size()), blanks);
         r.starts_.push_back(line_at);
       }
-      carry.clear();
       from = eol + 1;
       line_at = at + from;
     }
   }
-  if (!Blank(carry)) {
-    if (r.starts_.size() == static_cast<size_t>(declared)) {
-      return r.Fail(line_at, "more frame lines than 'Frames: " + std::to_string(declared) + "'");
-    }
+  if (cut_has_text) {
+    if (r.starts_.size() == static_cast<size_t>(declared)) return more();
+    if (r.blanks_.empty() ? blanks > 0 : r.blanks_.back().second != blanks)
+      r.blanks_.emplace_back(static_cast<int>(r.starts_.size()), blanks);
     r.starts_.push_back(line_at);
   }
   if (r.starts_.size() != static_cast<size_t>(declared)) {
-    return r.Fail(r.size_, "file ends after " + std::to_string(r.starts_.size()) +
-                               " frame lines, 'Frames:' says " + std::to_string(declared));
+    return r.Fail(r.motion_line_ + static_cast<int>(r.starts_.size()) + blanks,
+                  "file ends after " + std::to_string(r.starts_.size()) +
+                      " frame lines, 'Frames:' says " + std::to_string(declared));
   }
   return r;
 }
@@ -143,34 +138,31 @@ Status BvhFrameReader::Read(int f, std::span<double> values) {
   if (at < block_at_ || end > block_at_ + block_.size()) {
     // Read ahead from this frame on: played in order, a block serves several.
     const size_t length = static_cast<size_t>(std::max<uint64_t>(end - at, kBlockBytes));
-    if (Status s = ReadAt(fd_, path_, at, length, &block_); !s) return s;
+    if (Status s = ReadAt(file_.fd, path_, at, length, &block_); !s) return s;
     block_at_ = at;
-    if (end > block_at_ + block_.size()) return Fail(at, "the file is shorter than when opened");
+    if (end > block_at_ + block_.size())
+      return Fail(LineOf(f), "the file is shorter than when opened");
   }
   std::string_view line(block_.data() + (at - block_at_), static_cast<size_t>(end - at));
   line = line.substr(0, line.find('\n'));
   Result<size_t> count = ParseBvhFrameLine(line, values);
-  if (!count) return Fail(at, count.error().message);
+  if (!count) return Fail(LineOf(f), count.error().message);
   if (*count != values.size()) {
-    return Fail(at, "frame " + std::to_string(f) + " has " + std::to_string(*count) +
-                        " values, the hierarchy declares " + std::to_string(values.size()) +
-                        " channels");
+    return Fail(LineOf(f), "frame " + std::to_string(f) + " has " + std::to_string(*count) +
+                               " values, the hierarchy declares " + std::to_string(values.size()) +
+                               " channels");
   }
   return {};
 }
 
-Error BvhFrameReader::Fail(uint64_t at, const std::string& what) const {
-  // The line's number, counted only when there is an error to name.
-  int line = motion_line_;
-  std::string block;
-  for (uint64_t from = motion_bytes_; from < at; from += block.size()) {
-    if (!ReadAt(fd_, path_, from, static_cast<size_t>(std::min<uint64_t>(at - from, kBlockBytes)),
-                &block) ||
-        block.empty()) {
-      break;
-    }
-    line += static_cast<int>(std::count(block.begin(), block.end(), '\n'));
-  }
+int BvhFrameReader::LineOf(int f) const {
+  // The blank lines before F: those counted at the last frame, at or before F, after some.
+  const auto after = std::upper_bound(blanks_.begin(), blanks_.end(), f,
+                                      [](int frame, const auto& b) { return frame < b.first; });
+  return motion_line_ + f + (after == blanks_.begin() ? 0 : std::prev(after)->second);
+}
+
+Error BvhFrameReader::Fail(int line, const std::string& what) const {
   return Error{path_.string() + ":" + std::to_string(line) + ": " + what};
 }
 

@@ -10,6 +10,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/skeleton/skeleton.h"
@@ -19,10 +20,6 @@ namespace posewatch {
 
 class BvhFrameReader {
  public:
-  BvhFrameReader(BvhFrameReader&&) noexcept;
-  BvhFrameReader& operator=(BvhFrameReader&&) noexcept;
-  ~BvhFrameReader();
-
   // Reads PATH's header (within its first MiB) and indexes its frame lines:
   // as many as its "Frames:" says, or an error.
   static Result<BvhFrameReader> Open(const std::filesystem::path& path);
@@ -35,16 +32,26 @@ class BvhFrameReader {
 
  private:
   BvhFrameReader() = default;
-  Error Fail(uint64_t at, const std::string& what) const;  // names the line at byte AT
+  struct File {  // closed with the reader; moved with it
+    int fd = -1;
+    File() = default;
+    File(File&& o) noexcept : fd(std::exchange(o.fd, -1)) {}
+    File& operator=(File&& o) noexcept;
+    ~File();
+  };
+  int LineOf(int f) const;  // frame F's line number
+  Error Fail(int line, const std::string& what) const;
 
-  int fd_ = -1;
+  File file_;
   std::filesystem::path path_;
   Skeleton skeleton_;
   double frame_time_ = 0;
   uint64_t motion_bytes_ = 0, size_ = 0;
   int motion_line_ = 0;
   std::vector<uint64_t> starts_;  // each frame line's first byte
-  std::string block_;             // read ahead, from block_at_
+  // (frame, blank lines before it) where that count changes: rare.
+  std::vector<std::pair<int, int>> blanks_;
+  std::string block_;  // read ahead, from block_at_
   uint64_t block_at_ = 0;
 };
 

@@ -47,6 +47,7 @@ class Parser {
     if (Status s = ParseMotionHeader(&header.take); !s) return s.error();
     header.motion_bytes = std::min(pos_ + 1, text_.size());  // after the line's '\n'
     header.motion_line = line_ + 1;
+    header.frames_line = frames_line_;
     return header;
   }
 
@@ -173,6 +174,7 @@ class Parser {
     if (t != "MOTION") return Fail(line_, "missing MOTION section");
     Result<double> frames = HeaderValue("Frames:", "");
     if (!frames) return frames.error();
+    frames_line_ = line_;
     // Checked before the conversion to int, which is undefined out of range.
     if (!(*frames >= 0 && *frames <= kMaxFrames) || *frames != std::floor(*frames)) {
       return Fail(line_, "Frames: must be a whole number from 0 to " + std::to_string(kMaxFrames));
@@ -243,6 +245,7 @@ class Parser {
   size_t pos_ = 0;
   int line_ = 1;
   int channel_count_ = 0;
+  int frames_line_ = 0;
 };
 
 }  // namespace

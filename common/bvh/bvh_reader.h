@@ -22,6 +22,7 @@ struct BvhHeader {
   Take take;                // skeleton, frame_count, frame_time
   size_t motion_bytes = 0;  // where the first frame line starts
   int motion_line = 0;      // its line number
+  int frames_line = 0;      // the line of "Frames:"
 };
 Result<BvhHeader> ParseBvhHeader(std::string_view text, std::string_view source_name);
 // The values of one frame line into OUT (those past its size are counted,

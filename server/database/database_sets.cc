@@ -25,7 +25,7 @@ DatabaseSets::~DatabaseSets() {
     std::lock_guard lock(mutex_);
     stopping_ = true;
   }
-  for (std::thread& t : builders_) t.join();
+  if (builder_.joinable()) builder_.join();
 }
 
 bool DatabaseSets::FreePlace() {
@@ -89,7 +89,9 @@ std::shared_ptr<const MotionDatabase> DatabaseSets::Get(const SensorSet& set, bo
               (cache.stem().string() + "." + set.name + cache.extension().string());
     }
   }
-  builders_.emplace_back([this, name = set.name, params, cache] {
+  // One is made at a time: the last one's thread has ended, or is ending.
+  if (builder_.joinable()) builder_.join();
+  builder_ = std::thread([this, name = set.name, params, cache] {
     Result<OpenedDatabase> opened =
         OpenDatabase(source_->folders, params, source_->mapping_dir, cache);
     std::lock_guard lock(mutex_);

@@ -70,7 +70,7 @@ class DatabaseSets {
   std::set<std::string> cached_;      // given a cache file (at most kCachedSets)
   size_t max_sets_ = 0;
   double build_spacing_seconds_ = 0, built_s_ = -1e9;
-  std::vector<std::thread> builders_;
+  std::thread builder_;  // the set being made, or the last one made
   bool building_ = false;
   bool stopping_ = false;  // no new set is started (one being made is waited for)
 };

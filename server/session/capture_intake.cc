@@ -85,9 +85,7 @@ wire::Welcome CaptureIntake::AttachCapture(std::shared_ptr<FramedSocket> socket,
   // A node from before Hello.sites says nothing: any site is taken from it,
   // and it is reconstructed as the default set.
   const SiteMask admitted = worn.any() ? worn : SiteMask().set();
-  if (worn.none()) {
-    for (SensorSite site : db_.layout.sensors.sites) worn.set(static_cast<int>(site));
-  }
+  worn = WornOrDefault(worn);
   if (run_id != run_id_) {
     // Another run of the node: the take in progress is over (written by the
     // worker in its turn; the io thread does not wait for it).
@@ -153,6 +151,13 @@ void CaptureIntake::ResumeReading() {
   if (capture_) capture_->ResumeReading();
 }
 
+SiteMask CaptureIntake::WornOrDefault(SiteMask worn) const {
+  if (worn.none()) {
+    for (SensorSite site : db_.layout.sensors.sites) worn.set(static_cast<int>(site));
+  }
+  return worn;
+}
+
 bool CaptureIntake::ReadBack(uint64_t run_id, SiteMask worn, std::string* why) {
   const auto waits_for = [&](std::string what) {
     if (why) *why = std::move(what);
@@ -160,11 +165,17 @@ bool CaptureIntake::ReadBack(uint64_t run_id, SiteMask worn, std::string* why) {
     if (capture_heard_s_ > 0) capture_heard_s_ = SteadySeconds();
     return false;
   };
-  if (rebuild_ && (run_id != run_id_ || (worn.any() && worn != worn_))) {
-    return waits_for("rebuilding the reconstruction of the take of run " + std::to_string(run_id_) +
-                     " resumed here");
+  if (rebuild_ && (end_when_rebuilt_ || run_id != run_id_ || WornOrDefault(worn) != worn_)) {
+    return waits_for("rebuilding the reconstruction of the take of run " +
+                     std::to_string(rebuild_->run_id) + " resumed here");
   }
   if (run_id == run_id_) return true;  // nothing to resume: the run goes on
+  if (takeover_failed_ && takeover_failed_->run_id == run_id &&
+      SteadySeconds() - takeover_failed_->at_s < options_.takeover_retry_seconds) {
+    return waits_for("the take of run " + std::to_string(run_id) +
+                     " could not be written here from the cluster's stream (" +
+                     takeover_failed_->why + "); it is tried again shortly");
+  }
   // Before anything is read, so that the welcome waits for the replica. If
   // it cannot be opened, the attach tries again and refuses the node, saying why.
   if (!OpenReplica()) return true;
@@ -373,7 +384,11 @@ Status CaptureIntake::Resume(StoredRun stored) {
   if (stored.unreadable) return *stored.unreadable;
   // Going on without it would leave what the stream holds out of the
   // recording for good: refused, and taken over again when the node is back.
-  if (!stored.not_taken_over.empty()) return Error{stored.not_taken_over};
+  if (!stored.not_taken_over.empty()) {
+    takeover_failed_ = TakeoverFailed{stored.run_id, SteadySeconds(), stored.not_taken_over};
+    return Error{stored.not_taken_over};
+  }
+  takeover_failed_.reset();
   const std::filesystem::path& newest = stored.newest;
   const ReplicatedRun& in_replica = stored.replicated;
   if (in_replica.after_gap || in_replica.unusable) {
@@ -465,6 +480,7 @@ Status CaptureIntake::Resume(StoredRun stored) {
   log_("resumed the take in " + newest.string() + " (" + std::to_string(last->batches) +
        " batches" + (last->torn_tail ? ", torn tail dropped" : "") + ")");
   rebuild_ = std::move(rebuild);
+  rebuild_->run_id = run_id_;
   rebuild_->merged = scan.before_newest;
   rebuild_->started_s = SteadySeconds();
   if (capture_) capture_->PauseReading();
@@ -900,6 +916,7 @@ void CaptureIntake::RefuseCapture(wire::ErrorCode code, const std::string& why) 
 }
 
 void CaptureIntake::EndTake(std::weak_ptr<FramedSocket> ack_to, const wire::Envelope* ack) {
+  end_when_rebuilt_ = false;  // ended here: not again once rebuilt
   FinishRebuild();
   merger_->Flush([this](const MergedFrame& f) { out_.PushFrame(f, true); });
   std::optional<wire::Envelope> send;
@@ -985,10 +1002,12 @@ void CaptureIntake::GiveUp(const std::string& why) {
   awaiting_.clear();
   end_pending_ = false;
   if (replica_) replica_->Forget();
-  if (rebuild_)
+  if (rebuild_) {
     end_when_rebuilt_ = true;
-  else
+    capture_heard_s_ = 0;  // its silence here is no news any more
+  } else {
     Close();
+  }
   // Resumed afresh if the node comes back: from the logs and the replica.
   run_id_ = 0;
   ForgetReadBack();

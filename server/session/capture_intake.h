@@ -255,6 +255,8 @@ class CaptureIntake {
   // takes as fast as it starts them would fill the disk and the history.
   static constexpr double kTakeBurst = 20, kTakeSeconds = 30;
   bool TakeAllowed();  // one more take now (it is counted)
+  // What a node wears: WORN, or the default set for one that says nothing.
+  SiteMask WornOrDefault(SiteMask worn) const;
   double takes_left_ = kTakeBurst, takes_counted_s_ = 0;
   bool take_flood_reported_ = false;
   SiteMask worn_;               // its remotes
@@ -270,12 +272,19 @@ class CaptureIntake {
   // a long take is not queued for the pipeline whole (an hour of it is
   // 360,000 frames, about 1 KB each). The capture link waits meanwhile.
   struct Rebuild {
+    uint64_t run_id = 0;
     SampleLogReader log;   // as it was resumed: what is appended since is live
     SitePositions merged;  // the newest sample merged per site: a sample logged twice is once
     double started_s = 0;  // SteadySeconds()
   };
   std::unique_ptr<Rebuild> rebuild_;
-  bool end_when_rebuilt_ = false;  // given up meanwhile
+  struct TakeoverFailed {
+    uint64_t run_id = 0;
+    double at_s = 0;  // SteadySeconds()
+    std::string why;
+  };
+  std::optional<TakeoverFailed> takeover_failed_;  // the last, tried again after a while
+  bool end_when_rebuilt_ = false;                  // given up meanwhile
   bool rebuild_step_posted_ = false;
   SampleLogWriter capture_log_;
   asio::steady_timer sync_timer_;

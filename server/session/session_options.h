@@ -47,6 +47,10 @@ struct SessionOptions {
   // and comes back: reading an hour of one patient takes seconds, which
   // every other session would wait too.
   double read_back_wait_seconds = 0.1;
+  // How long a run whose takeover from the replica could not be written here
+  // (a full disk) waits before it is read and written again: each try reads
+  // the whole run, in one of the few reading places every session shares.
+  double takeover_retry_seconds = 10;
   // Where what this session shows its viewers goes for the cluster's other
   // servers' viewers, and whence theirs comes (none: one server). Outlives the session.
   SessionRelay* relay = nullptr;

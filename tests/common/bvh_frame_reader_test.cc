@@ -106,6 +106,19 @@ TEST_F(BvhFrameReaderTest, ADamagedFrameIsAnErrorNamingItsLineAndValue) {
             std::string::npos)
       << bad.error().message;
   EXPECT_TRUE(r->Read(8, values).ok());
+  // Blank lines before it, and after it, count in its line's number.
+  std::string text = WithFrameLine(7, "1 2 x 4");
+  text.insert(text.find('\n', text.find("Frame Time:")) + 1, "\n\n");
+  size_t at = text.find("Frame Time:");
+  for (int i = 0; i < 5; ++i) at = text.find('\n', at) + 1;  // past the blanks, frames 0 and 1
+  text.insert(at, " \n");
+  r = BvhFrameReader::Open(Write(text));
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  bad = r->Read(7, values);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("poses.bvh:" + std::to_string(LineOf(7) + 3) + ": value 3"),
+            std::string::npos)
+      << bad.error().message;
   r = BvhFrameReader::Open(Write(WithFrameLine(2, "1 2 3")));
   ASSERT_TRUE(r.ok());
   bad = r->Read(2, values);

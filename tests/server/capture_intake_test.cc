@@ -734,6 +734,7 @@ TEST_F(CaptureIntakeTest, ATakeoverThatCannotBeWrittenRefusesTheNodeUntilItCan) 
   FakeReplicas replicas;
   replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100)};
   options_.replicas = &replicas;
+  options_.takeover_retry_seconds = 0.3;
   RecordedIntake out;
   auto intake = MakeIntake(out);
   // No folder can be made for the session.
@@ -746,6 +747,12 @@ TEST_F(CaptureIntakeTest, ATakeoverThatCannotBeWrittenRefusesTheNodeUntilItCan) 
   EXPECT_EQ(node.got.back().error().code(), wire::ERROR_STORAGE);
   EXPECT_EQ(out.Alerted("recording_failed"), 1);
   EXPECT_TRUE(out.starts.empty());
+  // Not read and written again at once (each try reads the whole run).
+  std::string why;
+  EXPECT_FALSE(intake->ReadBack(42, kChestOnly, &why));
+  EXPECT_NE(why.find("could not be written here from the cluster's stream"), std::string::npos)
+      << why;
+  EXPECT_EQ(replicas.state->runs, 1);
   std::filesystem::remove(scratch_.path() / "ward-3");
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
   testing::LoopbackLink again(io_);

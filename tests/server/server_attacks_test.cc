@@ -622,9 +622,14 @@ TEST_F(ServerAttacks, ARecordingIsOpenedForReplayOffTheIoThread) {
   Write(nurse, ViewerHello());
   FrameDecoder nd;
   ExpectServing(nurse, &nd);
-  // Let it open: a pipe is no recording.
-  const int writer = open(file.c_str(), O_WRONLY);
-  ASSERT_GE(writer, 0) << std::strerror(errno);
+  // Let it open: a pipe is no recording. (Not blocking: were no one reading
+  // it, the test would fail, not hang.)
+  int writer = -1;
+  for (int i = 0; i < 500 && writer < 0; ++i) {
+    writer = open(file.c_str(), O_WRONLY | O_NONBLOCK);
+    if (writer < 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_GE(writer, 0) << "the replay's file was never opened: " << std::strerror(errno);
   close(writer);
   std::optional<wire::Envelope> status =
       ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_replay_status(); });

@@ -473,6 +473,9 @@ TEST_F(ServerProtocol, OnlyACredentialsNewestConnectionsPastTheClustersLimitAreC
     ASSERT_TRUE(closed && !got.empty()) << "a connection past the limit was kept";
     EXPECT_EQ(got.back().error().code(), wire::ERROR_TOO_MANY);
   }
+  // Within the limit again before older ones may be cut (a credential above
+  // it for 5 s is cut back whatever their age).
+  counts.Set(family, 6);
   for (asio::ip::tcp::socket* s : {&aged[0], &aged[9], &nurse, &node}) {
     Drained(*s, &closed);
     EXPECT_FALSE(closed) << "an older connection, or another credential's, was cut";
