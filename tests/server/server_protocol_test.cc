@@ -533,6 +533,7 @@ TEST_F(ServerProtocol, ACredentialLongAboveTheClustersLimitIsCutBackHoweverOldIt
       EXPECT_EQ(got.back().error().code(), wire::ERROR_TOO_MANY);
     }
   }
+  StopServer();  // it tells COUNTS that it stops
 }
 
 struct VmcBundle {
