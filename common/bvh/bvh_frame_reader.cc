@@ -58,14 +58,20 @@ Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
   std::error_code ec;
   r.size_ = std::filesystem::file_size(path, ec);
   if (ec) return Error{path.string() + ": " + ec.message()};
+  // The header from as much of the file's start as it takes: read again,
+  // twice as long, while what was read may have cut it short.
   std::string head;
-  if (Status s = ReadAt(r.file_.fd, path, 0, kHeaderBytes, &head); !s) return s.error();
-  Result<BvhHeader> header = ParseBvhHeader(head, path.string());
-  if (!header) return header.error();
-  if (header->motion_bytes >= head.size() && head.size() == kHeaderBytes) {
-    return Error{path.string() + ": its header is longer than " +
-                 std::to_string(kHeaderBytes >> 20) + " MiB"};
+  Result<BvhHeader> header = Error{"not read"};
+  for (size_t want = kBlockBytes;; want *= 2) {
+    if (Status s = ReadAt(r.file_.fd, path, 0, want, &head); !s) return s.error();
+    header = ParseBvhHeader(head, path.string());
+    if (head.size() < want || (header && header->motion_bytes < head.size())) break;
+    if (want >= kHeaderBytes) {
+      return Error{path.string() + ": its header is longer than " +
+                   std::to_string(kHeaderBytes >> 20) + " MiB"};
+    }
   }
+  if (!header) return header.error();
   r.skeleton_ = std::move(header->take.skeleton);
   r.frame_time_ = header->take.frame_time;
   r.motion_bytes_ = header->motion_bytes;

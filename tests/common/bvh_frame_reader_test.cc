@@ -68,6 +68,24 @@ TEST_F(BvhFrameReaderTest, EachFrameIsTheWholeFilesFrame) {
   EXPECT_FALSE(r->Read(-1, values).ok());
 }
 
+// A header longer than the first read is read again, longer; one past a
+// MiB is refused.
+TEST_F(BvhFrameReaderTest, AHeaderLongerThanTheFirstReadIsReadWhole) {
+  std::string text = FormatBvh(take_);
+  text.insert(text.find("HIERARCHY") + 9, std::string(200'000, ' '));
+  Result<BvhFrameReader> r = BvhFrameReader::Open(Write(text));
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->frame_count(), take_.frame_count);
+  std::vector<double> values(static_cast<size_t>(take_.skeleton.channel_count));
+  ASSERT_TRUE(r->Read(take_.frame_count - 1, values).ok());
+  EXPECT_EQ(values[0], take_.Frame(take_.frame_count - 1)[0]);
+  text.insert(text.find("HIERARCHY") + 9, std::string(1 << 20, ' '));
+  r = BvhFrameReader::Open(Write(text));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("its header is longer than 1 MiB"), std::string::npos)
+      << r.error().message;
+}
+
 // A file that is not what its header says is refused when it is opened,
 // naming the file and the line.
 TEST_F(BvhFrameReaderTest, AFileOtherThanItsHeaderSaysIsRefusedNamingTheLine) {
