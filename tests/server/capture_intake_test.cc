@@ -88,6 +88,14 @@ class CaptureIntakeTest : public ::testing::Test {
     throttled_.intake = restarted_.get();
     return *restarted_;
   }
+  // Restart(10'000), and the node back, its take a piece into being rebuilt.
+  CaptureIntake& MidRebuild(testing::LoopbackLink& node) {
+    CaptureIntake& after = Restart(10'000);
+    after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
+    io_.run_for(std::chrono::milliseconds(100));
+    EXPECT_LT(throttled_.frames.size(), 9'900u) << "rebuilt at once";
+    return after;
+  }
   void LeaveUnfinishedTake(uint64_t samples) {
     auto before = MakeIntake();
     testing::LoopbackLink node(io_, 1024);
@@ -98,6 +106,17 @@ class CaptureIntakeTest : public ::testing::Test {
       const wire::Ack* a = LastAck(node);
       return a && Held(*a) >= samples;
     }));
+  }
+
+  // INTAKE reads run 42 back and welcomes NODE with the stream's 200 samples
+  // held, in one take whose log holds the stream's 2 batches.
+  void ExpectTakenOver(CaptureIntake& intake, RecordedIntake& out, testing::LoopbackLink& node) {
+    ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake.ReadBack(42); }));
+    EXPECT_EQ(Held(intake.AttachCapture(node.server_end, 42, "laptop", kChestOnly)), 200u);
+    ASSERT_EQ(out.starts.size(), 1u);
+    Result<SampleLog> log = ReadSampleLog(out.starts[0].bvh_path.parent_path() / "capture.pwlog");
+    ASSERT_TRUE(log) << log.error().message;
+    EXPECT_EQ(log->batches.size(), 2u);
   }
 
   // The session's folder holds no take, and nothing of a takeover cut short.
@@ -324,13 +343,10 @@ TEST_F(CaptureIntakeTest, ANodeBackWhileItsTakeIsRebuiltIsReadOnceItIs) {
 // would end that take, and have the rest of it rebuilt at once (on the io
 // thread, and queued whole): it waits until the take is rebuilt.
 TEST_F(CaptureIntakeTest, ANodeThatWouldEndTheTakeBeingRebuiltWaitsUntilItIs) {
-  CaptureIntake& after = Restart(10'000);
-  ASSERT_FALSE(HasFatalFailure());
-  ThrottledOutput& out = throttled_;
   auto node = std::make_unique<testing::LoopbackLink>(io_);
-  after.AttachCapture(node->server_end, 42, "laptop", kChestOnly);
-  io_.run_for(std::chrono::milliseconds(100));
-  ASSERT_LT(out.frames.size(), 9'900u);
+  CaptureIntake& after = MidRebuild(*node);
+  ASSERT_FALSE(HasFailure());
+  ThrottledOutput& out = throttled_;
   after.DetachCapture(node->server_end.get());
   std::string why;
   EXPECT_FALSE(after.ReadBack(43, kChestOnly, &why));
@@ -355,13 +371,10 @@ TEST_F(CaptureIntakeTest, ANodeThatWouldEndTheTakeBeingRebuiltWaitsUntilItIs) {
 // Given up while its take is rebuilt: the rebuild goes on without the node,
 // a piece at a time, and the take ends once it is whole.
 TEST_F(CaptureIntakeTest, GivenUpWhileItsTakeIsRebuiltTheTakeEndsOnceItIs) {
-  CaptureIntake& after = Restart(10'000);
-  ASSERT_FALSE(HasFatalFailure());
-  ThrottledOutput& out = throttled_;
   testing::LoopbackLink node(io_);
-  after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
-  io_.run_for(std::chrono::milliseconds(100));
-  ASSERT_LT(out.frames.size(), 9'900u);
+  CaptureIntake& after = MidRebuild(node);
+  ASSERT_FALSE(HasFailure());
+  ThrottledOutput& out = throttled_;
   after.GiveUp("another server owns session ward-3 now");
   ASSERT_TRUE(testing::RunUntil(io_, [&] { return node.peer_closed; }));
   EXPECT_TRUE(out.ends.empty()) << "ended before it was rebuilt";
@@ -381,13 +394,10 @@ TEST_F(CaptureIntakeTest, GivenUpWhileItsTakeIsRebuiltTheTakeEndsOnceItIs) {
 // that takes minutes, the rest queued whole). The take is left as a crash
 // leaves it, whole in its log, and the next start rebuilds it.
 TEST_F(CaptureIntakeTest, StoppedWhileATakeIsRebuiltItIsLeftToTheNextStart) {
-  CaptureIntake& after = Restart(10'000);
-  ASSERT_FALSE(HasFatalFailure());
-  ThrottledOutput& out = throttled_;
   testing::LoopbackLink node(io_);
-  after.AttachCapture(node.server_end, 42, "laptop", kChestOnly);
-  io_.run_for(std::chrono::milliseconds(100));
-  ASSERT_LT(out.frames.size(), 9'900u);
+  CaptureIntake& after = MidRebuild(node);
+  ASSERT_FALSE(HasFailure());
+  ThrottledOutput& out = throttled_;
   const std::filesystem::path take = out.starts.at(0).bvh_path.parent_path();
   EXPECT_FALSE(after.Close()) << "the take was ended: its rest rebuilt at once";
   EXPECT_TRUE(out.ends.empty());
@@ -719,13 +729,9 @@ TEST_F(CaptureIntakeTest, ATakeoverCutShortIsNoTakeOfTheRunAndIsDoneAgain) {
   EXPECT_TRUE(out.starts.empty());
   ExpectNoTake();
   replicas.state->fail_after = -1;
-  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
   testing::LoopbackLink again(io_);
-  EXPECT_EQ(Held(intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly)), 200u);
-  ASSERT_EQ(out.starts.size(), 1u);
-  Result<SampleLog> log = ReadSampleLog(out.starts[0].bvh_path.parent_path() / "capture.pwlog");
-  ASSERT_TRUE(log) << log.error().message;
-  EXPECT_EQ(log->batches.size(), 2u);
+  ExpectTakenOver(*intake, out, again);
+  ASSERT_FALSE(HasFatalFailure());
 }
 
 // A takeover this server cannot write (its disk) is no take that goes on
@@ -754,13 +760,9 @@ TEST_F(CaptureIntakeTest, ATakeoverThatCannotBeWrittenRefusesTheNodeUntilItCan) 
       << why;
   EXPECT_EQ(replicas.state->runs, 1);
   std::filesystem::remove(scratch_.path() / "ward-3");
-  ASSERT_TRUE(testing::RunUntil(io_, [&] { return intake->ReadBack(42); }));
   testing::LoopbackLink again(io_);
-  EXPECT_EQ(Held(intake->AttachCapture(again.server_end, 42, "laptop", kChestOnly)), 200u);
-  ASSERT_EQ(out.starts.size(), 1u);
-  Result<SampleLog> log = ReadSampleLog(out.starts[0].bvh_path.parent_path() / "capture.pwlog");
-  ASSERT_TRUE(log) << log.error().message;
-  EXPECT_EQ(log->batches.size(), 2u);
+  ExpectTakenOver(*intake, out, again);
+  ASSERT_FALSE(HasFatalFailure());
   intake->OnSamples(again.server_end.get(), Chest(201, 20));
   replicas.Hold(replicas.state->published.size());
   ASSERT_TRUE(
