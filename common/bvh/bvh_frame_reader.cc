@@ -13,8 +13,9 @@
 namespace posewatch {
 namespace {
 
-constexpr size_t kHeaderBytes = 1 << 20;  // a hierarchy of a few hundred joints is well under
-constexpr size_t kBlockBytes = 64 << 10;  // about 10 frames of a humanoid
+constexpr size_t kHeaderBytes = 1 << 20;   // a hierarchy of a few hundred joints is well under
+constexpr size_t kBlockBytes = 64 << 10;   // about 10 frames of a humanoid
+constexpr size_t kMaxLineBytes = 1 << 20;  // a frame of a thousand joints is a tenth of it
 
 bool Blank(std::string_view line) {
   return line.find_first_not_of(" \t\r\f\v") == std::string_view::npos;
@@ -67,11 +68,15 @@ Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
     header = ParseBvhHeader(head, path.string());
     if (head.size() < want || (header && header->motion_bytes < head.size())) break;
     if (want >= kHeaderBytes) {
-      return Error{path.string() + ": its header is longer than " +
-                   std::to_string(kHeaderBytes >> 20) + " MiB"};
+      // Damaged, or cut short by the limit: which, the error's place says.
+      const std::string limit = std::to_string(kHeaderBytes >> 20) + " MiB";
+      if (!header)
+        return Error{header.error().message + " (a header is read from the first " + limit + ")"};
+      return Error{path.string() + ": its header is longer than " + limit};
     }
   }
   if (!header) return header.error();
+  if (header->motion_bytes > r.size_) return Error{path.string() + ": it grew as it was read"};
   r.skeleton_ = std::move(header->take.skeleton);
   r.frame_time_ = header->take.frame_time;
   r.motion_bytes_ = header->motion_bytes;
@@ -88,7 +93,7 @@ Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
   r.starts_.reserve(static_cast<size_t>(declared));
   // The index: where each line that is not blank starts. Blank lines are
   // counted where there are any, for the line numbers of the frames after.
-  int blanks = 0;
+  int64_t blanks = 0;
   const auto more = [&] {
     return r.Fail(r.motion_line_ + declared + blanks,
                   "more frame lines than 'Frames: " + std::to_string(declared) + "'");
@@ -97,7 +102,9 @@ Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
   bool cut_has_text = false;  // the line the last block ended in
   uint64_t line_at = r.motion_bytes_;
   for (uint64_t at = r.motion_bytes_; at < r.size_; at += block.size()) {
-    if (Status s = ReadAt(r.file_.fd, path, at, kBlockBytes, &block); !s) return s.error();
+    // Not past the size read: what it grew by since is no frame of it.
+    const size_t length = static_cast<size_t>(std::min<uint64_t>(kBlockBytes, r.size_ - at));
+    if (Status s = ReadAt(r.file_.fd, path, at, length, &block); !s) return s.error();
     if (block.empty()) break;  // shorter than when its size was read
     for (size_t from = 0;;) {
       const size_t eol = block.find('\n', from);
@@ -139,8 +146,11 @@ Status BvhFrameReader::Read(int f, std::span<double> values) {
     return Error{path_.string() + ": no frame " + std::to_string(f) + " (it has " +
                  std::to_string(frame_count()) + ")"};
   }
+  // Its bytes run to the next frame's, blank lines included; its line is
+  // all that is read of them, and a line that long is no frame.
   const uint64_t at = starts_[static_cast<size_t>(f)];
-  const uint64_t end = static_cast<size_t>(f) + 1 < starts_.size() ? starts_[f + 1] : size_;
+  const uint64_t end = std::min<uint64_t>(
+      static_cast<size_t>(f) + 1 < starts_.size() ? starts_[f + 1] : size_, at + kMaxLineBytes);
   if (at < block_at_ || end > block_at_ + block_.size()) {
     // Read ahead from this frame on: played in order, a block serves several.
     const size_t length = static_cast<size_t>(std::max<uint64_t>(end - at, kBlockBytes));
@@ -150,7 +160,10 @@ Status BvhFrameReader::Read(int f, std::span<double> values) {
       return Fail(LineOf(f), "the file is shorter than when opened");
   }
   std::string_view line(block_.data() + (at - block_at_), static_cast<size_t>(end - at));
-  line = line.substr(0, line.find('\n'));
+  const size_t eol = line.find('\n');
+  if (eol == std::string_view::npos && end == at + kMaxLineBytes)
+    return Fail(LineOf(f), "frame " + std::to_string(f) + "'s line is longer than 1 MiB");
+  line = line.substr(0, eol);
   Result<size_t> count = ParseBvhFrameLine(line, values);
   if (!count) return Fail(LineOf(f), count.error().message);
   if (*count != values.size()) {
@@ -161,14 +174,14 @@ Status BvhFrameReader::Read(int f, std::span<double> values) {
   return {};
 }
 
-int BvhFrameReader::LineOf(int f) const {
+int64_t BvhFrameReader::LineOf(int f) const {
   // The blank lines before F: those counted at the last frame, at or before F, after some.
   const auto after = std::upper_bound(blanks_.begin(), blanks_.end(), f,
                                       [](int frame, const auto& b) { return frame < b.first; });
   return motion_line_ + f + (after == blanks_.begin() ? 0 : std::prev(after)->second);
 }
 
-Error BvhFrameReader::Fail(int line, const std::string& what) const {
+Error BvhFrameReader::Fail(int64_t line, const std::string& what) const {
   return Error{path_.string() + ":" + std::to_string(line) + ": " + what};
 }
 

@@ -39,8 +39,8 @@ class BvhFrameReader {
     File& operator=(File&& o) noexcept;
     ~File();
   };
-  int LineOf(int f) const;  // frame F's line number
-  Error Fail(int line, const std::string& what) const;
+  int64_t LineOf(int f) const;  // frame F's line number
+  Error Fail(int64_t line, const std::string& what) const;
 
   File file_;
   std::filesystem::path path_;
@@ -50,7 +50,7 @@ class BvhFrameReader {
   int motion_line_ = 0;
   std::vector<uint64_t> starts_;  // each frame line's first byte
   // (frame, blank lines before it) where that count changes: rare.
-  std::vector<std::pair<int, int>> blanks_;
+  std::vector<std::pair<int, int64_t>> blanks_;
   std::string block_;  // read ahead, from block_at_
   uint64_t block_at_ = 0;
 };

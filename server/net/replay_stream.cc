@@ -47,7 +47,9 @@ void ReplayStream::SendStatus(const std::string& error) {
 }
 
 void ReplayStream::Schedule() {
-  timer_.expires_after(std::chrono::microseconds(static_cast<int64_t>(1e6 / (rate() * speed_))));
+  // A file's frame time is what it says: a minute a frame at the most here.
+  const double us = std::min(1e6 / (rate() * speed_), 60e6);
+  timer_.expires_after(std::chrono::microseconds(static_cast<int64_t>(us)));
   timer_.async_wait([self = shared_from_this()](std::error_code ec) {
     if (ec || !self->socket_->open() || self->paused_) return;
     if (self->frame_ >= self->frames_.frame_count()) {

@@ -1002,12 +1002,11 @@ void CaptureIntake::GiveUp(const std::string& why) {
   awaiting_.clear();
   end_pending_ = false;
   if (replica_) replica_->Forget();
-  if (rebuild_) {
+  capture_heard_s_ = 0;  // its silence here is no news any more
+  if (rebuild_)
     end_when_rebuilt_ = true;
-    capture_heard_s_ = 0;  // its silence here is no news any more
-  } else {
+  else
     Close();
-  }
   // Resumed afresh if the node comes back: from the logs and the replica.
   run_id_ = 0;
   ForgetReadBack();

@@ -82,7 +82,7 @@ TEST_F(BvhFrameReaderTest, AHeaderLongerThanTheFirstReadIsReadWhole) {
   text.insert(text.find("HIERARCHY") + 9, std::string(1 << 20, ' '));
   r = BvhFrameReader::Open(Write(text));
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error().message.find("its header is longer than 1 MiB"), std::string::npos)
+  EXPECT_NE(r.error().message.find("a header is read from the first 1 MiB"), std::string::npos)
       << r.error().message;
 }
 
@@ -110,6 +110,36 @@ TEST_F(BvhFrameReaderTest, AFileOtherThanItsHeaderSaysIsRefusedNamingTheLine) {
   refused(huge, "more than the rest of the file holds");
 }
 
+// Line numbers past the first block's blank lines, and a damaged header
+// in a file longer than the first read: what is wrong is named, and where.
+TEST_F(BvhFrameReaderTest, LinesPastTheFirstBlockAreNamedRight) {
+  const int late = take_.frame_count - 3;
+  std::string text = WithFrameLine(late, "1 2 3 x");
+  size_t at = text.find("Frame Time:");
+  for (int i = 0; i <= late - 20; ++i) at = text.find('\n', at) + 1;  // frame late-20's line
+  ASSERT_GT(at, 64u << 10) << "in the first block";
+  text.insert(at, "\n \n\t\n");
+  Result<BvhFrameReader> r = BvhFrameReader::Open(Write(text));
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  std::vector<double> values(static_cast<size_t>(take_.skeleton.channel_count));
+  Status bad = r->Read(late, values);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("poses.bvh:" + std::to_string(LineOf(late) + 3) + ": value 4"),
+            std::string::npos)
+      << bad.error().message;
+  Take longer = take_;  // past the most a header is read from
+  for (int copy = 0; copy < 8; ++copy)
+    longer.values.insert(longer.values.end(), take_.values.begin(), take_.values.end());
+  longer.frame_count *= 9;
+  text = FormatBvh(longer);
+  ASSERT_GT(text.size(), 1u << 20);
+  text.replace(text.find("ROOT"), 4, "RooT");
+  r = BvhFrameReader::Open(Write(text));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("poses.bvh:2: expected ROOT"), std::string::npos)
+      << r.error().message;
+}
+
 // A damaged frame is found when it is read: the error names its line and
 // value, and the frames around it still read.
 TEST_F(BvhFrameReaderTest, ADamagedFrameIsAnErrorNamingItsLineAndValue) {
@@ -124,7 +154,7 @@ TEST_F(BvhFrameReaderTest, ADamagedFrameIsAnErrorNamingItsLineAndValue) {
             std::string::npos)
       << bad.error().message;
   EXPECT_TRUE(r->Read(8, values).ok());
-  // Blank lines before it, and after it, count in its line's number.
+  // Blank lines before it count in its line's number.
   std::string text = WithFrameLine(7, "1 2 x 4");
   text.insert(text.find('\n', text.find("Frame Time:")) + 1, "\n\n");
   size_t at = text.find("Frame Time:");

@@ -740,7 +740,7 @@ TEST_F(CaptureIntakeTest, ATakeoverThatCannotBeWrittenRefusesTheNodeUntilItCan) 
   FakeReplicas replicas;
   replicas.state->runs_held[42] = {Chest(1, 100), Chest(101, 100)};
   options_.replicas = &replicas;
-  options_.takeover_retry_seconds = 0.3;
+  options_.takeover_retry_seconds = 2;
   RecordedIntake out;
   auto intake = MakeIntake(out);
   // No folder can be made for the session.
