@@ -412,6 +412,10 @@ void ReconstructionServer::Replay(Peer* peer, const wire::ReplayRequest& request
   if (row == rows->end()) {
     return refuse("no recording " + std::to_string(request.recording()) + " for this patient");
   }
+  if (row->state == "recording") {
+    return refuse("recording " + std::to_string(request.recording()) +
+                  " is still being recorded: it can be replayed once its take ends");
+  }
   peer->replay_opening = true;
   peer->replay_request = request;
   std::erase_if(opening_, [](const std::future<void>& f) {
@@ -445,7 +449,16 @@ void ReconstructionServer::Opened(const std::weak_ptr<FramedSocket>& socket, int
   if (it == peers_.end() || !it->second->replay_opening) return;  // gone meanwhile
   Peer* peer = it->second.get();
   peer->replay_opening = false;
-  if (!frames) return RefuseReplay(*s, recording, frames.error().message);
+  if (!frames) {
+    log_(s->peer() + ": recording " + std::to_string(recording) +
+         " cannot be replayed: " + frames.error().message);
+    // Where the server keeps its data is not the viewer's to know.
+    std::string why = frames.error().message;
+    const std::string data = (options_.session.data_dir / "").string();
+    for (size_t at; !data.empty() && (at = why.find(data)) != std::string::npos;)
+      why.erase(at, data.size());
+    return RefuseReplay(*s, recording, why);
+  }
   if (!frames->skeleton().SameHierarchy(db_.skeleton) || frames->frame_count() == 0) {
     return RefuseReplay(
         *s, recording,

@@ -72,7 +72,9 @@ class ServerAttacks : public testing::ServerTest {
     EXPECT_TRUE(WriteFileAtomically(folder / "poses.bvh", FormatBvh(take)).ok());
     Result<int64_t> id = history.BeginRecording("ward-3", 7, folder, 1'000'000);
     EXPECT_TRUE(id) << id.error().message;
-    return id ? *id : 0;
+    if (!id) return 0;
+    EXPECT_TRUE(history.EndRecording(*id, 2'000'000, frames, frames).ok());
+    return *id;
   }
   // What a replay sent until its status says it ended, or failed.
   static std::vector<wire::Envelope> UntilReplayEnds(asio::ip::tcp::socket& viewer,
@@ -597,6 +599,19 @@ TEST_F(ServerAttacks, ARecordingIsReplayedFromItsFileAndADamagedFrameIsNamed) {
   const std::string why = got.back().replay_status().error();
   EXPECT_NE(why.find("poses.bvh:"), std::string::npos) << why;
   EXPECT_NE(why.find("is not a number"), std::string::npos) << why;
+  // A take still being recorded has no poses.bvh yet: it is said so.
+  Result<int64_t> live =
+      (*history)->BeginRecording("ward-3", 8, scratch_.path() / "ward-3" / "x", 3);
+  ASSERT_TRUE(live);
+  asio::ip::tcp::socket third = Connect();
+  Write(third, ViewerHello(family_token_));
+  FrameDecoder d3;
+  Send(third, ReplayRequest(*live));
+  std::optional<wire::Envelope> refused =
+      ReadUntil(third, &d3, [](const wire::Envelope& e) { return e.has_replay_status(); });
+  ASSERT_TRUE(refused);
+  EXPECT_NE(refused->replay_status().error().find("is still being recorded"), std::string::npos)
+      << refused->replay_status().error();
   ExpectServing(again, &d2);
   StopServer();
 }
@@ -634,8 +649,10 @@ TEST_F(ServerAttacks, ARecordingIsOpenedForReplayOffTheIoThread) {
   std::optional<wire::Envelope> status =
       ReadUntil(viewer, &d, [](const wire::Envelope& e) { return e.has_replay_status(); });
   ASSERT_TRUE(status);
-  EXPECT_NE(status->replay_status().error().find("poses.bvh"), std::string::npos)
-      << status->replay_status().error();
+  const std::string why = status->replay_status().error();
+  EXPECT_NE(why.find("ward-3/20260101T000000Z-7/poses.bvh"), std::string::npos) << why;
+  EXPECT_EQ(why.find(scratch_.path().string()), std::string::npos)
+      << "where the server keeps its data is told: " << why;
   StopServer();
 }
 
