@@ -17,6 +17,7 @@ constexpr size_t kHeaderBytes = 1 << 20;   // a hierarchy of a few hundred joint
 constexpr size_t kBlockBytes = 64 << 10;   // about 10 frames of a humanoid
 constexpr size_t kMaxLineBytes = 1 << 20;  // a frame of a thousand joints is a tenth of it
 
+// The whitespace ParseBvhFrameLine skips: a line of only this holds no frame.
 bool Blank(std::string_view line) {
   return line.find_first_not_of(" \t\r\f\v") == std::string_view::npos;
 }
@@ -94,6 +95,14 @@ Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
   // The index: where each line that is not blank starts. Blank lines are
   // counted where there are any, for the line numbers of the frames after.
   int64_t blanks = 0;
+  // A frame line at AT; false: one more than the header says.
+  const auto add = [&](uint64_t at) {
+    if (r.starts_.size() == static_cast<size_t>(declared)) return false;
+    if (r.blanks_.empty() ? blanks > 0 : r.blanks_.back().second != blanks)
+      r.blanks_.emplace_back(static_cast<int>(r.starts_.size()), blanks);
+    r.starts_.push_back(at);
+    return true;
+  };
   const auto more = [&] {
     return r.Fail(r.motion_line_ + declared + blanks,
                   "more frame lines than 'Frames: " + std::to_string(declared) + "'");
@@ -117,22 +126,14 @@ Result<BvhFrameReader> BvhFrameReader::Open(const std::filesystem::path& path) {
       cut_has_text = false;
       if (!text) {
         ++blanks;
-      } else {
-        if (r.starts_.size() == static_cast<size_t>(declared)) return more();
-        if (r.blanks_.empty() ? blanks > 0 : r.blanks_.back().second != blanks)
-          r.blanks_.emplace_back(static_cast<int>(r.starts_.size()), blanks);
-        r.starts_.push_back(line_at);
+      } else if (!add(line_at)) {
+        return more();
       }
       from = eol + 1;
       line_at = at + from;
     }
   }
-  if (cut_has_text) {
-    if (r.starts_.size() == static_cast<size_t>(declared)) return more();
-    if (r.blanks_.empty() ? blanks > 0 : r.blanks_.back().second != blanks)
-      r.blanks_.emplace_back(static_cast<int>(r.starts_.size()), blanks);
-    r.starts_.push_back(line_at);
-  }
+  if (cut_has_text && !add(line_at)) return more();  // a last line without its '\n'
   if (r.starts_.size() != static_cast<size_t>(declared)) {
     return r.Fail(r.motion_line_ + static_cast<int>(r.starts_.size()) + blanks,
                   "file ends after " + std::to_string(r.starts_.size()) +

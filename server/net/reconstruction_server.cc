@@ -366,13 +366,8 @@ void ReconstructionServer::OnMessage(Peer* peer, const wire::Envelope& m) {
 
 bool ReconstructionServer::AskedTooSoon(Peer* peer) {
   const double now = SteadySeconds();  // a wall clock step is no reason to answer, or not
-  auto [it, first] = history_asks_.try_emplace(peer->credential, HistoryAsks{kHistoryBurst, now});
-  HistoryAsks& asks = it->second;
-  asks.left = std::min(kHistoryBurst, asks.left + (now - asks.at));
-  asks.at = now;
-  if (asks.left < 1) return true;
-  asks.left -= 1;
-  return false;
+  return !history_asks_.try_emplace(peer->credential, kHistoryBurst, 1.0, now)
+              .first->second.Take(now);
 }
 
 namespace {
@@ -553,9 +548,8 @@ void ReconstructionServer::Tick() {
     }
     for (auto& [id, session] : sessions_) session->Tick();
     // A credential that has not asked for as long as its burst takes to come back.
-    std::erase_if(history_asks_, [now = SteadySeconds()](const auto& e) {
-      return e.second.left + (now - e.second.at) >= kHistoryBurst;
-    });
+    std::erase_if(history_asks_,
+                  [now = SteadySeconds()](const auto& e) { return e.second.Full(now); });
     if (options_.credential_counts) ShareCredentialCounts();
     Tick();
   });

@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "common/util/rate_limit.h"
 #include "proto/framed_socket.h"
 #include "proto/tls_config.h"
 #include "server/net/credential_counts.h"
@@ -126,12 +127,8 @@ class ReconstructionServer {
   size_t unauthenticated_ = 0;
   std::map<std::string, size_t> unauthenticated_by_address_;
   std::map<FramedSocket*, std::unique_ptr<Peer>> peers_;
-  std::map<std::string, double> over_limit_since_;  // credential: SteadySeconds
-  struct HistoryAsks {
-    double left = 0;  // queries it may make now
-    double at = 0;    // when LEFT was counted (SteadySeconds)
-  };
-  std::map<std::string, HistoryAsks> history_asks_;         // by credential
+  std::map<std::string, double> over_limit_since_;          // credential: SteadySeconds
+  std::map<std::string, RateLimit> history_asks_;           // by credential
   std::vector<std::future<void>> opening_;                  // recordings being opened for replay
   std::shared_ptr<char> alive_ = std::make_shared<char>();  // for what they post back
   ReconstructionPool pool_;                                 // outlives the sessions

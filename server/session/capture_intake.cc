@@ -728,13 +728,7 @@ void CaptureIntake::OnSamples(FramedSocket* from, const wire::SampleBatch& batch
 }
 
 bool CaptureIntake::TakeAllowed() {
-  const double now = SteadySeconds();
-  takes_left_ = std::min(kTakeBurst, takes_left_ + (now - takes_counted_s_) / kTakeSeconds);
-  takes_counted_s_ = now;
-  if (takes_left_ >= 1) {
-    takes_left_ -= 1;
-    return true;
-  }
+  if (takes_.Take(SteadySeconds())) return true;
   if (!take_flood_reported_) {
     take_flood_reported_ = true;
     Raise("capture_conflict", AlertSeverity::kWarning,

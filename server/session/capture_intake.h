@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "common/util/rate_limit.h"
 #include "proto/framed_socket.h"
 #include "proto/sample_log.h"
 #include "server/session/session_options.h"
@@ -257,7 +258,7 @@ class CaptureIntake {
   bool TakeAllowed();  // one more take now (it is counted)
   // What a node wears: WORN, or the default set for one that says nothing.
   SiteMask WornOrDefault(SiteMask worn) const;
-  double takes_left_ = kTakeBurst, takes_counted_s_ = 0;
+  RateLimit takes_{kTakeBurst, 1 / kTakeSeconds, 0};
   bool take_flood_reported_ = false;
   SiteMask worn_;               // its remotes
   SampleIntake intake_;         // what the capture log holds
