@@ -2,7 +2,6 @@
 
 #include <nats/nats.h>
 
-#include <cctype>
 #include <charconv>
 #include <mutex>
 #include <string_view>
@@ -20,15 +19,6 @@ constexpr size_t kMaxId = 64, kMaxLines = 40'000, kMaxBody = 1'000'000;
 constexpr uint32_t kMaxCount = 1'000;
 constexpr size_t kMaxServers = 256;  // more names than a clinic has servers: one gone wrong
 
-bool IsId(std::string_view id) {
-  if (id.empty() || id.size() > kMaxId) return false;
-  for (char c : id) {
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.')
-      return false;
-  }
-  return true;
-}
-
 // BODY's counts, or why it is none: a line "ID COUNT" per credential.
 Result<std::map<std::string, uint32_t>> ParseCounts(std::string_view body) {
   std::map<std::string, uint32_t> counts;
@@ -44,8 +34,8 @@ Result<std::map<std::string, uint32_t>> ParseCounts(std::string_view body) {
     const std::string_view count = space == std::string_view::npos ? "" : l.substr(space + 1);
     uint32_t n = 0;
     auto [rest, ec] = std::from_chars(count.data(), count.data() + count.size(), n);
-    if (!IsId(id) || ec != std::errc() || rest != count.data() + count.size() || count.empty() ||
-        n > kMaxCount || !counts.emplace(id, n).second) {
+    if (!IsIdentifier(id, kMaxId) || ec != std::errc() || rest != count.data() + count.size() ||
+        count.empty() || n > kMaxCount || !counts.emplace(id, n).second) {
       return Error{"line " + std::to_string(line) + " is not 'ID COUNT' (" +
                    LogText(std::string(l), 80) + ")"};
     }
@@ -124,8 +114,10 @@ void NatsCredentialCounts::Share(const std::map<std::string, uint32_t>& open) {
   std::string body;
   size_t lines = 0;
   for (const auto& [id, n] : open) {
-    if (++lines > kMaxLines) break;  // the others would refuse it all; they count fewer instead
-    body += id + " " + std::to_string(n) + "\n";
+    // The others would refuse it all: they count fewer instead.
+    std::string line = id + " " + std::to_string(n) + "\n";
+    if (++lines > kMaxLines || body.size() + line.size() > kMaxBody) break;
+    body += line;
   }
   Status s = PublishWith(connection_.get(), kSubject, body, {{kServerHeader, heard_->name}});
   if (!s && unsent_.fetch_add(1) % 1000 == 0) heard_->log(s.error().message);

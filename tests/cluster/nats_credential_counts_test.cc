@@ -82,6 +82,20 @@ TEST_F(NatsCredentialCountsTest, EachServerCountsTheOthersConnectionsNotItsOwn) 
   ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 7));
 }
 
+// More credentials than a message holds: the others count those it holds,
+// not none (a message past the bound would be refused, or not sent, whole).
+TEST_F(NatsCredentialCountsTest, MoreCountsThanAMessageHoldsAreCountedInPart) {
+  std::map<std::string, uint32_t> many;
+  for (int i = 0; i < 20'000; ++i) {
+    const std::string n = std::to_string(i);
+    many[std::string(60 - n.size(), 'c') + n] = 1;  // 60-byte ids: 1.26 MB of lines
+  }
+  a_->Share(many);
+  ASSERT_TRUE(BCounts(many.begin()->first, 1)) << "none counted";
+  EXPECT_EQ(b_->refused(), 0u);
+  EXPECT_EQ(b_->Elsewhere(many.rbegin()->first), 0u) << "past what a message holds";
+}
+
 TEST_F(NatsCredentialCountsTest, AServerSilentForAFewSecondsCountsForNone) {
   a_->Share({{"3f9a2b1c0d4e5f60", 10}});
   ASSERT_TRUE(BCounts("3f9a2b1c0d4e5f60", 10));
