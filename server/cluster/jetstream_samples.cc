@@ -172,16 +172,16 @@ class JetStreamSamples::Replica : public SampleReplica {
       s = natsSubscription_NextMsg(&msg, sub, Millis(owner_.options_.publish_timeout_seconds));
       if (s != NATS_OK) break;
       jsMsgMetaData* meta = nullptr;
-      at = end;  // a message without a stream sequence: nothing more to read
-      if (natsMsg_GetMetaData(&meta, msg) == NATS_OK) {
-        at = meta->Sequence.Stream;
-        jsMsgMetaData_Destroy(meta);
-      }
+      // A message without a stream sequence: not one to read again by it,
+      // and nothing more to read after it.
+      const bool sequenced = natsMsg_GetMetaData(&meta, msg) == NATS_OK;
+      at = sequenced ? meta->Sequence.Stream : end;
+      if (sequenced) jsMsgMetaData_Destroy(meta);
       const char* from = nullptr;
       Stored m;
       m.sequence = at;
       wire::SampleBatch batch;
-      bool usable = natsMsgHeader_Get(msg, kFromHeader, &from) == NATS_OK &&
+      bool usable = sequenced && natsMsgHeader_Get(msg, kFromHeader, &from) == NATS_OK &&
                     batch.ParseFromArray(natsMsg_GetData(msg), natsMsg_GetDataLength(msg));
       if (usable) m.held = m.from = ParsePositions(from);
       for (int i = 0; usable && i < batch.samples_size(); ++i) {
