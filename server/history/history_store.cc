@@ -207,7 +207,7 @@ Status HistoryStore::Reconcile(const std::filesystem::path& data_dir) {
     for (const auto& take : std::filesystem::directory_iterator(patient.path(), ec)) {
       if (!take.is_directory()) continue;
       // A takeover a crash cut short: no take, and done again if its node comes back.
-      if (take.path().filename().string().starts_with(".takeover-")) {
+      if (take.path().filename().string().starts_with(kTakeoverPrefix)) {
         std::error_code gone;
         std::filesystem::remove_all(take.path(), gone);
         continue;

@@ -14,6 +14,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/util/result.h"
@@ -24,6 +25,11 @@
 struct sqlite3;
 
 namespace posewatch {
+
+// A take being written from the cluster's stream, in the patient's folder
+// under this name and the run's number: no take until it is whole (and
+// removed when the history is opened, as a crash left it).
+inline constexpr std::string_view kTakeoverPrefix = ".takeover-";
 
 inline constexpr int kHistorySchemaVersion = 2;
 

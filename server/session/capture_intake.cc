@@ -563,7 +563,8 @@ std::filesystem::path CaptureIntake::NewTakeDir(uint64_t run_id, int64_t* record
 Result<std::unique_ptr<CaptureIntake::TakenOver>> CaptureIntake::BeginTakeOver(
     uint64_t run_id) const {
   auto taken = std::make_unique<TakenOver>();
-  taken->staging = options_.data_dir / id_ / (".takeover-" + std::to_string(run_id));
+  taken->staging =
+      options_.data_dir / id_ / (std::string(kTakeoverPrefix) + std::to_string(run_id));
   std::error_code ec;
   std::filesystem::remove_all(taken->staging, ec);  // one cut short by a crash
   std::filesystem::create_directories(taken->staging, ec);
