@@ -146,20 +146,24 @@ TEST(SampleLog, CorruptRecordNamesItsOffset) {
   ASSERT_TRUE(bytes.ok());
   std::string bad = *bytes;
   bad += std::string("\0\0\0\2\xFF\xFF", 6);
+  bad += bytes->substr(12);  // a good record after it (the first one, past the 12-byte header)
   ASSERT_TRUE(WriteFileAtomically(path, bad).ok());
   Result<SampleLog> log = ReadSampleLog(path);
   ASSERT_FALSE(log.ok());
   EXPECT_NE(log.error().message.find("corrupt record at byte " + std::to_string(bytes->size())),
             std::string::npos)
       << log.error().message;
-  // A reader that met it reads nothing more: the file is no longer read
-  // where a record starts.
+  // A reader that met it reads nothing more, not even the good record after
+  // it: past an error, the file is not known to be read where a record starts.
   SampleLogReader r;
   ASSERT_TRUE(r.Open(path).ok());
   wire::SampleBatch b;
   EXPECT_TRUE(r.Next(&b).ok());
   EXPECT_FALSE(r.Next(&b).ok());
-  EXPECT_FALSE(r.Next(&b).ok());
+  Result<bool> after = r.Next(&b);
+  ASSERT_FALSE(after.ok());
+  EXPECT_NE(after.error().message.find("not read past its error"), std::string::npos)
+      << after.error().message;
 }
 
 TEST(SampleLog, FullDiskIsAnErrorNotACorruptFile) {
